@@ -1,0 +1,392 @@
+"""The Fences model: free-space polygons and obstacle polylines with attributed vertices.
+
+A :class:`Fences` set stores all its contours column-wise, the ragged *coords + offsets*
+layout that maps one-to-one onto Arrow list columns (paper section III-B and IV, DESIGN.md
+"The Fences model"):
+
+* ``coords`` ``(N, 2)`` float64 vertex positions ``(x_m, y_m)`` in ``frame_id``;
+* ``offsets`` ``(K + 1,)`` int64, contour ``k`` owns vertices ``offsets[k]:offsets[k + 1]``;
+* per vertex: ``sigma_m`` (symmetric positional uncertainty, metres), ``existence``
+  (existential certainty in ``[0, 1]``) and ``label`` (:class:`Label`);
+* per contour: ``kind`` (:class:`ContourKind`), ``contour_class`` (:class:`ContourClass`),
+  ``contour_id`` (stable id, unique in the set) and ``parent_id`` (the ``contour_id`` of the
+  outer polygon a hole belongs to, :data:`NO_PARENT` otherwise).
+
+Polygon rings are stored *open*: the first vertex is not repeated at the end; the closing
+segment from the last vertex back to the first is implied. Outer rings and holes may have any
+orientation; a polygon whose ``parent_id`` names another polygon is a hole in it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from fencesctl.core.errors import FencesValidationError
+
+if TYPE_CHECKING:
+    from fencesctl.core.transforms import SE2
+
+NO_PARENT = -1
+"""``parent_id`` of a contour that is not a hole."""
+
+
+class Label(IntEnum):
+    """What a vertex stands for: an obstacle, or the end of the field of view."""
+
+    OBSTACLE = 0
+    FIELD_OF_VIEW = 1
+
+    @property
+    def text(self) -> str:
+        """Name used in tables and configs (``obstacle`` | ``field_of_view``)."""
+        return self.name.lower()
+
+
+class ContourKind(IntEnum):
+    """Topology of a contour: closed polygon or open polyline."""
+
+    POLYGON = 0
+    POLYLINE = 1
+
+    @property
+    def text(self) -> str:
+        """Name used in tables (``polygon`` | ``polyline``)."""
+        return self.name.lower()
+
+
+class ContourClass(IntEnum):
+    """What a contour describes: free space or an obstacle."""
+
+    FREE_SPACE = 0
+    OBSTACLE = 1
+
+    @property
+    def text(self) -> str:
+        """Name used in tables (``free_space`` | ``obstacle``)."""
+        return self.name.lower()
+
+
+MIN_VERTICES = {ContourKind.POLYGON: 3, ContourKind.POLYLINE: 2}
+
+
+def _frozen(values: ArrayLike, dtype: type[Any], name: str, shape_tail: tuple[int, ...] = ()) -> NDArray[Any]:
+    try:
+        array: NDArray[Any] = np.array(values, dtype=dtype, copy=True)
+    except (TypeError, ValueError) as err:
+        msg = f"Fences field {name!r}: cannot convert to {np.dtype(dtype).name}: {err}"
+        raise FencesValidationError(msg) from err
+    if array.ndim == 0 and not shape_tail:
+        array = array.reshape(1)
+    if shape_tail and array.size == 0:
+        array = array.reshape((0, *shape_tail))
+    if array.ndim != 1 + len(shape_tail) or array.shape[1:] != shape_tail:
+        want = "(n" + "".join(f", {d}" for d in shape_tail) + ")"
+        msg = f"Fences field {name!r}: expected shape {want}, got {array.shape}"
+        raise FencesValidationError(msg)
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Fences:
+    """A set of contours, stored column-wise and validated at construction.
+
+    Args:
+        coords: ``(N, 2)`` vertex positions in metres, ``frame_id`` frame.
+        offsets: ``(K + 1,)`` contour start indices into ``coords``; ``offsets[0] == 0`` and
+            ``offsets[-1] == N``.
+        sigma_m: ``(N,)`` positional standard deviation per vertex, metres, ``>= 0``.
+        existence: ``(N,)`` existential certainty per vertex in ``[0, 1]``.
+        label: ``(N,)`` :class:`Label` codes.
+        kind: ``(K,)`` :class:`ContourKind` codes.
+        contour_class: ``(K,)`` :class:`ContourClass` codes.
+        contour_id: ``(K,)`` ids, unique in the set.
+        parent_id: ``(K,)`` id of the outer polygon for holes, :data:`NO_PARENT` otherwise.
+        stamp_ns: time of validity, integer nanoseconds.
+        frame_id: frame of ``coords``.
+        source: sensor name, or ``"fused"`` for sets extracted from a grid.
+
+    Raises:
+        FencesValidationError: if any invariant is violated; the message names the field.
+    """
+
+    coords: NDArray[np.float64]
+    offsets: NDArray[np.int64]
+    sigma_m: NDArray[np.float64]
+    existence: NDArray[np.float64]
+    label: NDArray[np.int8]
+    kind: NDArray[np.int8]
+    contour_class: NDArray[np.int8]
+    contour_id: NDArray[np.int64]
+    parent_id: NDArray[np.int64]
+    stamp_ns: int = 0
+    frame_id: str = ""
+    source: str = ""
+    _vertex_contour: NDArray[np.int64] = field(init=False, compare=False)
+
+    def __post_init__(self) -> None:
+        put = object.__setattr__
+        put(self, "coords", _frozen(self.coords, np.float64, "coords", (2,)))
+        put(self, "offsets", _frozen(self.offsets, np.int64, "offsets"))
+        columns: tuple[tuple[str, type[Any]], ...] = (
+            ("sigma_m", np.float64),
+            ("existence", np.float64),
+            ("label", np.int8),
+            ("kind", np.int8),
+            ("contour_class", np.int8),
+            ("contour_id", np.int64),
+            ("parent_id", np.int64),
+        )
+        for name, dtype in columns:
+            put(self, name, _frozen(getattr(self, name), dtype, name))
+        put(self, "stamp_ns", int(self.stamp_ns))
+        self._validate()
+        counts = np.diff(self.offsets)
+        vertex_contour = np.repeat(np.arange(counts.size, dtype=np.int64), counts)
+        vertex_contour.setflags(write=False)
+        put(self, "_vertex_contour", vertex_contour)
+
+    def _validate(self) -> None:  # noqa: C901  (one check per invariant reads best flat)
+        n = self.coords.shape[0]
+        k = self.offsets.size - 1
+
+        def fail(text: str) -> None:
+            raise FencesValidationError(f"Fences (source {self.source!r}): {text}")
+
+        if k < 0:
+            fail("offsets must have at least one entry (0)")
+        if self.offsets[0] != 0 or self.offsets[-1] != n:
+            fail(f"offsets must start at 0 and end at the vertex count {n}, got {self.offsets[0]}..{self.offsets[-1]}")
+        if np.any(np.diff(self.offsets) < 0):
+            fail("offsets must be non-decreasing")
+        for name in ("sigma_m", "existence", "label"):
+            if getattr(self, name).shape[0] != n:
+                fail(f"field {name!r} has {getattr(self, name).shape[0]} values for {n} vertices")
+        for name in ("kind", "contour_class", "contour_id", "parent_id"):
+            if getattr(self, name).shape[0] != k:
+                fail(f"field {name!r} has {getattr(self, name).shape[0]} values for {k} contours")
+        if not np.all(np.isfinite(self.coords)):
+            bad = int(np.flatnonzero(~np.isfinite(self.coords).all(axis=1))[0])
+            fail(f"field 'coords': vertex {bad} is not finite: {self.coords[bad].tolist()}")
+        if not np.all(np.isfinite(self.sigma_m)) or np.any(self.sigma_m < 0):
+            bad = int(np.flatnonzero(~(self.sigma_m >= 0) | ~np.isfinite(self.sigma_m))[0])
+            fail(f"field 'sigma_m': vertex {bad} has {self.sigma_m[bad]!r}, expected finite >= 0")
+        ok = (self.existence >= 0.0) & (self.existence <= 1.0)
+        if not np.all(ok):
+            bad = int(np.flatnonzero(~ok)[0])
+            fail(f"field 'existence': vertex {bad} has {self.existence[bad]!r}, expected in [0, 1]")
+        if not np.all(np.isin(self.label, [int(v) for v in Label])):
+            fail(f"field 'label': unknown codes {sorted(set(self.label.tolist()) - {int(v) for v in Label})}")
+        if not np.all(np.isin(self.kind, [int(v) for v in ContourKind])):
+            fail("field 'kind': unknown contour kind code")
+        if not np.all(np.isin(self.contour_class, [int(v) for v in ContourClass])):
+            fail("field 'contour_class': unknown contour class code")
+        counts = np.diff(self.offsets)
+        need = np.where(self.kind == ContourKind.POLYGON, 3, 2)
+        if np.any(counts < need):
+            bad = int(np.flatnonzero(counts < need)[0])
+            what = ContourKind(int(self.kind[bad])).text
+            fail(
+                f"contour {int(self.contour_id[bad])}: a {what} needs >= {int(need[bad])} vertices, has {int(counts[bad])}"
+            )
+        if np.unique(self.contour_id).size != k:
+            fail("field 'contour_id': ids must be unique")
+        holes = self.parent_id != NO_PARENT
+        if np.any(holes):
+            ids = self.contour_id
+            polygons = set(ids[self.kind == ContourKind.POLYGON].tolist())
+            for i in np.flatnonzero(holes):
+                if self.kind[i] != ContourKind.POLYGON or int(self.parent_id[i]) not in polygons:
+                    fail(f"contour {int(ids[i])}: parent_id {int(self.parent_id[i])} is not a polygon of this set")
+                if int(self.parent_id[i]) == int(ids[i]):
+                    fail(f"contour {int(ids[i])}: a contour cannot be its own parent")
+
+    # -- sizes and access ------------------------------------------------------------------
+
+    @property
+    def n_vertices(self) -> int:
+        """Number of vertices N."""
+        return int(self.coords.shape[0])
+
+    @property
+    def n_contours(self) -> int:
+        """Number of contours K."""
+        return int(self.offsets.size - 1)
+
+    @property
+    def vertex_contour(self) -> NDArray[np.int64]:
+        """``(N,)`` index (0..K-1, not the id) of the contour each vertex belongs to."""
+        return self._vertex_contour
+
+    def contour_slice(self, index: int) -> slice:
+        """Vertex slice of contour ``index`` (position 0..K-1, not the id)."""
+        return slice(int(self.offsets[index]), int(self.offsets[index + 1]))
+
+    def select(self, mask: ArrayLike) -> Fences:
+        """Subset of contours selected by a ``(K,)`` boolean mask; holes keep their parent.
+
+        A hole whose parent is dropped is dropped as well.
+        """
+        keep = np.asarray(mask, dtype=bool).copy()
+        if keep.shape != (self.n_contours,):
+            msg = f"select: mask of shape {keep.shape} for {self.n_contours} contours"
+            raise FencesValidationError(msg)
+        kept_ids = set(self.contour_id[keep].tolist())
+        orphan = (self.parent_id != NO_PARENT) & ~np.isin(self.parent_id, list(kept_ids))
+        keep &= ~orphan
+        vmask = keep[self._vertex_contour]
+        counts = np.diff(self.offsets)[keep]
+        return Fences(
+            coords=self.coords[vmask],
+            offsets=np.concatenate([[0], np.cumsum(counts)]),
+            sigma_m=self.sigma_m[vmask],
+            existence=self.existence[vmask],
+            label=self.label[vmask],
+            kind=self.kind[keep],
+            contour_class=self.contour_class[keep],
+            contour_id=self.contour_id[keep],
+            parent_id=self.parent_id[keep],
+            stamp_ns=self.stamp_ns,
+            frame_id=self.frame_id,
+            source=self.source,
+        )
+
+    def transformed(self, target_from_frame: SE2, frame_id: str) -> Fences:
+        """The whole set moved by one SE(2) transform into frame ``frame_id``.
+
+        Args:
+            target_from_frame: pose of this set's frame expressed in the target frame.
+            frame_id: name of the target frame.
+        """
+        return Fences(
+            coords=target_from_frame.apply(self.coords),
+            offsets=self.offsets,
+            sigma_m=self.sigma_m,
+            existence=self.existence,
+            label=self.label,
+            kind=self.kind,
+            contour_class=self.contour_class,
+            contour_id=self.contour_id,
+            parent_id=self.parent_id,
+            stamp_ns=self.stamp_ns,
+            frame_id=frame_id,
+            source=self.source,
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"Fences(source={self.source!r}, frame_id={self.frame_id!r}, stamp_ns={self.stamp_ns}, "
+            f"contours={self.n_contours}, vertices={self.n_vertices})"
+        )
+
+    # -- construction helpers --------------------------------------------------------------
+
+    @classmethod
+    def empty(cls, *, stamp_ns: int = 0, frame_id: str = "", source: str = "") -> Fences:
+        """A set without contours."""
+        return cls(
+            coords=np.zeros((0, 2)),
+            offsets=np.zeros(1, dtype=np.int64),
+            sigma_m=np.zeros(0),
+            existence=np.zeros(0),
+            label=np.zeros(0, dtype=np.int8),
+            kind=np.zeros(0, dtype=np.int8),
+            contour_class=np.zeros(0, dtype=np.int8),
+            contour_id=np.zeros(0, dtype=np.int64),
+            parent_id=np.zeros(0, dtype=np.int64),
+            stamp_ns=stamp_ns,
+            frame_id=frame_id,
+            source=source,
+        )
+
+    @classmethod
+    def from_contours(
+        cls,
+        contours: Iterable[Contour],
+        *,
+        stamp_ns: int = 0,
+        frame_id: str = "",
+        source: str = "",
+    ) -> Fences:
+        """Build a set from a few :class:`Contour` records (tests, small sensor sets).
+
+        Contours without an id get ``0, 1, 2, ...`` in order.
+        """
+        items = list(contours)
+        if not items:
+            return cls.empty(stamp_ns=stamp_ns, frame_id=frame_id, source=source)
+        coords = [np.asarray(c.coords, dtype=np.float64).reshape(-1, 2) for c in items]
+        counts = [len(c) for c in coords]
+
+        def per_vertex(values: ArrayLike, n: int) -> NDArray[np.float64]:
+            return np.broadcast_to(np.asarray(values, dtype=np.float64), (n,))
+
+        return cls(
+            coords=np.concatenate(coords),
+            offsets=np.concatenate([[0], np.cumsum(counts)]),
+            sigma_m=np.concatenate([per_vertex(c.sigma_m, n) for c, n in zip(items, counts, strict=True)]),
+            existence=np.concatenate([per_vertex(c.existence, n) for c, n in zip(items, counts, strict=True)]),
+            label=np.concatenate([per_vertex(c.label, n) for c, n in zip(items, counts, strict=True)]),
+            kind=np.array([int(c.kind) for c in items], dtype=np.int8),
+            contour_class=np.array([int(c.contour_class) for c in items], dtype=np.int8),
+            contour_id=np.array(
+                [i if c.contour_id is None else c.contour_id for i, c in enumerate(items)], dtype=np.int64
+            ),
+            parent_id=np.array([c.parent_id for c in items], dtype=np.int64),
+            stamp_ns=stamp_ns,
+            frame_id=frame_id,
+            source=source,
+        )
+
+    @staticmethod
+    def concat(sets: Sequence[Fences], *, stamp_ns: int | None = None, source: str | None = None) -> Fences:
+        """Join sets of one frame; contour ids must stay unique across them.
+
+        Raises:
+            FencesValidationError: on mixed frames or duplicate ids.
+        """
+        if not sets:
+            return Fences.empty()
+        frames = {s.frame_id for s in sets}
+        if len(frames) > 1:
+            msg = f"concat: sets in different frames {sorted(frames)}"
+            raise FencesValidationError(msg)
+        counts = np.concatenate([np.diff(s.offsets) for s in sets])
+        first = sets[0]
+        return Fences(
+            coords=np.concatenate([s.coords for s in sets]),
+            offsets=np.concatenate([[0], np.cumsum(counts)]),
+            sigma_m=np.concatenate([s.sigma_m for s in sets]),
+            existence=np.concatenate([s.existence for s in sets]),
+            label=np.concatenate([s.label for s in sets]),
+            kind=np.concatenate([s.kind for s in sets]),
+            contour_class=np.concatenate([s.contour_class for s in sets]),
+            contour_id=np.concatenate([s.contour_id for s in sets]),
+            parent_id=np.concatenate([s.parent_id for s in sets]),
+            stamp_ns=first.stamp_ns if stamp_ns is None else stamp_ns,
+            frame_id=first.frame_id,
+            source=first.source if source is None else source,
+        )
+
+
+@dataclass(frozen=True)
+class Contour:
+    """One contour as a plain record, for :meth:`Fences.from_contours`.
+
+    Scalars in ``sigma_m``, ``existence`` and ``label`` apply to every vertex.
+    """
+
+    coords: ArrayLike
+    kind: ContourKind
+    contour_class: ContourClass
+    sigma_m: ArrayLike = 0.0
+    existence: ArrayLike = 1.0
+    label: ArrayLike = Label.OBSTACLE
+    contour_id: int | None = None
+    parent_id: int = NO_PARENT

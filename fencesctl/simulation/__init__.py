@@ -1,0 +1,1 @@
+"""fencesctl.simulation."""
