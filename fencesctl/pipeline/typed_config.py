@@ -1,0 +1,122 @@
+"""Mapping -> frozen dataclass, validated once, errors naming the key path.
+
+Config is data: YAML is parsed into plain mappings and turned into frozen dataclasses here.
+Unknown keys, wrong types and out-of-range values raise :class:`PipelineConfigError` whose
+message starts with the dotted key path (``grid.resolution_m: expected a number > 0, got 'x'``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import types
+import typing
+from collections.abc import Mapping
+from typing import Any, TypeVar
+
+from fencesctl.core.errors import PipelineConfigError
+
+T = TypeVar("T")
+
+
+def _fail(path: str, text: str) -> typing.NoReturn:
+    raise PipelineConfigError(f"{path or '<root>'}: {text}")
+
+
+def _coerce(value: Any, hint: Any, path: str) -> Any:  # noqa: C901 - one branch per supported type
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if hint is Any:
+        return value
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for arg in args:
+            if arg is type(None):
+                continue
+            try:
+                return _coerce(value, arg, path)
+            except PipelineConfigError as err:
+                errors.append(str(err).split(": ", 1)[-1])
+        _fail(path, " or ".join(errors))
+    if origin is typing.Literal:
+        if value not in args:
+            _fail(path, f"expected one of {list(args)}, got {value!r}")
+        return value
+    if dataclasses.is_dataclass(hint) and isinstance(hint, type):
+        if not isinstance(value, Mapping):
+            _fail(path, f"expected a mapping, got {type(value).__name__} {value!r}")
+        return from_mapping(hint, value, path)
+    if origin in (dict, Mapping):
+        if not isinstance(value, Mapping):
+            _fail(path, f"expected a mapping, got {type(value).__name__} {value!r}")
+        key_t, val_t = args or (str, Any)
+        return {_coerce(k, key_t, path): _coerce(v, val_t, f"{path}.{k}") for k, v in value.items()}
+    if origin in (tuple, list):
+        if not isinstance(value, list | tuple):
+            _fail(path, f"expected a list, got {type(value).__name__} {value!r}")
+        item_t = args[0] if args else Any
+        return tuple(_coerce(v, item_t, f"{path}[{i}]") for i, v in enumerate(value))
+    if isinstance(hint, type) and issubclass(hint, enum.Enum):
+        try:
+            return hint(value)
+        except ValueError:
+            _fail(path, f"expected one of {[m.value for m in hint]}, got {value!r}")
+    if hint is bool:
+        if not isinstance(value, bool):
+            _fail(path, f"expected true or false, got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            _fail(path, f"expected an integer, got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(float(value)):
+            _fail(path, f"expected a finite number, got {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            _fail(path, f"expected a string, got {value!r}")
+        return value
+    return value
+
+
+def from_mapping(cls: type[T], data: Mapping[str, Any] | None, path: str = "") -> T:
+    """Build dataclass ``cls`` from ``data``, rejecting unknown keys; missing keys take defaults.
+
+    The dataclass's own ``__post_init__`` validation errors are re-raised as
+    :class:`PipelineConfigError` prefixed with ``path``.
+    """
+    if not dataclasses.is_dataclass(cls):
+        msg = f"{cls!r} is not a dataclass"
+        raise TypeError(msg)
+    data = data or {}
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        where = f"{path}.{unknown[0]}" if path else str(unknown[0])
+        _fail(where, f"unknown key; known keys here: {sorted(fields)}")
+    kwargs = {name: _coerce(value, hints[name], f"{path}.{name}" if path else name) for name, value in data.items()}
+    try:
+        return cls(**kwargs)
+    except PipelineConfigError as err:
+        text = str(err)
+        raise PipelineConfigError(text if not path or text.startswith(path) else f"{path}.{text}") from None
+    except (ValueError, TypeError) as err:
+        _fail(path, str(err))
+
+
+def to_mapping(obj: Any) -> Any:
+    """Dataclass (nested) -> plain YAML-able data; enums become their values, tuples lists."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.init}
+    if isinstance(obj, enum.Enum):
+        return obj.value
+    if isinstance(obj, Mapping):
+        return {str(k): to_mapping(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [to_mapping(v) for v in obj]
+    return obj
