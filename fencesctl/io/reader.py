@@ -1,0 +1,529 @@
+"""Reading ROS logs: single MCAP files, ROS 1 ``.bag`` files and ROS 2 bag folders.
+
+:func:`open_log` returns a :class:`LogSource` that lists the topics of a log and streams its
+messages in log-time order, deserialised into rosbags message objects. Memory does not grow
+with the length of the log: at most one chunk of the container (plus its small index) is held
+at a time.
+
+Container and CDR work is done by dependencies, never by hand:
+
+- single MCAP files: the ``mcap`` reader for the container (any profile, any channel
+  encoding; chunk CRCs are checked) and the rosbags typestore for ``cdr`` (``ros2msg`` /
+  ``ros2idl`` schemas) and ``ros1`` channels. Channels in other encodings (JSON, protobuf, ...)
+  are listed with ``decodable=False`` and never deserialised.
+- ROS 1 bags and ROS 2 bag folders (sqlite3 or mcap storage): rosbags' ``AnyReader``.
+
+The default typestore is :func:`fencesctl.io.schemas.typestore`, so ``fencesctl_msgs`` types
+decode even when a log carries no definitions.
+
+**Truncated MCAP files.** An MCAP file whose footer is missing or unreadable (a recording that
+was cut off) raises :class:`~fencesctl.core.errors.LogReadError` by default, naming the file.
+With ``open_log(path, recover=True)`` it is read linearly instead, up to the last complete
+record; :attr:`LogSource.problems` then says where reading stopped. A complete MCAP file
+without a summary section (unindexed) is always read linearly. Linear reading yields messages
+in file order; messages whose log time goes backwards are counted in
+:attr:`LogSource.out_of_order` (writers append in time order, so this is rare).
+"""
+
+from __future__ import annotations
+
+import io
+from collections import Counter
+from collections.abc import Collection, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Any, BinaryIO, Literal
+
+import yaml
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Schema
+from mcap.records import Message as McapMessage
+from mcap.stream_reader import StreamReader
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+from fencesctl.core.errors import FencesError, LogReadError
+from fencesctl.io.schemas import ros1_typestore, typestore
+
+FormatName = Literal["mcap", "ros1", "ros2-sqlite3", "ros2-mcap"]
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+ROS1_MAGIC = b"#ROSBAG V2.0\n"
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+_CDR_SCHEMAS = {"ros2msg", "ros2idl"}
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """One topic of a log.
+
+    Attributes:
+        name: topic name, e.g. ``/scan``.
+        msgtype: ROS 2 style type name, e.g. ``sensor_msgs/msg/LaserScan`` ("" if unknown).
+        count: number of messages on the topic.
+        encoding: message encoding (``cdr``, ``ros1``, ``json``, ...).
+        decodable: whether :meth:`LogSource.messages` can deserialise it.
+    """
+
+    name: str
+    msgtype: str
+    count: int
+    encoding: str
+    decodable: bool = True
+
+
+@dataclass(frozen=True)
+class Message:
+    """One deserialised message.
+
+    Attributes:
+        topic: topic name.
+        msgtype: type name (``sensor_msgs/msg/LaserScan``).
+        log_time_ns: log (receive) time, int nanoseconds.
+        index: position of the message within its topic (0-based), for error messages.
+        msg: the rosbags message object (ROS 1 types keep ``header.seq``).
+    """
+
+    topic: str
+    msgtype: str
+    log_time_ns: int
+    index: int
+    msg: Any
+
+
+class LogSource:
+    """An open log; use as a context manager (``with open_log(p) as log:``)."""
+
+    path: Path
+    format: FormatName
+
+    def __init__(self, path: Path, fmt: FormatName) -> None:
+        self.path = path
+        self.format = fmt
+        self.problems: list[str] = []
+        """Problems met while reading that did not stop it (e.g. where a recovered file ends)."""
+        self.out_of_order = 0
+        """Messages whose log time went backwards (only possible when reading linearly)."""
+
+    # -- metadata -------------------------------------------------------------------------
+    @property
+    def topics(self) -> list[TopicInfo]:
+        """All topics, sorted by name."""
+        raise NotImplementedError
+
+    @property
+    def message_count(self) -> int:
+        """Total number of messages."""
+        return sum(t.count for t in self.topics)
+
+    @property
+    def start_ns(self) -> int | None:
+        """Log time of the first message, int ns (``None`` for an empty log)."""
+        raise NotImplementedError
+
+    @property
+    def end_ns(self) -> int | None:
+        """Log time of the last message, int ns (``None`` for an empty log)."""
+        raise NotImplementedError
+
+    @property
+    def duration_ns(self) -> int:
+        """``end_ns - start_ns`` (0 for an empty log)."""
+        if self.start_ns is None or self.end_ns is None:
+            return 0
+        return self.end_ns - self.start_ns
+
+    def topic(self, name: str) -> TopicInfo:
+        """The :class:`TopicInfo` of ``name``.
+
+        Raises:
+            LogReadError: if the log has no such topic.
+        """
+        for t in self.topics:
+            if t.name == name:
+                return t
+        msg = f"{self.path}: no topic {name!r}; topics are {[t.name for t in self.topics]}"
+        raise LogReadError(msg)
+
+    # -- messages -------------------------------------------------------------------------
+    def messages(self, topics: Collection[str] | None = None) -> Iterator[Message]:
+        """Stream messages in log-time order.
+
+        Args:
+            topics: names of the topics to read; ``None`` reads every decodable topic.
+
+        Raises:
+            LogReadError: for an unknown or undecodable topic, or a corrupt message/container
+                (naming the file, topic and message index).
+        """
+        if topics is None:
+            wanted = [t for t in self.topics if t.decodable]
+        else:
+            wanted = [self.topic(name) for name in topics]
+            bad = [t for t in wanted if not t.decodable]
+            if bad:
+                t = bad[0]
+                msg = (
+                    f"{self.path}: topic {t.name!r} ({t.msgtype or 'no schema'}, encoding {t.encoding!r}) "
+                    "cannot be decoded; fencesctl decodes ROS messages in cdr or ros1 encoding"
+                )
+                raise LogReadError(msg)
+        if not wanted:
+            return iter(())
+        return self._messages({t.name for t in wanted})
+
+    def _messages(self, topics: set[str]) -> Iterator[Message]:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release the file handles."""
+
+    def __enter__(self) -> LogSource:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+
+# ---------------------------------------------------------------------------------------
+# rosbags AnyReader: ROS 1 bags, ROS 2 bag folders
+# ---------------------------------------------------------------------------------------
+
+
+class _BagSource(LogSource):
+    def __init__(self, path: Path, fmt: FormatName, default_store: Typestore) -> None:
+        super().__init__(path, fmt)
+        self._what = "ROS 1 bag" if fmt == "ros1" else "ROS 2 bag"
+        try:
+            self._reader = AnyReader([path], default_typestore=default_store)
+            self._reader.open()
+        except FencesError:
+            raise
+        except Exception as err:  # rosbags raises several error types on corrupt input
+            msg = f"{path}: cannot read {self._what}: {_describe(err)}"
+            raise LogReadError(msg) from err
+        encoding = "ros1" if fmt == "ros1" else "cdr"
+        self._topics = sorted(
+            (
+                TopicInfo(name, info.msgtype or "", int(info.msgcount), encoding)
+                for name, info in self._reader.topics.items()
+            ),
+            key=lambda t: t.name,
+        )
+        self._count = int(self._reader.message_count)
+        self._start = int(self._reader.start_time) if self._count else None
+        self._end = int(self._reader.end_time) - 1 if self._count else None
+
+    @property
+    def topics(self) -> list[TopicInfo]:
+        return list(self._topics)
+
+    @property
+    def message_count(self) -> int:
+        return self._count
+
+    @property
+    def start_ns(self) -> int | None:
+        return self._start
+
+    @property
+    def end_ns(self) -> int | None:
+        return self._end
+
+    def _messages(self, topics: set[str]) -> Iterator[Message]:
+        reader = self._reader
+        conns = [c for c in reader.connections if c.topic in topics]
+        counts: Counter[str] = Counter()
+        raw = reader.messages(connections=conns)
+        topic = "?"
+        while True:
+            try:
+                conn, stamp_ns, data = next(raw)
+            except StopIteration:
+                return
+            except Exception as err:
+                msg = f"{self.path}: {self._what} is truncated or corrupt after message {counts[topic] - 1} of {topic!r}: {_describe(err)}"
+                raise LogReadError(msg) from err
+            topic = conn.topic
+            index = counts[topic]
+            counts[topic] += 1
+            try:
+                obj = reader.deserialize(data, conn.msgtype)
+            except Exception as err:
+                msg = (
+                    f"{self.path}: topic {topic!r} message {index}: cannot deserialise {conn.msgtype}: {_describe(err)}"
+                )
+                raise LogReadError(msg) from err
+            yield Message(topic, conn.msgtype, int(stamp_ns), index, obj)
+
+    def close(self) -> None:
+        if self._reader.stack is not None:
+            self._reader.close()
+
+
+# ---------------------------------------------------------------------------------------
+# mcap reader: single MCAP files
+# ---------------------------------------------------------------------------------------
+
+
+class _McapSource(LogSource):
+    def __init__(self, path: Path, default_store: Typestore, *, recover: bool) -> None:
+        super().__init__(path, "mcap")
+        self._default = default_store
+        self._stream: BinaryIO = path.open("rb")
+        try:
+            self._open(recover=recover)
+        except BaseException:
+            self._stream.close()
+            raise
+
+    def _open(self, *, recover: bool) -> None:
+        try:
+            self._reader = SeekingReader(self._stream, validate_crcs=True)
+            self._reader.get_header()
+        except Exception as err:
+            msg = f"{self.path}: not a readable MCAP file: {_describe(err)}"
+            raise LogReadError(msg) from err
+        summary: Any = None
+        try:
+            summary = self._reader.get_summary()
+            truncated = False
+        except Exception as err:
+            truncated = True
+            if not recover:
+                msg = (
+                    f"{self.path}: truncated or corrupt MCAP file (no valid footer/summary: {_describe(err)}); "
+                    "it can be read up to the cut with recover=True (fencesctl info --recover)"
+                )
+                raise LogReadError(msg) from err
+        self._linear = summary is None or not summary.chunk_indexes or summary.statistics is None
+        self._recovering = truncated
+        counts: Counter[int] = Counter()
+        if self._linear:
+            # no usable index: one streaming pass to learn channels and counts
+            self._schemas: dict[int, Schema] = {}
+            self._channels: dict[int, Channel] = {}
+            first: int | None = None
+            last: int | None = None
+            for record in self._records():
+                if isinstance(record, Schema):
+                    self._schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    self._channels[record.id] = record
+                elif isinstance(record, McapMessage):
+                    counts[record.channel_id] += 1
+                    first = record.log_time if first is None else min(first, record.log_time)
+                    last = record.log_time if last is None else max(last, record.log_time)
+            self._start, self._end = first, last
+        else:
+            self._schemas = dict(summary.schemas)
+            self._channels = dict(summary.channels)
+            stats = summary.statistics
+            counts.update(stats.channel_message_counts)
+            self._start = int(stats.message_start_time) if stats.message_count else None
+            self._end = int(stats.message_end_time) if stats.message_count else None
+        self._build_types()
+        by_topic: dict[str, TopicInfo] = {}
+        for cid, ch in sorted(self._channels.items()):
+            name = self._msgtype(ch)
+            prev = by_topic.get(ch.topic)
+            n = counts.get(cid, 0) + (prev.count if prev else 0)
+            by_topic[ch.topic] = TopicInfo(ch.topic, name, n, ch.message_encoding, cid in self._decoders)
+        self._topics = sorted(by_topic.values(), key=lambda t: t.name)
+
+    def _records(self) -> Iterator[Any]:
+        """All records of the file, linearly; stops at a cut when recovering."""
+        self._stream.seek(0, io.SEEK_SET)
+        records = StreamReader(self._stream, skip_magic=False, validate_crcs=True).records
+        n = 0
+        while True:
+            try:
+                record = next(records)
+            except StopIteration:
+                return
+            except Exception as err:
+                if not self._recovering:
+                    msg = f"{self.path}: corrupt MCAP record after {n} records: {_describe(err)}"
+                    raise LogReadError(msg) from err
+                note = f"read {n} complete records; the file is cut or corrupt after them ({_describe(err)})"
+                if note not in self.problems:
+                    self.problems.append(note)
+                return
+            n += 1
+            yield record
+
+    def _msgtype(self, ch: Channel) -> str:
+        schema = self._schemas.get(ch.schema_id)
+        return schema.name if schema is not None else ""
+
+    def _build_types(self) -> None:
+        """One typestore per encoding, from the schemas the file carries (default as fallback)."""
+        self._decoders: dict[int, tuple[Typestore, str, bool]] = {}
+        typs: dict[str, dict[str, Any]] = {"cdr": {}, "ros1": {}}
+        candidates: dict[str, list[int]] = {"cdr": [], "ros1": []}
+        for cid, ch in self._channels.items():
+            enc = ch.message_encoding
+            schema = self._schemas.get(ch.schema_id)
+            if enc not in typs or schema is None:
+                continue
+            text = schema.data.decode("utf-8", errors="replace")
+            try:
+                if enc == "cdr" and schema.encoding == "ros2idl":
+                    typs[enc].update(get_types_from_idl(text))
+                elif (enc == "cdr" and schema.encoding == "ros2msg") or (
+                    enc == "ros1" and schema.encoding == "ros1msg"
+                ):
+                    if text.strip():  # an empty definition: the default typestore may know the type
+                        typs[enc].update(get_types_from_msg(text, schema.name))
+                else:
+                    continue
+            except Exception as err:
+                msg = f"{self.path}: channel {ch.topic!r}: schema {schema.name!r} does not parse: {_describe(err)}"
+                raise LogReadError(msg) from err
+            candidates[enc].append(cid)
+        for enc, parsed in typs.items():
+            default = self._default if enc == "cdr" else ros1_typestore()
+            store = get_typestore(Stores.EMPTY)
+            try:
+                store.register(parsed)
+            except Exception as err:
+                msg = f"{self.path}: conflicting message definitions in the file: {_describe(err)}"
+                raise LogReadError(msg) from err
+            for cid in candidates[enc]:
+                name = self._msgtype(self._channels[cid])
+                if name in store.fielddefs:
+                    self._decoders[cid] = (store, name, enc == "ros1")
+                elif name in default.fielddefs:
+                    self._decoders[cid] = (default, name, enc == "ros1")
+
+    @property
+    def topics(self) -> list[TopicInfo]:
+        return list(self._topics)
+
+    @property
+    def start_ns(self) -> int | None:
+        return self._start
+
+    @property
+    def end_ns(self) -> int | None:
+        return self._end
+
+    def _raw(self, topics: set[str]) -> Iterator[tuple[Channel, McapMessage]]:
+        if self._linear:
+            wanted = {cid for cid, ch in self._channels.items() if ch.topic in topics}
+            previous = -1
+            for record in self._records():
+                if isinstance(record, McapMessage) and record.channel_id in wanted:
+                    if record.log_time < previous:
+                        self.out_of_order += 1
+                    previous = max(previous, record.log_time)
+                    yield self._channels[record.channel_id], record
+            return
+        it = self._reader.iter_messages(topics=sorted(topics), log_time_order=True)
+        n = 0
+        while True:
+            try:
+                _, ch, record = next(it)
+            except StopIteration:
+                return
+            except Exception as err:
+                msg = f"{self.path}: corrupt MCAP chunk after {n} messages: {_describe(err)}"
+                raise LogReadError(msg) from err
+            n += 1
+            yield ch, record
+
+    def _messages(self, topics: set[str]) -> Iterator[Message]:
+        counts: Counter[str] = Counter()
+        for ch, record in self._raw(topics):
+            index = counts[ch.topic]
+            counts[ch.topic] += 1
+            store, name, ros1 = self._decoders[ch.id]
+            try:
+                obj = store.deserialize_ros1(record.data, name) if ros1 else store.deserialize_cdr(record.data, name)
+            except Exception as err:
+                msg = f"{self.path}: topic {ch.topic!r} message {index}: cannot deserialise {name}: {_describe(err)}"
+                raise LogReadError(msg) from err
+            yield Message(ch.topic, name, int(record.log_time), index, obj)
+
+    def close(self) -> None:
+        self._stream.close()
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def _describe(err: BaseException) -> str:
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[0]}" if text else type(err).__name__
+
+
+def detect_format(path: Path | str) -> FormatName:
+    """Which container ``path`` is, from its magic bytes (files) or ``metadata.yaml`` (folders).
+
+    Raises:
+        LogReadError: for a missing path, an empty file, or something that is not a log.
+    """
+    p = Path(path)
+    if not p.exists():
+        msg = f"{p}: no such file or folder"
+        raise LogReadError(msg)
+    if p.is_dir():
+        meta = p / "metadata.yaml"
+        if not meta.is_file():
+            msg = f"{p}: folder is not a ROS 2 bag (no metadata.yaml)"
+            raise LogReadError(msg)
+        try:
+            doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+            storage = str(doc["rosbag2_bagfile_information"]["storage_identifier"])
+        except Exception as err:
+            msg = f"{meta}: not a readable ROS 2 bag metadata file: {_describe(err)}"
+            raise LogReadError(msg) from err
+        if storage == "sqlite3":
+            return "ros2-sqlite3"
+        if storage == "mcap":
+            return "ros2-mcap"
+        msg = f"{meta}: storage_identifier {storage!r} is not supported (expected 'sqlite3' or 'mcap')"
+        raise LogReadError(msg)
+    with p.open("rb") as f:
+        head = f.read(16)
+    if not head:
+        msg = f"{p}: empty file, not a log"
+        raise LogReadError(msg)
+    if head.startswith(MCAP_MAGIC):
+        return "mcap"
+    if head.startswith(ROS1_MAGIC):
+        if p.suffix != ".bag":
+            msg = f"{p}: a ROS 1 bag must be named *.bag to be read"
+            raise LogReadError(msg)
+        return "ros1"
+    msg = f"{p}: not a log (expected an MCAP file, a ROS 1 .bag or a ROS 2 bag folder; starts with {head[:8]!r})"
+    raise LogReadError(msg)
+
+
+def open_log(path: Path | str, *, default_typestore: Typestore | None = None, recover: bool = False) -> LogSource:
+    """Open a log for streaming.
+
+    Args:
+        path: an ``.mcap`` file, a ROS 1 ``.bag`` file or a ROS 2 bag folder.
+        default_typestore: types used when the log carries no definitions; defaults to
+            :func:`fencesctl.io.schemas.typestore` (ROS 2 Humble + ``fencesctl_msgs``).
+        recover: read a truncated MCAP file linearly up to the cut instead of failing.
+
+    Returns:
+        An open :class:`LogSource` (a context manager that closes it).
+
+    Raises:
+        LogReadError: naming the file and the problem, for a missing path, a file that is no
+            log, or a truncated or corrupt log.
+    """
+    p = Path(path)
+    fmt = detect_format(p)
+    store = default_typestore if default_typestore is not None else typestore()
+    if fmt == "mcap":
+        return _McapSource(p, store, recover=recover)
+    return _BagSource(p, fmt, store)
