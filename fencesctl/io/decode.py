@@ -1,0 +1,284 @@
+"""ROS messages -> typed readings (:mod:`fencesctl.core.readings`).
+
+Works on the rosbags message objects of :class:`fencesctl.io.reader.Message`, ROS 2 and ROS 1
+alike (ROS 1 headers carry an extra ``seq``, which is ignored).
+
+Rules:
+
+- **Stamp**: the header stamp as int ns (``sec * 10**9 + nanosec``); a zero header stamp
+  (drivers that do not fill it) falls back to the message's log time.
+- ``sensor_msgs/LaserScan`` -> :class:`LaserScanReading`; ranges become float64 with
+  ``inf``/``NaN`` kept as they are (their meaning is ``LaserScanReading.status``, REP-117).
+  The number of beams must equal ``round((angle_max - angle_min) / angle_increment) + 1``;
+  drivers that round ``angle_max`` differently are tolerated by **one** beam. A larger
+  mismatch is a :class:`DecodeError` naming topic, message index and field.
+- ``sensor_msgs/Range`` (``radiation_type`` ULTRASOUND) -> :class:`UltrasonicReading` with
+  one echo when ``min_range <= range <= max_range``, no echo when ``range`` is ``+inf`` or
+  above ``max_range`` (REP-117: nothing within range); ``NaN``, ``-inf`` and values below
+  ``min_range`` say nothing usable (``-inf`` = "too close to measure") and raise
+  :class:`DecodeError` with reason ``invalid_range``. Other radiation types raise with
+  reason ``not_ultrasound``.
+- ``fencesctl_msgs/MultiEchoRange`` -> :class:`UltrasonicReading` with every echo in
+  ``[min_range, max_range]``; ``+inf`` / above ``max_range`` entries are dropped (no echo).
+  Any ``NaN`` / ``-inf`` / below-minimum entry makes the whole reading invalid (a closer
+  object may have been missed, so no free space may be cleared from it).
+
+:func:`iter_readings` streams the readings of a log and turns each :class:`DecodeError` into
+a counted skip (``DecodeStats``), or re-raises it with ``strict=True``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Callable, Collection, Iterator
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from fencesctl.core.errors import ReadingError
+from fencesctl.core.readings import LaserScanReading, UltrasonicReading
+from fencesctl.io.reader import LogSource, Message
+from fencesctl.io.schemas import MULTI_ECHO_MSGTYPE
+
+LASER_SCAN_MSGTYPE = "sensor_msgs/msg/LaserScan"
+RANGE_MSGTYPE = "sensor_msgs/msg/Range"
+ODOMETRY_MSGTYPE = "nav_msgs/msg/Odometry"
+POSE_STAMPED_MSGTYPE = "geometry_msgs/msg/PoseStamped"
+TF_MSGTYPE = "tf2_msgs/msg/TFMessage"
+
+ULTRASOUND = 0
+"""``radiation_type`` value of an ultrasonic sensor (``sensor_msgs/Range``)."""
+
+Role = Literal["lidar", "ultrasonic", "pose", "tf"]
+Reading = LaserScanReading | UltrasonicReading
+
+_ROLES: dict[str, Role] = {
+    LASER_SCAN_MSGTYPE: "lidar",
+    RANGE_MSGTYPE: "ultrasonic",
+    MULTI_ECHO_MSGTYPE: "ultrasonic",
+    ODOMETRY_MSGTYPE: "pose",
+    POSE_STAMPED_MSGTYPE: "pose",
+    TF_MSGTYPE: "tf",
+}
+
+BEAM_COUNT_TOLERANCE = 1
+"""Beams by which ``len(ranges)`` may differ from the count implied by the angles."""
+
+
+class DecodeError(ReadingError):
+    """A message cannot become a reading; ``reason`` is a short code for skip counts."""
+
+    def __init__(self, message: str, reason: str) -> None:
+        super().__init__(message)
+        self.reason = reason
+
+
+def role_of(msgtype: str) -> Role | None:
+    """What fencesctl uses a message type for, or ``None``.
+
+    ``sensor_msgs/Range`` maps to ``ultrasonic``; whether a topic really is ultrasonic is
+    decided per message by ``radiation_type``.
+    """
+    return _ROLES.get(_normalise_type(msgtype))
+
+
+def _normalise_type(msgtype: str) -> str:
+    # ROS 1 style "pkg/Type" -> "pkg/msg/Type"
+    parts = msgtype.split("/")
+    return f"{parts[0]}/msg/{parts[1]}" if len(parts) == 2 else msgtype
+
+
+def stamp_ns(header: Any, fallback_ns: int) -> int:
+    """Header stamp as int nanoseconds, or ``fallback_ns`` when the stamp is zero."""
+    t = header.stamp
+    ns = int(t.sec) * 1_000_000_000 + int(t.nanosec)
+    return ns if ns != 0 else int(fallback_ns)
+
+
+def frame_of(header: Any) -> str:
+    """``header.frame_id`` without a ROS 1 style leading ``/``."""
+    return str(header.frame_id).lstrip("/")
+
+
+def _where(topic: str, index: int) -> str:
+    return f"topic {topic!r} message {index}" if topic else f"message {index}"
+
+
+def decode_laser_scan(msg: Any, *, topic: str = "", index: int = 0, log_time_ns: int = 0) -> LaserScanReading:
+    """A ``sensor_msgs/LaserScan`` as a :class:`LaserScanReading` (ranges float64, inf/NaN kept).
+
+    Raises:
+        DecodeError: reason ``beam_count`` when ``len(ranges)`` disagrees with the angles by
+            more than :data:`BEAM_COUNT_TOLERANCE`, ``empty_scan`` for no beams.
+        ReadingError: for non-finite angles or bad range limits (from the reading itself).
+    """
+    ranges = np.asarray(msg.ranges, dtype=np.float64).reshape(-1)
+    where = _where(topic, index)
+    n = ranges.size
+    if n == 0:
+        raise DecodeError(f"{where}: field 'ranges' is empty", "empty_scan")
+    a0, a1, da = float(msg.angle_min), float(msg.angle_max), float(msg.angle_increment)
+    if all(math.isfinite(v) for v in (a0, a1, da)) and da != 0.0:
+        expected = round((a1 - a0) / da) + 1
+        if abs(n - expected) > BEAM_COUNT_TOLERANCE:
+            text = (
+                f"{where}: field 'ranges' has {n} beams but angle_min {a0:.6g}, angle_max {a1:.6g} and "
+                f"angle_increment {da:.6g} rad imply {expected}"
+            )
+            raise DecodeError(text, "beam_count")
+    return LaserScanReading(
+        stamp_ns=stamp_ns(msg.header, log_time_ns),
+        frame_id=frame_of(msg.header),
+        angle_min_rad=a0,
+        angle_increment_rad=da,
+        range_min_m=float(msg.range_min),
+        range_max_m=float(msg.range_max),
+        ranges_m=ranges,
+        topic=topic,
+        index=index,
+    )
+
+
+def _check_ultrasound(msg: Any, where: str) -> None:
+    if int(msg.radiation_type) != ULTRASOUND:
+        text = f"{where}: field 'radiation_type' is {int(msg.radiation_type)}, expected ULTRASOUND ({ULTRASOUND})"
+        raise DecodeError(text, "not_ultrasound")
+
+
+def decode_range(msg: Any, *, topic: str = "", index: int = 0, log_time_ns: int = 0) -> UltrasonicReading:
+    """A ``sensor_msgs/Range`` (ULTRASOUND) as an :class:`UltrasonicReading` with 0 or 1 echo.
+
+    Raises:
+        DecodeError: reason ``not_ultrasound`` or ``invalid_range`` (NaN, -inf, below min_range).
+    """
+    where = _where(topic, index)
+    _check_ultrasound(msg, where)
+    r, lo, hi = float(msg.range), float(msg.min_range), float(msg.max_range)
+    if math.isnan(r) or r < lo:
+        raise DecodeError(f"{where}: field 'range' is {r!r}, below min_range {lo!r} or NaN", "invalid_range")
+    echoes = np.asarray([r] if r <= hi else [], dtype=np.float64)
+    return UltrasonicReading(
+        stamp_ns=stamp_ns(msg.header, log_time_ns),
+        frame_id=frame_of(msg.header),
+        field_of_view_rad=float(msg.field_of_view),
+        min_range_m=lo,
+        max_range_m=hi,
+        echoes_m=echoes,
+        topic=topic,
+        index=index,
+    )
+
+
+def decode_multi_echo_range(msg: Any, *, topic: str = "", index: int = 0, log_time_ns: int = 0) -> UltrasonicReading:
+    """A ``fencesctl_msgs/MultiEchoRange`` as an :class:`UltrasonicReading` with its echoes.
+
+    Raises:
+        DecodeError: reason ``not_ultrasound``, ``invalid_range`` (any NaN / -inf / below
+            min_range entry) or ``bad_amplitudes`` (neither empty nor one per range).
+    """
+    where = _where(topic, index)
+    _check_ultrasound(msg, where)
+    r = np.asarray(msg.ranges, dtype=np.float64).reshape(-1)
+    lo, hi = float(msg.min_range), float(msg.max_range)
+    n_amp = len(msg.amplitudes)
+    if n_amp not in (0, r.size):
+        raise DecodeError(f"{where}: field 'amplitudes' has {n_amp} entries for {r.size} ranges", "bad_amplitudes")
+    with np.errstate(invalid="ignore"):
+        bad = np.isnan(r) | (r < lo)
+    if bad.any():
+        text = f"{where}: field 'ranges' holds {r[bad].tolist()}, NaN or below min_range {lo!r}"
+        raise DecodeError(text, "invalid_range")
+    return UltrasonicReading(
+        stamp_ns=stamp_ns(msg.header, log_time_ns),
+        frame_id=frame_of(msg.header),
+        field_of_view_rad=float(msg.field_of_view),
+        min_range_m=lo,
+        max_range_m=hi,
+        echoes_m=r[r <= hi],
+        topic=topic,
+        index=index,
+    )
+
+
+_DECODERS: dict[str, Callable[..., Reading]] = {
+    LASER_SCAN_MSGTYPE: decode_laser_scan,
+    RANGE_MSGTYPE: decode_range,
+    MULTI_ECHO_MSGTYPE: decode_multi_echo_range,
+}
+
+
+def decode_message(message: Message) -> Reading | None:
+    """The reading of one log message, or ``None`` if its type is not a sensor reading.
+
+    Raises:
+        DecodeError: the message is a sensor reading that cannot be used (see module doc).
+        ReadingError: the reading violates its invariants.
+    """
+    decoder = _DECODERS.get(_normalise_type(message.msgtype))
+    if decoder is None:
+        return None
+    return decoder(message.msg, topic=message.topic, index=message.index, log_time_ns=message.log_time_ns)
+
+
+@dataclass
+class DecodeStats:
+    """Counts of readings decoded and skipped, per topic (and reason)."""
+
+    decoded: Counter[str] = field(default_factory=Counter)
+    skipped: Counter[tuple[str, str]] = field(default_factory=Counter)
+    first_error: dict[str, str] = field(default_factory=dict)
+    """The first skip message per topic, to show the user an example."""
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary ``{topic: {"decoded": n, "skipped": {reason: n}, "example": ...}}``."""
+        out: dict[str, Any] = {}
+        for topic in sorted(set(self.decoded) | {t for t, _ in self.skipped}):
+            skipped = {r: n for (t, r), n in sorted(self.skipped.items()) if t == topic}
+            entry: dict[str, Any] = {"decoded": self.decoded[topic], "skipped": skipped}
+            if topic in self.first_error:
+                entry["example"] = self.first_error[topic]
+            out[topic] = entry
+        return out
+
+
+def reading_topics(log: LogSource) -> list[str]:
+    """Names of the decodable topics whose type is a sensor reading (LiDAR or ultrasonic)."""
+    return [t.name for t in log.topics if t.decodable and role_of(t.msgtype) in ("lidar", "ultrasonic")]
+
+
+def iter_readings(
+    log: LogSource,
+    topics: Collection[str] | None = None,
+    *,
+    stats: DecodeStats | None = None,
+    strict: bool = False,
+) -> Iterator[Reading]:
+    """Stream the typed readings of ``log`` in log-time order.
+
+    Args:
+        log: an open log.
+        topics: topics to read; ``None`` = every LiDAR and ultrasonic topic.
+        stats: filled with decoded/skipped counts while iterating.
+        strict: re-raise the first unusable reading instead of counting it.
+
+    Raises:
+        ReadingError: with ``strict=True``, for the first unusable reading.
+        LogReadError: from the reader (corrupt log, unknown topic).
+    """
+    names = reading_topics(log) if topics is None else list(topics)
+    st = stats if stats is not None else DecodeStats()
+    for message in log.messages(names):
+        try:
+            reading = decode_message(message)
+        except ReadingError as err:
+            if strict:
+                raise
+            reason = err.reason if isinstance(err, DecodeError) else "invalid_field"
+            st.skipped[message.topic, reason] += 1
+            st.first_error.setdefault(message.topic, str(err))
+            continue
+        if reading is not None:
+            st.decoded[message.topic] += 1
+            yield reading
