@@ -1,0 +1,73 @@
+"""Parameters of grid fusion: one frozen record, validated once at construction.
+
+Defaults follow common occupancy-grid practice (OctoMap and ROS costmaps clamp the fused
+probability to ``[0.12, 0.97]``) and the mapping of DESIGN.md "Grid fusion".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from fencesctl.core.errors import PipelineConfigError
+
+
+@dataclass(frozen=True)
+class FusionParams:
+    """How Fences become evidence and how evidence accumulates.
+
+    Args:
+        clamp_min_p: lower bound of the fused occupancy probability; the accumulated
+            log-odds are clipped to ``logit(clamp_min_p)`` after every update (keeps a cell
+            able to change its mind, Matthies & Elfes style grids with peer defaults).
+        clamp_max_p: upper bound of the fused occupancy probability.
+        reading_min_p: smallest probability one reading may assign to a cell; a free-space
+            certainty of 1 maps to ``P(occ) = 0`` whose log-odds are infinite, so the
+            inverse sensor model is clipped to ``[reading_min_p, reading_max_p]`` first.
+        reading_max_p: largest probability one reading may assign to a cell.
+        band_cutoff_sigmas: obstacle bands end at this many (floored) standard deviations
+            from the polyline; beyond it the Gaussian is below ``e^-4.5`` (0.6 %) of its peak
+            for the default 3 and the cell gets no evidence from that band.
+        min_sigma_cells: floor of the band's standard deviation in cells (default half a
+            cell), so that a band is never thinner than the grid can represent.
+        decay_half_life_s: if set, the log-odds of a cell relax towards 0 (``P = 0.5``)
+            with this half-life while the cell is not observed; ``None`` disables decay.
+        polygon_shift_bits: fractional bits of the sub-pixel vertex coordinates handed to
+            ``cv2.fillPoly`` (its ``shift`` argument, 0..16).
+
+    Raises:
+        PipelineConfigError: naming the ``fusion.<field>`` and the bad value.
+    """
+
+    clamp_min_p: float = 0.12
+    clamp_max_p: float = 0.97
+    reading_min_p: float = 0.01
+    reading_max_p: float = 0.99
+    band_cutoff_sigmas: float = 3.0
+    min_sigma_cells: float = 0.5
+    decay_half_life_s: float | None = None
+    polygon_shift_bits: int = 8
+
+    def __post_init__(self) -> None:
+        def fail(name: str, value: object, want: str) -> None:
+            msg = f"fusion.{name}: got {value!r}, expected {want}"
+            raise PipelineConfigError(msg)
+
+        for name in ("clamp_min_p", "clamp_max_p", "reading_min_p", "reading_max_p"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and 0.0 < value < 1.0):
+                fail(name, value, "a probability strictly between 0 and 1")
+        if not self.clamp_min_p < 0.5 < self.clamp_max_p:
+            fail("clamp_min_p", (self.clamp_min_p, self.clamp_max_p), "clamp_min_p < 0.5 < clamp_max_p")
+        if not self.reading_min_p < 0.5 < self.reading_max_p:
+            fail("reading_min_p", (self.reading_min_p, self.reading_max_p), "reading_min_p < 0.5 < reading_max_p")
+        if not (math.isfinite(self.band_cutoff_sigmas) and self.band_cutoff_sigmas > 0):
+            fail("band_cutoff_sigmas", self.band_cutoff_sigmas, "a finite number > 0")
+        if not (math.isfinite(self.min_sigma_cells) and self.min_sigma_cells > 0):
+            fail("min_sigma_cells", self.min_sigma_cells, "a finite number > 0")
+        if self.decay_half_life_s is not None and not (
+            math.isfinite(self.decay_half_life_s) and self.decay_half_life_s > 0
+        ):
+            fail("decay_half_life_s", self.decay_half_life_s, "None or a finite number of seconds > 0")
+        if not (isinstance(self.polygon_shift_bits, int) and 0 <= self.polygon_shift_bits <= 16):
+            fail("polygon_shift_bits", self.polygon_shift_bits, "an integer in 0..16")

@@ -1,0 +1,366 @@
+"""Rasterise one Fences set into an inverse-sensor-model patch (paper section V).
+
+The paper rasterises "each contour of the Fences-representation of a certain sensor ...
+using methods from computer graphics" before a Bayesian update. Here a set in the grid's
+frame becomes a window of log-odds increments on the world cell lattice:
+
+* **Free-space polygons** (``ContourKind.POLYGON`` + ``ContourClass.FREE_SPACE``, holes
+  given by ``parent_id``) are filled with ``cv2.fillPoly`` at sub-pixel precision (``shift``),
+  the outer ring and its holes in one call so that the holes stay empty (even-odd rule).
+  Every filled cell gets the free certainty ``c`` and ``P(occ) = 0.5 - 0.5 c``.
+* **What "interpolated" means inside a polygon.** The Fences carry certainties at vertices
+  only, and the shared interpolation (:mod:`fencesctl.core.interpolation`) makes them linear
+  along each edge. Inside, this module uses *scanline (Gouraud) interpolation*, the classic
+  scanline-fill companion: along each grid row (cell centres at integer row coordinates),
+  ``c`` varies linearly between the polygon boundary crossings just left and just right of
+  the cell, each carrying the edge-interpolated value. Consequences: values are exact on the
+  contour, lie between the neighbouring boundary values, and any certainty field that is
+  affine in ``(x, y)`` is reproduced exactly (for any polygon, with or without holes). A LiDAR
+  fan whose certainty decreases linearly with range is not affine; the scanline value then
+  deviates from the radial value by at most a few percent of the base certainty (about
+  ``0.045 c0`` in the worst row of a 160 deg / 75 m fan), and the deviation depends on how the
+  fan is oriented to the grid rows. A no-return vertex (label field of view, existence 0)
+  still clears: the cells inside the polygon up to it get ``c > 0`` from the other vertices.
+* **Obstacle contours** (``ContourClass.OBSTACLE``; polylines, and polygons with their
+  closing edge) become bands ``P(occ) = 0.5 + 0.5 c exp(-d^2 / (2 sigma^2))`` where ``d`` is
+  the distance of the cell centre to the nearest point of a segment and ``c``, ``sigma`` are
+  linearly interpolated at that point. Distances are exact point-to-segment distances
+  computed for the cells in each segment's bounding box grown by the cutoff (vectorised over
+  all segment/cell pairs). ``sigma`` is floored at ``min_sigma_cells`` cells (default half a
+  cell): a thinner band would fall between cell centres and vanish. The band ends at
+  ``band_cutoff_sigmas`` sigmas. Where several segments reach a cell the largest ``P`` wins.
+* **Occupied wins over free** inside one reading: where the band's ``P(occ) > 0.5`` it
+  replaces the free value. Probabilities are clipped to ``[reading_min_p, reading_max_p]``
+  and turned into log-odds; cells no contour reached get exactly 0 and ``observed = False``.
+
+Cell convention: :class:`~fencesctl.core.grid.GridSpec`; continuous ``(col, row)`` from
+:meth:`GridSpec.to_cell_coords` put cell centres on integers, as OpenCV's pixel centres.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from fencesctl.core.errors import FencesValidationError
+from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
+from fencesctl.core.grid import GridSpec
+from fencesctl.core.interpolation import interpolate, segments
+from fencesctl.fusion.logodds import logit
+from fencesctl.fusion.params import FusionParams
+
+_PAIR_CHUNK = 1 << 22
+"""Segment/cell pairs evaluated at once by the band rasteriser (bounds transient memory)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Patch:
+    """Evidence of one reading on a window of the world cell lattice.
+
+    The lattice has cell ``[0, 0]`` with its outer corner at the frame origin; world cell
+    ``[R, C]`` covers ``x in [C res, (C + 1) res)``, ``y in [R res, (R + 1) res)``.
+
+    Args:
+        spec: the window, ``GridSpec(col0 * res, row0 * res, res, rows, cols, frame_id)``.
+        row0: world lattice row of ``logodds[0, 0]``.
+        col0: world lattice column of ``logodds[0, 0]``.
+        logodds: ``(rows, cols)`` float32 log-odds increments, 0 where not observed.
+        observed: ``(rows, cols)`` bool, cells some contour of the reading reached.
+    """
+
+    spec: GridSpec
+    row0: int
+    col0: int
+    logodds: NDArray[np.float32]
+    observed: NDArray[np.bool_]
+
+    @property
+    def cells_observed(self) -> int:
+        """Number of cells this reading updates."""
+        return int(np.count_nonzero(self.observed))
+
+
+def band_margin_m(fences: Fences, resolution_m: float, params: FusionParams) -> float:
+    """Distance in metres beyond the obstacle vertices that the bands can reach."""
+    is_obstacle = fences.contour_class[fences.vertex_contour] == ContourClass.OBSTACLE
+    if not np.any(is_obstacle):
+        return 0.0
+    sigma = np.maximum(fences.sigma_m[is_obstacle], params.min_sigma_cells * resolution_m)
+    return float(params.band_cutoff_sigmas * sigma.max())
+
+
+def lattice_window(
+    fences: Fences, resolution_m: float, params: FusionParams, frame_id: str = ""
+) -> tuple[int, int, GridSpec] | None:
+    """Smallest window of the world lattice holding everything ``fences`` can touch.
+
+    Returns:
+        ``(row0, col0, spec)``, or ``None`` for a set without vertices.
+    """
+    if fences.n_vertices == 0:
+        return None
+    margin = band_margin_m(fences, resolution_m, params) + resolution_m
+    lo = fences.coords.min(axis=0) - margin
+    hi = fences.coords.max(axis=0) + margin
+    col0, row0 = (int(v) for v in np.floor(lo / resolution_m))
+    col1, row1 = (int(v) for v in np.floor(hi / resolution_m))
+    spec = GridSpec(col0 * resolution_m, row0 * resolution_m, resolution_m, row1 - row0 + 1, col1 - col0 + 1, frame_id)
+    return row0, col0, spec
+
+
+def rasterise(fences: Fences, resolution_m: float, params: FusionParams | None = None) -> Patch | None:
+    """Inverse-sensor-model patch of one set on the world lattice of ``resolution_m`` cells.
+
+    Args:
+        fences: the reading's Fences, already in the grid's frame.
+        resolution_m: cell edge length, metres.
+        params: fusion parameters (defaults if ``None``).
+
+    Returns:
+        The patch on the smallest lattice window covering the set, or ``None`` if the set has
+        no vertices.
+    """
+    params = FusionParams() if params is None else params
+    window = lattice_window(fences, resolution_m, params, fences.frame_id)
+    if window is None:
+        return None
+    row0, col0, spec = window
+    logodds, observed = rasterise_into(fences, spec, params)
+    return Patch(spec=spec, row0=row0, col0=col0, logodds=logodds, observed=observed)
+
+
+def rasterise_into(
+    fences: Fences, spec: GridSpec, params: FusionParams | None = None
+) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
+    """Inverse-sensor-model log-odds of one set on an arbitrary grid ``spec``.
+
+    Contours partly outside ``spec`` are cut at its border.
+
+    Returns:
+        ``(logodds, observed)``: ``spec.shape`` float32 increments (0 where not observed) and
+        bool mask of the cells the set reached.
+    """
+    params = FusionParams() if params is None else params
+    certainty, free = free_certainty(fences, spec, params)
+    band, reach = band_probability(fences, spec, params)
+    observed = free | reach
+    hit = np.flatnonzero(observed)
+    band_hit = band.reshape(-1)[hit]
+    p_hit = np.where(band_hit > 0.5, band_hit, 0.5 - 0.5 * certainty.reshape(-1)[hit])
+    logodds = np.zeros(spec.shape, dtype=np.float32)
+    logodds.reshape(-1)[hit] = logit(np.clip(p_hit, params.reading_min_p, params.reading_max_p))
+    return logodds, observed
+
+
+def free_certainty(
+    fences: Fences, spec: GridSpec, params: FusionParams | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Free-space certainty of every cell covered by a free polygon (scanline interpolation).
+
+    Each outer free polygon is filled together with its holes; where outer polygons overlap
+    the larger certainty wins. Polygons are processed one outer ring at a time (a sensor set
+    has one or a few), vectorised over their vertices and cells.
+
+    Returns:
+        ``(certainty, mask)``: ``spec.shape`` float64 certainty in ``[0, 1]`` (0 outside) and
+        the bool fill mask.
+    """
+    params = FusionParams() if params is None else params
+    certainty = np.zeros(spec.shape, dtype=np.float64)
+    mask = np.zeros(spec.shape, dtype=bool)
+    if spec.rows == 0 or spec.cols == 0:
+        return certainty, mask
+    is_polygon = fences.kind == ContourKind.POLYGON
+    outer = np.flatnonzero(
+        is_polygon & (fences.contour_class == ContourClass.FREE_SPACE) & (fences.parent_id == NO_PARENT)
+    )
+    if outer.size == 0:
+        return certainty, mask
+    uv = spec.to_cell_coords(fences.coords)
+    seg_start, seg_end, seg_contour = segments(fences)
+    for k in outer.tolist():
+        rings = [k, *np.flatnonzero(is_polygon & (fences.parent_id == fences.contour_id[k])).tolist()]
+        ring_slices = [fences.contour_slice(r) for r in rings]
+        ring_uv = np.concatenate([uv[s] for s in ring_slices])
+        lo, hi = ring_uv.min(axis=0), ring_uv.max(axis=0)
+        if hi[0] < -1 or hi[1] < -1 or lo[0] > spec.cols or lo[1] > spec.rows:
+            continue
+        fill = _fill_rings([uv[s] for s in ring_slices], spec, params.polygon_shift_bits)
+        flat = np.flatnonzero(fill)
+        if flat.size == 0:
+            continue
+        in_group = np.isin(seg_contour, rings)
+        values = _scanline_values(
+            flat,
+            uv[seg_start[in_group]],
+            uv[seg_end[in_group]],
+            fences.existence[seg_start[in_group]],
+            fences.existence[seg_end[in_group]],
+            spec,
+            ring_uv,
+            np.concatenate([fences.existence[s] for s in ring_slices]),
+        )
+        certainty.reshape(-1)[flat] = np.maximum(certainty.reshape(-1)[flat], values)
+        mask |= fill
+    return certainty, mask
+
+
+def _fill_rings(rings_uv: list[NDArray[np.float64]], spec: GridSpec, shift: int) -> NDArray[np.bool_]:
+    scale = float(1 << shift)
+    limit = float(2**31 - 1)
+    fixed = []
+    for ring in rings_uv:
+        scaled = np.rint(ring * scale)
+        if np.any(np.abs(scaled) > limit):
+            msg = (
+                f"rasterise: polygon vertex at cell coordinates {ring[np.abs(scaled).max(axis=1).argmax()].tolist()} "
+                f"is too far from the window {spec} for cv2.fillPoly with shift={shift}"
+            )
+            raise FencesValidationError(msg)
+        fixed.append(scaled.astype(np.int32).reshape(-1, 1, 2))
+    image = np.zeros(spec.shape, dtype=np.uint8)
+    cv2.fillPoly(image, fixed, 1, lineType=cv2.LINE_8, shift=shift)
+    return image.astype(bool)
+
+
+def _scanline_values(
+    flat: NDArray[np.intp],
+    p0: NDArray[np.float64],
+    p1: NDArray[np.float64],
+    c0: NDArray[np.float64],
+    c1: NDArray[np.float64],
+    spec: GridSpec,
+    ring_uv: NDArray[np.float64],
+    ring_c: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Certainty at filled cells (sorted flat indices): linear between the row's boundary crossings.
+
+    An edge ``p0 -> p1`` (cell coordinates) crosses row ``r`` if ``r`` lies in the half-open
+    interval between its end rows (each vertex counted once, horizontal edges never). Each
+    *run* of consecutive filled cells in a row (a span of the fill) interpolates linearly in
+    column between the crossings of its row nearest to its first and to its last cell, and
+    keeps the end values beyond them (the sub-pixel fill also takes the cells the edges
+    touch). Cells in rows without crossings take the value of the nearest ring vertex.
+    """
+    width = spec.cols + 3.0
+    v_lo = np.minimum(p0[:, 1], p1[:, 1])
+    v_hi = np.maximum(p0[:, 1], p1[:, 1])
+    first = np.maximum(np.ceil(v_lo), 0.0).astype(np.int64)
+    last = np.minimum(np.ceil(v_hi) - 1.0, spec.rows - 1.0).astype(np.int64)
+    count = np.maximum(last - first + 1, 0)
+    edge = np.repeat(np.arange(count.size), count)
+    row = first[edge] + (np.arange(edge.size) - np.repeat(np.cumsum(count) - count, count))
+    t = (row - p0[edge, 1]) / (p1[edge, 1] - p0[edge, 1])
+    x = p0[edge, 0] + t * (p1[edge, 0] - p0[edge, 0])
+    value = interpolate(c0[edge], c1[edge], t)
+    key = row * width + (np.clip(x, -1.5, spec.cols + 0.5) + 1.5)
+    order = np.argsort(key, kind="stable")
+    crossings = (key[order], x[order], value[order], row[order])
+
+    rr, cc = np.divmod(flat, spec.cols)
+    starts = np.flatnonzero(np.concatenate([[True], (np.diff(flat) != 1) | (cc[1:] == 0)]))
+    ends = np.concatenate([starts[1:], [flat.size]]) - 1
+    run_row = rr[starts]
+    x_a, v_a = _nearest_crossing(run_row, cc[starts], crossings, width)
+    x_b, v_b = _nearest_crossing(run_row, cc[ends], crossings, width)
+    span = x_b - x_a
+    inv_span = np.divide(1.0, span, out=np.zeros_like(span), where=span > 0)
+    run_of_cell = np.repeat(np.arange(starts.size), ends - starts + 1)
+    frac = np.clip((cc - x_a[run_of_cell]) * inv_span[run_of_cell], 0.0, 1.0)
+    out = v_a[run_of_cell] + (v_b - v_a)[run_of_cell] * frac
+    orphan = np.isnan(out)
+    if np.any(orphan):
+        out[orphan] = _nearest_vertex_value(rr[orphan], cc[orphan], ring_uv, ring_c)
+    return out
+
+
+def _nearest_crossing(
+    rows: NDArray[np.intp],
+    cols: NDArray[np.intp],
+    crossings: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]],
+    width: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(x, value)`` of the crossing of row ``rows`` nearest to column ``cols``; NaN if the row has none."""
+    key, x, value, row = crossings
+    n = key.size
+    if n == 0:
+        nan = np.full(rows.size, np.nan)
+        return nan, nan
+    right = np.searchsorted(key, rows * width + (cols + 1.5))
+    li = np.maximum(right - 1, 0)
+    ri = np.minimum(right, n - 1)
+    left_ok = (right > 0) & (row[li] == rows)
+    right_ok = (right < n) & (row[ri] == rows)
+    take_left = left_ok & (~right_ok | (cols - x[li] <= x[ri] - cols))
+    pick = np.where(take_left, li, ri)
+    found = left_ok | right_ok
+    return np.where(found, x[pick], np.nan), np.where(found, value[pick], np.nan)
+
+
+def _nearest_vertex_value(
+    rr: NDArray[np.intp], cc: NDArray[np.intp], ring_uv: NDArray[np.float64], ring_c: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    _, nearest = cKDTree(ring_uv).query(np.column_stack([cc, rr]).astype(np.float64))
+    return np.asarray(ring_c[nearest], dtype=np.float64)
+
+
+def band_probability(
+    fences: Fences, spec: GridSpec, params: FusionParams | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Occupancy of the Gaussian bands around all obstacle contours.
+
+    Returns:
+        ``(p_occ, reach)``: ``spec.shape`` float64 ``P(occ)`` (0.5 where no band reaches) and
+        the bool mask of cells within the cutoff of some segment.
+    """
+    params = FusionParams() if params is None else params
+    p_flat = np.full(spec.rows * spec.cols, 0.5, dtype=np.float64)
+    reach_flat = np.zeros(spec.rows * spec.cols, dtype=bool)
+    shape = spec.shape
+    seg_start, seg_end, seg_contour = segments(fences)
+    is_obstacle = fences.contour_class[seg_contour] == ContourClass.OBSTACLE
+    if spec.rows == 0 or spec.cols == 0 or not np.any(is_obstacle):
+        return p_flat.reshape(shape), reach_flat.reshape(shape)
+    i0, i1 = seg_start[is_obstacle], seg_end[is_obstacle]
+    uv = spec.to_cell_coords(fences.coords)
+    p0, p1 = uv[i0], uv[i1]
+    floor = params.min_sigma_cells
+    s0 = np.maximum(fences.sigma_m[i0] / spec.resolution_m, floor)
+    s1 = np.maximum(fences.sigma_m[i1] / spec.resolution_m, floor)
+    e0, e1 = fences.existence[i0], fences.existence[i1]
+    reach = params.band_cutoff_sigmas * np.maximum(s0, s1)
+    c_lo = np.maximum(np.ceil(np.minimum(p0[:, 0], p1[:, 0]) - reach), 0).astype(np.int64)
+    c_hi = np.minimum(np.floor(np.maximum(p0[:, 0], p1[:, 0]) + reach), spec.cols - 1).astype(np.int64)
+    r_lo = np.maximum(np.ceil(np.minimum(p0[:, 1], p1[:, 1]) - reach), 0).astype(np.int64)
+    r_hi = np.minimum(np.floor(np.maximum(p0[:, 1], p1[:, 1]) + reach), spec.rows - 1).astype(np.int64)
+    n_cols = np.maximum(c_hi - c_lo + 1, 0)
+    n_pairs = n_cols * np.maximum(r_hi - r_lo + 1, 0)
+    bounds = np.concatenate([[0], np.cumsum(n_pairs)])
+    cut = np.searchsorted(bounds, np.arange(0, int(bounds[-1]), _PAIR_CHUNK), side="right") - 1
+    edges = [*np.unique(cut).tolist(), n_pairs.size]
+    for a, b in itertools.pairwise(edges):
+        sel = slice(a, b)
+        seg = np.repeat(np.arange(a, b), n_pairs[sel])
+        local = np.arange(seg.size) - (np.repeat(bounds[a:b], n_pairs[sel]) - bounds[a])
+        col = c_lo[seg] + local % n_cols[seg]
+        row = r_lo[seg] + local // n_cols[seg]
+        d = p1[seg] - p0[seg]
+        length2 = np.einsum("ij,ij->i", d, d)
+        rel_x = col - p0[seg, 0]
+        rel_y = row - p0[seg, 1]
+        along = np.divide(rel_x * d[:, 0] + rel_y * d[:, 1], length2, out=np.zeros_like(length2), where=length2 > 0)
+        t = np.clip(along, 0.0, 1.0)
+        dist2 = (rel_x - t * d[:, 0]) ** 2 + (rel_y - t * d[:, 1]) ** 2
+        sigma = np.maximum(interpolate(s0[seg], s1[seg], t), floor)
+        keep = dist2 <= (params.band_cutoff_sigmas * sigma) ** 2
+        cert = interpolate(e0[seg[keep]], e1[seg[keep]], t[keep])
+        p = 0.5 + 0.5 * cert * np.exp(-dist2[keep] / (2.0 * sigma[keep] ** 2))
+        flat = row[keep] * spec.cols + col[keep]
+        np.maximum.at(p_flat, flat, p)
+        reach_flat[flat] = True
+    return p_flat.reshape(shape), reach_flat.reshape(shape)

@@ -1,0 +1,299 @@
+"""A sparse, tiled Bayesian occupancy grid in the world frame (paper section V, DESIGN.md).
+
+The world is cut into square tiles of ``tile_cells x tile_cells`` cells on the lattice of
+:class:`~fencesctl.fusion.rasterise.Patch` (cell ``[0, 0]`` has its outer corner at the frame
+origin, rows along +y, columns along +x). Tiles live in a dict keyed by
+``(tile_row, tile_col)`` and are allocated the first time a reading observes one of their
+cells, so memory follows the area seen, not the bounding box of the drive.
+
+Each tile holds float32 log-odds (0 = prior ``P = 0.5``), a bool ``observed`` mask (cells
+some reading reached) and, only when decay is enabled, the int64 stamp at which each cell was
+last observed. Decay is applied lazily: a cell's stored value is relaxed for the time since
+its last observation when it is observed again, and when the grid is read.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fencesctl.core.errors import FencesValidationError
+from fencesctl.core.fences import Fences
+from fencesctl.core.grid import GridSpec
+from fencesctl.fusion.logodds import clamp_bounds, decay_factor, expit, update
+from fencesctl.fusion.params import FusionParams
+from fencesctl.fusion.rasterise import Patch, rasterise
+
+
+@dataclass(eq=False)
+class Tile:
+    """Storage of one tile: ``(tile_cells, tile_cells)`` arrays indexed ``[row, col]``."""
+
+    logodds: NDArray[np.float32]
+    observed: NDArray[np.bool_]
+    last_seen_ns: NDArray[np.int64] | None
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the tile's arrays."""
+        extra = 0 if self.last_seen_ns is None else self.last_seen_ns.nbytes
+        return int(self.logodds.nbytes + self.observed.nbytes + extra)
+
+
+class TiledGrid:
+    """Sparse world-frame occupancy grid fused from Fences sets (log-odds, Matthies & Elfes).
+
+    Args:
+        resolution_m: cell edge length, metres (> 0).
+        tile_cells: tile edge length in cells (> 0).
+        frame_id: frame of the grid; sets in another frame are rejected. Empty: the frame of
+            the first set fused (with a non-empty frame) is adopted.
+        params: fusion parameters (defaults if ``None``).
+
+    Raises:
+        FencesValidationError: on a bad resolution or tile size.
+    """
+
+    def __init__(
+        self,
+        resolution_m: float = 0.1,
+        tile_cells: int = 256,
+        frame_id: str = "",
+        params: FusionParams | None = None,
+    ) -> None:
+        if not (math.isfinite(resolution_m) and resolution_m > 0):
+            msg = f"TiledGrid: resolution_m must be finite and > 0, got {resolution_m!r}"
+            raise FencesValidationError(msg)
+        if not (isinstance(tile_cells, int) and tile_cells > 0):
+            msg = f"TiledGrid: tile_cells must be a positive integer, got {tile_cells!r}"
+            raise FencesValidationError(msg)
+        self.resolution_m = float(resolution_m)
+        self.tile_cells = tile_cells
+        self.frame_id = frame_id
+        self.params = FusionParams() if params is None else params
+        self._bounds = clamp_bounds(self.params)
+        self._tiles: dict[tuple[int, int], Tile] = {}
+        self.n_fused = 0
+        """Number of sets fused so far (empty ones included)."""
+        self.cells_updated_total = 0
+        """Sum over all fuse calls of the cells each one updated."""
+        self.last_stamp_ns: int | None = None
+        """Latest ``stamp_ns`` fused so far."""
+
+    # -- sizes -----------------------------------------------------------------------------
+
+    @property
+    def n_tiles(self) -> int:
+        """Number of allocated tiles."""
+        return len(self._tiles)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by all tile arrays."""
+        return sum(tile.nbytes for tile in self._tiles.values())
+
+    @property
+    def tile_keys(self) -> list[tuple[int, int]]:
+        """Sorted ``(tile_row, tile_col)`` of the allocated tiles."""
+        return sorted(self._tiles)
+
+    # -- fusion ----------------------------------------------------------------------------
+
+    def fuse(self, fences: Fences) -> int:
+        """Rasterise one set (already in the grid's frame) and fuse it into the grid.
+
+        Returns:
+            Number of cells the set updated.
+
+        Raises:
+            FencesValidationError: if the set's frame differs from the grid's.
+        """
+        if fences.frame_id and self.frame_id and fences.frame_id != self.frame_id:
+            msg = (
+                f"TiledGrid.fuse: set from source {fences.source!r} (stamp_ns {fences.stamp_ns}) is in frame "
+                f"{fences.frame_id!r}, the grid is in {self.frame_id!r}; transform it with Fences.transformed first"
+            )
+            raise FencesValidationError(msg)
+        if not self.frame_id:
+            self.frame_id = fences.frame_id
+        patch = rasterise(fences, self.resolution_m, self.params)
+        if patch is None:
+            self._count(fences.stamp_ns, 0)
+            return 0
+        return self.fuse_patch(patch, fences.stamp_ns)
+
+    def fuse_patch(self, patch: Patch, stamp_ns: int) -> int:
+        """Fuse a patch already rasterised on this grid's lattice, splitting it across tiles.
+
+        Args:
+            patch: evidence from :func:`~fencesctl.fusion.rasterise.rasterise` with the same
+                ``resolution_m``.
+            stamp_ns: time of the reading, integer nanoseconds (used by decay).
+
+        Returns:
+            Number of cells the patch updated.
+
+        Raises:
+            FencesValidationError: if the patch resolution differs from the grid's.
+        """
+        if not math.isclose(patch.spec.resolution_m, self.resolution_m, rel_tol=1e-9):
+            msg = f"TiledGrid.fuse_patch: patch resolution {patch.spec.resolution_m} m, grid {self.resolution_m} m"
+            raise FencesValidationError(msg)
+        t = self.tile_cells
+        rows, cols = patch.logodds.shape
+        half_life = self.params.decay_half_life_s
+        for tile_row in range(patch.row0 // t, (patch.row0 + rows - 1) // t + 1):
+            r_lo = max(patch.row0, tile_row * t)
+            r_hi = min(patch.row0 + rows, (tile_row + 1) * t)
+            for tile_col in range(patch.col0 // t, (patch.col0 + cols - 1) // t + 1):
+                c_lo = max(patch.col0, tile_col * t)
+                c_hi = min(patch.col0 + cols, (tile_col + 1) * t)
+                src = (slice(r_lo - patch.row0, r_hi - patch.row0), slice(c_lo - patch.col0, c_hi - patch.col0))
+                seen = patch.observed[src]
+                if not seen.any():
+                    continue
+                tile = self._tile((tile_row, tile_col))
+                dst = (slice(r_lo - tile_row * t, r_hi - tile_row * t), slice(c_lo - tile_col * t, c_hi - tile_col * t))
+                values = tile.logodds[dst]
+                if tile.last_seen_ns is not None:
+                    last = tile.last_seen_ns[dst]
+                    values[seen] *= decay_factor(stamp_ns - last[seen], half_life).astype(np.float32)
+                    last[seen] = stamp_ns
+                update(values, patch.logodds[src], self._bounds)
+                tile.observed[dst] |= seen
+        cells = patch.cells_observed
+        self._count(stamp_ns, cells)
+        return cells
+
+    def _count(self, stamp_ns: int, cells: int) -> None:
+        self.n_fused += 1
+        self.cells_updated_total += cells
+        self.last_stamp_ns = stamp_ns if self.last_stamp_ns is None else max(self.last_stamp_ns, stamp_ns)
+
+    def _tile(self, key: tuple[int, int]) -> Tile:
+        tile = self._tiles.get(key)
+        if tile is None:
+            shape = (self.tile_cells, self.tile_cells)
+            last = np.zeros(shape, dtype=np.int64) if self.params.decay_half_life_s is not None else None
+            tile = Tile(np.zeros(shape, dtype=np.float32), np.zeros(shape, dtype=bool), last)
+            self._tiles[key] = tile
+        return tile
+
+    # -- reading ---------------------------------------------------------------------------
+
+    def bounds_m(self) -> tuple[float, float, float, float] | None:
+        """``(x_min, x_max, y_min, y_max)`` outer edges of the observed cells, or ``None``."""
+        box = self._observed_cell_box()
+        if box is None:
+            return None
+        r_lo, r_hi, c_lo, c_hi = box
+        res = self.resolution_m
+        return (c_lo * res, (c_hi + 1) * res, r_lo * res, (r_hi + 1) * res)
+
+    def _observed_cell_box(self) -> tuple[int, int, int, int] | None:
+        """``(row_min, row_max, col_min, col_max)`` inclusive lattice indices of observed cells."""
+        t = self.tile_cells
+        lows: list[tuple[int, int]] = []
+        highs: list[tuple[int, int]] = []
+        for (tile_row, tile_col), tile in self._tiles.items():
+            rows = np.flatnonzero(tile.observed.any(axis=1))
+            cols = np.flatnonzero(tile.observed.any(axis=0))
+            if rows.size == 0:
+                continue
+            lows.append((tile_row * t + int(rows[0]), tile_col * t + int(cols[0])))
+            highs.append((tile_row * t + int(rows[-1]), tile_col * t + int(cols[-1])))
+        if not lows:
+            return None
+        return (
+            min(r for r, _ in lows),
+            max(r for r, _ in highs),
+            min(c for _, c in lows),
+            max(c for _, c in highs),
+        )
+
+    def region_of_observed(self) -> GridSpec:
+        """Lattice-aligned spec of the bounding box of the observed cells (0 x 0 if none)."""
+        box = self._observed_cell_box()
+        res = self.resolution_m
+        if box is None:
+            return GridSpec(0.0, 0.0, res, 0, 0, self.frame_id)
+        r_lo, r_hi, c_lo, c_hi = box
+        return GridSpec(c_lo * res, r_lo * res, res, r_hi - r_lo + 1, c_hi - c_lo + 1, self.frame_id)
+
+    def to_dense(
+        self, region: GridSpec | None = None, at_ns: int | None = None
+    ) -> tuple[NDArray[np.float32], GridSpec, NDArray[np.bool_]]:
+        """Copy the grid (or a window of it) into dense arrays.
+
+        Args:
+            region: window to read, aligned with the grid's lattice (same resolution, origin a
+                multiple of it); ``None`` for the bounding box of the observed cells.
+            at_ns: time at which to evaluate decay (default: the latest stamp fused); ignored
+                without decay.
+
+        Returns:
+            ``(logodds, spec, observed)``: ``(rows, cols)`` float32 log-odds (0 where never
+            observed), the window, and the bool mask of observed cells.
+
+        Raises:
+            FencesValidationError: if ``region`` is not aligned with the lattice.
+        """
+        spec = self.region_of_observed() if region is None else region
+        row0, col0 = self._lattice_offset(spec)
+        logodds = np.zeros(spec.shape, dtype=np.float32)
+        observed = np.zeros(spec.shape, dtype=bool)
+        last = np.zeros(spec.shape, dtype=np.int64) if self.params.decay_half_life_s is not None else None
+        t = self.tile_cells
+        if spec.rows == 0 or spec.cols == 0:
+            return logodds, spec, observed
+        for tile_row in range(row0 // t, (row0 + spec.rows - 1) // t + 1):
+            r_lo = max(row0, tile_row * t)
+            r_hi = min(row0 + spec.rows, (tile_row + 1) * t)
+            for tile_col in range(col0 // t, (col0 + spec.cols - 1) // t + 1):
+                tile = self._tiles.get((tile_row, tile_col))
+                if tile is None:
+                    continue
+                c_lo = max(col0, tile_col * t)
+                c_hi = min(col0 + spec.cols, (tile_col + 1) * t)
+                dst = (slice(r_lo - row0, r_hi - row0), slice(c_lo - col0, c_hi - col0))
+                src = (slice(r_lo - tile_row * t, r_hi - tile_row * t), slice(c_lo - tile_col * t, c_hi - tile_col * t))
+                logodds[dst] = tile.logodds[src]
+                observed[dst] = tile.observed[src]
+                if last is not None and tile.last_seen_ns is not None:
+                    last[dst] = tile.last_seen_ns[src]
+        if last is not None:
+            when = self.last_stamp_ns if at_ns is None else at_ns
+            if when is not None:
+                logodds[observed] *= decay_factor(when - last[observed], self.params.decay_half_life_s).astype(
+                    np.float32
+                )
+        return logodds, spec, observed
+
+    def probability(
+        self, region: GridSpec | None = None, at_ns: int | None = None
+    ) -> tuple[NDArray[np.float32], GridSpec, NDArray[np.bool_]]:
+        """Occupancy probability ``P(occ)``, float32, 0.5 where never observed; see :meth:`to_dense`."""
+        logodds, spec, observed = self.to_dense(region, at_ns)
+        return expit(logodds).astype(np.float32), spec, observed
+
+    def _lattice_offset(self, spec: GridSpec) -> tuple[int, int]:
+        res = self.resolution_m
+        if not math.isclose(spec.resolution_m, res, rel_tol=1e-9):
+            msg = f"TiledGrid: region resolution {spec.resolution_m} m differs from the grid's {res} m"
+            raise FencesValidationError(msg)
+        if spec.frame_id and self.frame_id and spec.frame_id != self.frame_id:
+            msg = f"TiledGrid: region in frame {spec.frame_id!r}, the grid is in {self.frame_id!r}"
+            raise FencesValidationError(msg)
+        col0 = round(spec.origin_x_m / res)
+        row0 = round(spec.origin_y_m / res)
+        tolerance = 1e-6 * res
+        if abs(col0 * res - spec.origin_x_m) > tolerance or abs(row0 * res - spec.origin_y_m) > tolerance:
+            msg = (
+                f"TiledGrid: region origin ({spec.origin_x_m}, {spec.origin_y_m}) m is not on the grid lattice "
+                f"(multiples of {res} m)"
+            )
+            raise FencesValidationError(msg)
+        return row0, col0
