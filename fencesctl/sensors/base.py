@@ -1,0 +1,196 @@
+"""The shared contract of every sensor model (paper Fig. 3) and typed model parameters.
+
+Fig. 3 of the paper converts one reading ``m`` into Fences in three steps:
+
+1. ``s <- DetermineFieldOfView(m)``: the region the sensor can see, altered by ``m``
+   (free space limited at echoes/hits, obstacles defined);
+2. ``u <- DetermineUncertainties(s, m)``: the existential certainty field over ``s``;
+3. ``f <- CreateFencesRepresentation(s, u)``: polygons for free space, polylines for
+   obstacles, the field sampled at the vertices only.
+
+:class:`SensorModel` exposes those steps as :meth:`~SensorModel.field_of_view`,
+:meth:`~SensorModel.existence` (the field ``u`` evaluated at arbitrary points, used by pictures
+and tests) and :meth:`~SensorModel.convert` (the whole procedure). Models are pure: a reading
+in, a :class:`~fencesctl.core.fences.Fences` set in the sensor frame out
+(``frame_id = reading.frame_id``, ``stamp_ns = reading.stamp_ns``).
+
+Parameters are frozen dataclasses whose ``__post_init__`` raises
+:class:`~fencesctl.core.errors.PipelineConfigError` with a message that starts with the
+field name (``"max_range_m: expected > 0, got -1"``); :func:`params_of_type` builds them from a
+plain mapping (YAML) and prefixes the key path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Protocol, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from fencesctl.core.errors import PipelineConfigError
+from fencesctl.core.fences import Fences
+
+ReadingT_contra = TypeVar("ReadingT_contra", contravariant=True)
+ParamsT = TypeVar("ParamsT")
+
+
+@dataclass(frozen=True)
+class Conversion:
+    """Result of one conversion: the sensor Fences plus counters for the run report.
+
+    Args:
+        fences: the sensor Fences in the reading's frame.
+        counts: named counters of what the model classified or skipped in this reading,
+            e.g. ``{"echoes_beyond_max_range": 1}`` or ``{"invalid_beams": 3}``; the pipeline
+            sums them over a log and reports them.
+    """
+
+    fences: Fences
+    counts: Mapping[str, int]
+
+
+class SensorModel(Protocol[ReadingT_contra]):
+    """A sensor model of paper Fig. 3: one reading in, one Fences set in the sensor frame out."""
+
+    @property
+    def name(self) -> str:
+        """Registry name of the model (``"lidar"``, ``"ultrasonic"``)."""
+        ...
+
+    def field_of_view(self, reading: ReadingT_contra) -> NDArray[np.float64]:
+        """Step 1 (Fig. 3): the field of view before the measurement limits it.
+
+        Returns:
+            ``(M, 2)`` open ring (first vertex not repeated) of the field-of-view boundary,
+            metres, in the sensor frame.
+        """
+        ...
+
+    def existence(
+        self, reading: ReadingT_contra, points_m: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Step 2 (Fig. 3): the existential certainty field ``u`` at arbitrary points.
+
+        Args:
+            reading: the reading.
+            points_m: ``(P, 2)`` points in the sensor frame, metres.
+
+        Returns:
+            ``(free (P,), obstacle (P,))`` certainties in ``[0, 1]``: the certainty that the
+            point is free space, and that an obstacle is there. Zero where the reading says
+            nothing.
+        """
+        ...
+
+    def convert_counted(self, reading: ReadingT_contra, *, source: str) -> Conversion:
+        """Fig. 3 as a whole, with counters of skipped or special items."""
+        ...
+
+    def convert(self, reading: ReadingT_contra, *, source: str) -> Fences:
+        """Fig. 3 as a whole: the reading as Fences (``frame_id``/``stamp_ns`` of the reading)."""
+        ...
+
+
+# -- typed parameters from plain mappings -------------------------------------------------
+
+
+def _type_text(hint: Any) -> str:
+    return getattr(hint, "__name__", str(hint))
+
+
+def _coerce(value: Any, hint: Any, key: str) -> Any:  # noqa: C901  (one branch per supported type)
+    origin = typing.get_origin(hint)
+    if origin in {typing.Union, types.UnionType}:
+        options = typing.get_args(hint)
+        if value is None and type(None) in options:
+            return None
+        errors = []
+        for option in options:
+            if option is type(None):
+                continue
+            try:
+                return _coerce(value, option, key)
+            except PipelineConfigError as err:
+                errors.append(str(err))
+        raise PipelineConfigError(errors[0] if len(errors) == 1 else f"{key}: {value!r} matches none of {hint}")
+    if origin is typing.Literal:
+        allowed = list(typing.get_args(hint))
+        if value not in allowed:
+            msg = f"{key}: expected one of {allowed}, got {value!r}"
+            raise PipelineConfigError(msg)
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            msg = f"{key}: expected true or false, got {value!r}"
+            raise PipelineConfigError(msg)
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            msg = f"{key}: expected an integer, got {value!r}"
+            raise PipelineConfigError(msg)
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            msg = f"{key}: expected a finite number, got {value!r}"
+            raise PipelineConfigError(msg)
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            msg = f"{key}: expected a string, got {value!r}"
+            raise PipelineConfigError(msg)
+        return value
+    msg = f"{key}: unsupported parameter type {_type_text(hint)}"
+    raise PipelineConfigError(msg)
+
+
+def params_of_type(params_type: type[ParamsT], mapping: Mapping[str, Any], path: str = "") -> ParamsT:
+    """Build a frozen parameter dataclass from a plain mapping, validating every key once.
+
+    Supported field types: ``float`` (ints accepted), ``int``, ``bool``, ``str``,
+    ``Literal[...]`` and ``X | None``. Missing keys take the dataclass defaults.
+
+    Args:
+        params_type: a dataclass type (e.g. :class:`~fencesctl.sensors.lidar.LidarParams`).
+        mapping: the keys from the config file.
+        path: key path of ``mapping`` in the config (``"sensors./scan"``), used in messages.
+
+    Raises:
+        PipelineConfigError: naming ``path.key`` for an unknown key, a value of the wrong type
+            or a value the parameters reject.
+    """
+    prefix = f"{path}." if path else ""
+    if not isinstance(mapping, Mapping):
+        msg = f"{path or 'params'}: expected a mapping of parameters, got {type(mapping).__name__}"
+        raise PipelineConfigError(msg)
+    if not dataclasses.is_dataclass(params_type):
+        msg = f"{path or 'params'}: {params_type!r} is not a parameter dataclass"
+        raise PipelineConfigError(msg)
+    hints = typing.get_type_hints(params_type)
+    names = [f.name for f in dataclasses.fields(params_type) if f.init]
+    unknown = [str(k) for k in mapping if k not in names]
+    if unknown:
+        msg = f"{prefix}{unknown[0]}: unknown key (known: {', '.join(names)})"
+        raise PipelineConfigError(msg)
+    values = {key: _coerce(value, hints[key], f"{prefix}{key}") for key, value in mapping.items()}
+    try:
+        return params_type(**values)
+    except PipelineConfigError as err:
+        raise PipelineConfigError(f"{prefix}{err}") from None
+
+
+def params_to_mapping(params: Any) -> dict[str, Any]:
+    """A parameter dataclass as a plain dict (the inverse of :func:`params_of_type`)."""
+    return {f.name: getattr(params, f.name) for f in dataclasses.fields(params) if f.init}
+
+
+def require(condition: bool, key: str, text: str, value: Any) -> None:
+    """Raise :class:`PipelineConfigError` ``"<key>: expected <text>, got <value>"`` unless ``condition``."""
+    if not condition:
+        msg = f"{key}: expected {text}, got {value!r}"
+        raise PipelineConfigError(msg)
