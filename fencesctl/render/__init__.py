@@ -1,0 +1,1 @@
+"""Pictures (RGB uint8 arrays) of readings, grids and Fences."""
