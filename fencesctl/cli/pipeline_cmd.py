@@ -1,0 +1,65 @@
+"""``fencesctl pipeline show|validate``: the effective configuration and config checks."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from fencesctl.cli.app import app
+from fencesctl.cli.common import handle_errors, print_json
+from fencesctl.pipeline.config import PIPELINES_DIR, dump_config, load_config
+
+pipeline_app = typer.Typer(
+    no_args_is_help=True,
+    help="Inspect and check pipeline configs (YAML). Ready-made ones live in pipelines/.",
+)
+app.add_typer(pipeline_app, name="pipeline")
+
+
+def _resolve(file: Path | None) -> Path | None:
+    """A bare name such as ``street`` means ``pipelines/street.yaml``."""
+    if file is None or file.exists() or file.suffix:
+        return file
+    candidate = PIPELINES_DIR / f"{file}.yaml"
+    return candidate if candidate.exists() else file
+
+
+@pipeline_app.command("show")
+def show(
+    file: Path | None = typer.Argument(
+        None, help="Pipeline YAML (or the name of one in pipelines/); default: built-in defaults."
+    ),
+    json_out: bool = typer.Option(False, "--json", help="Print JSON instead of YAML."),
+) -> None:
+    """Print the effective configuration, every default filled in."""
+    with handle_errors("pipeline show"):
+        config = load_config(_resolve(file))
+        if json_out:
+            print_json(config.to_dict())
+        else:
+            typer.echo(dump_config(config), nl=False)
+
+
+@pipeline_app.command("validate")
+def validate(
+    file: Path = typer.Argument(..., help="Pipeline YAML to check."),
+    json_out: bool = typer.Option(False, "--json", help="Print {'valid': true, 'file': ...} for scripts."),
+) -> None:
+    """Check a pipeline file: unknown keys and bad values are reported with their key path (exit 1)."""
+    with handle_errors("pipeline validate"):
+        path = _resolve(file)
+        load_config(path)
+        if json_out:
+            print_json({"valid": True, "file": str(path)})
+        else:
+            typer.echo(f"{path}: valid")
+
+
+@pipeline_app.command("list")
+def list_pipelines() -> None:
+    """List the ready-made pipeline configs shipped in pipelines/."""
+    with handle_errors("pipeline list"):
+        for path in sorted(PIPELINES_DIR.glob("*.yaml")):
+            first = next((ln for ln in path.read_text(encoding="utf-8").splitlines() if ln.startswith("#")), "#")
+            typer.echo(f"{path.stem:16s} {first.lstrip('# ').strip()}")

@@ -1,0 +1,208 @@
+"""Pipeline configuration: YAML -> one frozen, validated :class:`PipelineConfig`.
+
+Defaults live in the parameter dataclasses of each stage (pose lookup, sensor models, fusion,
+extraction); this module only assembles them. ``fencesctl pipeline show`` prints the effective
+configuration with every default filled in. Any unknown key or bad value is one
+:class:`PipelineConfigError` naming the key path, e.g. ``extraction.p_free: got 0.7, ...``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from fencesctl.core.config import from_mapping, to_mapping
+from fencesctl.core.errors import PipelineConfigError
+from fencesctl.extraction.params import ExtractionParams
+from fencesctl.fusion.params import FusionParams
+from fencesctl.io.pose_source import PoseConfig
+from fencesctl.sensors import registry
+
+CONFIG_VERSION = 1
+PIPELINES_DIR = Path(__file__).resolve().parent.parent.parent / "pipelines"
+
+
+@dataclass(frozen=True)
+class TopicConfig:
+    """Per-topic choice of sensor model.
+
+    Attributes:
+        model: registry name (``lidar`` | ``ultrasonic``); ``None`` picks by message type.
+        enabled: ``false`` ignores the topic.
+        source: name of the sensor in the outputs; default: the topic without slashes.
+        params: model parameters overriding ``sensors.defaults.<model>``.
+    """
+
+    model: str | None = None
+    enabled: bool = True
+    source: str | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SensorsConfig:
+    """Which topics become sensor Fences, with which model and parameters.
+
+    Attributes:
+        auto: every LaserScan topic gets the ``lidar`` model, every ultrasonic Range or
+            MultiEchoRange topic the ``ultrasonic`` model, unless ``topics`` says otherwise.
+        defaults: parameters per model name, applied to every topic of that model.
+        topics: per-topic settings keyed by topic name.
+    """
+
+    auto: bool = True
+    defaults: dict[str, dict[str, Any]] = field(default_factory=dict)
+    topics: dict[str, TopicConfig] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class GridConfig:
+    """Geometry of the world grid.
+
+    Attributes:
+        resolution_m: cell edge length, metres.
+        tile_cells: tile edge length in cells; tiles are allocated on first touch.
+    """
+
+    resolution_m: float = 0.1
+    tile_cells: int = 256
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.resolution_m) and self.resolution_m > 0):
+            msg = f"grid.resolution_m: got {self.resolution_m!r}, expected a number > 0"
+            raise PipelineConfigError(msg)
+        if self.tile_cells < 8:
+            msg = f"grid.tile_cells: got {self.tile_cells!r}, expected an integer >= 8"
+            raise PipelineConfigError(msg)
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """When ``run`` extracts fused Fences.
+
+    Attributes:
+        extract_every_s: also extract every so many seconds of log time (``null``: only at the end).
+    """
+
+    extract_every_s: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.extract_every_s is not None and not (math.isfinite(self.extract_every_s) and self.extract_every_s > 0):
+            msg = f"run.extract_every_s: got {self.extract_every_s!r}, expected null or a number of seconds > 0"
+            raise PipelineConfigError(msg)
+
+
+@dataclass(frozen=True)
+class OutputsConfig:
+    """What the stages write.
+
+    Attributes:
+        sensor_fences: ``run`` also writes every sensor Fences set (not only the fused ones).
+        mcap: write ``fences.mcap``.
+        parquet: write ``vertices.parquet`` and ``contours.parquet``.
+        foxglove: add Foxglove visualisation channels.
+        png: write pictures.
+    """
+
+    sensor_fences: bool = True
+    mcap: bool = True
+    parquet: bool = True
+    foxglove: bool = True
+    png: bool = True
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    """The whole pipeline, validated."""
+
+    version: int = CONFIG_VERSION
+    pose: PoseConfig = field(default_factory=PoseConfig)
+    sensors: SensorsConfig = field(default_factory=SensorsConfig)
+    grid: GridConfig = field(default_factory=GridConfig)
+    fusion: FusionParams = field(default_factory=FusionParams)
+    extraction: ExtractionParams = field(default_factory=ExtractionParams)
+    run: RunConfig = field(default_factory=RunConfig)
+    outputs: OutputsConfig = field(default_factory=OutputsConfig)
+
+    def __post_init__(self) -> None:
+        if self.version != CONFIG_VERSION:
+            msg = f"version: got {self.version!r}, this fencesctl reads version {CONFIG_VERSION}"
+            raise PipelineConfigError(msg)
+        for model, params in self.sensors.defaults.items():
+            registry.params_from_mapping(model, params, f"sensors.defaults.{model}")
+        for topic, tc in self.sensors.topics.items():
+            if tc.model is not None:
+                self.model_params(topic, tc.model)
+
+    def model_params(self, topic: str, model: str) -> Any:
+        """Typed parameters of ``model`` for ``topic``: defaults, then per-model, then per-topic keys."""
+        tc = self.sensors.topics.get(topic, TopicConfig())
+        merged = {**self.sensors.defaults.get(model, {}), **tc.params}
+        return registry.params_from_mapping(model, merged, f"sensors.topics.{topic}.params")
+
+    def source_name(self, topic: str) -> str:
+        """Name of the sensor behind ``topic`` in outputs (``/front/scan`` -> ``front_scan``)."""
+        tc = self.sensors.topics.get(topic)
+        if tc is not None and tc.source:
+            return tc.source
+        return re.sub(r"[^A-Za-z0-9_]+", "_", topic.strip("/")) or "sensor"
+
+    def to_dict(self) -> dict[str, Any]:
+        """Effective configuration as plain data, sensor model defaults filled in."""
+        data: dict[str, Any] = to_mapping(self)
+        defaults = {name: registry.default_params(name) for name in registry.model_names()}
+        for name, params in self.sensors.defaults.items():
+            defaults[name] = {**defaults.get(name, {}), **params}
+        data["sensors"]["defaults"] = defaults
+        data["pose"]["mounts"] = {k: to_mapping(v) for k, v in self.pose.mounts.items()}
+        return data
+
+
+def parse_config(data: Mapping[str, Any] | None, *, origin: str = "<config>") -> PipelineConfig:
+    """Validate plain data into a :class:`PipelineConfig`.
+
+    Raises:
+        PipelineConfigError: ``origin: key.path: problem``.
+    """
+    try:
+        return from_mapping(PipelineConfig, data or {})
+    except PipelineConfigError as err:
+        raise PipelineConfigError(f"{origin}: {err}") from None
+
+
+def load_config(path: Path | str | None = None) -> PipelineConfig:
+    """Read and validate a YAML pipeline file; ``None`` gives the built-in defaults.
+
+    Raises:
+        PipelineConfigError: unreadable file, invalid YAML (with line), or invalid content.
+    """
+    if path is None:
+        return PipelineConfig()
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as err:
+        msg = f"{p}: cannot read pipeline file: {err.strerror or err}"
+        raise PipelineConfigError(msg) from err
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        msg = f"{p}:{where} invalid YAML: {getattr(err, 'problem', None) or err}"
+        raise PipelineConfigError(msg) from err
+    if data is not None and not isinstance(data, Mapping):
+        msg = f"{p}: expected a mapping at the top level, got {type(data).__name__}"
+        raise PipelineConfigError(msg)
+    return parse_config(data, origin=str(p))
+
+
+def dump_config(config: PipelineConfig) -> str:
+    """The effective configuration as YAML text."""
+    return yaml.safe_dump(config.to_dict(), sort_keys=False, default_flow_style=False)

@@ -1,0 +1,25 @@
+# Defaults for a standard ROS log: every LaserScan -> lidar model, every ultrasonic Range / MultiEchoRange -> ultrasonic model.
+# `fencesctl pipeline show pipelines/default.yaml` prints every other setting with its default.
+version: 1
+pose:
+  source: auto        # auto | tf | odom | pose
+  max_gap_s: 0.5      # readings in a longer pose gap are skipped and counted
+sensors:
+  auto: true
+grid:
+  resolution_m: 0.1
+fusion:
+  clamp_min_p: 0.12
+  clamp_max_p: 0.97
+extraction:
+  method: refined     # paper | refined
+  p_free: 0.3
+  p_occupied: 0.7
+run:
+  extract_every_s: null
+outputs:
+  sensor_fences: true
+  mcap: true
+  parquet: true
+  foxglove: true
+  png: true
