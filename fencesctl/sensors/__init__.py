@@ -15,6 +15,7 @@ from fencesctl.sensors.registry import (
     model_names,
     params_from_mapping,
     register_model,
+    unregister_model,
 )
 from fencesctl.sensors.ultrasonic import UltrasonicModel, UltrasonicParams, directivity_angle_rad
 
@@ -39,4 +40,5 @@ __all__ = [
     "params_to_mapping",
     "register_model",
     "simplify_keep_mask",
+    "unregister_model",
 ]

@@ -28,7 +28,7 @@ import types
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Protocol, TypeVar
+from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -55,6 +55,7 @@ class Conversion:
     counts: Mapping[str, int]
 
 
+@runtime_checkable
 class SensorModel(Protocol[ReadingT_contra]):
     """A sensor model of paper Fig. 3: one reading in, one Fences set in the sensor frame out."""
 

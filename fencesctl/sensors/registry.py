@@ -46,6 +46,11 @@ def register_model(name: str, factory: Callable[[Any], SensorModel[Any]], params
     _MODELS[name] = entry
 
 
+def unregister_model(name: str) -> None:
+    """Remove model ``name`` from the registry (plug-in tests); unknown names are ignored."""
+    _MODELS.pop(name, None)
+
+
 def model_names() -> tuple[str, ...]:
     """Names of all registered models, sorted."""
     return tuple(sorted(_MODELS))
