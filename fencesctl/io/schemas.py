@@ -63,11 +63,17 @@ def typestore() -> Typestore:
 
 @functools.cache
 def ros1_typestore() -> Typestore:
-    """A ROS 1 (Noetic) typestore with fencesctl's own messages registered."""
+    """A ROS 1 (Noetic) typestore with fencesctl's own messages and ``tf2_msgs/TFMessage`` registered.
+
+    rosbags' Noetic store lacks ``tf2_msgs``; its one-line standard definition is added so
+    that ROS 1 bags with ``/tf`` can be written and read.
+    """
     store = get_typestore(Stores.ROS1_NOETIC)
     types: dict[str, Any] = {}
     for name, text in message_definitions().items():
         types.update(get_types_from_msg(text, name))
+    if "tf2_msgs/msg/TFMessage" not in store.fielddefs:
+        types.update(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage"))
     store.register(types)
     return store
 
