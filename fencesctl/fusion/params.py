@@ -57,10 +57,12 @@ class FusionParams:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and 0.0 < value < 1.0):
                 fail(name, value, "a probability strictly between 0 and 1")
-        if not self.clamp_min_p < 0.5 < self.clamp_max_p:
-            fail("clamp_min_p", (self.clamp_min_p, self.clamp_max_p), "clamp_min_p < 0.5 < clamp_max_p")
-        if not self.reading_min_p < 0.5 < self.reading_max_p:
-            fail("reading_min_p", (self.reading_min_p, self.reading_max_p), "reading_min_p < 0.5 < reading_max_p")
+        for name in ("clamp_min_p", "reading_min_p"):
+            if not getattr(self, name) < 0.5:
+                fail(name, getattr(self, name), "a probability below 0.5")
+        for name in ("clamp_max_p", "reading_max_p"):
+            if not getattr(self, name) > 0.5:
+                fail(name, getattr(self, name), "a probability above 0.5")
         if not (math.isfinite(self.band_cutoff_sigmas) and self.band_cutoff_sigmas > 0):
             fail("band_cutoff_sigmas", self.band_cutoff_sigmas, "a finite number > 0")
         if not (math.isfinite(self.min_sigma_cells) and self.min_sigma_cells > 0):

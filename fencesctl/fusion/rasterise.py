@@ -241,11 +241,14 @@ def _scanline_values(
     """Certainty at filled cells (sorted flat indices): linear between the row's boundary crossings.
 
     An edge ``p0 -> p1`` (cell coordinates) crosses row ``r`` if ``r`` lies in the half-open
-    interval between its end rows (each vertex counted once, horizontal edges never). Each
-    *run* of consecutive filled cells in a row (a span of the fill) interpolates linearly in
-    column between the crossings of its row nearest to its first and to its last cell, and
-    keeps the end values beyond them (the sub-pixel fill also takes the cells the edges
-    touch). Cells in rows without crossings take the value of the nearest ring vertex.
+    interval between its end rows (each vertex counted once, horizontal edges never); the
+    crossings of a row pair into even-odd spans. Each *run* of consecutive filled cells of a
+    row interpolates linearly in column between the left crossing of the first span it
+    touches and the right crossing of the last, and keeps the end values beyond them (the
+    sub-pixel fill also takes the cells the edges touch). So a cell whose centre lies inside
+    the polygon gets exactly the Gouraud value of its span, unless the fill merged spans
+    closer than a cell. Cells in rows without crossings take the value of the nearest ring
+    vertex.
     """
     width = spec.cols + 3.0
     v_lo = np.minimum(p0[:, 1], p1[:, 1])
@@ -260,14 +263,15 @@ def _scanline_values(
     value = interpolate(c0[edge], c1[edge], t)
     key = row * width + (np.clip(x, -1.5, spec.cols + 0.5) + 1.5)
     order = np.argsort(key, kind="stable")
-    crossings = (key[order], x[order], value[order], row[order])
+    key, x, value, row = key[order], x[order], value[order], row[order]
+    # even-odd rule: the crossings of a row pair up into spans (closed rings cross each row an
+    # even number of times under the half-open rule)
+    spans = (key[0::2], key[1::2], x[0::2], x[1::2], value[0::2], value[1::2], row[0::2])
 
     rr, cc = np.divmod(flat, spec.cols)
     starts = np.flatnonzero(np.concatenate([[True], (np.diff(flat) != 1) | (cc[1:] == 0)]))
     ends = np.concatenate([starts[1:], [flat.size]]) - 1
-    run_row = rr[starts]
-    x_a, v_a = _nearest_crossing(run_row, cc[starts], crossings, width)
-    x_b, v_b = _nearest_crossing(run_row, cc[ends], crossings, width)
+    x_a, v_a, x_b, v_b = _run_brackets(rr[starts], cc[starts], cc[ends], spans, width)
     span = x_b - x_a
     inv_span = np.divide(1.0, span, out=np.zeros_like(span), where=span > 0)
     run_of_cell = np.repeat(np.arange(starts.size), ends - starts + 1)
@@ -279,27 +283,49 @@ def _scanline_values(
     return out
 
 
-def _nearest_crossing(
+_Spans = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int64],
+]
+
+
+def _run_brackets(
     rows: NDArray[np.intp],
-    cols: NDArray[np.intp],
-    crossings: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]],
+    first: NDArray[np.intp],
+    last: NDArray[np.intp],
+    spans: _Spans,
     width: float,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``(x, value)`` of the crossing of row ``rows`` nearest to column ``cols``; NaN if the row has none."""
-    key, x, value, row = crossings
-    n = key.size
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``(x_a, v_a, x_b, v_b)``: the crossings a fill run ``[first, last]`` of row ``rows`` spans.
+
+    ``a`` is the left crossing of the first span that reaches the run's first cell (its pixel,
+    ``first - 0.5``), ``b`` the right crossing of the last span starting before the end of
+    the run's last pixel. A run that lies beside all spans of its row takes the nearest one;
+    rows without spans give NaN.
+    """
+    left_key, right_key, left_x, right_x, left_v, right_v, span_row = spans
+    n = left_key.size
     if n == 0:
         nan = np.full(rows.size, np.nan)
-        return nan, nan
-    right = np.searchsorted(key, rows * width + (cols + 1.5))
-    li = np.maximum(right - 1, 0)
-    ri = np.minimum(right, n - 1)
-    left_ok = (right > 0) & (row[li] == rows)
-    right_ok = (right < n) & (row[ri] == rows)
-    take_left = left_ok & (~right_ok | (cols - x[li] <= x[ri] - cols))
-    pick = np.where(take_left, li, ri)
-    found = left_ok | right_ok
-    return np.where(found, x[pick], np.nan), np.where(found, value[pick], np.nan)
+        return nan, nan, nan, nan
+    base = rows * width + 1.5
+    j1 = np.minimum(np.searchsorted(right_key, base + first - 0.5), n - 1)
+    j1 = np.where((span_row[j1] != rows) & (j1 > 0) & (span_row[j1 - 1] == rows), j1 - 1, j1)
+    j2 = np.maximum(np.searchsorted(left_key, base + last + 0.5, side="right") - 1, 0)
+    j2 = np.where((span_row[j2] != rows) & (j2 < n - 1) & (span_row[np.minimum(j2 + 1, n - 1)] == rows), j2 + 1, j2)
+    found = (span_row[j1] == rows) & (span_row[j2] == rows)
+    j2 = np.maximum(j1, j2)
+    return (
+        np.where(found, left_x[j1], np.nan),
+        np.where(found, left_v[j1], np.nan),
+        np.where(found, right_x[j2], np.nan),
+        np.where(found, right_v[j2], np.nan),
+    )
 
 
 def _nearest_vertex_value(
