@@ -7,8 +7,8 @@ Two views of the same contours are needed to compare them:
   :func:`polygon_set_geometry`);
 * **paths** - obstacle contours and true obstacle boundaries become points sampled at most
   ``step_m`` apart along their arc length (:class:`PathSamples`). Each sample keeps its
-  neighbours along the path, so that the distance from a query point to the *continuous* path
-  (not only to the nearest sample) can be found with a k-d tree (:func:`path_distance`).
+  neighbours along the path, so that the exact distance from a query point to the *continuous*
+  path (not only to the nearest sample) can be found with a k-d tree (:func:`path_distance`).
 
 All coordinates are metres in the frame of the inputs; nothing here changes frames.
 """
@@ -32,7 +32,7 @@ _MULTI_TYPE_IDS = (4, 5, 6, 7)
 _LINE_TYPE_IDS = (1, 2)
 
 NEIGHBOURS = 4
-"""Nearest samples whose adjacent path segments :func:`path_distance` examines."""
+"""Nearest samples whose adjacent pieces :func:`path_distance` examines first."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -251,40 +251,65 @@ def _point_segment_distance(
     return np.asarray(np.hypot(*np.moveaxis(query - closest, -1, 0)), dtype=np.float64)
 
 
-def path_distance(
-    query: NDArray[np.float64], path: PathSamples, *, k: int = NEIGHBOURS
-) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """Distance from each query point to the sampled paths, and the nearest sample.
-
-    The ``k`` nearest samples are found with :class:`scipy.spatial.cKDTree`; the distance is the
-    smallest distance to those samples and to the straight pieces joining them to their
-    neighbours. It is therefore never larger than the distance to the nearest sample, and it
-    equals the distance to the continuous path whenever the closest piece touches one of the
-    ``k`` nearest samples (always, unless pieces are very uneven in length).
-
-    Args:
-        query: ``(Q, 2)`` points, metres.
-        path: the samples to measure against; without samples every distance is ``inf``.
-        k: number of nearest samples to examine.
-
-    Returns:
-        ``(distance_m (Q,), nearest (Q, k'))`` with ``k' = min(k, path.size)``: the indices of
-        the examined samples, nearest first.
-    """
-    q = np.asarray(query, dtype=np.float64).reshape(-1, 2)
-    if path.size == 0:
-        return np.full(q.shape[0], np.inf), np.zeros((q.shape[0], 0), dtype=np.int64)
-    kk = max(1, min(k, path.size))
-    _, nearest = cKDTree(path.points).query(q, k=kk)
-    nearest = np.asarray(nearest, dtype=np.int64).reshape(q.shape[0], kk)
+def _distance_via_samples(
+    query: NDArray[np.float64], path: PathSamples, nearest: NDArray[np.int64]
+) -> NDArray[np.float64]:
+    """Smallest distance from each query to the pieces that start or end at its ``nearest`` samples."""
     a = path.points[nearest]
-    qq = q[:, None, :]
+    qq = query[:, None, :]
     best = np.hypot(*np.moveaxis(qq - a, -1, 0))
     for neighbour in (path.next_index, path.prev_index):
         other = neighbour[nearest]
         b = path.points[np.where(other >= 0, other, nearest)]
         best = np.minimum(best, _point_segment_distance(qq, a, b))
-    return np.asarray(best.min(axis=1), dtype=np.float64), nearest
+    return np.asarray(best.min(axis=1), dtype=np.float64)
+
+
+def path_distance(
+    query: NDArray[np.float64], path: PathSamples, *, k: int = NEIGHBOURS
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Exact distance from each query point to the sampled paths, and the nearest samples.
+
+    The paths are the straight pieces between consecutive samples. The nearest samples are
+    found with :class:`scipy.spatial.cKDTree`, and the distance is the smallest distance to
+    the pieces that start or end at them. The closest piece has an end within
+    ``d + L/2`` of the query (``d`` its distance, ``L`` the longest piece), so a query whose
+    examined samples do not yet reach that far is asked again with twice as many samples;
+    the result is the distance to the continuous path, not to the nearest sample.
+
+    Args:
+        query: ``(Q, 2)`` points, metres.
+        path: the samples to measure against; without samples every distance is ``inf``.
+        k: number of nearest samples examined first (and returned).
+
+    Returns:
+        ``(distance_m (Q,), nearest (Q, k'))`` with ``k' = min(k, path.size)``: the indices of
+        the ``k'`` nearest samples, nearest first.
+    """
+    q = np.asarray(query, dtype=np.float64).reshape(-1, 2)
+    if path.size == 0:
+        return np.full(q.shape[0], np.inf), np.zeros((q.shape[0], 0), dtype=np.int64)
+    has_next = path.next_index >= 0
+    half_piece = 0.5 * float(
+        np.hypot(*(path.points[path.next_index[has_next]] - path.points[has_next]).T).max(initial=0.0)
+    )
+    tree = cKDTree(path.points)
+    kk = max(1, min(k, path.size))
+    reach, nearest = tree.query(q, k=kk)
+    nearest = np.asarray(nearest, dtype=np.int64).reshape(q.shape[0], kk)
+    reach = np.asarray(reach, dtype=np.float64).reshape(q.shape[0], kk)
+    distance = _distance_via_samples(q, path, nearest)
+    todo = np.flatnonzero(reach[:, -1] < distance + half_piece) if kk < path.size else np.zeros(0, np.int64)
+    while todo.size:
+        kk = min(2 * kk, path.size)
+        more_reach, more = tree.query(q[todo], k=kk)
+        more = np.asarray(more, dtype=np.int64).reshape(todo.size, kk)
+        distance[todo] = _distance_via_samples(q[todo], path, more)
+        if kk == path.size:
+            break
+        short = np.asarray(more_reach, dtype=np.float64).reshape(todo.size, kk)[:, -1] < distance[todo] + half_piece
+        todo = todo[short]
+    return distance, nearest
 
 
 def weighted_mean(values: NDArray[np.float64], weights: NDArray[np.float64]) -> float:

@@ -122,7 +122,7 @@ coordinate = st.floats(-5.0, 5.0, allow_nan=False)
     st.lists(st.tuples(coordinate, coordinate), min_size=1, max_size=20),
     st.floats(0.05, 2.0),
 )
-def test_path_distance_lies_between_the_true_and_the_nearest_sample_distance(
+def test_path_distance_is_the_exact_distance_to_the_line(
     vertices: list[tuple[float, float]], queries: list[tuple[float, float]], step_m: float
 ) -> None:
     line = shapely.LineString(vertices)
@@ -132,7 +132,7 @@ def test_path_distance_lies_between_the_true_and_the_nearest_sample_distance(
     distance, _ = path_distance(q, path)
     exact = shapely.distance(shapely.points(q), line)
     to_samples = np.hypot(*(q[:, None, :] - path.points[None, :, :]).transpose(2, 0, 1)).min(axis=1)
-    assert np.all(distance >= exact - 1e-9)
+    assert distance == pytest.approx(exact, abs=1e-9)
     assert np.all(distance <= to_samples + 1e-9)
     assert path.length_m == pytest.approx(line.length)
 
