@@ -57,14 +57,25 @@ MIN_SIGMA_CELLS = 0.25
 """Floor of a fitted standard deviation, cells."""
 
 
-def _tangents(points: NDArray[np.float64], offsets: NDArray[np.int64], reach: int = 2) -> NDArray[np.float64]:
-    """Unit tangents by central differences over ``reach`` vertices, clamped to each polyline."""
+def _tangents(
+    points: NDArray[np.float64], offsets: NDArray[np.int64], ring: NDArray[np.bool_], reach: int = 2
+) -> NDArray[np.float64]:
+    """Unit tangents by central differences over ``reach`` vertices.
+
+    Open polylines clamp at their ends; rings (last vertex repeating the first) wrap around.
+    """
     n = points.shape[0]
     counts = np.diff(offsets)
     contour = np.repeat(np.arange(counts.size), counts)
     idx = np.arange(n)
-    lo = np.maximum(idx - reach, offsets[:-1][contour])
-    hi = np.minimum(idx + reach, offsets[1:][contour] - 1)
+    start = offsets[:-1][contour]
+    stop = offsets[1:][contour]
+    lo = np.maximum(idx - reach, start)
+    hi = np.minimum(idx + reach, stop - 1)
+    cyclic = ring[contour] & (counts[contour] > 2)
+    period = np.maximum(counts[contour] - 1, 1)
+    lo = np.where(cyclic, start + (idx - start - reach) % period, lo)
+    hi = np.where(cyclic, start + (idx - start + reach) % period, hi)
     tangent = points[hi] - points[lo]
     norm = np.hypot(tangent[:, 0], tangent[:, 1])
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -180,17 +191,18 @@ def _refine(
     dist: NDArray[np.float64],
     sigma_cells: NDArray[np.float64],
     existence: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Sub-cell positions, sigma (cells) and existence from the band profiles (module docstring)."""
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """Sub-cell positions, sigma (cells), existence and vertices to drop (module docstring)."""
     points = traced.points.copy()
     sigma = sigma_cells.copy()
     exist = existence.copy()
     pr, pc = traced.pixels[:, 0], traced.pixels[:, 1]
     window = np.minimum(2.5 * dist[pr, pc] + 2.0, MAX_WINDOW_CELLS)
-    tangent = _tangents(points, traced.offsets)
+    tangent = _tangents(points, traced.offsets, traced.ring)
     normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
     fit_at = (traced.kind != VERTEX_JUNCTION) & (np.hypot(normal[:, 0], normal[:, 1]) > 0)
     amplitude = np.full(points.shape[0], np.nan)
+    fitted = np.zeros(points.shape[0], dtype=bool)
     if np.any(fit_at):
         mu, s, amp, ok = _fit_profiles(prob, points[fit_at], normal[fit_at], window[fit_at])
         sel = np.flatnonzero(fit_at)[ok]
@@ -198,12 +210,15 @@ def _refine(
         sigma[sel] = s[ok]
         exist[sel] = np.clip(2.0 * amp[ok], 0.0, 1.0)
         amplitude[sel] = amp[ok]
+        fitted[sel] = True
 
     counts = np.diff(traced.offsets)
     contour = np.repeat(np.arange(counts.size), counts)
     first = traced.offsets[:-1][contour]
     last = traced.offsets[1:][contour] - 1
-    idx = np.arange(points.shape[0])
+    ring_last = traced.offsets[1:][traced.ring] - 1
+    ring_first = traced.offsets[:-1][traced.ring]
+    points[ring_last], sigma[ring_last], exist[ring_last] = points[ring_first], sigma[ring_first], exist[ring_first]
     # free ends: slide along the tangent onto the end of the band
     ends = np.flatnonzero((traced.kind == VERTEX_END) & (counts[contour] >= 2) & ~traced.ring[contour])
     ends = ends[np.isfinite(amplitude[ends])]
@@ -222,14 +237,74 @@ def _refine(
         seg = np.hypot(*(points[ends] - points[neighbour]).T)
         shift = np.maximum(shift, -0.5 * seg)  # never fold back over the neighbour vertex
         points[ends] += shift[:, None] * outward
-    # junction vertices copy the attributes of their neighbour on the polyline
+    drop = _refine_junctions(traced, dist, fitted, points, sigma, exist)
+    return points, sigma, exist, drop
+
+
+def _refine_junctions(
+    traced: TracedSkeleton,
+    dist: NDArray[np.float64],
+    fitted: NDArray[np.bool_],
+    points: NDArray[np.float64],
+    sigma: NDArray[np.float64],
+    exist: NDArray[np.float64],
+) -> NDArray[np.bool_]:
+    """Move each junction to the least-squares meeting point of its incident polylines (in place).
+
+    Near a junction the cross profiles mix several bands, so each incident polyline is
+    represented by the line through its fitted vertices at arc distance ``h + 1 .. h + 6``
+    cells from the junction (``h`` the band half-width there). The junction moves to the point
+    with the least sum of squared distances to those lines, when at least two of them cross
+    at a clear angle; its ``sigma`` and existence become the median over those vertices, and
+    the vertices closer than ``h + 1`` cells to it (their profiles mix bands) are dropped.
+
+    Returns:
+        ``(N,)`` bool, the vertices to drop.
+    """
+    drop = np.zeros(points.shape[0], dtype=bool)
+    counts = np.diff(traced.offsets)
+    contour = np.repeat(np.arange(counts.size), counts)
     junctions = np.flatnonzero((traced.kind == VERTEX_JUNCTION) & (counts[contour] >= 3))
-    if junctions.size:
-        neighbour = np.where(junctions == first[junctions], junctions + 1, junctions - 1)
-        neighbour = np.where(idx[neighbour] == junctions, junctions, neighbour)
-        sigma[junctions] = sigma[neighbour]
-        exist[junctions] = exist[neighbour]
-    return points, sigma, exist
+    if junctions.size == 0:
+        return drop
+    keys = traced.pixels[junctions, 0] * (int(traced.pixels[:, 1].max()) + 1) + traced.pixels[junctions, 1]
+    for key in np.unique(keys):
+        members = junctions[keys == key]
+        j_rc = traced.pixels[members[0]]
+        h = float(dist[j_rc[0], j_rc[1]])
+        normal_eq = np.zeros((2, 2))
+        rhs = np.zeros(2)
+        used: list[NDArray[np.int64]] = []
+        near: list[NDArray[np.int64]] = []
+        for v in members:
+            k = int(contour[v])
+            lo, hi = int(traced.offsets[k]), int(traced.offsets[k + 1])
+            inward = np.arange(v + 1, hi) if v == lo else np.arange(v - 1, lo - 1, -1)
+            steps = np.hypot(*np.diff(traced.points[np.concatenate([[v], inward])], axis=0).T)
+            arc = np.cumsum(steps)
+            sel = inward[(arc >= h + 1.0) & (arc <= h + 6.0) & fitted[inward]]
+            near.append(inward[(arc < h + 1.0) & (traced.kind[inward] != VERTEX_JUNCTION)])
+            if sel.size < 3:
+                continue
+            pts = points[sel]
+            centre = pts.mean(axis=0)
+            _, vecs = np.linalg.eigh(np.cov((pts - centre).T))
+            direction = vecs[:, 1]
+            projector = np.eye(2) - np.outer(direction, direction)
+            normal_eq += projector
+            rhs += projector @ centre
+            used.append(sel)
+        if len(used) < 2 or np.linalg.eigvalsh(normal_eq)[0] < 0.25:
+            continue
+        meet = np.linalg.solve(normal_eq, rhs)
+        if np.hypot(*(meet - points[members[0]])) > h + 2.0:
+            continue
+        points[members] = meet
+        every = np.concatenate(used)
+        sigma[members] = np.median(sigma[every])
+        exist[members] = np.median(exist[every])
+        drop[np.concatenate(near)] = True
+    return drop
 
 
 def _lengths(points: NDArray[np.float64], offsets: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -273,12 +348,18 @@ def extract_obstacles(
     sigma_cells = np.maximum(dist[pr, pc] - 0.5, 0.5)
     existence = np.clip((prob[pr, pc] - 0.5) / 0.5, 0.0, 1.0)
     points = traced.points
+    offsets = traced.offsets
     if params.method == "refined":
-        points, sigma_cells, existence = _refine(prob, traced, dist, sigma_cells, existence)
+        points, sigma_cells, existence, drop = _refine(prob, traced, dist, sigma_cells, existence)
+        if np.any(drop):
+            keep_v = ~drop
+            contour = np.repeat(np.arange(offsets.size - 1), np.diff(offsets))
+            offsets = np.concatenate([[0], np.cumsum(np.bincount(contour[keep_v], minlength=offsets.size - 1))])
+            points, sigma_cells, existence = points[keep_v], sigma_cells[keep_v], existence[keep_v]
 
     res = spec.resolution_m
     index, offsets = simplify_ragged(
-        points, traced.offsets, np.zeros(traced.ring.size, dtype=bool), params.tolerance_m(res) / res
+        points, offsets, np.zeros(traced.ring.size, dtype=bool), params.tolerance_m(res) / res
     )
     coords = spec.from_cell_coords(points[index])
     sigma_m = sigma_cells[index] * res
