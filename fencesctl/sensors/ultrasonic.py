@@ -24,12 +24,13 @@ axis for a 0.2-5 m sensor) where ``"linear"``, ``n = (L - L_th) / (L_ref - L_th)
 ``~0.1`` within the first metres because ``p ~ 1/r``.
 
 **Fences** (step 3). One free polygon: the sensor origin, then the field-of-view boundary
-sampled every ``angle_step_deg`` (or at the angle step whose chord error at the maximum range
-is ``max_chord_error_m``) from ``-phi_edge`` to ``+phi_edge``, cut at the first echo ``e1``
-(polygon = field of view ∩ disc of radius ``e1``). Vertices on the cut arc are labelled
+sampled every ``angle_step_deg`` or less, always including the axis (or at the angle step
+whose chord error at the maximum range is ``max_chord_error_m``) from ``-phi_edge`` to
+``+phi_edge``, cut at the first echo ``e1`` (polygon = field of view ∩ disc of radius
+``e1``). Vertices on the cut arc are labelled
 ``obstacle``, those on the field-of-view boundary and the origin ``field_of_view``. One
 obstacle polyline per echo: the arc at the echo range across the field of view at that range
-(the angle of an echo is unknown), sampled with the same step, ``>= 2`` vertices. Echoes at or
+(the angle of an echo is unknown), sampled with the same step, an odd count ``>= 3``. Echoes at or
 beyond the maximum range (below threshold) or ``<= 0`` are ignored and counted. No echo: free
 space up to the field-of-view boundary.
 
@@ -198,6 +199,9 @@ class UltrasonicModel:
         max_range = p.max_range_m if p.max_range_m is not None else reading.max_range_m
         ref_range = p.reference_range_m if p.reference_range_m is not None else reading.min_range_m
         ref_range = max(ref_range, self.radiator.near_field_peak_m)
+        if max_range <= self.radiator.near_field_peak_m:
+            # the threshold is the peak level: the field of view is empty
+            return _Geometry(max_range, 1.0, 1.0, 0.0, math.radians(p.angle_step_deg))
         if ref_range >= max_range:
             msg = (
                 f"{where}: field 'min_range' (reference range {ref_range} m) must be below the maximum "
@@ -239,7 +243,7 @@ class UltrasonicModel:
         g = self._geometry(reading)
         if g.edge_rad <= 0.0:
             return np.zeros((0, 2))
-        phi = _linspace_steps(-g.edge_rad, g.edge_rad, g.step_rad)
+        phi = _linspace_steps(-g.edge_rad, g.edge_rad, g.step_rad, odd=True)
         r = self.boundary_range_m(phi, g)
         ring = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
         return np.concatenate([np.zeros((1, 2)), ring])
@@ -263,6 +267,8 @@ class UltrasonicModel:
         """
         pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
         g = self._geometry(reading)
+        if g.edge_rad <= 0.0:
+            return np.zeros(pts.shape[0]), np.zeros(pts.shape[0])
         echoes, _ = self._valid_echoes(reading, g)
         r = np.hypot(pts[:, 0], pts[:, 1])
         phi = np.arctan2(pts[:, 1], pts[:, 0])
@@ -337,12 +343,12 @@ class UltrasonicModel:
             cut = float(self._cut_angle_rad(echoes[:1], g)[0])
             # the boundary beyond the cut (cut excluded); none if the echo is inside the near field
             side = _linspace_steps(cut, g.edge_rad, g.step_rad)[1:] if cut < g.edge_rad else np.zeros(0)
-            arc = _linspace_steps(-cut, cut, g.step_rad)
+            arc = _linspace_steps(-cut, cut, g.step_rad, odd=True)
             phi = np.concatenate([-side[::-1], arc, side])
             on_arc = np.concatenate([np.zeros(side.size, bool), np.ones(arc.size, bool), np.zeros(side.size, bool)])
             r = np.where(on_arc, e1, self.boundary_range_m(phi, g))
         else:
-            phi = _linspace_steps(-g.edge_rad, g.edge_rad, g.step_rad)
+            phi = _linspace_steps(-g.edge_rad, g.edge_rad, g.step_rad, odd=True)
             on_arc = np.zeros(phi.size, dtype=bool)
             r = self.boundary_range_m(phi, g)
         xy = np.concatenate([np.zeros((1, 2)), np.column_stack([r * np.cos(phi), r * np.sin(phi)])])
@@ -360,7 +366,8 @@ class UltrasonicModel:
         if echoes.size == 0:
             return np.zeros((0, 2)), np.zeros(1, dtype=np.int64), np.zeros(0), np.zeros(0)
         half = self._cut_angle_rad(echoes, g)
-        counts = np.maximum(2, np.ceil(2.0 * half / g.step_rad).astype(np.int64) + 1)
+        counts = np.maximum(2, np.ceil(2.0 * half / g.step_rad - 1e-9).astype(np.int64) + 1)
+        counts += 1 - counts % 2  # odd: the axis is a vertex
         offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         which = np.repeat(np.arange(echoes.size), counts)
         t = (np.arange(offsets[-1]) - offsets[:-1][which]) / (counts[which] - 1)
@@ -371,9 +378,14 @@ class UltrasonicModel:
         return xy, offsets, self._sigma(r), existence
 
 
-def _linspace_steps(start: float, stop: float, step: float) -> NDArray[np.float64]:
-    """``start..stop`` inclusive in equal steps of at most ``step`` (at least the two ends)."""
+def _linspace_steps(start: float, stop: float, step: float, *, odd: bool = False) -> NDArray[np.float64]:
+    """``start..stop`` inclusive in equal steps of at most ``step`` (at least the two ends).
+
+    ``odd`` makes the count odd, so that a range symmetric about the axis samples the axis.
+    """
     count = max(2, math.ceil(abs(stop - start) / step - 1e-9) + 1)
+    if odd and count % 2 == 0:
+        count += 1
     return np.linspace(start, stop, count)
 
 

@@ -1,0 +1,277 @@
+"""LiDAR model: field of view, linear free certainty, beam classes, clusters, decimation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fencesctl.core import ContourClass, ContourKind, Fences, Label, LaserScanReading, ReadingError
+from fencesctl.sensors import LidarModel, LidarParams, get_model
+
+INF, NAN = math.inf, math.nan
+
+
+def scan(ranges: list[float] | np.ndarray, *, span_deg: float = 160.0, range_max: float = 75.0) -> LaserScanReading:
+    r = np.asarray(ranges, dtype=float)
+    n = r.size
+    full = span_deg >= 360.0
+    inc = math.radians(span_deg) / (n if full else max(n - 1, 1)) if n > 1 else 0.0
+    return LaserScanReading(
+        stamp_ns=42, frame_id="lidar_front", angle_min_rad=-math.radians(span_deg) / 2, angle_increment_rad=inc,
+        range_min_m=0.1, range_max_m=range_max, ranges_m=r, topic="/scan", index=5,
+    )  # fmt: skip
+
+
+def polygons(f: Fences) -> list[shapely.Polygon]:
+    return [
+        shapely.Polygon(f.coords[f.contour_slice(k)])
+        for k in range(f.n_contours)
+        if f.kind[k] == ContourKind.POLYGON and f.contour_class[k] == ContourClass.FREE_SPACE
+    ]
+
+
+def polylines(f: Fences) -> list[slice]:
+    return [f.contour_slice(k) for k in range(f.n_contours) if f.kind[k] == ContourKind.POLYLINE]
+
+
+def test_free_certainty_is_linear_in_range() -> None:
+    r = np.linspace(1.0, 74.0, 50)
+    f = LidarModel().convert(scan(r), source="lidar")
+    sl = f.contour_slice(0)
+    xy, ex, lab = f.coords[sl], f.existence[sl], f.label[sl]
+    assert lab[0] == Label.FIELD_OF_VIEW
+    assert np.allclose(xy[0], 0)
+    assert ex[0] == pytest.approx(0.7)
+    assert np.allclose(np.hypot(*xy[1:].T), r)
+    assert np.allclose(ex[1:], 0.7 * (1 - r / 75.0))
+    assert np.all(lab[1:] == Label.OBSTACLE)
+    # a shorter vanishing range: zero certainty beyond it, still linear before it
+    f2 = LidarModel(LidarParams(vanish_range_m=50.0)).convert(scan(r), source="lidar")
+    ex2 = f2.existence[f2.contour_slice(0)][1:]
+    assert np.allclose(ex2, np.clip(0.7 * (1 - r / 50.0), 0, None))
+
+
+def test_sector_and_full_scans() -> None:
+    sector = LidarModel().convert(scan([10.0] * 9), source="lidar")
+    (poly,) = polygons(sector)
+    assert np.allclose(sector.coords[0], 0.0)  # the sector starts at the sensor
+    assert (sector.stamp_ns, sector.frame_id, sector.source) == (42, "lidar_front", "lidar")
+    inc = math.radians(160) / 8
+    assert poly.area == pytest.approx(8 * 0.5 * 100 * math.sin(inc))
+    full = LidarModel().convert(scan([10.0] * 36, span_deg=360), source="lidar")
+    (ring,) = polygons(full)
+    sl = full.contour_slice(0)
+    assert sl.stop - sl.start == 36
+    assert np.all(np.hypot(*full.coords[sl].T) == pytest.approx(10.0))  # no origin vertex
+    assert ring.contains(shapely.Point(0, 0))
+    assert ring.area == pytest.approx(36 * 0.5 * 100 * math.sin(2 * math.pi / 36))
+
+
+def test_no_return_clears_free_space_to_the_vanishing_range() -> None:
+    conv = LidarModel().convert_counted(scan([INF] * 5 + [80.0] * 3), source="lidar")
+    f = conv.fences
+    assert conv.counts["no_return_beams"] == 8
+    assert f.n_contours == 1
+    assert not polylines(f)
+    sl = f.contour_slice(0)
+    assert np.all(f.label[sl] == Label.FIELD_OF_VIEW)
+    assert np.allclose(np.hypot(*f.coords[sl][1:].T), 75.0)
+    assert np.all(f.existence[sl][1:] == 0.0)
+    assert np.all(f.sigma_m[sl] == 0.0)
+
+
+def test_hits_beyond_a_configured_max_range_count_as_no_return() -> None:
+    f = LidarModel(LidarParams(max_range_m=20.0)).convert(scan([10.0, 30.0, 30.0, 10.0]), source="lidar")
+    sl = f.contour_slice(0)
+    assert np.allclose(np.hypot(*f.coords[sl][1:].T), [10, 20, 20, 10])
+    assert f.label[sl][1:].tolist() == [Label.OBSTACLE, Label.FIELD_OF_VIEW, Label.FIELD_OF_VIEW, Label.OBSTACLE]
+    assert len(polylines(f)) == 2
+
+
+def test_invalid_beam_leaves_its_wedge_unknown() -> None:
+    r = [10.0] * 4 + [NAN] + [10.0] * 4
+    rd = scan(r)
+    conv = LidarModel().convert_counted(rd, source="lidar")
+    polys = polygons(conv.fences)
+    assert conv.counts["invalid_beams"] == 1
+    assert len(polys) == 2
+    angles = rd.angles_rad
+    # points inside the old fan between beams 3..5 are no longer free; beams 0..3 still are
+    for a in (0.5 * (angles[3] + angles[4]), angles[4], 0.5 * (angles[4] + angles[5])):
+        p = shapely.Point(5 * math.cos(a), 5 * math.sin(a))
+        assert not any(poly.contains(p) for poly in polys)
+    p = shapely.Point(5 * math.cos(0.5 * (angles[1] + angles[2])), 5 * math.sin(0.5 * (angles[1] + angles[2])))
+    assert any(poly.contains(p) for poly in polys)
+    for value in (0.0, 0.05, -INF):  # 0, below range_min, -inf are invalid too
+        assert len(polygons(LidarModel().convert(scan([10.0] * 4 + [value] + [10.0] * 4), source="l"))) == 2
+
+
+def test_full_scan_with_invalid_beams_splits_without_touching_itself() -> None:
+    r = np.full(72, 8.0)
+    r[[5, 40]] = NAN
+    f = LidarModel().convert(scan(r, span_deg=360), source="lidar")
+    polys = polygons(f)
+    assert len(polys) == 2
+    assert all(p.is_valid for p in polys)
+    assert sum(p.area for p in polys) < 72 * 0.5 * 64 * math.sin(2 * math.pi / 72)
+
+
+def test_clusters_and_edge_certainty_profile() -> None:
+    r = [10.0] * 8 + [5.0] * 6
+    f = LidarModel().convert(scan(r, span_deg=20.0), source="lidar")
+    lines = polylines(f)
+    assert len(lines) == 2
+    assert [s.stop - s.start for s in lines] == [8, 6]
+    assert np.allclose(f.existence[lines[0]], 0.9 * np.array([0.7, 0.85, 1, 1, 1, 1, 0.85, 0.7]))
+    assert np.allclose(f.existence[lines[1]], 0.9 * np.array([0.7, 0.85, 1, 1, 0.85, 0.7]))
+    assert np.all(f.label[lines[0]] == Label.OBSTACLE)
+    assert np.allclose(f.sigma_m[lines[0]], math.hypot(0.03, 10 * 0.003 / 2))
+
+
+def test_no_return_between_hits_separates_them_and_invalid_does_not() -> None:
+    f = LidarModel().convert(scan([10.0, 10.0, INF, 10.0, 10.0], span_deg=2.0), source="lidar")
+    assert [s.stop - s.start for s in polylines(f)] == [2, 2]
+    f = LidarModel().convert(scan([10.0, 10.0, NAN, 10.0, 10.0], span_deg=2.0), source="lidar")
+    assert [s.stop - s.start for s in polylines(f)] == [4]
+
+
+def test_single_hit_spans_its_footprint_across_the_beam() -> None:
+    rd = scan([INF, 20.0, INF], span_deg=2.0)
+    f = LidarModel().convert(rd, source="lidar")
+    (line,) = polylines(f)
+    a, b = f.coords[line]
+    axis = np.array([math.cos(rd.angles_rad[1]), math.sin(rd.angles_rad[1])])
+    assert np.dot(a, axis) == pytest.approx(20.0)
+    assert np.dot(b, axis) == pytest.approx(20.0)
+    half = max(0.003, rd.angle_increment_rad) / 2
+    assert np.linalg.norm(b - a) == pytest.approx(2 * 20 * math.tan(half))
+    assert np.allclose(f.existence[line], 0.9 * 0.7)
+
+
+def test_full_scan_clusters_wrap_around_and_close() -> None:
+    r = np.full(100, INF)
+    r[[97, 98, 99, 0, 1, 2]] = 10.0
+    f = LidarModel().convert(scan(r, span_deg=360), source="lidar")
+    (line,) = polylines(f)
+    assert line.stop - line.start == 6
+    ring = LidarModel().convert(scan(np.full(100, 10.0), span_deg=360), source="lidar")
+    (closed,) = polylines(ring)
+    xy = ring.coords[closed]
+    assert closed.stop - closed.start == 101
+    assert np.allclose(xy[0], xy[-1])
+    assert np.allclose(ring.existence[closed], 0.9)
+
+
+def test_degenerate_scans() -> None:
+    model = LidarModel()
+    empty = model.convert_counted(scan([]), source="lidar")
+    assert empty.fences.n_contours == 0
+    assert empty.counts["beams"] == 0
+    invalid = model.convert_counted(scan([NAN] * 20), source="lidar")
+    assert invalid.fences.n_contours == 0
+    assert invalid.counts["invalid_beams"] == 20
+    one = model.convert(scan([30.0]), source="lidar")
+    assert one.kind.tolist() == [ContourKind.POLYLINE]
+    assert one.n_vertices == 2
+    assert model.convert(scan([INF]), source="lidar").n_contours == 0
+    with pytest.raises(ReadingError, match=r"topic '/scan' message 5: field 'angle_increment'"):
+        LaserScanReading(42, "l", 0.0, 0.0, 0.1, 75.0, np.ones(3), topic="/scan", index=5)
+    model_fov = model.field_of_view(scan([]))
+    assert model_fov.shape == (0, 2)
+
+
+def test_field_of_view_sector_and_disc() -> None:
+    fov = LidarModel().field_of_view(scan([10.0] * 11))
+    assert np.allclose(fov[0], 0)
+    assert np.allclose(np.hypot(*fov[1:].T), 75.0)
+    phi = np.arctan2(fov[1:, 1], fov[1:, 0])
+    assert math.degrees(phi.max() - phi.min()) == pytest.approx(160.0)
+    disc = LidarModel(LidarParams(max_range_m=30.0)).field_of_view(scan([10.0] * 36, span_deg=360))
+    assert np.allclose(np.hypot(*disc.T), 30.0)
+
+
+def test_decimation_bounds_the_error_and_keeps_label_changes() -> None:
+    n = 541
+    ang = np.radians(np.linspace(-80, 80, n))
+    r = np.full(n, INF)
+    r[50:250] = 20.0 / np.cos(ang[50:250] - ang[150])  # a straight wall
+    r[300:330] = 12.0
+    rd = scan(r)
+    full = LidarModel().convert(rd, source="lidar")
+    tol = 0.05
+    dec = LidarModel(LidarParams(max_error_m=tol)).convert(rd, source="lidar")
+    assert dec.n_vertices < full.n_vertices / 5
+    assert dec.n_contours == full.n_contours
+    for k in range(full.n_contours):
+        a, b = full.contour_slice(k), dec.contour_slice(k)
+        labels_a, labels_b = full.label[a], dec.label[b]
+        runs_a = labels_a[np.r_[True, labels_a[1:] != labels_a[:-1]]]
+        runs_b = labels_b[np.r_[True, labels_b[1:] != labels_b[:-1]]]
+        assert runs_a.tolist() == runs_b.tolist()
+        simplified = dec.coords[b]
+        geom = shapely.LinearRing(simplified) if full.kind[k] == ContourKind.POLYGON else shapely.LineString(simplified)
+        d = shapely.distance(geom, shapely.points(full.coords[a]))
+        assert d.max() <= tol + 1e-9
+
+
+def test_existence_field_agrees_with_the_vertices() -> None:
+    rd = scan([10.0] * 5 + [INF] * 5 + [NAN] * 3 + [20.0] * 5)
+    model = LidarModel()
+    f = model.convert(rd, source="lidar")
+    free, obstacle = model.existence(rd, f.coords[polylines(f)[0]])
+    assert np.allclose(obstacle, f.existence[polylines(f)[0]])
+    a = rd.angles_rad
+    pts = [[5 * math.cos(a[2]), 5 * math.sin(a[2])], [50 * math.cos(a[7]), 50 * math.sin(a[7])]]
+    pts += [[5 * math.cos(a[11]), 5 * math.sin(a[11])], [15 * math.cos(a[2]), 15 * math.sin(a[2])]]
+    free, _ = model.existence(rd, pts)
+    assert np.allclose(free, [0.7 * (1 - 5 / 75), 0.7 * (1 - 50 / 75), 0.0, 0.0])
+
+
+def test_registry_builds_the_model() -> None:
+    model = get_model("lidar", {"breakpoint_lambda_deg": 15, "max_error_m": 0.1})
+    assert isinstance(model, LidarModel)
+    assert model.params.breakpoint_lambda_deg == 15.0
+
+
+RANGE = st.one_of(
+    st.floats(0.2, 74.9),
+    st.floats(0.2, 74.9),
+    st.sampled_from([INF, NAN, 0.0, 0.05, 90.0, -INF]),
+)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    ranges=st.lists(RANGE, min_size=0, max_size=120),
+    span=st.sampled_from([30.0, 160.0, 270.0, 360.0]),
+    decimate=st.booleans(),
+)
+def test_properties_of_any_scan(ranges: list[float], span: float, decimate: bool) -> None:
+    sigma_r = 0.03
+    model = LidarModel(LidarParams(range_sigma_m=sigma_r, max_error_m=0.5 * sigma_r if decimate else 0.0))
+    rd = scan(ranges, span_deg=span)
+    f = model.convert(rd, source="lidar")
+    hit = rd.status == 0
+    rh, ah = rd.ranges_m[hit], rd.angles_rad[hit]
+    hits = np.column_stack([rh * np.cos(ah), rh * np.sin(ah)])
+    for poly in polygons(f):
+        assert poly.is_valid
+        # free space never covers one of the scan's own hits beyond its sigma
+        inner = poly.buffer(-sigma_r)
+        assert not np.any(shapely.contains_xy(inner, hits[:, 0], hits[:, 1]))
+    on_poly = f.kind[f.vertex_contour] == ContourKind.POLYGON
+    r = np.hypot(*f.coords.T)
+    fov = on_poly & (f.label == Label.FIELD_OF_VIEW) & (r > 0)
+    assert np.allclose(r[fov], 75.0)
+    assert np.all(f.existence[fov] == 0.0)
+    obstacle_free = on_poly & (f.label == Label.OBSTACLE)
+    assert np.allclose(f.existence[obstacle_free], 0.7 * (1 - r[obstacle_free] / 75.0))
+    on_line = ~on_poly
+    assert np.all(f.label[on_line] == Label.OBSTACLE)
+    assert np.all((f.existence[on_line] >= 0.9 * 0.7 - 1e-12) & (f.existence[on_line] <= 0.9 + 1e-12))
+    assert np.all(f.sigma_m[on_line] >= sigma_r)

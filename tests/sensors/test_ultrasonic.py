@@ -1,0 +1,252 @@
+"""Ultrasonic model: paper values of eq. 1-3, field of view, certainties and Fences."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fencesctl.core import ContourClass, ContourKind, Fences, Label, ReadingError, UltrasonicReading
+from fencesctl.sensors import UltrasonicModel, UltrasonicParams, directivity_angle_rad, get_model
+
+R_MAX = 5.0
+K = 2 * math.pi * 40_000 / 344.0  # wave number of the paper's sensor
+R = 0.01
+
+
+def reading(*echoes: float, min_range: float = 0.2, max_range: float = R_MAX) -> UltrasonicReading:
+    return UltrasonicReading(
+        stamp_ns=7, frame_id="us_front", field_of_view_rad=0.5, min_range_m=min_range, max_range_m=max_range,
+        echoes_m=np.array(echoes, dtype=float), topic="/us", index=3,
+    )  # fmt: skip
+
+
+def axis_level(r: float) -> float:
+    """Hand formula of eq. 1 normalised by 2 rho0 c v0."""
+    return abs(math.sin(K * R**2 / (4 * r)))
+
+
+def polygon(f: Fences, index: int = 0) -> shapely.Polygon:
+    return shapely.Polygon(f.coords[f.contour_slice(index)])
+
+
+# -- paper values ------------------------------------------------------------------------
+
+
+def test_paper_values_of_the_piston_radiator() -> None:
+    rad = UltrasonicModel().radiator
+    assert rad.ka == pytest.approx(7.306, abs=5e-4)
+    assert math.degrees(rad.first_null_rad) == pytest.approx(31.63, abs=5e-3)
+    assert rad.directivity(rad.first_null_rad) == pytest.approx(0.0, abs=1e-9)
+    # the "-3 dB" angle of the paper is the half-power point Gamma = 1/sqrt(2)
+    half_power = float(directivity_angle_rad(rad, 1 / math.sqrt(2)))
+    assert math.degrees(half_power) == pytest.approx(12.78, abs=5e-3)
+    assert float(rad.directivity(half_power)) == pytest.approx(1 / math.sqrt(2), abs=1e-9)
+    amplitude_3db = float(directivity_angle_rad(rad, 10 ** (-3 / 20)))
+    assert round(math.degrees(amplitude_3db), 2) == 12.76  # the amplitude reading would not match
+
+
+def test_near_field_maximum_of_eq_1() -> None:
+    rad = UltrasonicModel().radiator
+    r = np.linspace(0.005, 0.05, 90_001)
+    peak = r[np.argmax(rad.on_axis_pressure(r))]
+    assert peak == pytest.approx(0.0116, abs=5e-5)
+    assert rad.near_field_peak_m == pytest.approx(peak, abs=1e-6)
+
+
+@given(st.floats(0.0, 1.0))
+def test_directivity_angle_inverts_eq_2(level: float) -> None:
+    rad = UltrasonicModel().radiator
+    phi = float(directivity_angle_rad(rad, level))
+    assert 0.0 <= phi <= rad.first_null_rad
+    assert float(rad.directivity(phi)) == pytest.approx(level, abs=1e-9)
+
+
+# -- field of view -----------------------------------------------------------------------
+
+
+def test_field_of_view_boundary_is_the_threshold_iso_line() -> None:
+    model = UltrasonicModel()
+    fov = model.field_of_view(reading())
+    assert np.allclose(fov[0], 0.0)
+    ring = fov[1:]
+    r = np.hypot(*ring.T)
+    phi = np.arctan2(ring[:, 1], ring[:, 0])
+    assert r.max() == pytest.approx(R_MAX, rel=1e-9)  # on the axis the FoV reaches max range
+    level = model.level(r, phi)
+    assert np.allclose(level, axis_level(R_MAX), rtol=1e-7)
+    assert np.abs(phi).max() < model.radiator.first_null_rad  # main lobe only
+
+
+def test_configured_max_range_overrides_the_reading() -> None:
+    model = UltrasonicModel(UltrasonicParams(max_range_m=3.0))
+    assert np.hypot(*model.field_of_view(reading()).T).max() == pytest.approx(3.0)
+
+
+# -- Fences ------------------------------------------------------------------------------
+
+
+def test_echo_cuts_free_polygon_and_gives_an_arc() -> None:
+    model = UltrasonicModel()
+    f = model.convert(reading(1.5), source="us")
+    assert (f.stamp_ns, f.frame_id, f.source) == (7, "us_front", "us")
+    assert f.kind.tolist() == [ContourKind.POLYGON, ContourKind.POLYLINE]
+    assert f.contour_class.tolist() == [ContourClass.FREE_SPACE, ContourClass.OBSTACLE]
+    free = f.coords[f.contour_slice(0)]
+    lab = f.label[f.contour_slice(0)]
+    r = np.hypot(*free.T)
+    assert lab[0] == Label.FIELD_OF_VIEW
+    assert r[0] == 0.0
+    assert r.max() == pytest.approx(1.5)
+    assert np.allclose(r[lab == Label.OBSTACLE], 1.5)
+    # cut-arc ends are where the FoV boundary crosses 1.5 m
+    ends = free[lab == Label.OBSTACLE][[0, -1]]
+    phi_end = np.arctan2(ends[:, 1], ends[:, 0])
+    assert np.allclose(model.level(1.5, phi_end), axis_level(R_MAX), rtol=1e-7)
+    # polygon = FoV ∩ disc(1.5 m), up to sampling
+    fov = shapely.Polygon(model.field_of_view(reading()))
+    expected = fov.intersection(shapely.Point(0, 0).buffer(1.5, quad_segs=512))
+    got = polygon(f)
+    assert got.is_valid
+    assert got.symmetric_difference(expected).area / expected.area < 0.01
+    arc = f.coords[f.contour_slice(1)]
+    assert np.allclose(np.hypot(*arc.T), 1.5)
+    assert np.allclose(arc[[0, -1]], ends)
+    assert np.all(f.label[f.contour_slice(1)] == Label.OBSTACLE)
+
+
+def test_existence_on_the_axis_by_hand_db_and_linear() -> None:
+    th, ref = axis_level(R_MAX), axis_level(0.2)
+    lv = axis_level(1.5)
+    for norm, n in (("db", math.log(lv / th) / math.log(ref / th)), ("linear", (lv - th) / (ref - th))):
+        model = UltrasonicModel(UltrasonicParams(normalisation=norm, angle_step_deg=2.0))  # type: ignore[arg-type]
+        f = model.convert(reading(1.5), source="us")
+        arc = f.contour_slice(1)
+        mid = arc.start + (arc.stop - arc.start) // 2  # odd vertex count -> the axis vertex
+        assert f.coords[mid, 1] == pytest.approx(0.0, abs=1e-12)
+        assert f.existence[mid] == pytest.approx(0.5 * n, rel=1e-9)
+        free_ex = f.existence[f.contour_slice(0)]
+        assert free_ex[0] == pytest.approx(0.7)
+        assert free_ex.max() == pytest.approx(0.7)
+        # FoV boundary vertices sit at the threshold: certainty 0
+        assert np.all(free_ex[1:][f.label[f.contour_slice(0)][1:] == Label.FIELD_OF_VIEW] == 0.0)
+    assert 0.3 < math.log(lv / th) / math.log(ref / th) < 0.45  # dB keeps free space useful at 1.5 m
+
+
+def test_sigma_from_range_accuracy() -> None:
+    f = UltrasonicModel().convert(reading(1.5, 3.0), source="us")
+    for k, e in ((1, 1.5), (2, 3.0)):
+        assert np.allclose(f.sigma_m[f.contour_slice(k)], 0.02 + 0.01 * e)
+    free = f.contour_slice(0)
+    on_fov = f.label[free] == Label.FIELD_OF_VIEW
+    assert np.all(f.sigma_m[free][on_fov] == 0.0)
+    assert np.allclose(f.sigma_m[free][~on_fov], 0.02 + 0.01 * 1.5)
+
+
+def test_multi_echo_one_arc_per_echo_clipped_to_the_fov() -> None:
+    model = UltrasonicModel()
+    echoes = (0.8, 1.9, 3.3, 4.6)
+    conv = model.convert_counted(reading(*echoes), source="us")
+    f = conv.fences
+    assert f.n_contours == 1 + len(echoes)
+    assert conv.counts["echoes"] == len(echoes)
+    widths = []
+    for k, e in enumerate(echoes, start=1):
+        arc = f.coords[f.contour_slice(k)]
+        assert np.allclose(np.hypot(*arc.T), e)
+        phi = np.arctan2(arc[:, 1], arc[:, 0])
+        assert np.all(np.diff(phi) > 0)
+        assert np.allclose(model.level(e, phi[[0, -1]]), axis_level(R_MAX), rtol=1e-7)
+        widths.append(phi[-1] - phi[0])
+    assert np.all(np.diff(widths) < 0)  # the lobe narrows with range
+    assert np.hypot(*f.coords[f.contour_slice(0)].T).max() == pytest.approx(0.8)
+
+
+def test_echoes_beyond_max_range_or_not_positive_are_counted_and_ignored() -> None:
+    conv = UltrasonicModel().convert_counted(reading(-0.1, 0.0, 2.0, 5.0, 6.5), source="us")
+    assert conv.counts == {"echoes": 1, "echoes_beyond_max_range": 2, "echoes_not_positive": 2}
+    assert conv.fences.n_contours == 2
+
+
+def test_no_echo_gives_free_space_to_the_fov_boundary() -> None:
+    model = UltrasonicModel()
+    f = model.convert(reading(), source="us")
+    assert f.n_contours == 1
+    assert np.all(f.label == Label.FIELD_OF_VIEW)
+    assert polygon(f).equals_exact(shapely.Polygon(model.field_of_view(reading())), 1e-12)
+
+
+def test_chord_error_controls_sampling() -> None:
+    coarse = UltrasonicModel(UltrasonicParams(max_chord_error_m=0.05)).convert(reading(4.0), source="us")
+    fine = UltrasonicModel(UltrasonicParams(max_chord_error_m=0.001)).convert(reading(4.0), source="us")
+    assert fine.n_vertices > 3 * coarse.n_vertices
+    arc = coarse.coords[coarse.contour_slice(1)]
+    mid = 0.5 * (arc[1:] + arc[:-1])
+    sagitta = 4.0 - np.hypot(*mid.T)
+    assert sagitta.max() <= 0.05 * 4.0 / R_MAX + 1e-12  # chord error scales with the arc radius
+
+
+def test_echo_inside_the_near_field_gives_origin_and_arc() -> None:
+    f = UltrasonicModel().convert(reading(0.005, min_range=0.0), source="us")
+    free = f.coords[f.contour_slice(0)]
+    assert np.allclose(np.hypot(*free[1:].T), 0.005)
+    assert np.all(f.label[f.contour_slice(0)][1:] == Label.OBSTACLE)
+    assert polygon(f).is_valid
+
+
+def test_degenerate_readings() -> None:
+    # max range inside the near field: nothing can be detected
+    tiny = reading(max_range=0.01, min_range=0.0)
+    conv = UltrasonicModel().convert_counted(tiny, source="us")
+    assert conv.fences.n_contours == 0
+    assert conv.counts["empty_field_of_view"] == 1
+    # reference range at or beyond max range: one clear error naming topic, message and field
+    with pytest.raises(ReadingError, match=r"topic '/us' message 3: field 'min_range'"):
+        UltrasonicModel(UltrasonicParams(max_range_m=0.1)).convert(reading(), source="us")
+
+
+def test_existence_field_matches_vertices_and_the_echo() -> None:
+    model = UltrasonicModel()
+    rd = reading(1.5)
+    f = model.convert(rd, source="us")
+    arc = f.contour_slice(1)
+    free, obstacle = model.existence(rd, f.coords[arc])
+    assert np.allclose(obstacle, f.existence[arc])
+    free, obstacle = model.existence(rd, [[1.0, 0.0], [2.0, 0.0], [1.0, 1.0], [-1.0, 0.0]])
+    th, ref = axis_level(R_MAX), axis_level(0.2)
+    assert free[0] == pytest.approx(0.7 * math.log(axis_level(1.0) / th) / math.log(ref / th))
+    assert free[1:].tolist() == [0.0, 0.0, 0.0]  # behind the echo, outside the lobe, behind the sensor
+    assert obstacle[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_registry_builds_the_model() -> None:
+    model = get_model("ultrasonic", {"free_certainty": 0.6})
+    assert isinstance(model, UltrasonicModel)
+    assert model.params.free_certainty == 0.6
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    echoes=st.lists(st.floats(0.02, 7.0), max_size=4),
+    max_range=st.floats(0.5, 6.0),
+    step=st.floats(0.5, 10.0),
+)
+def test_properties_of_any_reading(echoes: list[float], max_range: float, step: float) -> None:
+    model = UltrasonicModel(UltrasonicParams(angle_step_deg=step))
+    rd = reading(*echoes, min_range=0.0, max_range=max_range)
+    conv = model.convert_counted(rd, source="us")
+    f = conv.fences
+    valid = sorted(e for e in echoes if e < max_range)
+    assert f.n_contours == 1 + len(valid) == 1 + conv.counts["echoes"]
+    free = polygon(f)
+    assert free.is_valid
+    assert free.area > 0
+    limit = valid[0] if valid else max_range
+    assert np.hypot(*f.coords[f.contour_slice(0)].T).max() <= limit * (1 + 1e-12)
+    assert np.all((f.existence >= 0) & (f.existence <= 0.7))
+    for k, e in enumerate(valid, start=1):
+        assert np.allclose(np.hypot(*f.coords[f.contour_slice(k)].T), e)
