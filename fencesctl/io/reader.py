@@ -240,14 +240,13 @@ class _BagSource(LogSource):
         conns = [c for c in reader.connections if c.topic in topics]
         counts: Counter[str] = Counter()
         raw = reader.messages(connections=conns)
-        topic = "?"
         while True:
             try:
                 conn, stamp_ns, data = next(raw)
             except StopIteration:
                 return
             except Exception as err:
-                msg = f"{self.path}: {self._what} is truncated or corrupt after message {counts[topic] - 1} of {topic!r}: {_describe(err)}"
+                msg = f"{self.path}: {self._what} is truncated or corrupt after {counts.total()} messages: {_describe(err)}"
                 raise LogReadError(msg) from err
             topic = conn.topic
             index = counts[topic]

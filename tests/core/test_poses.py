@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fencesctl.core.poses import PoseStatus, PoseTrack, TransformTree, compose, invert, status_counts
@@ -68,6 +68,7 @@ def test_empty_track_has_no_transform() -> None:
     assert status.tolist() == [PoseStatus.NO_TRANSFORM] * 2
 
 
+@settings(deadline=None)  # shared CI machines: no per-example time limit
 @given(
     t0=st.integers(0, 10**12),
     dt=st.integers(1, 10**10),
@@ -93,6 +94,7 @@ def test_interpolation_stays_between_neighbours(
     assert da + db == pytest.approx(arc, abs=1e-7)
 
 
+@settings(deadline=None)  # shared CI machines: no per-example time limit
 @given(a=st.tuples(finite, finite, angles), b=st.tuples(finite, finite, angles))
 def test_compose_and_invert_match_se2(a: tuple[float, float, float], b: tuple[float, float, float]) -> None:
     expected = SE2(*a) @ SE2(*b)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fencesctl.core.errors import ReadingError
@@ -113,6 +113,7 @@ def test_range_infrared_is_not_ultrasound() -> None:
     assert info.value.reason == "not_ultrasound"
 
 
+@settings(deadline=None)  # shared CI machines: no per-example time limit
 @given(
     r=st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=32), st.sampled_from([0.2, 4.0])),
 )
