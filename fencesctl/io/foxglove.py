@@ -38,11 +38,13 @@ __all__ = [
     "FRAME_TRANSFORMS",
     "GRID",
     "SCENE_UPDATE",
+    "colors_json",
     "contour_thickness_m",
     "encode",
     "frame_transforms",
     "grid_message",
     "json_schema",
+    "points_json",
     "scene_update",
     "vertex_colors",
 ]
@@ -184,60 +186,76 @@ def _time(stamp_ns: int) -> dict[str, int]:
 
 
 _IDENTITY_POSE = {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+_POSE_JSON = json.dumps(_IDENTITY_POSE, separators=(",", ":"))
 
 
-_SENTINELS = (float("nan"), float("-inf"), float("inf"))
-_SENTINEL_TEXT = ("NaN", "-Infinity", "Infinity")  # json's spelling; longest first when replacing
+def _ragged_rows(values: NDArray[np.float64], offsets: NDArray[np.int64]) -> str:
+    """Compact JSON of ``values`` rows with a ``[NaN, ...]`` row after every contour.
 
-
-def _objects_json(rows: NDArray[np.float64], keys: tuple[str, ...], tail: str = "") -> str:
-    """JSON array of objects ``[{k0: v0, k1: v1, ...}, ...]`` for a finite ``(n, len(keys))`` array.
-
-    ``json`` formats all numbers in C at once; the object syntax is then spliced in by string
-    replacement. Between the values of a row we interleave non-finite sentinels (``NaN``,
-    ``-Infinity``, ``Infinity``), which finite data never produce, so each one marks exactly
-    where the next key goes. This avoids building one Python dict per vertex. At most four keys.
+    ``json`` formats all numbers of a set in C in one call; finite data never print ``NaN``,
+    so the separator rows mark the contour boundaries for a C-level ``split`` later.
     """
-    n, width = rows.shape
-    if n == 0:
-        return "[]"
-    spread = np.empty((n, 2 * width - 1))
-    spread[:, 0::2] = rows
-    for j in range(1, width):
-        spread[:, 2 * j - 1] = _SENTINELS[j - 1]
-    text = json.dumps(spread.tolist(), separators=(",", ":"))
-    order = sorted(range(1, width), key=lambda j: -len(_SENTINEL_TEXT[j - 1]))
-    for j in order:
-        text = text.replace(f",{_SENTINEL_TEXT[j - 1]},", f',"{keys[j]}":')
-    opener = f'{{"{keys[0]}":'
-    return "[" + opener + text[2:-2].replace("],[", tail + "}," + opener) + tail + "}]"
+    n, width = values.shape
+    k = offsets.size - 1
+    out = np.full((n + k, width), np.nan)
+    rows = np.arange(n) + np.repeat(np.arange(k), np.diff(offsets))  # shift by contours before
+    out[rows] = values
+    return json.dumps(out.tolist(), separators=(",", ":"))[2:-2]
 
 
-def _line_json(
-    points: NDArray[np.float64],
-    rgba: NDArray[np.float64],
-    line_type: int,
-    thickness_m: float,
-) -> str:
-    pts = _objects_json(np.round(points, _DECIMALS), ("x", "y"), ',"z":0')
-    cols = _objects_json(np.round(rgba, 3), ("r", "g", "b", "a"))
-    head = json.dumps(
-        {"type": line_type, "pose": _IDENTITY_POSE, "thickness": thickness_m, "scale_invariant": False},
-        separators=(",", ":"),
-    )[:-1]
-    mean = np.round(rgba.mean(axis=0), 3).tolist() if rgba.shape[0] else [0.0, 0.0, 0.0, 1.0]
-    color = json.dumps(dict(zip("rgba", mean, strict=True)), separators=(",", ":"))
-    return f'{head},"points":{pts},"color":{color},"colors":{cols},"indices":[]}}'
+def points_json(coords: NDArray[np.float64], offsets: NDArray[np.int64]) -> list[str]:
+    """Per contour, the JSON array of ``foxglove.Point3`` (z = 0), coordinates rounded to 0.1 mm.
+
+    No Python work per vertex: numbers are formatted once for the whole set, then the object
+    syntax is spliced in by string replacement (numbers contain no ``,|[]``).
+    """
+    if offsets.size < 2:
+        return []
+    text = "|" + _ragged_rows(np.round(coords, _DECIMALS), offsets).replace("],[", "|")
+    text = text.replace(",", ',"y":').replace('|NaN,"y":NaN', "\x00")
+    text = text.removesuffix("\x00").replace("|", ',"z":0},{"x":')
+    return ["[" + piece.removeprefix(',"z":0},') + ',"z":0}]' for piece in text.split("\x00")]
 
 
-def vertex_colors(fences: Fences) -> NDArray[np.float64]:
-    """``(N, 4)`` RGBA in ``[0, 1]`` per vertex: class colour, label shade, alpha from existence."""
-    rgb_table = np.array([CLASS_RGB[ContourClass(int(c))] for c in sorted(CLASS_RGB)])
-    rgb = rgb_table[fences.contour_class[fences.vertex_contour].astype(np.intp)]
-    fov = (fences.label == Label.FIELD_OF_VIEW)[:, None]
-    rgb = np.where(fov, 0.5 * (rgb + 1.0), rgb)
-    alpha = np.clip(fences.existence, MIN_ALPHA, 1.0)[:, None]
-    return np.hstack([rgb, alpha])
+def colors_json(rgb_code: NDArray[np.int64], alpha: NDArray[np.float64], offsets: NDArray[np.int64]) -> list[str]:
+    """Per contour, the JSON array of ``foxglove.Color`` from palette codes and alphas.
+
+    Args:
+        rgb_code: ``(N,)`` index into :data:`PALETTE` per vertex.
+        alpha: ``(N,)`` opacity in ``[0, 1]`` per vertex (rounded to 0.001).
+        offsets: ``(K + 1,)`` contour offsets.
+    """
+    if offsets.size < 2:
+        return []
+    rows = np.column_stack([rgb_code.astype(np.float64), np.round(alpha, 3)])
+    text = "|" + _ragged_rows(rows, offsets).replace("],[", "|")
+    text = text.replace("|NaN,NaN", "\x00").removesuffix("\x00")
+    for code, (r, g, b) in enumerate(PALETTE):
+        text = text.replace(f"|{float(code)!r},", f'}},{{"r":{r},"g":{g},"b":{b},"a":')
+    return ["[" + piece.removeprefix("},") + "}]" for piece in text.split("\x00")]
+
+
+def _palette() -> tuple[tuple[float, float, float], ...]:
+    out: list[tuple[float, float, float]] = []
+    for klass in sorted(CLASS_RGB):
+        r, g, b = CLASS_RGB[klass]
+        out += [(r, g, b), (0.5 * (r + 1.0), 0.5 * (g + 1.0), 0.5 * (b + 1.0))]
+    return tuple(out)
+
+
+PALETTE = _palette()
+"""RGB by code ``2 * contour_class + (label == field_of_view)``."""
+
+
+def vertex_colors(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Per vertex: :data:`PALETTE` code (class colour, lighter for field of view) and alpha.
+
+    Returns:
+        ``(N,)`` palette codes and ``(N,)`` alphas = existence clipped to ``[MIN_ALPHA, 1]``.
+    """
+    klass = fences.contour_class[fences.vertex_contour].astype(np.int64)
+    fov = (fences.label == Label.FIELD_OF_VIEW).astype(np.int64)
+    return 2 * klass + fov, np.clip(fences.existence, MIN_ALPHA, 1.0)
 
 
 def contour_thickness_m(fences: Fences) -> NDArray[np.float64]:
@@ -260,13 +278,21 @@ def scene_update(fences: Fences) -> str:
     Returns:
         The message as compact JSON text (pass to :func:`encode`).
     """
-    rgba = vertex_colors(fences)
+    code, alpha = vertex_colors(fences)
     thickness = contour_thickness_m(fences)
+    points = points_json(fences.coords, fences.offsets)
+    colors = colors_json(code, alpha, fences.offsets)
+    counts = np.diff(fences.offsets)
+    mean_alpha = np.round(np.add.reduceat(alpha, fences.offsets[:-1]) / counts, 3) if fences.n_contours else alpha
     lines = []
-    for k in range(fences.n_contours):  # one primitive per contour; vertices stay vectorised
-        sl = fences.contour_slice(k)
+    for k in range(fences.n_contours):  # one primitive per contour; vertices were formatted at once
         line_type = LINE_LOOP if fences.kind[k] == ContourKind.POLYGON else LINE_STRIP
-        lines.append(_line_json(fences.coords[sl], rgba[sl], line_type, float(thickness[k])))
+        r, g, b = PALETTE[2 * int(fences.contour_class[k])]
+        lines.append(
+            f'{{"type":{line_type},"pose":{_POSE_JSON},"thickness":{float(thickness[k])!r},"scale_invariant":false,'
+            f'"points":{points[k]},"color":{{"r":{r},"g":{g},"b":{b},"a":{float(mean_alpha[k])!r}}},'
+            f'"colors":{colors[k]},"indices":[]}}'
+        )
     entity = {
         "timestamp": _time(fences.stamp_ns),
         "frame_id": fences.frame_id,

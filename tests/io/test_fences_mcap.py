@@ -181,10 +181,24 @@ def test_foxglove_views(tmp_path: Path) -> None:
     assert list(read_fences_mcap(views)) == []
 
 
-def test_objects_json_matches_json_module() -> None:
-    rows = np.array([[0.1, -2.0, 1e-7, 1e22], [-0.0, 3.0, 0.5, 1.0]])
-    text = foxglove._objects_json(rows, ("r", "g", "b", "a"))
-    assert json.loads(text) == [dict(zip("rgba", r, strict=True)) for r in rows.tolist()]
+@settings(max_examples=50, deadline=None)
+@given(fences=fences_sets(max_contours=5, coord_limit_m=1e7))
+def test_foxglove_json_splicing_matches_json_module(fences: Fences) -> None:
+    points = foxglove.points_json(fences.coords, fences.offsets)
+    code, alpha = foxglove.vertex_colors(fences)
+    colors = foxglove.colors_json(code, alpha, fences.offsets)
+    assert len(points) == len(colors) == fences.n_contours
+    rounded = np.round(fences.coords, 4)
+    for k in range(fences.n_contours):
+        sl = fences.contour_slice(k)
+        assert json.loads(points[k]) == [{"x": x, "y": y, "z": 0} for x, y in rounded[sl].tolist()]
+        want = [
+            dict(zip("rgb", foxglove.PALETTE[c], strict=True)) | {"a": a}
+            for c, a in zip(code[sl].tolist(), np.round(alpha[sl], 3).tolist(), strict=True)
+        ]
+        assert json.loads(colors[k]) == want
+    scene = json.loads(foxglove.scene_update(fences))
+    assert len(scene["entities"][0]["lines"]) == fences.n_contours
 
 
 def test_reader_skips_foreign_channels(tmp_path: Path) -> None:
