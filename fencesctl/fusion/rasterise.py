@@ -45,17 +45,20 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 from numpy.typing import NDArray
+from scipy import special
 from scipy.spatial import cKDTree
 
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.interpolation import interpolate, segments
-from fencesctl.fusion.logodds import logit
 from fencesctl.fusion.params import FusionParams
 
 _PAIR_CHUNK = 1 << 22
 """Segment/cell pairs evaluated at once by the band rasteriser (bounds transient memory)."""
+
+_BRUTE_FORCE_PAIRS = 1 << 16
+"""Below this many cell/vertex pairs a nearest-vertex look-up is brute force, not a k-d tree."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,7 +156,8 @@ def rasterise_into(
     band_hit = band.reshape(-1)[hit]
     p_hit = np.where(band_hit > 0.5, band_hit, 0.5 - 0.5 * certainty.reshape(-1)[hit])
     logodds = np.zeros(spec.shape, dtype=np.float32)
-    logodds.reshape(-1)[hit] = logit(np.clip(p_hit, params.reading_min_p, params.reading_max_p))
+    p_hit32 = np.clip(p_hit, params.reading_min_p, params.reading_max_p).astype(np.float32)
+    logodds.reshape(-1)[hit] = special.logit(p_hit32)
     return logodds, observed
 
 
@@ -331,7 +335,12 @@ def _run_brackets(
 def _nearest_vertex_value(
     rr: NDArray[np.intp], cc: NDArray[np.intp], ring_uv: NDArray[np.float64], ring_c: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    _, nearest = cKDTree(ring_uv).query(np.column_stack([cc, rr]).astype(np.float64))
+    query = np.column_stack([cc, rr]).astype(np.float64)
+    if query.shape[0] * ring_uv.shape[0] <= _BRUTE_FORCE_PAIRS:
+        d2 = ((query[:, None, :] - ring_uv[None, :, :]) ** 2).sum(axis=2)
+        nearest = d2.argmin(axis=1)
+    else:
+        _, nearest = cKDTree(ring_uv).query(query)
     return np.asarray(ring_c[nearest], dtype=np.float64)
 
 
