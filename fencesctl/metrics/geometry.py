@@ -238,30 +238,31 @@ def line_samples(geometry: shapely.Geometry, step_m: float) -> PathSamples:
     return PathSamples(points, _trapezoid_weights(points, nxt), nxt, prv, np.zeros(group.size))
 
 
-def _point_segment_distance(
-    query: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Distance from points to segments ``a``-``b`` (broadcast over leading axes), metres."""
-    ab = b - a
-    aq = query - a
-    denom = np.einsum("...i,...i->...", ab, ab)
-    t = np.where(denom > 0, np.einsum("...i,...i->...", aq, ab) / np.where(denom > 0, denom, 1.0), 0.0)
-    t = np.clip(t, 0.0, 1.0)
-    closest = a + ab * t[..., None]
-    return np.asarray(np.hypot(*np.moveaxis(query - closest, -1, 0)), dtype=np.float64)
-
-
-def _distance_via_samples(
+def _squared_distance_via_samples(
     query: NDArray[np.float64], path: PathSamples, nearest: NDArray[np.int64]
 ) -> NDArray[np.float64]:
-    """Smallest distance from each query to the pieces that start or end at its ``nearest`` samples."""
-    a = path.points[nearest]
-    qq = query[:, None, :]
-    best = np.hypot(*np.moveaxis(qq - a, -1, 0))
-    for neighbour in (path.next_index, path.prev_index):
-        other = neighbour[nearest]
-        b = path.points[np.where(other >= 0, other, nearest)]
-        best = np.minimum(best, _point_segment_distance(qq, a, b))
+    """Smallest squared distance from each query to the pieces that start or end at its ``nearest`` samples.
+
+    Piece ``j`` runs from sample ``j`` to ``next_index[j]`` (a point if there is none); the
+    pieces touching sample ``i`` are ``i`` and ``prev_index[i]``.
+    """
+    points = path.points
+    has_next = path.next_index >= 0
+    delta = np.zeros_like(points)
+    delta[has_next] = points[path.next_index[has_next]] - points[has_next]
+    length2 = np.einsum("ij,ij->i", delta, delta)
+    inv_length2 = np.divide(1.0, length2, out=np.zeros_like(length2), where=length2 > 0)
+    qx, qy = query[:, 0:1], query[:, 1:2]
+    best = np.full(nearest.shape, np.inf)
+    before = path.prev_index[nearest]
+    for piece in (nearest, np.where(before >= 0, before, nearest)):
+        px = qx - points[piece, 0]
+        py = qy - points[piece, 1]
+        dx, dy = delta[piece, 0], delta[piece, 1]
+        t = np.clip((px * dx + py * dy) * inv_length2[piece], 0.0, 1.0)
+        px -= t * dx
+        py -= t * dy
+        np.minimum(best, px * px + py * py, out=best)
     return np.asarray(best.min(axis=1), dtype=np.float64)
 
 
@@ -298,13 +299,13 @@ def path_distance(
     reach, nearest = tree.query(q, k=kk)
     nearest = np.asarray(nearest, dtype=np.int64).reshape(q.shape[0], kk)
     reach = np.asarray(reach, dtype=np.float64).reshape(q.shape[0], kk)
-    distance = _distance_via_samples(q, path, nearest)
+    distance = np.sqrt(_squared_distance_via_samples(q, path, nearest))
     todo = np.flatnonzero(reach[:, -1] < distance + half_piece) if kk < path.size else np.zeros(0, np.int64)
     while todo.size:
         kk = min(2 * kk, path.size)
         more_reach, more = tree.query(q[todo], k=kk)
         more = np.asarray(more, dtype=np.int64).reshape(todo.size, kk)
-        distance[todo] = _distance_via_samples(q[todo], path, more)
+        distance[todo] = np.sqrt(_squared_distance_via_samples(q[todo], path, more))
         if kk == path.size:
             break
         short = np.asarray(more_reach, dtype=np.float64).reshape(todo.size, kk)[:, -1] < distance[todo] + half_piece

@@ -215,7 +215,8 @@ def grid_metrics(
     samples = obstacle_samples(fences, 0.5 * spec.resolution_m)
     chamfer = hausdorff = coverage = _NAN
     if centres.shape[0] and samples.size:
-        cell_to_line, nearest = path_distance(centres, samples)
+        # occupied cells lie up to a few cells off the medial polyline: start with more neighbours
+        cell_to_line, nearest = path_distance(centres, samples, k=8)
         line_to_cell, _ = cKDTree(centres).query(samples.points)
         chamfer = 0.5 * (weighted_mean(np.asarray(line_to_cell), samples.weights) + float(cell_to_line.mean()))
         hausdorff = float(max(cell_to_line.max(), line_to_cell.max()))

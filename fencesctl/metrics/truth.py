@@ -35,6 +35,13 @@ length each sample stands for:
   is at most 1 / 2 times the interpolated ``sigma_m`` (for a well calibrated Gaussian
   perpendicular error about 68 % / 95 %).
 
+Distances are exact (to the piecewise-linear sampled paths); means and shares are trapezoid
+sums over the samples, so a share is accurate to about half a sample piece per place where
+the condition changes along the path, and a mean to about ``sample_step_m**2`` per metre.
+Counts: ``n_free_polygons`` = outer free-space polygons (holes not counted),
+``n_obstacle_polylines`` = obstacle contours, ``fences_vertices`` = all vertices;
+``fences_bytes`` is :func:`fencesctl.metrics.grid.fences_nbytes`.
+
 Undefined values (no extracted free space for precision, no observed boundary, no obstacle
 contours) are NaN; :mod:`fencesctl.metrics.thresholds` treats NaN as a failed condition.
 """
