@@ -133,7 +133,8 @@ def simplify_keep_mask(
     Each contour is simplified as an open chain between its first and last vertex (for
     polygons the implied closing segment joins two kept vertices and is exact). Every
     iteration splits all segments whose farthest interior vertex lies more than
-    ``tolerance_m`` from the chord, for all contours together.
+    ``tolerance_m`` from the chord, for all contours together; vertices of segments already
+    within tolerance drop out of later iterations.
 
     Args:
         coords: ``(N, 2)`` vertices, metres.
@@ -151,22 +152,25 @@ def simplify_keep_mask(
     nonempty = offsets[1:] > offsets[:-1]
     keep[offsets[:-1][nonempty]] = True
     keep[offsets[1:][nonempty] - 1] = True
-    idx = np.arange(n)
-    while True:
+    active = ~keep  # interior vertices of segments not yet within tolerance
+    while active.any():
+        idx = np.flatnonzero(active)
         kept = np.flatnonzero(keep)
         seg = np.searchsorted(kept, idx, side="right") - 1
         a = coords[kept[seg]]
-        b = coords[kept[np.minimum(seg + 1, kept.size - 1)]]
-        ab = b - a
+        ab = coords[kept[seg + 1]] - a  # an interior vertex always has a kept vertex after it
         length2 = np.einsum("ij,ij->i", ab, ab)
-        t = np.clip(np.einsum("ij,ij->i", coords - a, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
-        dist = np.hypot(*(coords - a - ab * t[:, None]).T)
-        dist[keep] = 0.0
-        seg_max = np.maximum.reduceat(dist, kept)
-        new = (dist > tolerance_m) & (dist == seg_max[seg])
-        if not new.any():
-            return keep
-        keep |= new
+        rel = coords[idx] - a
+        t = np.clip(np.einsum("ij,ij->i", rel, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+        dist = np.hypot(*(rel - ab * t[:, None]).T)
+        starts = np.concatenate([[True], seg[1:] != seg[:-1]])
+        group = np.cumsum(starts) - 1
+        seg_max = np.maximum.reduceat(dist, np.flatnonzero(starts))
+        over = seg_max[group] > tolerance_m
+        new = over & (dist == seg_max[group])
+        keep[idx[new]] = True
+        active[idx[~over | new]] = False
+    return keep
 
 
 class LidarModel:

@@ -138,7 +138,12 @@ def directivity_angle_rad(radiator: PistonRadiator, level: ArrayLike) -> NDArray
         df = -2.0 * special.jv(2, safe) / safe
         x = np.where(x > 1e-3, np.clip(x - f / df, 0.0, _J11), x)
     ratio = np.clip(x / radiator.ka, 0.0, 1.0)
-    return np.asarray(np.minimum(np.arcsin(ratio), radiator.first_null_rad), dtype=np.float64)
+    return np.asarray(np.minimum(np.arcsin(ratio), _first_null_rad(radiator)), dtype=np.float64)
+
+
+def _first_null_rad(radiator: PistonRadiator) -> float:
+    """:attr:`PistonRadiator.first_null_rad` without recomputing the Bessel zero."""
+    return math.asin(_J11 / radiator.ka) if radiator.ka > _J11 else math.pi / 2
 
 
 @dataclass(frozen=True)
@@ -168,6 +173,7 @@ class UltrasonicModel:
         self.radiator = PistonRadiator(
             radius_m=p.radius_m, frequency_hz=p.frequency_hz, speed_of_sound_m_s=p.speed_of_sound_m_s
         )
+        self._null_rad = _first_null_rad(self.radiator)
 
     # -- the sound field --------------------------------------------------------------------
 
@@ -179,7 +185,7 @@ class UltrasonicModel:
     def level(self, range_m: ArrayLike, angle_rad: ArrayLike) -> NDArray[np.float64]:
         """Normalised pressure magnitude of eq. 3 on the main lobe (0 outside it)."""
         phi = np.abs(np.asarray(angle_rad, dtype=np.float64))
-        gamma = np.where(phi < self.radiator.first_null_rad, np.abs(self.radiator.directivity(phi)), 0.0)
+        gamma = np.where(phi < self._null_rad, np.abs(self.radiator.directivity(phi)), 0.0)
         return np.asarray(self.axis_level(range_m) * gamma, dtype=np.float64)
 
     def normalised(self, level: ArrayLike, geometry: _Geometry) -> NDArray[np.float64]:
@@ -220,7 +226,7 @@ class UltrasonicModel:
     def boundary_range_m(self, angle_rad: ArrayLike, geometry: _Geometry) -> NDArray[np.float64]:
         """``r_fov(phi)``: range of the field-of-view boundary at ``angle_rad`` (0 outside the FoV)."""
         phi = np.abs(np.asarray(angle_rad, dtype=np.float64))
-        gamma = np.where(phi < self.radiator.first_null_rad, np.abs(self.radiator.directivity(phi)), 0.0)
+        gamma = np.where(phi < self._null_rad, np.abs(self.radiator.directivity(phi)), 0.0)
         inside = phi <= geometry.edge_rad * (1.0 + 1e-12)
         safe = np.where(gamma > 0, gamma, 1.0)
         ratio = np.where(inside & (gamma > 0), geometry.level_threshold / safe, 1.0)
