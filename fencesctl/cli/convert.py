@@ -1,0 +1,41 @@
+"""``fencesctl convert``: readings -> sensor Fences."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from fencesctl.cli.app import app
+from fencesctl.cli.common import handle_errors, print_json
+from fencesctl.cli.stages import load_pipeline, print_outputs, print_sensor_summary, progress_bar
+from fencesctl.pipeline import stages
+
+
+@app.command()
+def convert(
+    log: Path = typer.Argument(..., help="MCAP file, ROS 1 .bag file or ROS 2 bag folder."),
+    out: Path = typer.Option(
+        ..., "-o", "--out", help="Output folder for fences.mcap, vertices.parquet, contours.parquet."
+    ),
+    pipeline: Path | None = typer.Option(None, "--pipeline", "-p", help="Pipeline YAML (or a name in pipelines/)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+) -> None:
+    """Convert every LiDAR and ultrasonic reading of LOG into sensor Fences (paper Fig. 3).
+
+    With no pipeline file every LaserScan topic gets the lidar model and every ultrasonic
+    Range / MultiEchoRange topic the ultrasonic model, with the defaults that
+    'fencesctl pipeline show' prints. Sets are in the log's fixed frame (from TF or
+    odometry); a log without poses keeps them in their sensor frames, and the summary says so.
+    """
+    with handle_errors("convert"):
+        config = load_pipeline(pipeline)
+        total = stages.reading_count(log, config)
+        with progress_bar("convert", total, quiet=quiet or json_out) as advance:
+            summary = stages.convert(log, out, config, advance)
+        if json_out:
+            print_json(summary)
+        else:
+            print_sensor_summary(summary)
+            print_outputs(out)

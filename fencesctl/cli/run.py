@@ -1,0 +1,57 @@
+"""``fencesctl run``: convert -> fuse -> extract in one pass."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import typer
+
+from fencesctl.cli.app import app
+from fencesctl.cli.common import handle_errors, print_json, stdout
+from fencesctl.cli.stages import load_pipeline, print_outputs, print_sensor_summary, progress_bar
+from fencesctl.core.config import from_mapping, to_mapping
+from fencesctl.extraction.params import ExtractionParams
+from fencesctl.pipeline import stages
+
+
+@app.command()
+def run(
+    log: Path = typer.Argument(..., help="MCAP file, ROS 1 .bag file or ROS 2 bag folder."),
+    out: Path = typer.Option(..., "-o", "--out", help="Output folder."),
+    pipeline: Path | None = typer.Option(None, "--pipeline", "-p", help="Pipeline YAML (or a name in pipelines/)."),
+    method: str | None = typer.Option(
+        None, "--method", help="Extraction method paper | refined (overrides the pipeline)."
+    ),
+    json_out: bool = typer.Option(False, "--json", help="Print summary.json to stdout as well."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+) -> None:
+    """Run the whole chain on LOG in one streaming pass: sensors -> Fences -> grid -> Fences.
+
+    Writes into OUT: fences.mcap (sensor and fused Fences, the grid channel; Foxglove views in
+    fences.foxglove.mcap), vertices.parquet and contours.parquet (source 'fused' marks the
+    fused sets), grid.npz / grid.mcap / grid.png, fences.png (grid with fused Fences, like the
+    paper's Fig. 9) and summary.json (counts, time per stage, bytes of Fences vs grid).
+    Zero configuration on a standard ROS log.
+    """
+    with handle_errors("run"):
+        config = load_pipeline(pipeline)
+        if method is not None:
+            data = {**to_mapping(config.extraction), "method": method}
+            config = replace(config, extraction=from_mapping(ExtractionParams, data, "extraction"))
+        total = stages.reading_count(log, config)
+        with progress_bar("run", total, quiet=quiet or json_out) as advance:
+            summary = stages.run(log, out, config, advance)
+        if json_out:
+            print_json(summary)
+            return
+        print_sensor_summary(summary)
+        f = summary["fused"]
+        g = summary["grid"]
+        stdout.print(
+            f"grid: {g['shape'][0]} x {g['shape'][1]} cells at {g['resolution_m']} m, {g['tiles']} tiles; "
+            f"fused ({summary['extraction_method']}): {f['free_polygons']} free polygons, "
+            f"{f['obstacle_polylines']} obstacle polylines, {f['vertices']} vertices; "
+            f"grid/Fences bytes {summary['bytes']['ratio_grid_to_fences']}x"
+        )
+        print_outputs(out)

@@ -1,0 +1,184 @@
+"""Stage 1: a log's readings -> sensor Fences in the fixed frame (paper Fig. 3 per reading).
+
+Poses are read in a first streaming pass (they are small: three numbers per stamp), then the
+readings are streamed once; each reading is converted by its topic's sensor model and moved
+into the fixed frame with the sensor's interpolated pose. Readings without a pose are skipped
+and counted by reason; when the log has no poses at all the sets stay in their sensor frames
+and the summary says so.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+from fencesctl.core.errors import PipelineConfigError
+from fencesctl.core.fences import Fences
+from fencesctl.core.poses import PoseStatus
+from fencesctl.core.transforms import SE2
+from fencesctl.io.decode import DecodeStats, iter_readings, role_of
+from fencesctl.io.pose_source import PoseResolver, load_pose_resolver
+from fencesctl.io.reader import LogSource
+from fencesctl.pipeline.config import PipelineConfig
+from fencesctl.sensors import get_model
+from fencesctl.sensors.base import SensorModel
+
+
+@dataclass(frozen=True)
+class TopicPlan:
+    """What happens to one topic: its model and the source name of its Fences."""
+
+    topic: str
+    msgtype: str
+    model: str
+    source: str
+    count: int
+
+
+@dataclass
+class StageClock:
+    """Seconds spent per named step (decode, poses, models, ...)."""
+
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    def add(self, name: str, start: float) -> float:
+        """Add the time since ``start`` to ``name``; returns now."""
+        now = time.perf_counter()
+        self.seconds[name] = self.seconds.get(name, 0.0) + now - start
+        return now
+
+    def as_dict(self) -> dict[str, float]:
+        """Rounded seconds per step."""
+        return {k: round(v, 4) for k, v in sorted(self.seconds.items())}
+
+
+def plan_topics(log: LogSource, config: PipelineConfig) -> list[TopicPlan]:
+    """Decide the model of every reading topic of ``log`` (zero configuration on standard logs).
+
+    Raises:
+        PipelineConfigError: a configured topic is not in the log, or has no model.
+    """
+    known = {t.name: t for t in log.topics}
+    for topic in config.sensors.topics:
+        if topic not in known:
+            msg = f"sensors.topics.{topic}: topic not in {log.path} (topics: {sorted(known)})"
+            raise PipelineConfigError(msg)
+    plans: list[TopicPlan] = []
+    for info in log.topics:
+        tc = config.sensors.topics.get(info.name)
+        if tc is not None and not tc.enabled:
+            continue
+        role = role_of(info.msgtype) if info.decodable else None
+        model = tc.model if tc is not None and tc.model is not None else None
+        if model is None and (config.sensors.auto or tc is not None) and role in ("lidar", "ultrasonic"):
+            model = role
+        if model is None:
+            if tc is not None:
+                msg = f"sensors.topics.{info.name}: no sensor model for type {info.msgtype!r}; set 'model'"
+                raise PipelineConfigError(msg)
+            continue
+        plans.append(TopicPlan(info.name, info.msgtype, model, config.source_name(info.name), info.count))
+    return plans
+
+
+class SensorStage:
+    """Streams sensor Fences of a log, in the fixed frame when the log has poses."""
+
+    def __init__(self, log: LogSource, config: PipelineConfig) -> None:
+        self.log = log
+        self.config = config
+        self.clock = StageClock()
+        start = time.perf_counter()
+        self.plans = plan_topics(log, config)
+        self.models: dict[str, SensorModel[Any]] = {
+            p.topic: get_model(p.model, config.model_params(p.topic, p.model), path=f"sensors.topics.{p.topic}")
+            for p in self.plans
+        }
+        self.sources = {p.topic: p.source for p in self.plans}
+        self.resolver: PoseResolver | None = load_pose_resolver(log, config.pose) if self.plans else None
+        self.clock.add("poses", start)
+        self.decode_stats = DecodeStats()
+        self.pose_skips: Counter[tuple[str, str]] = Counter()
+        self.model_counts: Counter[tuple[str, str]] = Counter()
+        self.converted: Counter[str] = Counter()
+        self.frames: set[str] = set()
+        self.first_stamp_ns: int | None = None
+        self.last_stamp_ns: int | None = None
+
+    @property
+    def frame_id(self) -> str | None:
+        """Frame of the sets: the fixed frame, or ``None`` while there are no poses."""
+        return self.resolver.fixed_frame if self.resolver is not None else None
+
+    def __iter__(self) -> Iterator[Fences]:
+        topics = [p.topic for p in self.plans]
+        if not topics:
+            return
+        readings = iter_readings(self.log, topics, stats=self.decode_stats)
+        t = time.perf_counter()
+        for reading in readings:
+            t = self.clock.add("read_decode", t)
+            topic = reading.topic
+            fences = self._convert(topic, reading)
+            t = self.clock.add("models", t)
+            if self.resolver is not None:
+                poses, valid, status = self.resolver.sensor_poses(reading.frame_id, [reading.stamp_ns])
+                if not valid[0]:
+                    self.pose_skips[topic, PoseStatus(int(status[0])).name.lower()] += 1
+                    t = self.clock.add("poses", t)
+                    continue
+                x, y, yaw = (float(v) for v in poses[0])
+                fences = fences.transformed(SE2(x, y, yaw), self.resolver.fixed_frame)
+                t = self.clock.add("poses", t)
+            self.converted[topic] += 1
+            self.frames.add(fences.frame_id)
+            self.first_stamp_ns = fences.stamp_ns if self.first_stamp_ns is None else self.first_stamp_ns
+            self.last_stamp_ns = fences.stamp_ns
+            yield fences
+            t = time.perf_counter()
+
+    def _convert(self, topic: str, reading: Any) -> Fences:
+        conversion = self.models[topic].convert_counted(reading, source=self.sources[topic])
+        for name, n in conversion.counts.items():
+            if n:
+                self.model_counts[topic, name] += int(n)
+        return conversion.fences
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready per-topic counts (read, converted, skipped by reason), poses and timings."""
+        decode = self.decode_stats.as_dict()
+        topics: dict[str, Any] = {}
+        for p in self.plans:
+            skipped = dict(decode.get(p.topic, {}).get("skipped", {}))
+            for (topic, reason), n in self.pose_skips.items():
+                if topic == p.topic:
+                    skipped[f"no_pose_{reason}"] = n
+            entry: dict[str, Any] = {
+                "model": p.model,
+                "source": p.source,
+                "messages": p.count,
+                "decoded": decode.get(p.topic, {}).get("decoded", 0),
+                "converted": self.converted[p.topic],
+                "skipped": skipped,
+                "model_counts": {r: n for (t, r), n in sorted(self.model_counts.items()) if t == p.topic},
+            }
+            if "example" in decode.get(p.topic, {}):
+                entry["example_skip"] = decode[p.topic]["example"]
+            topics[p.topic] = entry
+        poses: dict[str, Any] = (
+            self.resolver.describe()
+            if self.resolver is not None
+            else {"source": None, "note": "the log has no poses: Fences stay in their sensor frames"}
+        )
+        return {
+            "log": str(self.log.path),
+            "format": self.log.format,
+            "frame_id": self.frame_id,
+            "frames": sorted(self.frames),
+            "topics": topics,
+            "poses": poses,
+            "seconds": self.clock.as_dict(),
+        }

@@ -1,0 +1,298 @@
+"""The pipeline's stages wired to files: convert, fuse, extract, and the one-pass run.
+
+Every stage writes the same names into its output folder (``fences.mcap``,
+``vertices.parquet``, ``contours.parquet``; grids as ``grid.npz`` + ``grid.mcap``), with the
+``source`` of each Fences set telling sensor sets from ``fused`` ones, so the output of any
+stage is read the same way by the next one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fencesctl import __version__
+from fencesctl.core.config import to_mapping
+from fencesctl.core.errors import FencesError, LogReadError
+from fencesctl.core.fences import Fences
+from fencesctl.core.grid import GridSpec
+from fencesctl.extraction.extractor import extract_fences
+from fencesctl.fusion.logodds import expit
+from fencesctl.fusion.tiled_grid import TiledGrid
+from fencesctl.io.atomic import atomic_path
+from fencesctl.io.fences_files import FencesOutputs, read_fences
+from fencesctl.io.fences_mcap import FUSED_SOURCE, FencesMcapWriter
+from fencesctl.io.grid_files import read_grid, write_grid
+from fencesctl.io.png import write_png
+from fencesctl.io.reader import open_log
+from fencesctl.pipeline.config import PipelineConfig
+from fencesctl.pipeline.sensor_stage import SensorStage, StageClock
+from fencesctl.render.grid import render_grid
+
+Progress = Callable[[int], None]
+"""Called with the number of items just processed."""
+
+GRID_FILE = "grid.npz"
+GRID_MCAP = "grid.mcap"
+GRID_PNG = "grid.png"
+FENCES_PNG = "fences.png"
+SUMMARY_FILE = "summary.json"
+
+
+def _noop(_: int) -> None:
+    return None
+
+
+def _outputs(outdir: Path, config: PipelineConfig) -> FencesOutputs:
+    o = config.outputs
+    return FencesOutputs(outdir, mcap=o.mcap, parquet=o.parquet, foxglove=o.foxglove and o.mcap)
+
+
+def _grid_from(config: PipelineConfig, frame_id: str = "") -> TiledGrid:
+    return TiledGrid(config.grid.resolution_m, config.grid.tile_cells, frame_id, config.fusion)
+
+
+def _fences_nbytes(fences: Fences) -> int:
+    """Bytes of a set's columnar arrays (what the Fences interface carries)."""
+    names = ("coords", "offsets", "sigma_m", "existence", "label", "kind", "contour_class", "contour_id", "parent_id")
+    return int(sum(getattr(fences, n).nbytes for n in names))
+
+
+@dataclass
+class FusedState:
+    """A dense snapshot of the tiled grid."""
+
+    logodds: NDArray[np.float32]
+    spec: GridSpec
+    observed: NDArray[np.bool_]
+
+    @property
+    def probability(self) -> NDArray[np.float32]:
+        """``P(occ)``, 0.5 where never observed."""
+        return expit(self.logodds).astype(np.float32)
+
+
+def _snapshot(grid: TiledGrid) -> FusedState:
+    logodds, spec, observed = grid.to_dense()
+    return FusedState(logodds, spec, observed)
+
+
+def _write_grid_outputs(
+    outdir: Path, state: FusedState, config: PipelineConfig, stamp_ns: int, meta: dict[str, Any]
+) -> None:
+    write_grid(outdir / GRID_FILE, state.logodds, state.spec, state.observed, meta)
+    if config.outputs.mcap:
+        with FencesMcapWriter(outdir / GRID_MCAP, foxglove=False) as writer:
+            writer.write_grid(state.probability, state.spec, stamp_ns=stamp_ns, observed=state.observed)
+    if config.outputs.png:
+        write_png(outdir / GRID_PNG, render_grid(state.probability, state.spec, observed=state.observed))
+
+
+def _write_summary(outdir: Path, summary: dict[str, Any]) -> None:
+    with atomic_path(outdir / SUMMARY_FILE) as tmp:
+        tmp.write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
+
+
+def reading_count(log_path: Path, config: PipelineConfig) -> int:
+    """Number of messages on the topics that will be converted (for progress bars)."""
+    from fencesctl.pipeline.sensor_stage import plan_topics
+
+    with open_log(log_path) as log:
+        return sum(p.count for p in plan_topics(log, config))
+
+
+def convert(log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop) -> dict[str, Any]:
+    """Every reading of ``log_path`` -> sensor Fences in ``outdir``; returns the summary."""
+    start = time.perf_counter()
+    clock = StageClock()
+    n_sets = 0
+    nbytes = 0
+    with open_log(log_path) as log:
+        stage = SensorStage(log, config)
+        with _outputs(outdir, config) as out:
+            for fences in stage:
+                t = time.perf_counter()
+                out.write(fences)
+                clock.add("write", t)
+                n_sets += 1
+                nbytes += _fences_nbytes(fences)
+                progress(1)
+            t = time.perf_counter()
+        clock.add("write", t)  # closing flushes and renames
+    summary = stage.summary()
+    summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
+    summary["sets_written"] = n_sets
+    summary["fences_bytes"] = nbytes
+    summary["outputs"] = [str(p) for p in _outputs(outdir, config).paths]
+    return summary
+
+
+def fuse(fences_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop) -> dict[str, Any]:
+    """Sensor Fences (convert's output) -> grid files in ``outdir``; returns the summary."""
+    start = time.perf_counter()
+    grid = _grid_from(config)
+    sources: dict[str, int] = {}
+    skipped_fused = 0
+    last_stamp = 0
+    for fences in read_fences(fences_path):
+        if fences.source == FUSED_SOURCE:
+            skipped_fused += 1
+            continue
+        grid.fuse(fences)
+        sources[fences.source] = sources.get(fences.source, 0) + 1
+        last_stamp = max(last_stamp, fences.stamp_ns)
+        progress(1)
+    if grid.n_fused - skipped_fused <= 0 and not sources:
+        msg = f"{fences_path}: no sensor Fences to fuse (only {skipped_fused} fused sets)"
+        raise LogReadError(msg)
+    fuse_s = time.perf_counter() - start
+    state = _snapshot(grid)
+    meta = {"fencesctl": __version__, "sources": sources, "stamp_ns": last_stamp, "fusion": to_mapping(config.fusion)}
+    _write_grid_outputs(outdir, state, config, last_stamp, meta)
+    return {
+        "input": str(fences_path),
+        "sets_fused": sum(sources.values()),
+        "sources": sources,
+        "fused_sets_ignored": skipped_fused,
+        "grid": _grid_summary(grid, state),
+        "seconds": {"fuse": round(fuse_s, 4), "total": round(time.perf_counter() - start, 4)},
+    }
+
+
+def _grid_summary(grid: TiledGrid, state: FusedState) -> dict[str, Any]:
+    return {
+        "frame_id": state.spec.frame_id,
+        "resolution_m": state.spec.resolution_m,
+        "shape": list(state.spec.shape),
+        "origin_m": [state.spec.origin_x_m, state.spec.origin_y_m],
+        "tiles": grid.n_tiles,
+        "tile_bytes": grid.nbytes,
+        "observed_cells": int(state.observed.sum()),
+        "cells_updated": grid.cells_updated_total,
+        "grid_bytes": int(state.observed.sum()) * 4,
+    }
+
+
+def _extract_and_write(
+    state: FusedState, config: PipelineConfig, stamp_ns: int, out: FencesOutputs, outdir: Path, *, picture: bool
+) -> Fences:
+    fused = extract_fences(state.probability, state.spec, config.extraction, observed=state.observed, stamp_ns=stamp_ns)
+    out.write(fused)
+    if picture and config.outputs.png:
+        image = render_grid(state.probability, state.spec, fused, observed=state.observed)
+        write_png(outdir / FENCES_PNG, image)
+    return fused
+
+
+def _fused_summary(fused: Fences) -> dict[str, Any]:
+    free = int(np.count_nonzero(fused.contour_class == 0))
+    return {
+        "contours": fused.n_contours,
+        "free_polygons": free,
+        "obstacle_polylines": fused.n_contours - free,
+        "vertices": fused.n_vertices,
+        "fences_bytes": _fences_nbytes(fused),
+    }
+
+
+def extract(grid_path: Path, outdir: Path, config: PipelineConfig) -> dict[str, Any]:
+    """A grid file (fuse's output) -> fused Fences and a picture in ``outdir``."""
+    start = time.perf_counter()
+    path = grid_path / GRID_FILE if grid_path.is_dir() else grid_path
+    logodds, spec, observed, meta = read_grid(path)
+    if observed is None:
+        observed = np.ones(spec.shape, dtype=bool)
+    state = FusedState(logodds, spec, observed)
+    stamp = int(meta.get("stamp_ns", 0)) if isinstance(meta.get("stamp_ns", 0), int) else 0
+    with _outputs(outdir, config) as out:
+        fused = _extract_and_write(state, config, stamp, out, outdir, picture=True)
+    grid_bytes = int(observed.sum()) * 4
+    return {
+        "grid": str(path),
+        "method": config.extraction.method,
+        "fused": _fused_summary(fused),
+        "grid_bytes": grid_bytes,
+        "seconds": {"total": round(time.perf_counter() - start, 4)},
+    }
+
+
+def run(log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop) -> dict[str, Any]:
+    """Convert -> fuse -> extract in one streaming pass; writes everything and ``summary.json``."""
+    start = time.perf_counter()
+    clock = StageClock()
+    every_ns = None if config.run.extract_every_s is None else round(config.run.extract_every_s * 1e9)
+    sensor_bytes = 0
+    n_sets = 0
+    extractions = 0
+    with open_log(log_path) as log:
+        stage = SensorStage(log, config)
+        grid = _grid_from(config, stage.frame_id or "")
+        with _outputs(outdir, config) as out:
+            next_extract: int | None = None
+            for fences in stage:
+                t = time.perf_counter()
+                if config.outputs.sensor_fences:
+                    out.write(fences)
+                    t = clock.add("write", t)
+                sensor_bytes += _fences_nbytes(fences)
+                n_sets += 1
+                try:
+                    grid.fuse(fences)
+                except FencesError as err:
+                    msg = f"{log_path}: topic {fences.source!r}: cannot fuse: {err}"
+                    raise FencesError(msg) from err
+                t = clock.add("fuse", t)
+                if every_ns is not None:
+                    next_extract = fences.stamp_ns + every_ns if next_extract is None else next_extract
+                    if fences.stamp_ns >= next_extract:
+                        _extract_and_write(_snapshot(grid), config, fences.stamp_ns, out, outdir, picture=False)
+                        extractions += 1
+                        next_extract += every_ns * max(1, math.ceil((fences.stamp_ns - next_extract + 1) / every_ns))
+                        clock.add("extract", t)
+                progress(1)
+            if n_sets == 0:
+                msg = f"{log_path}: no reading could be converted (see 'fencesctl info {log_path}')"
+                raise LogReadError(msg)
+            t = time.perf_counter()
+            state = _snapshot(grid)
+            last = stage.last_stamp_ns or 0
+            fused = _extract_and_write(state, config, last, out, outdir, picture=True)
+            extractions += 1
+            t = clock.add("extract", t)
+            if config.outputs.mcap:
+                out.write_grid(state.probability, state.spec, stamp_ns=last, observed=state.observed)
+            t = time.perf_counter()
+        clock.add("write", t)
+        t = time.perf_counter()
+        meta = {"fencesctl": __version__, "log": str(log_path), "stamp_ns": last, "fusion": to_mapping(config.fusion)}
+        _write_grid_outputs(outdir, state, config, last, meta)
+        clock.add("write", t)
+    summary = stage.summary()
+    grid_info = _grid_summary(grid, state)
+    summary.update(
+        {
+            "fencesctl": __version__,
+            "sets_converted": n_sets,
+            "sensor_fences_bytes": sensor_bytes,
+            "extractions": extractions,
+            "extraction_method": config.extraction.method,
+            "fused": _fused_summary(fused),
+            "grid": grid_info,
+            "bytes": {
+                "fused_fences": _fences_nbytes(fused),
+                "grid_observed_float32": grid_info["grid_bytes"],
+                "ratio_grid_to_fences": round(grid_info["grid_bytes"] / max(1, _fences_nbytes(fused)), 2),
+            },
+        }
+    )
+    summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
+    _write_summary(outdir, summary)
+    return summary

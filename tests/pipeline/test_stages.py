@@ -1,0 +1,110 @@
+"""The stages wired to files: run equals convert -> fuse -> extract, and the map is right."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from numpy.typing import NDArray
+from typer.testing import CliRunner
+
+from fencesctl.cli.app import app
+from fencesctl.core import ContourClass
+from fencesctl.io.fences_files import read_fences
+from fencesctl.io.grid_files import read_grid
+from fencesctl.pipeline import stages
+from fencesctl.pipeline.config import PipelineConfig, parse_config
+
+
+@pytest.fixture(scope="module")
+def run_out(room: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("run")
+    stages.run(room, out, PipelineConfig())
+    return out
+
+
+def _walls_distance(points: NDArray[np.float64], half: tuple[float, float]) -> NDArray[np.float64]:
+    return np.minimum(np.abs(np.abs(points[:, 0]) - half[0]), np.abs(np.abs(points[:, 1]) - half[1]))
+
+
+def test_run_writes_everything(run_out: Path) -> None:
+    names = {p.name for p in run_out.iterdir()}
+    for name in (
+        "fences.mcap",
+        "vertices.parquet",
+        "contours.parquet",
+        "grid.npz",
+        "grid.png",
+        "fences.png",
+        "summary.json",
+    ):
+        assert name in names
+    assert not [n for n in names if n.endswith(".part")]
+    summary = json.loads((run_out / "summary.json").read_text())
+    assert summary["topics"]["/scan"]["converted"] == 20
+    assert summary["frame_id"] == "odom"
+    assert summary["fused"]["obstacle_polylines"] >= 1
+    assert set(summary["seconds"]) >= {"fuse", "extract", "models", "total"}
+
+
+def test_fused_fences_follow_the_room(run_out: Path, room_half_size: tuple[float, float]) -> None:
+    sets = list(read_fences(run_out))
+    fused = [s for s in sets if s.source == "fused"]
+    assert len(fused) == 1
+    assert len(sets) == 21  # 20 sensor sets + 1 fused
+    f = fused[0]
+    obstacle = f.contour_class[f.vertex_contour] == ContourClass.OBSTACLE
+    # every obstacle vertex lies on a wall, to within a cell
+    assert np.all(_walls_distance(f.coords[obstacle], room_half_size) < 0.1)
+    free = f.select(f.contour_class == ContourClass.FREE_SPACE)
+    biggest = max(
+        (shapely.Polygon(free.coords[free.contour_slice(i)]) for i in range(free.n_contours)), key=lambda p: p.area
+    )
+    room_area = 4 * room_half_size[0] * room_half_size[1]
+    assert 0.85 * room_area < biggest.area < room_area
+    assert biggest.contains(shapely.Point(0.0, 0.0))
+
+
+def test_stage_by_stage_equals_one_pass(room: Path, run_out: Path, tmp_path: Path) -> None:
+    cfg = PipelineConfig()
+    stages.convert(room, tmp_path / "c", cfg)
+    stages.fuse(tmp_path / "c", tmp_path / "f", cfg)
+    stages.extract(tmp_path / "f", tmp_path / "e", cfg)
+    a, spec_a, obs_a, _ = read_grid(run_out / "grid.npz")
+    b, spec_b, obs_b, _ = read_grid(tmp_path / "f" / "grid.npz")
+    assert spec_a == spec_b
+    np.testing.assert_array_equal(obs_a, obs_b)
+    np.testing.assert_allclose(a, b, atol=1e-6)
+    fused_run = next(s for s in read_fences(run_out) if s.source == "fused")
+    fused_stage = next(iter(read_fences(tmp_path / "e")))
+    np.testing.assert_allclose(fused_run.coords, fused_stage.coords, atol=1e-6)
+
+
+def test_extract_every_seconds(room: Path, tmp_path: Path) -> None:
+    cfg = parse_config({"run": {"extract_every_s": 0.5}, "outputs": {"sensor_fences": False}})
+    summary = stages.run(room, tmp_path, cfg)
+    fused = [s for s in read_fences(tmp_path) if s.source == "fused"]
+    assert summary["extractions"] == len(fused)
+    assert len(fused) >= 4  # 2 s of log: at 0.5, 1.0, 1.5 s and at the end
+    stamps = [s.stamp_ns for s in fused]
+    assert stamps == sorted(stamps)
+
+
+def test_cli_run_and_errors(room: Path, tmp_path: Path) -> None:
+    runner = CliRunner()
+    res = runner.invoke(app, ["run", str(room), "-o", str(tmp_path / "o"), "--json", "--method", "paper"])
+    assert res.exit_code == 0, res.stderr
+    assert json.loads(res.stdout)["extraction_method"] == "paper"
+    bad = tmp_path / "junk.mcap"
+    bad.write_bytes(b"not a log at all")
+    res = runner.invoke(app, ["run", str(bad), "-o", str(tmp_path / "x")])
+    assert res.exit_code == 1
+    assert "junk.mcap" in res.stderr
+    assert "Traceback" not in res.stderr
+    assert not (tmp_path / "x" / "fences.mcap").exists()
+    res = runner.invoke(app, ["run", str(room), "-o", str(tmp_path / "y"), "--method", "best"])
+    assert res.exit_code == 1
+    assert "extraction.method" in res.stderr
