@@ -38,3 +38,24 @@ def _remove(path: Path) -> None:
         shutil.rmtree(path, ignore_errors=True)
     else:
         path.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def atomic_named_path(target: Path | str) -> Iterator[Path]:
+    """Like :func:`atomic_path`, but the yielded path has the same *name* as ``target``.
+
+    For writers that name inner files after their folder (a ROS 2 bag folder ``x`` holds
+    ``x_0.db3``): the path lives in a hidden staging folder beside ``target`` and is renamed
+    onto ``target`` on success; the staging folder is always removed.
+    """
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent))
+    try:
+        inner = staging / target.name
+        yield inner
+        if target.is_dir() and not target.is_symlink():
+            shutil.rmtree(target)
+        os.replace(inner, target)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)

@@ -22,7 +22,7 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Rosbag2Writer
 
 from fencesctl.core.errors import OutputError
-from fencesctl.io.atomic import atomic_path
+from fencesctl.io.atomic import atomic_named_path, atomic_path
 from fencesctl.io.schemas import ros1_typestore, typestore
 
 
@@ -118,7 +118,8 @@ def open_log_writer(path: Path | str, fmt: LogFormat | str) -> Iterator[LogWrite
     except ValueError as err:
         msg = f"unknown log format {fmt!r}; expected one of {[f.value for f in LogFormat]}"
         raise OutputError(msg) from err
-    with atomic_path(Path(path)) as tmp:
+    staging = atomic_named_path if fmt in (LogFormat.ROS2, LogFormat.ROS2_MCAP) else atomic_path
+    with staging(Path(path)) as tmp:
         writer = LogWriter(Path(path), fmt, tmp)
         try:
             yield writer

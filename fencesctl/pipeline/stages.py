@@ -33,6 +33,7 @@ from fencesctl.io.fences_mcap import FUSED_SOURCE, FencesMcapWriter
 from fencesctl.io.grid_files import read_grid, write_grid
 from fencesctl.io.png import write_png
 from fencesctl.io.reader import open_log
+from fencesctl.metrics import fences_nbytes, grid_nbytes
 from fencesctl.pipeline.config import PipelineConfig
 from fencesctl.pipeline.sensor_stage import SensorStage, StageClock
 from fencesctl.render.grid import render_grid
@@ -58,12 +59,6 @@ def _outputs(outdir: Path, config: PipelineConfig) -> FencesOutputs:
 
 def _grid_from(config: PipelineConfig, frame_id: str = "") -> TiledGrid:
     return TiledGrid(config.grid.resolution_m, config.grid.tile_cells, frame_id, config.fusion)
-
-
-def _fences_nbytes(fences: Fences) -> int:
-    """Bytes of a set's columnar arrays (what the Fences interface carries)."""
-    names = ("coords", "offsets", "sigma_m", "existence", "label", "kind", "contour_class", "contour_id", "parent_id")
-    return int(sum(getattr(fences, n).nbytes for n in names))
 
 
 @dataclass
@@ -123,7 +118,7 @@ def convert(log_path: Path, outdir: Path, config: PipelineConfig, progress: Prog
                 out.write(fences)
                 clock.add("write", t)
                 n_sets += 1
-                nbytes += _fences_nbytes(fences)
+                nbytes += fences_nbytes(fences)
                 progress(1)
             t = time.perf_counter()
         clock.add("write", t)  # closing flushes and renames
@@ -177,7 +172,7 @@ def _grid_summary(grid: TiledGrid, state: FusedState) -> dict[str, Any]:
         "tile_bytes": grid.nbytes,
         "observed_cells": int(state.observed.sum()),
         "cells_updated": grid.cells_updated_total,
-        "grid_bytes": int(state.observed.sum()) * 4,
+        "grid_bytes": grid_nbytes(int(state.observed.sum())),
     }
 
 
@@ -199,7 +194,7 @@ def _fused_summary(fused: Fences) -> dict[str, Any]:
         "free_polygons": free,
         "obstacle_polylines": fused.n_contours - free,
         "vertices": fused.n_vertices,
-        "fences_bytes": _fences_nbytes(fused),
+        "fences_bytes": fences_nbytes(fused),
     }
 
 
@@ -214,7 +209,7 @@ def extract(grid_path: Path, outdir: Path, config: PipelineConfig) -> dict[str, 
     stamp = int(meta.get("stamp_ns", 0)) if isinstance(meta.get("stamp_ns", 0), int) else 0
     with _outputs(outdir, config) as out:
         fused = _extract_and_write(state, config, stamp, out, outdir, picture=True)
-    grid_bytes = int(observed.sum()) * 4
+    grid_bytes = grid_nbytes(int(observed.sum()))
     return {
         "grid": str(path),
         "method": config.extraction.method,
@@ -242,7 +237,7 @@ def run(log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress
                 if config.outputs.sensor_fences:
                     out.write(fences)
                     t = clock.add("write", t)
-                sensor_bytes += _fences_nbytes(fences)
+                sensor_bytes += fences_nbytes(fences)
                 n_sets += 1
                 try:
                     grid.fuse(fences)
@@ -287,9 +282,9 @@ def run(log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress
             "fused": _fused_summary(fused),
             "grid": grid_info,
             "bytes": {
-                "fused_fences": _fences_nbytes(fused),
+                "fused_fences": fences_nbytes(fused),
                 "grid_observed_float32": grid_info["grid_bytes"],
-                "ratio_grid_to_fences": round(grid_info["grid_bytes"] / max(1, _fences_nbytes(fused)), 2),
+                "ratio_grid_to_fences": round(grid_info["grid_bytes"] / max(1, fences_nbytes(fused)), 2),
             },
         }
     )
