@@ -7,6 +7,7 @@ and whether it is a hole. Rings are open (the first vertex is not repeated).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,7 +67,7 @@ class PolygonSet:
         return int(self.ring_polygon.max()) + 1 if self.ring_polygon.size else 0
 
     @classmethod
-    def from_rings(cls, polygons: list[list[ArrayLike]], names: list[str] | None = None) -> PolygonSet:
+    def from_rings(cls, polygons: Sequence[Sequence[ArrayLike]], names: Sequence[str] | None = None) -> PolygonSet:
         """Build from ``[[outer, hole, ...], ...]`` lists of ``(n, 2)`` rings."""
         rings: list[NDArray[np.float64]] = []
         ring_polygon: list[int] = []
