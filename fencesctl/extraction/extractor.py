@@ -42,7 +42,7 @@ def prepare_grid(prob: ArrayLike, spec: GridSpec, observed: ArrayLike | None = N
     bad = ~np.isfinite(grid) | (grid < 0.0) | (grid > 1.0)
     if np.any(bad):
         r, c = (int(v) for v in np.argwhere(bad)[0])
-        msg = f"extract: grid 'prob' cell [{r}, {c}] is {grid[r, c]!r}, expected a probability in [0, 1]"
+        msg = f"extract: grid 'prob' cell [{r}, {c}] is {float(grid[r, c])!r}, expected a probability in [0, 1]"
         raise FencesValidationError(msg)
     if observed is not None:
         seen = np.asarray(observed)

@@ -36,7 +36,7 @@ from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, 
 from fencesctl.core.grid import GridSpec
 from fencesctl.extraction.params import ExtractionParams
 from fencesctl.extraction.simplify import simplify_ragged
-from fencesctl.extraction.skeleton import VERTEX_END, VERTEX_JUNCTION, TracedSkeleton, thin, trace
+from fencesctl.extraction.skeleton import VERTEX_CHAIN, VERTEX_END, VERTEX_JUNCTION, TracedSkeleton, thin, trace
 
 SAMPLE_STEP_CELLS = 0.25
 """Spacing of the profile samples across a band, cells."""
@@ -256,7 +256,8 @@ def _refine_junctions(
     cells from the junction (``h`` the band half-width there). The junction moves to the point
     with the least sum of squared distances to those lines, when at least two of them cross
     at a clear angle; its ``sigma`` and existence become the median over those vertices, and
-    the vertices closer than ``h + 1`` cells to it (their profiles mix bands) are dropped.
+    the chain vertices closer than ``h + 1`` cells to it (their profiles mix bands) are dropped
+    (free ends are kept, so every polyline keeps at least two vertices).
 
     Returns:
         ``(N,)`` bool, the vertices to drop.
@@ -283,7 +284,7 @@ def _refine_junctions(
             steps = np.hypot(*np.diff(traced.points[np.concatenate([[v], inward])], axis=0).T)
             arc = np.cumsum(steps)
             sel = inward[(arc >= h + 1.0) & (arc <= h + 6.0) & fitted[inward]]
-            near.append(inward[(arc < h + 1.0) & (traced.kind[inward] != VERTEX_JUNCTION)])
+            near.append(inward[(arc < h + 1.0) & (traced.kind[inward] == VERTEX_CHAIN)])
             if sel.size < 3:
                 continue
             pts = points[sel]
