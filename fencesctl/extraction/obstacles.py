@@ -153,6 +153,22 @@ def _fit_profiles(
     return mu, s, amplitude, ok & (m > 0)
 
 
+def _grouped_median(values: NDArray[np.float64], group: NDArray[np.int64], n_groups: int) -> NDArray[np.float64]:
+    """Median of the finite ``values`` of each group (NaN for a group without any), vectorised."""
+    ok = np.isfinite(values)
+    v, g = values[ok], group[ok]
+    order = np.lexsort((v, g))
+    v, g = v[order], g[order]
+    counts = np.bincount(g, minlength=n_groups)
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    out = np.full(n_groups, np.nan)
+    has = counts > 0
+    lo = start[has] + (counts[has] - 1) // 2
+    hi = start[has] + counts[has] // 2
+    out[has] = 0.5 * (v[lo] + v[hi])
+    return out
+
+
 def _end_shift(
     prob: NDArray[np.float64],
     ends: NDArray[np.float64],
@@ -230,8 +246,8 @@ def _refine(
         ends, inner, out, norm = ends[good], inner[good], out[good], norm[good]
         outward = out / norm[:, None]
         # the polyline's typical amplitude and sigma describe the band better than the cap
-        med_amp = np.array([np.nanmedian(amplitude[first[e] : last[e] + 1]) for e in ends])
-        med_sig = np.array([np.median(sigma[first[e] : last[e] + 1]) for e in ends])
+        med_amp = _grouped_median(amplitude, contour, counts.size)[contour[ends]]
+        med_sig = _grouped_median(np.where(fitted, sigma, np.nan), contour, counts.size)[contour[ends]]
         shift = _end_shift(prob, points[ends], outward, med_amp, med_sig, window[ends])
         neighbour = np.where(ends == first[ends], ends + 1, ends - 1)
         seg = np.hypot(*(points[ends] - points[neighbour]).T)

@@ -2,12 +2,15 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.typing import NDArray
+from scipy.ndimage import distance_transform_edt, gaussian_filter, map_coordinates
 
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Label
 from fencesctl.core.grid import GridSpec
-from fencesctl.extraction import ExtractionParams, FencesExtractor, extract_fences
+from fencesctl.extraction import ExtractionMethod, ExtractionParams, FencesExtractor, extract_fences
 
 SPEC = GridSpec(-2.0, 1.0, 0.1, 60, 80, frame_id="map")
 
@@ -96,3 +99,22 @@ def test_bad_grids_raise_naming_the_array(
 ) -> None:
     with pytest.raises(FencesValidationError, match=pattern):
         extract_fences(prob, SPEC, observed=observed)
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), method=st.sampled_from(["paper", "refined"]))
+def test_noisy_grids_give_valid_sets_with_obstacles_on_occupied_cells(seed: int, method: ExtractionMethod) -> None:
+    rng = np.random.default_rng(seed)
+    spec = GridSpec(0.0, 0.0, 0.1, 40, 50)
+    field = gaussian_filter(rng.normal(size=spec.shape), 1.5)
+    prob = np.clip(0.5 + 0.5 * field / np.abs(field).max() + rng.normal(0, 0.05, spec.shape), 0.0, 1.0)
+    params = ExtractionParams(method=method)
+    fences = extract_fences(prob, spec, params)
+    obstacle = fences.contour_class[fences.vertex_contour] == ContourClass.OBSTACLE
+    occupied = prob > params.p_occupied
+    assert (fences.n_contours > 0) == bool(occupied.any() or (prob < params.p_free).any())
+    # every obstacle vertex lies within 1.5 cells of an occupied cell
+    dist = distance_transform_edt(~occupied)
+    cell = spec.to_cell_coords(fences.coords[obstacle])
+    near = map_coordinates(dist, [cell[:, 1], cell[:, 0]], order=1)
+    assert np.all(near <= 1.5)
