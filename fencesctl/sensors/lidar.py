@@ -18,7 +18,9 @@ ends of each polyline: a vertex ``d`` vertices from the nearer end gets the fact
 
 **Fences** (step 3).
 
-* Free polygon: one vertex per beam, consecutive beams connected. HIT: at the hit, label
+* Free polygon: one vertex per beam, consecutive beams connected; where consecutive beams
+  break apart (adaptive breakpoint test) a step vertex at the nearer range half-way between
+  the two beams keeps the polygon from cutting across the unseen region behind the nearer hit. HIT: at the hit, label
   ``obstacle``, existence ``c(r)``. NO_RETURN: at ``r_vanish``, label ``field_of_view``,
   existence 0 (it still clears free space up to there). A sector scan starts and ends at the
   sensor origin (label ``field_of_view``, existence ``free_certainty``); a 360 deg scan gives a
@@ -406,6 +408,9 @@ class LidarModel:
         label = (
             np.where(origin, Label.FIELD_OF_VIEW, beam_label[s]).astype(np.int8) if seq.size else np.zeros(0, np.int8)
         )
+        coords, offsets, sigma, existence, label, origin = self._shadow_steps(
+            np.asarray(coords, dtype=np.float64).reshape(-1, 2), offsets, sigma, existence, label, origin, b
+        )
         # drop polygons without area (e.g. two opposite beams): they claim nothing
         if offsets.size > 1:
             x, y = coords[:, 0], coords[:, 1]
@@ -431,6 +436,69 @@ class LidarModel:
             np.asarray(existence, dtype=np.float64),
             label,
             origin,
+        )
+
+    def _shadow_steps(
+        self,
+        coords: NDArray[np.float64],
+        offsets: NDArray[np.int64],
+        sigma: NDArray[np.float64],
+        existence: NDArray[np.float64],
+        label: NDArray[np.int8],
+        origin: NDArray[np.bool_],
+        b: _Beams,
+    ) -> tuple[
+        NDArray[np.float64],
+        NDArray[np.int64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.int8],
+        NDArray[np.bool_],
+    ]:
+        """Insert a step vertex at every range discontinuity of the free polygon.
+
+        Joining a near hit straight to a far neighbour (a farther hit, or a no-return vertex at
+        ``r_vanish``) would draw a chord across the region *behind* the near hit, which the
+        scan never saw. Where consecutive beams break apart (the adaptive breakpoint test of
+        the clustering), a vertex at the nearer range on the ray half-way between the two
+        beams is inserted: each beam claims free space over half the angle to its neighbour,
+        the far beam no more (pessimistic free space, paper section IV), and a lone far beam
+        between two near ones still clears a sliver of non-zero width, so polygons stay
+        valid. The step vertex is labelled ``field_of_view`` (an occlusion edge), with
+        ``sigma_m = 0`` and the free certainty of its range.
+        """
+        n = coords.shape[0]
+        if n == 0 or offsets.size < 2:
+            return coords, offsets, sigma, existence, label, origin
+        nxt = np.arange(n) + 1
+        nxt[offsets[1:] - 1] = offsets[:-1]
+        r = np.hypot(coords[:, 0], coords[:, 1])
+        ang = np.arctan2(coords[:, 1], coords[:, 0])
+        dphi = np.abs((ang[nxt] - ang + np.pi) % (2.0 * np.pi) - np.pi)
+        near = np.minimum(r, r[nxt])
+        dist = np.hypot(*(coords[nxt] - coords).T)
+        dmax = breakpoint_distance_m(
+            near,
+            dphi,
+            lambda_rad=math.radians(self.params.breakpoint_lambda_deg),
+            sigma_r_m=self.params.range_sigma_m,
+        )
+        step = ~origin & ~origin[nxt] & (dist > dmax) & (np.abs(r - r[nxt]) > 1e-9)
+        if not step.any():
+            return coords, offsets, sigma, existence, label, origin
+        k = np.flatnonzero(step)
+        mid = ang[k] + 0.5 * ((ang[nxt[k]] - ang[k] + np.pi) % (2.0 * np.pi) - np.pi)
+        new_xy = near[k, None] * np.column_stack([np.cos(mid), np.sin(mid)])
+        at = k + 1  # after vertex k; for a closing pair this is the end of its ring
+        ring = np.searchsorted(offsets, k, side="right") - 1
+        added = np.bincount(ring, minlength=offsets.size - 1)
+        return (
+            np.insert(coords, at, new_xy, axis=0),
+            np.concatenate([[0], np.cumsum(np.diff(offsets) + added)]).astype(np.int64),
+            np.insert(sigma, at, 0.0),
+            np.insert(existence, at, self.free_certainty(near[k], b.vanish_range_m)),
+            np.insert(label, at, np.int8(Label.FIELD_OF_VIEW)).astype(np.int8),
+            np.insert(origin, at, False),
         )
 
     # -- obstacles --------------------------------------------------------------------------

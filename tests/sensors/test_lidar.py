@@ -47,13 +47,34 @@ def test_free_certainty_is_linear_in_range() -> None:
     assert lab[0] == Label.FIELD_OF_VIEW
     assert np.allclose(xy[0], 0)
     assert ex[0] == pytest.approx(0.7)
-    assert np.allclose(np.hypot(*xy[1:].T), r)
-    assert np.allclose(ex[1:], 0.7 * (1 - r / 75.0))
-    assert np.all(lab[1:] == Label.OBSTACLE)
+    hits = lab == Label.OBSTACLE
+    # every vertex (hits and the step vertices at range jumps) is linear in its own range
+    rng = np.hypot(*xy.T)
+    assert np.allclose(ex, 0.7 * (1 - rng / 75.0))
+    assert np.allclose(rng[hits], r)
+    assert np.all(lab[~hits][1:] == Label.FIELD_OF_VIEW)
     # a shorter vanishing range: zero certainty beyond it, still linear before it
     f2 = LidarModel(LidarParams(vanish_range_m=50.0)).convert(scan(r), source="lidar")
-    ex2 = f2.existence[f2.contour_slice(0)][1:]
-    assert np.allclose(ex2, np.clip(0.7 * (1 - r / 50.0), 0, None))
+    sl2 = f2.contour_slice(0)
+    rng2 = np.hypot(*f2.coords[sl2].T)
+    assert np.allclose(f2.existence[sl2][1:], np.clip(0.7 * (1 - rng2[1:] / 50.0), 0, None))
+
+
+def test_range_jump_does_not_clear_behind_the_near_hit() -> None:
+    # beams 0-4 hit a post at 2 m, beams 5-8 see nothing (no return): the free polygon must
+    # not cut across the region behind the post between beam 4 and beam 5
+    r = np.array([2.0] * 5 + [np.inf] * 4)
+    f = LidarModel().convert(scan(r), source="lidar")
+    (poly,) = polygons(f)
+    inc = math.radians(160) / 8
+    a4, a5 = -math.radians(80) + 4 * inc, -math.radians(80) + 5 * inc
+    near_side = a4 + 0.4 * (a5 - a4)  # within the post's half of the gap between the beams
+    behind = shapely.Point(4.0 * math.cos(near_side), 4.0 * math.sin(near_side))
+    assert not poly.contains(behind)
+    in_front = shapely.Point(1.5 * math.cos(near_side), 1.5 * math.sin(near_side))
+    assert poly.contains(in_front)
+    far_on_open_beam = shapely.Point(60.0 * math.cos(a5 + 0.01), 60.0 * math.sin(a5 + 0.01))
+    assert poly.contains(far_on_open_beam)
 
 
 def test_sector_and_full_scans() -> None:
@@ -88,8 +109,10 @@ def test_no_return_clears_free_space_to_the_vanishing_range() -> None:
 def test_hits_beyond_a_configured_max_range_count_as_no_return() -> None:
     f = LidarModel(LidarParams(max_range_m=20.0)).convert(scan([10.0, 30.0, 30.0, 10.0]), source="lidar")
     sl = f.contour_slice(0)
-    assert np.allclose(np.hypot(*f.coords[sl][1:].T), [10, 20, 20, 10])
-    assert f.label[sl][1:].tolist() == [Label.OBSTACLE, Label.FIELD_OF_VIEW, Label.FIELD_OF_VIEW, Label.OBSTACLE]
+    # the jumps 10 m -> no return -> 10 m get step vertices at 10 m half-way between the beams
+    assert np.allclose(np.hypot(*f.coords[sl][1:].T), [10, 10, 20, 20, 10, 10])
+    fov, obs = Label.FIELD_OF_VIEW, Label.OBSTACLE
+    assert f.label[sl][1:].tolist() == [obs, fov, fov, fov, fov, obs]
     assert len(polylines(f)) == 2
 
 
@@ -267,8 +290,16 @@ def test_properties_of_any_scan(ranges: list[float], span: float, decimate: bool
     on_poly = f.kind[f.vertex_contour] == ContourKind.POLYGON
     r = np.hypot(*f.coords.T)
     fov = on_poly & (f.label == Label.FIELD_OF_VIEW) & (r > 0)
-    assert np.allclose(r[fov], 75.0)
-    assert np.all(f.existence[fov] == 0.0)
+    # field-of-view vertices are no-return vertices at r_vanish with existence 0, or step
+    # vertices at a range jump, which sit at the range of a hit with that hit's certainty
+    at_vanish = np.isclose(r, 75.0)
+    assert np.all(f.existence[fov & at_vanish] == 0.0)
+    steps = fov & ~at_vanish
+    if np.any(steps):
+        assert np.all(np.min(np.abs(r[steps][:, None] - rh[None, :]), axis=1) < 1e-9)
+        assert np.allclose(f.existence[steps], 0.7 * (1 - r[steps] / 75.0))
+    if not decimate and rd.n_beams >= 2 and not np.any(rd.status == 2):
+        assert np.count_nonzero(fov & at_vanish) == np.count_nonzero(rd.status == 1)
     obstacle_free = on_poly & (f.label == Label.OBSTACLE)
     assert np.allclose(f.existence[obstacle_free], 0.7 * (1 - r[obstacle_free] / 75.0))
     on_line = ~on_poly
