@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
@@ -117,11 +117,11 @@ class World:
 
 def polygon_set(polygons: list[Any], names: list[str] | None = None) -> PolygonSet:
     """Shapely polygons -> :class:`PolygonSet` (open rings, exterior CCW, holes CW)."""
-    rings: list[list[NDArray[np.float64]]] = []
+    rings: list[list[ArrayLike]] = []
     for p in polygons:
         q = orient(p, sign=1.0)
         rings.append([np.asarray(r.coords)[:-1] for r in (q.exterior, *q.interiors)])
-    return PolygonSet.from_rings(rings, names)  # type: ignore[arg-type]
+    return PolygonSet.from_rings(rings, names)
 
 
 def polygons_of(geometry: Any) -> list[Any]:
