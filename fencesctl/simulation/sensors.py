@@ -263,6 +263,8 @@ class LidarScans:
     ranges_m: NDArray[np.float64]
     true_m: NDArray[np.float64]
     sensor_poses: NDArray[np.float64]
+    true_object: NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+    """``(n, n_beams)`` index of the object each beam really meets (``-1``: none within range)."""
 
 
 def simulate_lidar(
@@ -297,20 +299,52 @@ def simulate_lidar(
     noise = rng.normal(0.0, 1.0, size=(n, b)) * spec.range_noise_m
     measured = np.where(returns, np.maximum(dist + noise, spec.range_min_m), np.inf)
     measured = np.where(measured > spec.range_max_m, np.inf, measured)
-    return LidarScans(measured, np.minimum(dist, spec.range_max_m), poses)
+    true_object = np.where(found, owner[np.maximum(hit, 0)], -1) if owner.size else np.full(hit.shape, -1)
+    return LidarScans(measured, np.minimum(dist, spec.range_max_m), poses, true_object)
 
 
 def lidar_fans(spec: LidarSpec, scans: LidarScans) -> NDArray[np.object_]:
     """``(n,)`` shapely polygons: each scan's exact field of view, cut at the first surface.
 
-    The sensor origin followed by one vertex per beam at its true distance (beams sample the
-    boundary; consecutive beams are joined by straight edges, as the sensor model joins them).
+    The sensor origin followed by one vertex per beam at its true distance. Consecutive beams
+    on the same surface are joined by a straight edge (exact on straight walls); where they meet
+    different objects (or nothing), the boundary steps at the nearer range, so the shadow behind
+    an object's edge is never counted as seen.
     """
-    p = scans.sensor_poses
-    a = p[:, 2:3] + spec.angles_rad[None, :]
-    x = p[:, 0:1] + scans.true_m * np.cos(a)
-    y = p[:, 1:2] + scans.true_m * np.sin(a)
-    ring = np.stack([np.hstack([p[:, 0:1], x]), np.hstack([p[:, 1:2], y])], axis=-1)
+    jump = scans.true_object[:, 1:] != scans.true_object[:, :-1]
+    return fan_polygons(scans.sensor_poses, spec.angles_rad, scans.true_m, jump)
+
+
+def fan_polygons(
+    poses: NDArray[np.float64], angles_rad: NDArray[np.float64], ranges_m: NDArray[np.float64], jump: NDArray[np.bool_]
+) -> NDArray[np.object_]:
+    """``(n,)`` star-shaped polygons from fans of rays (vectorised over fans and rays).
+
+    Args:
+        poses: ``(n, 3)`` fan origins and headings in the world frame.
+        angles_rad: ``(b,)`` ray angles relative to the heading, ascending.
+        ranges_m: ``(n, b)`` visible range of each ray, metres (finite).
+        jump: ``(n, b - 1)`` True where rays ``i`` and ``i + 1`` must not be joined by a chord;
+            the boundary then runs along ray ``i`` or ``i + 1`` at the nearer of the two ranges.
+
+    Returns:
+        Polygons with ring: origin, ray 0, (step), ray 1, ..., ray b-1.
+    """
+    n, b = ranges_m.shape
+    r0, r1 = ranges_m[:, :-1], ranges_m[:, 1:]
+    a0 = np.broadcast_to(angles_rad[None, :-1], r0.shape)
+    a1 = np.broadcast_to(angles_rad[None, 1:], r0.shape)
+    # extra vertex between rays i and i+1: the step, or a repeat of ray i (removed by simplify)
+    step_a = np.where(jump, np.where(r0 < r1, a1, a0), a0)
+    step_r = np.where(jump, np.minimum(r0, r1), r0)
+    ang = np.empty((n, 2 * b - 1))
+    rng = np.empty((n, 2 * b - 1))
+    ang[:, 0::2], rng[:, 0::2] = angles_rad[None, :], ranges_m
+    ang[:, 1::2], rng[:, 1::2] = step_a, step_r
+    a = poses[:, 2:3] + ang
+    x = poses[:, 0:1] + rng * np.cos(a)
+    y = poses[:, 1:2] + rng * np.sin(a)
+    ring = np.stack([np.hstack([poses[:, 0:1], x]), np.hstack([poses[:, 1:2], y])], axis=-1)
     return np.asarray(shapely.polygons(ring), dtype=object)
 
 
@@ -370,13 +404,15 @@ def simulate_ultrasonic(
 
 
 def ultrasonic_fans(
-    spec: UltrasonicSpec, readings: UltrasonicEchoes, *, side_lobes: bool = False
+    spec: UltrasonicSpec, readings: UltrasonicEchoes, *, side_lobes: bool = False, jump_m: float = 0.1
 ) -> list[NDArray[np.object_]]:
     """Per lobe of the fan, ``(n,)`` shapely polygons of each reading's exact field of view.
 
     By default only the main lobe (the one containing the axis): side lobes reach a fraction
     of the range (under 0.6 m for R = 1 cm, f = 40 kHz, 4.5 m) and their thin wedges make the
     union over a drive several times slower, so the observable region leaves them out.
+    Neighbouring rays whose visible ranges differ by more than ``jump_m`` are joined by a step
+    at the nearer range (see :func:`fan_polygons`).
     """
     angles, fov = spec.fan()
     p = readings.sensor_poses
@@ -385,10 +421,7 @@ def ultrasonic_fans(
     for idx in lobes(fov >= spec.min_range_m):  # main lobe and side lobes: a few
         if idx.size < 2 or not (side_lobes or idx[0] <= axis <= idx[-1]):
             continue
-        a = p[:, 2:3] + angles[None, idx]
         r = readings.visible_m[:, idx]
-        x = p[:, 0:1] + r * np.cos(a)
-        y = p[:, 1:2] + r * np.sin(a)
-        ring = np.stack([np.hstack([p[:, 0:1], x]), np.hstack([p[:, 1:2], y])], axis=-1)
-        out.append(np.asarray(shapely.polygons(ring), dtype=object))
+        jump = np.abs(np.diff(r, axis=1)) > jump_m
+        out.append(fan_polygons(p, angles[idx], r, jump))
     return out

@@ -116,3 +116,18 @@ def test_vehicle_rig_layout() -> None:
         )
         assert not fp.contains(ahead)
     assert len({u.phase_s for u in rig.ultrasonics}) == 12
+
+
+def test_lidar_fan_never_covers_the_shadow_behind_an_object() -> None:
+    post = WorldObject("post", "post", shapely.box(3.0, 0.013, 3.5, 0.52))
+    spec = LidarSpec(range_noise_m=0.0)
+    scans = simulate_lidar(spec, World("w", (post, wall("w", 10.0))), ORIGIN, np.random.default_rng(0))
+    fan = lidar_fans(spec, scans)[0]
+    # everything behind the post (x > 3.5) inside the angles it subtends from the sensor
+    shadow = shapely.Polygon(
+        [(3.5, 0.013 * 3.5 / 3.0), (10.0, 0.013 * 10 / 3.0), (10.0, 0.52 * 10 / 3.0), (3.5, 0.52 * 3.5 / 3.0)]
+    )
+    assert fan.intersection(shadow).area < 1e-9
+    assert fan.is_valid
+    # and in front of the wall away from the post, the fan reaches the wall
+    assert fan.contains(shapely.Point(9.9, -1.0))
