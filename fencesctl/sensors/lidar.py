@@ -10,14 +10,20 @@ no return.
 beams cover 360 deg (``n * |angle_increment| >= 2 pi``) is a full disc.
 
 **Existential certainty** (step 2). Free space: ``c(r) = free_certainty * (1 - r / r_vanish)``,
-linear in the range (Weiss et al.) and 0 at ``r_vanish`` (``vanish_range_m``, default the
-maximum range), clipped at 0 beyond. Obstacles: ``obstacle_certainty`` lowered towards both
+linear in the range (Weiss et al.) and 0 at ``r_vanish`` (``vanish_range_m``; by default
+where the gap between neighbouring beams reaches ``min_object_width_m``, at most the maximum
+range), clipped at 0 beyond. Obstacles: ``obstacle_certainty`` lowered towards both
 ends of each polyline: a vertex ``d`` vertices from the nearer end gets the factor
 ``f + (1 - f) * min(d, m) / m`` with ``f = edge_certainty_fraction`` (0.7) and
 ``m = edge_vertices`` (2), i.e. 70 %, 85 %, then 100 % (Bouzouraa: shiny objects look larger).
 
 **Fences** (step 3).
 
+* Dropouts: a run of fewer than ``min_no_return_beams`` (3) no-return beams between two hits
+  is taken for a surface that did not reflect (glass, a dark patch), not a view into the
+  distance: its vertices sit at the nearer neighbouring hit's range, label
+  ``field_of_view``, existence ``c(r)``. On a real indoor log (Freiburg 079) isolated
+  no-return beams otherwise clear a disc of ``r_vanish`` around the building.
 * Free polygon: one vertex per beam, consecutive beams connected; where consecutive beams
   break apart (adaptive breakpoint test) a step vertex at the nearer range half-way between
   the two beams keeps the polygon from cutting across the unseen region behind the nearer hit. HIT: at the hit, label
@@ -71,7 +77,13 @@ class LidarParams:
         max_range_m: maximum range; ``None`` takes the reading's ``range_max``. Hits beyond
             it count as no return.
         vanish_range_m: range where the free certainty reaches 0 and where no-return vertices
-            are placed; ``None`` means ``max_range_m``.
+            are placed; ``None`` derives it from ``min_object_width_m``.
+        min_object_width_m: free certainty falls linearly because small objects can hide
+            between diverging beams (Weiss et al., paper IV-B); it vanishes where the gap
+            between neighbouring beams reaches this width:
+            ``r_vanish = min(max_range, min_object_width_m / |angle_increment|)`` (0.2 m; 23 m
+            for a 0.5 deg scanner, 46 m at 0.25 deg). ``None`` puts ``r_vanish`` at the maximum
+            range, as in the paper's figure 7. Ignored when ``vanish_range_m`` is set.
         free_certainty: free certainty ``c0`` at the sensor (0.7).
         obstacle_certainty: base obstacle certainty (0.9).
         edge_certainty_fraction: factor at the end vertices of an obstacle polyline (0.7).
@@ -80,10 +92,16 @@ class LidarParams:
         range_sigma_m: range noise standard deviation ``sigma_r``, metres (0.03).
         beam_divergence_rad: full beam divergence, radians (0.003).
         max_error_m: decimation tolerance in metres; 0 keeps one vertex per beam.
+        min_no_return_beams: a run of fewer consecutive no-return beams with a hit on both
+            sides is a *dropout* (a surface that did not reflect: glass, a dark patch, a
+            specular spot), not a view into the distance: its beams clear free space only up
+            to the nearer of the two neighbouring hits. 1 turns this off (every no-return beam
+            clears to ``r_vanish``, as in the paper). Default 3.
     """
 
     max_range_m: float | None = None
     vanish_range_m: float | None = None
+    min_object_width_m: float | None = 0.2
     free_certainty: float = 0.7
     obstacle_certainty: float = 0.9
     edge_certainty_fraction: float = 0.7
@@ -92,15 +110,17 @@ class LidarParams:
     range_sigma_m: float = 0.03
     beam_divergence_rad: float = 0.003
     max_error_m: float = 0.0
+    min_no_return_beams: int = 3
 
     def __post_init__(self) -> None:
-        for key in ("max_range_m", "vanish_range_m"):
+        for key in ("max_range_m", "vanish_range_m", "min_object_width_m"):
             value = getattr(self, key)
             require(value is None or (math.isfinite(value) and value > 0), key, "null or a number > 0", value)
         for key in ("free_certainty", "obstacle_certainty", "edge_certainty_fraction"):
             value = getattr(self, key)
             require(0.0 <= value <= 1.0, key, "a certainty in [0, 1]", value)
         require(self.edge_vertices >= 1, "edge_vertices", "an integer >= 1", self.edge_vertices)
+        require(self.min_no_return_beams >= 1, "min_no_return_beams", "an integer >= 1", self.min_no_return_beams)
         require(
             0.0 < self.breakpoint_lambda_deg <= 90.0,
             "breakpoint_lambda_deg",
@@ -125,6 +145,37 @@ class _Beams:
     invalid: NDArray[np.bool_]
     max_range_m: float
     vanish_range_m: float
+    dropout: NDArray[np.bool_]
+    """No-return beams of a short run between two hits (see ``LidarParams.min_no_return_beams``)."""
+    dropout_range_m: NDArray[np.float64]
+    """Range up to which a dropout beam clears: the nearer neighbouring hit (NaN elsewhere)."""
+
+
+def _dropouts(
+    hit: NDArray[np.bool_], no_return: NDArray[np.bool_], ranges_m: NDArray[np.float64], shorter_than: int
+) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """Short runs of no-return beams bounded by hits on both sides, and the range they may clear."""
+    n = no_return.size
+    dropout = np.zeros(n, dtype=bool)
+    clear = np.full(n, np.nan)
+    if shorter_than <= 1 or not no_return.any():
+        return dropout, clear
+    edges = np.diff(np.concatenate([[0], no_return.astype(np.int8), [0]]))
+    starts = np.flatnonzero(edges == 1)
+    ends = np.flatnonzero(edges == -1)  # one past the run
+    inner = (starts > 0) & (ends < n) & (ends - starts < shorter_than)
+    starts, ends = starts[inner], ends[inner]
+    bounded = hit[starts - 1] & hit[np.minimum(ends, n - 1)]
+    starts, ends = starts[bounded], ends[bounded]
+    if starts.size == 0:
+        return dropout, clear
+    lengths = ends - starts
+    idx = np.repeat(starts, lengths) + (
+        np.arange(int(lengths.sum())) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+    )
+    dropout[idx] = True
+    clear[idx] = np.repeat(np.minimum(ranges_m[starts - 1], ranges_m[ends]), lengths)
+    return dropout, clear
 
 
 def simplify_keep_mask(
@@ -205,7 +256,13 @@ class LidarModel:
     def _beams(self, reading: LaserScanReading) -> _Beams:
         p = self.params
         max_range = p.max_range_m if p.max_range_m is not None else reading.range_max_m
-        vanish = p.vanish_range_m if p.vanish_range_m is not None else max_range
+        inc = abs(reading.angle_increment_rad)
+        if p.vanish_range_m is not None:
+            vanish = p.vanish_range_m
+        elif p.min_object_width_m is not None and inc > 0:
+            vanish = min(max_range, p.min_object_width_m / inc)
+        else:
+            vanish = max_range
         status = reading.status
         r = reading.ranges_m
         with np.errstate(invalid="ignore"):
@@ -214,6 +271,7 @@ class LidarModel:
         no_return = (status == BeamStatus.NO_RETURN) | far
         n = reading.n_beams
         full = n >= 3 and n * abs(reading.angle_increment_rad) >= _FULL_TURN * (1.0 - 1e-6)
+        dropout, dropout_range = _dropouts(hit, no_return, r, p.min_no_return_beams)
         return _Beams(
             n=n,
             full=bool(full),
@@ -224,6 +282,8 @@ class LidarModel:
             invalid=status == BeamStatus.INVALID,
             max_range_m=float(max_range),
             vanish_range_m=float(vanish),
+            dropout=dropout,
+            dropout_range_m=dropout_range,
         )
 
     # -- Fig. 3 -----------------------------------------------------------------------------
@@ -358,6 +418,7 @@ class LidarModel:
             "beams": b.n,
             "hits": int(np.count_nonzero(b.hit)),
             "no_return_beams": int(np.count_nonzero(b.no_return)),
+            "dropout_beams": int(np.count_nonzero(b.dropout)),
             "invalid_beams": int(np.count_nonzero(b.invalid)),
             "free_polygons": n_poly,
             "obstacle_polylines": n_line,
@@ -377,10 +438,10 @@ class LidarModel:
         NDArray[np.bool_],
     ]:
         """Coords, offsets, sigma, existence, label and origin mask of the free polygons."""
-        free_r = np.where(b.hit, b.ranges_m, b.vanish_range_m)
+        free_r = np.where(b.hit, b.ranges_m, np.where(b.dropout, b.dropout_range_m, b.vanish_range_m))
         beam_xy = np.column_stack([free_r * np.cos(b.angles_rad), free_r * np.sin(b.angles_rad)])
         beam_sigma = np.where(b.hit, self.sigma_m(np.where(b.hit, b.ranges_m, 0.0)), 0.0)
-        beam_ex = np.where(b.hit, self.free_certainty(free_r, b.vanish_range_m), 0.0)
+        beam_ex = np.where(b.hit | b.dropout, self.free_certainty(free_r, b.vanish_range_m), 0.0)
         beam_label = np.where(b.hit, Label.OBSTACLE, Label.FIELD_OF_VIEW).astype(np.int8)
         valid = ~b.invalid
         if b.full and valid.all():

@@ -21,7 +21,7 @@ from fencesctl.render.sensor import (
     reading_picture,
     view_grid,
 )
-from fencesctl.sensors import LidarModel
+from fencesctl.sensors import LidarModel, LidarParams
 
 GRID = GridSpec(origin_x_m=0.0, origin_y_m=0.0, resolution_m=0.1, rows=40, cols=60)
 
@@ -52,7 +52,7 @@ def test_existence_image_colours_and_orientation() -> None:
 def test_field_image_of_a_lidar_scan_is_blue_inside_and_dark_outside() -> None:
     rd = LaserScanReading(0, "l", -math.pi / 4, math.pi / 40, 0.1, 5.0, np.full(21, 3.0))
     grid = GridSpec(-1.0, -4.0, 0.05, 160, 120)
-    img = field_image(LidarModel(), rd, grid)
+    img = field_image(LidarModel(LidarParams(min_object_width_m=None)), rd, grid)
     inside = img[pixel(grid, 1.5, 0.0)]
     outside = img[pixel(grid, -0.5, 0.0)]
     assert inside[2] > outside[2] + 100
@@ -80,7 +80,7 @@ def test_axes_png_and_full_picture() -> None:
     img = add_axes(np.zeros((*GRID.shape, 3), np.uint8), GRID, title="t")
     assert img.shape == (40 + 68, 60 + 80, 3)
     rd = LaserScanReading(0, "l", -1.4, 2.8 / 160, 0.1, 20.0, np.linspace(5, 15, 161))
-    pic = reading_picture(LidarModel(), rd, resolution_m=0.2)
+    pic = reading_picture(LidarModel(LidarParams(min_object_width_m=None)), rd, resolution_m=0.2)
     png = encode_png(pic)
     decoded = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
     assert decoded is not None

@@ -15,6 +15,9 @@ from fencesctl.sensors import LidarModel, LidarParams, get_model
 
 INF, NAN = math.inf, math.nan
 
+# r_vanish at the maximum range, as in the paper's figure 7 (the tests compute with 75 m)
+PAPER = LidarParams(min_object_width_m=None)
+
 
 def scan(ranges: list[float] | np.ndarray, *, span_deg: float = 160.0, range_max: float = 75.0) -> LaserScanReading:
     r = np.asarray(ranges, dtype=float)
@@ -41,7 +44,7 @@ def polylines(f: Fences) -> list[slice]:
 
 def test_free_certainty_is_linear_in_range() -> None:
     r = np.linspace(1.0, 74.0, 50)
-    f = LidarModel().convert(scan(r), source="lidar")
+    f = LidarModel(PAPER).convert(scan(r), source="lidar")
     sl = f.contour_slice(0)
     xy, ex, lab = f.coords[sl], f.existence[sl], f.label[sl]
     assert lab[0] == Label.FIELD_OF_VIEW
@@ -54,7 +57,7 @@ def test_free_certainty_is_linear_in_range() -> None:
     assert np.allclose(rng[hits], r)
     assert np.all(lab[~hits][1:] == Label.FIELD_OF_VIEW)
     # a shorter vanishing range: zero certainty beyond it, still linear before it
-    f2 = LidarModel(LidarParams(vanish_range_m=50.0)).convert(scan(r), source="lidar")
+    f2 = LidarModel(LidarParams(min_object_width_m=None, vanish_range_m=50.0)).convert(scan(r), source="lidar")
     sl2 = f2.contour_slice(0)
     rng2 = np.hypot(*f2.coords[sl2].T)
     assert np.allclose(f2.existence[sl2][1:], np.clip(0.7 * (1 - rng2[1:] / 50.0), 0, None))
@@ -64,7 +67,7 @@ def test_range_jump_does_not_clear_behind_the_near_hit() -> None:
     # beams 0-4 hit a post at 2 m, beams 5-8 see nothing (no return): the free polygon must
     # not cut across the region behind the post between beam 4 and beam 5
     r = np.array([2.0] * 5 + [np.inf] * 4)
-    f = LidarModel().convert(scan(r), source="lidar")
+    f = LidarModel(PAPER).convert(scan(r), source="lidar")
     (poly,) = polygons(f)
     inc = math.radians(160) / 8
     a4, a5 = -math.radians(80) + 4 * inc, -math.radians(80) + 5 * inc
@@ -78,13 +81,13 @@ def test_range_jump_does_not_clear_behind_the_near_hit() -> None:
 
 
 def test_sector_and_full_scans() -> None:
-    sector = LidarModel().convert(scan([10.0] * 9), source="lidar")
+    sector = LidarModel(PAPER).convert(scan([10.0] * 9), source="lidar")
     (poly,) = polygons(sector)
     assert np.allclose(sector.coords[0], 0.0)  # the sector starts at the sensor
     assert (sector.stamp_ns, sector.frame_id, sector.source) == (42, "lidar_front", "lidar")
     inc = math.radians(160) / 8
     assert poly.area == pytest.approx(8 * 0.5 * 100 * math.sin(inc))
-    full = LidarModel().convert(scan([10.0] * 36, span_deg=360), source="lidar")
+    full = LidarModel(PAPER).convert(scan([10.0] * 36, span_deg=360), source="lidar")
     (ring,) = polygons(full)
     sl = full.contour_slice(0)
     assert sl.stop - sl.start == 36
@@ -94,7 +97,7 @@ def test_sector_and_full_scans() -> None:
 
 
 def test_no_return_clears_free_space_to_the_vanishing_range() -> None:
-    conv = LidarModel().convert_counted(scan([INF] * 5 + [80.0] * 3), source="lidar")
+    conv = LidarModel(PAPER).convert_counted(scan([INF] * 5 + [80.0] * 3), source="lidar")
     f = conv.fences
     assert conv.counts["no_return_beams"] == 8
     assert f.n_contours == 1
@@ -107,7 +110,10 @@ def test_no_return_clears_free_space_to_the_vanishing_range() -> None:
 
 
 def test_hits_beyond_a_configured_max_range_count_as_no_return() -> None:
-    f = LidarModel(LidarParams(max_range_m=20.0)).convert(scan([10.0, 30.0, 30.0, 10.0]), source="lidar")
+    params = LidarParams(
+        min_object_width_m=None, max_range_m=20.0, min_no_return_beams=1
+    )  # no dropout rule: see its own test
+    f = LidarModel(params).convert(scan([10.0, 30.0, 30.0, 10.0]), source="lidar")
     sl = f.contour_slice(0)
     # the jumps 10 m -> no return -> 10 m get step vertices at 10 m half-way between the beams
     assert np.allclose(np.hypot(*f.coords[sl][1:].T), [10, 10, 20, 20, 10, 10])
@@ -119,7 +125,7 @@ def test_hits_beyond_a_configured_max_range_count_as_no_return() -> None:
 def test_invalid_beam_leaves_its_wedge_unknown() -> None:
     r = [10.0] * 4 + [NAN] + [10.0] * 4
     rd = scan(r)
-    conv = LidarModel().convert_counted(rd, source="lidar")
+    conv = LidarModel(PAPER).convert_counted(rd, source="lidar")
     polys = polygons(conv.fences)
     assert conv.counts["invalid_beams"] == 1
     assert len(polys) == 2
@@ -131,13 +137,13 @@ def test_invalid_beam_leaves_its_wedge_unknown() -> None:
     p = shapely.Point(5 * math.cos(0.5 * (angles[1] + angles[2])), 5 * math.sin(0.5 * (angles[1] + angles[2])))
     assert any(poly.contains(p) for poly in polys)
     for value in (0.0, 0.05, -INF):  # 0, below range_min, -inf are invalid too
-        assert len(polygons(LidarModel().convert(scan([10.0] * 4 + [value] + [10.0] * 4), source="l"))) == 2
+        assert len(polygons(LidarModel(PAPER).convert(scan([10.0] * 4 + [value] + [10.0] * 4), source="l"))) == 2
 
 
 def test_full_scan_with_invalid_beams_splits_without_touching_itself() -> None:
     r = np.full(72, 8.0)
     r[[5, 40]] = NAN
-    f = LidarModel().convert(scan(r, span_deg=360), source="lidar")
+    f = LidarModel(PAPER).convert(scan(r, span_deg=360), source="lidar")
     polys = polygons(f)
     assert len(polys) == 2
     assert all(p.is_valid for p in polys)
@@ -146,7 +152,7 @@ def test_full_scan_with_invalid_beams_splits_without_touching_itself() -> None:
 
 def test_clusters_and_edge_certainty_profile() -> None:
     r = [10.0] * 8 + [5.0] * 6
-    f = LidarModel().convert(scan(r, span_deg=20.0), source="lidar")
+    f = LidarModel(PAPER).convert(scan(r, span_deg=20.0), source="lidar")
     lines = polylines(f)
     assert len(lines) == 2
     assert [s.stop - s.start for s in lines] == [8, 6]
@@ -157,15 +163,15 @@ def test_clusters_and_edge_certainty_profile() -> None:
 
 
 def test_no_return_between_hits_separates_them_and_invalid_does_not() -> None:
-    f = LidarModel().convert(scan([10.0, 10.0, INF, 10.0, 10.0], span_deg=2.0), source="lidar")
+    f = LidarModel(PAPER).convert(scan([10.0, 10.0, INF, 10.0, 10.0], span_deg=2.0), source="lidar")
     assert [s.stop - s.start for s in polylines(f)] == [2, 2]
-    f = LidarModel().convert(scan([10.0, 10.0, NAN, 10.0, 10.0], span_deg=2.0), source="lidar")
+    f = LidarModel(PAPER).convert(scan([10.0, 10.0, NAN, 10.0, 10.0], span_deg=2.0), source="lidar")
     assert [s.stop - s.start for s in polylines(f)] == [4]
 
 
 def test_single_hit_spans_its_footprint_across_the_beam() -> None:
     rd = scan([INF, 20.0, INF], span_deg=2.0)
-    f = LidarModel().convert(rd, source="lidar")
+    f = LidarModel(PAPER).convert(rd, source="lidar")
     (line,) = polylines(f)
     a, b = f.coords[line]
     axis = np.array([math.cos(rd.angles_rad[1]), math.sin(rd.angles_rad[1])])
@@ -179,10 +185,10 @@ def test_single_hit_spans_its_footprint_across_the_beam() -> None:
 def test_full_scan_clusters_wrap_around_and_close() -> None:
     r = np.full(100, INF)
     r[[97, 98, 99, 0, 1, 2]] = 10.0
-    f = LidarModel().convert(scan(r, span_deg=360), source="lidar")
+    f = LidarModel(PAPER).convert(scan(r, span_deg=360), source="lidar")
     (line,) = polylines(f)
     assert line.stop - line.start == 6
-    ring = LidarModel().convert(scan(np.full(100, 10.0), span_deg=360), source="lidar")
+    ring = LidarModel(PAPER).convert(scan(np.full(100, 10.0), span_deg=360), source="lidar")
     (closed,) = polylines(ring)
     xy = ring.coords[closed]
     assert closed.stop - closed.start == 101
@@ -191,7 +197,7 @@ def test_full_scan_clusters_wrap_around_and_close() -> None:
 
 
 def test_degenerate_scans() -> None:
-    model = LidarModel()
+    model = LidarModel(PAPER)
     empty = model.convert_counted(scan([]), source="lidar")
     assert empty.fences.n_contours == 0
     assert empty.counts["beams"] == 0
@@ -209,12 +215,14 @@ def test_degenerate_scans() -> None:
 
 
 def test_field_of_view_sector_and_disc() -> None:
-    fov = LidarModel().field_of_view(scan([10.0] * 11))
+    fov = LidarModel(PAPER).field_of_view(scan([10.0] * 11))
     assert np.allclose(fov[0], 0)
     assert np.allclose(np.hypot(*fov[1:].T), 75.0)
     phi = np.arctan2(fov[1:, 1], fov[1:, 0])
     assert math.degrees(phi.max() - phi.min()) == pytest.approx(160.0)
-    disc = LidarModel(LidarParams(max_range_m=30.0)).field_of_view(scan([10.0] * 36, span_deg=360))
+    disc = LidarModel(LidarParams(min_object_width_m=None, max_range_m=30.0)).field_of_view(
+        scan([10.0] * 36, span_deg=360)
+    )
     assert np.allclose(np.hypot(*disc.T), 30.0)
 
 
@@ -225,9 +233,9 @@ def test_decimation_bounds_the_error_and_keeps_label_changes() -> None:
     r[50:250] = 20.0 / np.cos(ang[50:250] - ang[150])  # a straight wall
     r[300:330] = 12.0
     rd = scan(r)
-    full = LidarModel().convert(rd, source="lidar")
+    full = LidarModel(PAPER).convert(rd, source="lidar")
     tol = 0.05
-    dec = LidarModel(LidarParams(max_error_m=tol)).convert(rd, source="lidar")
+    dec = LidarModel(LidarParams(min_object_width_m=None, max_error_m=tol)).convert(rd, source="lidar")
     assert dec.n_vertices < full.n_vertices / 5
     assert dec.n_contours == full.n_contours
     for k in range(full.n_contours):
@@ -244,7 +252,7 @@ def test_decimation_bounds_the_error_and_keeps_label_changes() -> None:
 
 def test_existence_field_agrees_with_the_vertices() -> None:
     rd = scan([10.0] * 5 + [INF] * 5 + [NAN] * 3 + [20.0] * 5)
-    model = LidarModel()
+    model = LidarModel(PAPER)
     f = model.convert(rd, source="lidar")
     free, obstacle = model.existence(rd, f.coords[polylines(f)[0]])
     assert np.allclose(obstacle, f.existence[polylines(f)[0]])
@@ -276,7 +284,9 @@ RANGE = st.one_of(
 )
 def test_properties_of_any_scan(ranges: list[float], span: float, decimate: bool) -> None:
     sigma_r = 0.03
-    model = LidarModel(LidarParams(range_sigma_m=sigma_r, max_error_m=0.5 * sigma_r if decimate else 0.0))
+    model = LidarModel(
+        LidarParams(min_object_width_m=None, range_sigma_m=sigma_r, max_error_m=0.5 * sigma_r if decimate else 0.0)
+    )
     rd = scan(ranges, span_deg=span)
     f = model.convert(rd, source="lidar")
     hit = rd.status == 0
@@ -299,10 +309,46 @@ def test_properties_of_any_scan(ranges: list[float], span: float, decimate: bool
         assert np.all(np.min(np.abs(r[steps][:, None] - rh[None, :]), axis=1) < 1e-9)
         assert np.allclose(f.existence[steps], 0.7 * (1 - r[steps] / 75.0))
     if not decimate and rd.n_beams >= 2 and not np.any(rd.status == 2):
-        assert np.count_nonzero(fov & at_vanish) == np.count_nonzero(rd.status == 1)
+        dropouts = model.convert_counted(rd, source="lidar").counts["dropout_beams"]
+        assert np.count_nonzero(fov & at_vanish) == np.count_nonzero(rd.status == 1) - dropouts
     obstacle_free = on_poly & (f.label == Label.OBSTACLE)
     assert np.allclose(f.existence[obstacle_free], 0.7 * (1 - r[obstacle_free] / 75.0))
     on_line = ~on_poly
     assert np.all(f.label[on_line] == Label.OBSTACLE)
     assert np.all((f.existence[on_line] >= 0.9 * 0.7 - 1e-12) & (f.existence[on_line] <= 0.9 + 1e-12))
     assert np.all(f.sigma_m[on_line] >= sigma_r)
+
+
+def test_short_no_return_runs_between_hits_are_dropouts() -> None:
+    # one no-return beam inside a wall at 5 m: a dropout, it clears only to 5 m (not to 75 m);
+    # four in a row (>= min_no_return_beams) are an opening and clear to r_vanish
+    r = np.array([5.0] * 4 + [np.inf] + [6.0] * 4 + [np.inf] * 4 + [5.0] * 3)
+    conv = LidarModel(PAPER).convert_counted(scan(r), source="lidar")
+    assert conv.counts["dropout_beams"] == 1
+    f = conv.fences
+    sl = f.contour_slice(0)
+    rng = np.hypot(*f.coords[sl].T)
+    assert np.count_nonzero(np.isclose(rng, 75.0)) == 4
+    assert rng.max() == pytest.approx(75.0)
+    assert not np.any((rng > 6.0 + 1e-9) & (rng < 75.0 - 1e-9))
+    paper = LidarModel(LidarParams(min_object_width_m=None, min_no_return_beams=1)).convert_counted(
+        scan(r), source="lidar"
+    )
+    assert paper.counts["dropout_beams"] == 0
+    rng1 = np.hypot(*paper.fences.coords[paper.fences.contour_slice(0)].T)
+    assert np.count_nonzero(np.isclose(rng1, 75.0)) == 5
+
+
+def test_vanishing_range_follows_the_beam_spacing() -> None:
+    # 0.5 deg beams: a 0.2 m object can hide between two beams beyond 0.2 / 0.00873 = 22.9 m
+    rd = scan([30.0, 10.0, 10.0], span_deg=1.0)
+    f = LidarModel(LidarParams(min_object_width_m=0.2)).convert(rd, source="lidar")
+    r_vanish = 0.2 / math.radians(0.5)
+    ex = f.existence[f.contour_slice(0)]
+    rng = np.hypot(*f.coords[f.contour_slice(0)].T)
+    hits = f.label[f.contour_slice(0)] == Label.OBSTACLE
+    assert np.allclose(ex[hits], np.clip(0.7 * (1 - rng[hits] / r_vanish), 0, None))
+    assert ex[hits][0] == 0.0  # the hit at 30 m is beyond r_vanish
+    # never beyond the maximum range
+    wide = LidarModel(LidarParams(min_object_width_m=1000.0)).convert(scan([np.inf, np.inf]), source="lidar")
+    assert np.hypot(*wide.coords.T).max() == pytest.approx(75.0)
