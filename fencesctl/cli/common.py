@@ -24,8 +24,9 @@ EXIT_ERROR = 1
 EXIT_THRESHOLD = 3
 """Exit code when a ``--fail-if`` threshold is violated."""
 
-stdout = Console()
-stderr = Console(stderr=True)
+# Off a terminal (pipes, CI logs) rich would wrap at 80 columns and cut topic names.
+stdout = Console(width=None if sys.stdout.isatty() else 200)
+stderr = Console(stderr=True, width=None if sys.stderr.isatty() else 200)
 
 
 class State:

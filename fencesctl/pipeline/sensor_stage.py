@@ -55,8 +55,11 @@ class StageClock:
         return {k: round(v, 4) for k, v in sorted(self.seconds.items())}
 
 
-def plan_topics(log: LogSource, config: PipelineConfig) -> list[TopicPlan]:
+def plan_topics(log: LogSource, config: PipelineConfig, ignored: dict[str, str] | None = None) -> list[TopicPlan]:
     """Decide the model of every reading topic of ``log`` (zero configuration on standard logs).
+
+    A ``sensor_msgs/Range`` topic whose sensor also publishes a MultiEchoRange topic is left
+    out (and, if given, recorded in ``ignored`` as ``{topic: reason}``).
 
     Raises:
         PipelineConfigError: a configured topic is not in the log, or has no model.
@@ -81,7 +84,42 @@ def plan_topics(log: LogSource, config: PipelineConfig) -> list[TopicPlan]:
                 raise PipelineConfigError(msg)
             continue
         plans.append(TopicPlan(info.name, info.msgtype, model, config.source_name(info.name), info.count))
-    return plans
+    return _drop_duplicate_ranges(log, config, plans, {} if ignored is None else ignored)
+
+
+def _first_frame(log: LogSource, topic: str) -> str | None:
+    for message in log.messages([topic]):
+        header = getattr(message.msg, "header", None)
+        return str(getattr(header, "frame_id", "")).lstrip("/") or None
+    return None
+
+
+def duplicate_range_topics(log: LogSource, plans: list[TopicPlan]) -> dict[str, str]:
+    """``{Range topic: MultiEchoRange topic}`` where both come from one sensor (same frame).
+
+    A sensor that publishes all its echoes (MultiEchoRange) and its first echo
+    (``sensor_msgs/Range``) would otherwise be fused twice.
+    """
+    multi = [p.topic for p in plans if p.model == "ultrasonic" and p.msgtype.endswith("MultiEchoRange")]
+    ranges = [p.topic for p in plans if p.model == "ultrasonic" and p.msgtype.endswith("/Range")]
+    if not multi or not ranges:
+        return {}
+    multi_frames = {_first_frame(log, t): t for t in multi}
+    out: dict[str, str] = {}
+    for topic in ranges:
+        frame = _first_frame(log, topic)
+        if frame is not None and frame in multi_frames:
+            out[topic] = multi_frames[frame]
+    return out
+
+
+def _drop_duplicate_ranges(
+    log: LogSource, config: PipelineConfig, plans: list[TopicPlan], ignored: dict[str, str]
+) -> list[TopicPlan]:
+    # Only automatic choices are dropped: a topic named in the config is always used.
+    dupes = {t: m for t, m in duplicate_range_topics(log, plans).items() if t not in config.sensors.topics}
+    ignored.update({t: f"first echo of {m}, which is used instead" for t, m in dupes.items()})
+    return [p for p in plans if p.topic not in dupes]
 
 
 class SensorStage:
@@ -92,7 +130,8 @@ class SensorStage:
         self.config = config
         self.clock = StageClock()
         start = time.perf_counter()
-        self.plans = plan_topics(log, config)
+        self.ignored_topics: dict[str, str] = {}
+        self.plans = plan_topics(log, config, self.ignored_topics)
         self.models: dict[str, SensorModel[Any]] = {
             p.topic: get_model(p.model, config.model_params(p.topic, p.model), path=f"sensors.topics.{p.topic}")
             for p in self.plans
@@ -179,6 +218,7 @@ class SensorStage:
             "frame_id": self.frame_id,
             "frames": sorted(self.frames),
             "topics": topics,
+            "ignored_topics": self.ignored_topics,
             "poses": poses,
             "seconds": self.clock.as_dict(),
         }

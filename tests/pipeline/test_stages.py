@@ -108,3 +108,26 @@ def test_cli_run_and_errors(room: Path, tmp_path: Path) -> None:
     res = runner.invoke(app, ["run", str(room), "-o", str(tmp_path / "y"), "--method", "best"])
     assert res.exit_code == 1
     assert "extraction.method" in res.stderr
+
+
+def test_range_topic_of_a_multi_echo_sensor_is_not_fused_twice(tmp_path: Path) -> None:
+    from fencesctl.io.reader import open_log
+    from fencesctl.io.schemas import MULTI_ECHO_MSGTYPE
+    from fencesctl.pipeline.sensor_stage import plan_topics
+    from fencesctl.testing_logs import RANGE, multi_echo_range, range_msg, write_log
+
+    entries = []
+    for i in range(3):
+        t = 1_000_000_000 + i * 100_000_000
+        entries.append(("/us/a/echoes", MULTI_ECHO_MSGTYPE, t, multi_echo_range(t, [1.0, 2.0], frame_id="us_a")))
+        entries.append(("/us/a/range", RANGE, t, range_msg(t, 1.0, frame_id="us_a")))
+        entries.append(("/us/b/range", RANGE, t, range_msg(t, 1.5, frame_id="us_b")))
+    log_path = write_log(tmp_path / "us.mcap", "mcap", entries)
+    ignored: dict[str, str] = {}
+    with open_log(log_path) as log:
+        topics = [p.topic for p in plan_topics(log, PipelineConfig(), ignored)]
+        assert topics == ["/us/a/echoes", "/us/b/range"]
+        assert set(ignored) == {"/us/a/range"}
+        # named in the config: used anyway
+        cfg = parse_config({"sensors": {"topics": {"/us/a/range": {"model": "ultrasonic"}}}})
+        assert "/us/a/range" in [p.topic for p in plan_topics(log, cfg)]
