@@ -8,7 +8,7 @@ from typing import Literal
 import pytest
 
 from fencesctl.core import PipelineConfigError
-from fencesctl.pipeline.typed_config import from_mapping, to_mapping
+from fencesctl.core.config import from_mapping, to_mapping
 
 
 @dataclass(frozen=True)
