@@ -1,0 +1,29 @@
+# Street drive (sample_logs/street.mcap): front LiDAR + 12 ultrasonic sensors, parking-space search.
+version: 1
+pose:
+  source: tf               # odom -> base_link on /tf, sensor mounts on /tf_static
+  max_gap_s: 0.2           # odometry at 50 Hz: a longer gap is a dropout
+sensors:
+  auto: true               # LaserScan -> lidar, MultiEchoRange -> ultrasonic (the Range twins are skipped)
+  defaults:
+    lidar:
+      min_object_width_m: 0.2    # free certainty vanishes where a post could hide between beams
+      min_no_return_beams: 3     # shorter no-return runs between hits are dropouts
+    ultrasonic:
+      free_certainty: 0.7        # paper section IV-A
+      obstacle_certainty: 0.5
+      normalisation: db
+grid:
+  resolution_m: 0.1
+fusion:
+  clamp_min_p: 0.12
+  clamp_max_p: 0.97
+extraction:
+  method: refined
+  p_free: 0.3
+  p_occupied: 0.7
+run:
+  extract_every_s: 5.0     # a fused map every 5 s of log time, as a parking function would poll it
+outputs:
+  sensor_fences: true
+  foxglove: true
