@@ -254,7 +254,23 @@ def _refine(
         shift = np.maximum(shift, -0.5 * seg)  # never fold back over the neighbour vertex
         points[ends] += shift[:, None] * outward
     drop = _refine_junctions(traced, dist, fitted, points, sigma, exist)
+    _keep_on_band(points, traced.points, dist)
     return points, sigma, exist, drop
+
+
+def _keep_on_band(points: NDArray[np.float64], traced: NDArray[np.float64], dist: NDArray[np.float64]) -> None:
+    """Undo refinements that moved a vertex more than one cell off the occupied band (in place).
+
+    A fit on a noisy or lopsided profile can slide a vertex out of the band it describes; such
+    a vertex keeps its medial-axis position (the paper's), so refined vertices never lie
+    further from an occupied cell than the paper's would.
+    """
+    if points.shape[0] == 0:
+        return
+    outside = np.ascontiguousarray((dist <= 0).astype(np.uint8))
+    to_band = cv2.distanceTransform(outside, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    off = map_coordinates(to_band.astype(np.float64), [points[:, 1], points[:, 0]], order=1, mode="nearest") > 1.0
+    points[off] = traced[off]
 
 
 def _refine_junctions(
