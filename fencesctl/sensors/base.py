@@ -23,9 +23,6 @@ plain mapping (YAML) and prefixes the key path.
 from __future__ import annotations
 
 import dataclasses
-import math
-import types
-import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar, runtime_checkable
@@ -33,6 +30,7 @@ from typing import Any, Protocol, TypeVar, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from fencesctl.core.config import from_mapping
 from fencesctl.core.errors import PipelineConfigError
 from fencesctl.core.fences import Fences
 
@@ -101,55 +99,6 @@ class SensorModel(Protocol[ReadingT_contra]):
 # -- typed parameters from plain mappings -------------------------------------------------
 
 
-def _type_text(hint: Any) -> str:
-    return getattr(hint, "__name__", str(hint))
-
-
-def _coerce(value: Any, hint: Any, key: str) -> Any:  # noqa: C901  (one branch per supported type)
-    origin = typing.get_origin(hint)
-    if origin in {typing.Union, types.UnionType}:
-        options = typing.get_args(hint)
-        if value is None and type(None) in options:
-            return None
-        errors = []
-        for option in options:
-            if option is type(None):
-                continue
-            try:
-                return _coerce(value, option, key)
-            except PipelineConfigError as err:
-                errors.append(str(err))
-        raise PipelineConfigError(errors[0] if len(errors) == 1 else f"{key}: {value!r} matches none of {hint}")
-    if origin is typing.Literal:
-        allowed = list(typing.get_args(hint))
-        if value not in allowed:
-            msg = f"{key}: expected one of {allowed}, got {value!r}"
-            raise PipelineConfigError(msg)
-        return value
-    if hint is bool:
-        if not isinstance(value, bool):
-            msg = f"{key}: expected true or false, got {value!r}"
-            raise PipelineConfigError(msg)
-        return value
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            msg = f"{key}: expected an integer, got {value!r}"
-            raise PipelineConfigError(msg)
-        return value
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            msg = f"{key}: expected a finite number, got {value!r}"
-            raise PipelineConfigError(msg)
-        return float(value)
-    if hint is str:
-        if not isinstance(value, str):
-            msg = f"{key}: expected a string, got {value!r}"
-            raise PipelineConfigError(msg)
-        return value
-    msg = f"{key}: unsupported parameter type {_type_text(hint)}"
-    raise PipelineConfigError(msg)
-
-
 def params_of_type(params_type: type[ParamsT], mapping: Mapping[str, Any], path: str = "") -> ParamsT:
     """Build a frozen parameter dataclass from a plain mapping, validating every key once.
 
@@ -165,24 +114,13 @@ def params_of_type(params_type: type[ParamsT], mapping: Mapping[str, Any], path:
         PipelineConfigError: naming ``path.key`` for an unknown key, a value of the wrong type
             or a value the parameters reject.
     """
-    prefix = f"{path}." if path else ""
     if not isinstance(mapping, Mapping):
         msg = f"{path or 'params'}: expected a mapping of parameters, got {type(mapping).__name__}"
         raise PipelineConfigError(msg)
     if not dataclasses.is_dataclass(params_type):
         msg = f"{path or 'params'}: {params_type!r} is not a parameter dataclass"
         raise PipelineConfigError(msg)
-    hints = typing.get_type_hints(params_type)
-    names = [f.name for f in dataclasses.fields(params_type) if f.init]
-    unknown = [str(k) for k in mapping if k not in names]
-    if unknown:
-        msg = f"{prefix}{unknown[0]}: unknown key (known: {', '.join(names)})"
-        raise PipelineConfigError(msg)
-    values = {key: _coerce(value, hints[key], f"{prefix}{key}") for key, value in mapping.items()}
-    try:
-        return params_type(**values)
-    except PipelineConfigError as err:
-        raise PipelineConfigError(f"{prefix}{err}") from None
+    return from_mapping(params_type, mapping, path)
 
 
 def params_to_mapping(params: Any) -> dict[str, Any]:
