@@ -18,6 +18,7 @@ from typing import Any
 from fencesctl.core.errors import PipelineConfigError
 from fencesctl.core.fences import Fences
 from fencesctl.core.poses import PoseStatus
+from fencesctl.core.readings import StampedPose
 from fencesctl.core.transforms import SE2
 from fencesctl.io.decode import DecodeStats, iter_readings, role_of
 from fencesctl.io.pose_source import PoseResolver, load_pose_resolver
@@ -146,6 +147,18 @@ class SensorStage:
         self.frames: set[str] = set()
         self.first_stamp_ns: int | None = None
         self.last_stamp_ns: int | None = None
+        self._last_base_ns: int | None = None
+
+    def vehicle_pose(self, stamp_ns: int) -> StampedPose | None:
+        """The base frame's pose at ``stamp_ns`` (for viewers), once per distinct stamp; ``None`` without poses."""
+        if self.resolver is None or stamp_ns == self._last_base_ns:
+            return None
+        poses, status = self.resolver.base_poses([stamp_ns])
+        if status[0] != PoseStatus.OK:
+            return None
+        self._last_base_ns = stamp_ns
+        x, y, yaw = (float(v) for v in poses[0])
+        return StampedPose(stamp_ns, self.resolver.fixed_frame, self.resolver.base_frame, x, y, yaw)
 
     @property
     def frame_id(self) -> str | None:

@@ -96,6 +96,14 @@ def _write_summary(outdir: Path, summary: dict[str, Any]) -> None:
         tmp.write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
 
 
+def _write_vehicle_pose(stage: SensorStage, stamp_ns: int, out: FencesOutputs, config: PipelineConfig) -> None:
+    """The vehicle's pose as a Foxglove frame transform, so viewers can follow the drive."""
+    if config.outputs.foxglove and config.outputs.mcap:
+        pose = stage.vehicle_pose(stamp_ns)
+        if pose is not None:
+            out.write_poses([pose])
+
+
 def reading_count(log_path: Path, config: PipelineConfig) -> int:
     """Number of messages on the topics that will be converted (for progress bars)."""
     from fencesctl.pipeline.sensor_stage import plan_topics
@@ -116,6 +124,7 @@ def convert(log_path: Path, outdir: Path, config: PipelineConfig, progress: Prog
             for fences in stage:
                 t = time.perf_counter()
                 out.write(fences)
+                _write_vehicle_pose(stage, fences.stamp_ns, out, config)
                 clock.add("write", t)
                 n_sets += 1
                 nbytes += fences_nbytes(fences)
@@ -236,6 +245,7 @@ def run(log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress
                 t = time.perf_counter()
                 if config.outputs.sensor_fences:
                     out.write(fences)
+                    _write_vehicle_pose(stage, fences.stamp_ns, out, config)
                     t = clock.add("write", t)
                 sensor_bytes += fences_nbytes(fences)
                 n_sets += 1
