@@ -39,8 +39,8 @@ def _grid_cells(outdir: Path) -> int | None:
     path = outdir / GRID_FILE
     if not path.exists():
         return None
-    _, _, observed, _ = read_grid(path)
-    return None if observed is None else int(observed.sum())
+    _, spec, _, _ = read_grid(path)
+    return spec.rows * spec.cols  # the dense grid, as a map message carries it
 
 
 def truth_report(outdir: Path, truth_log: Path, *, tolerance_m: float = 0.2) -> dict[str, Any]:

@@ -181,7 +181,7 @@ def _grid_summary(grid: TiledGrid, state: FusedState) -> dict[str, Any]:
         "tile_bytes": grid.nbytes,
         "observed_cells": int(state.observed.sum()),
         "cells_updated": grid.cells_updated_total,
-        "grid_bytes": grid_nbytes(int(state.observed.sum())),
+        "grid_bytes": grid_nbytes(state.spec.shape),  # dense float32, as a map message carries it
     }
 
 
@@ -218,7 +218,7 @@ def extract(grid_path: Path, outdir: Path, config: PipelineConfig) -> dict[str, 
     stamp = int(meta.get("stamp_ns", 0)) if isinstance(meta.get("stamp_ns", 0), int) else 0
     with _outputs(outdir, config) as out:
         fused = _extract_and_write(state, config, stamp, out, outdir, picture=True)
-    grid_bytes = grid_nbytes(int(observed.sum()))
+    grid_bytes = grid_nbytes(spec.shape)
     return {
         "grid": str(path),
         "method": config.extraction.method,
@@ -293,7 +293,7 @@ def run(log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress
             "grid": grid_info,
             "bytes": {
                 "fused_fences": fences_nbytes(fused),
-                "grid_observed_float32": grid_info["grid_bytes"],
+                "grid_dense_float32": grid_info["grid_bytes"],
                 "ratio_grid_to_fences": round(grid_info["grid_bytes"] / max(1, fences_nbytes(fused)), 2),
             },
         }
