@@ -184,8 +184,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=1.0, help="measuring time per case")
     args = parser.parse_args()
-    params = LidarParams()
+    # the paper's semantics, which the naive loop implements: r_vanish at the maximum range,
+    # every no-return beam clears; the model also inserts step vertices at range jumps, which
+    # the comparison below leaves out
+    params = LidarParams(min_object_width_m=None, min_no_return_beams=1)
     model = LidarModel(params)
+    default_model = LidarModel()
     decimating = LidarModel(LidarParams(max_error_m=0.05))
     print(f"{'case':<44}{'model /s':>12}{'baseline /s':>14}{'ratio':>9}")
     for n, span in ((1081, 270.0), (1800, 360.0)):
@@ -194,9 +198,11 @@ def main() -> None:
         # same free polygons (the naive loop does not join clusters across the 360 deg seam)
         free_ours = ours.select(ours.kind == ContourKind.POLYGON)
         free_theirs = theirs.select(theirs.kind == ContourKind.POLYGON)
-        assert np.allclose(free_ours.coords, free_theirs.coords), (free_ours, free_theirs)
-        assert np.allclose(free_ours.existence, free_theirs.existence)
-        a = rate(partial(model.convert, rd, source="lidar"), args.seconds)
+        r_ours = np.hypot(*free_ours.coords.T)
+        step = (free_ours.label == Label.FIELD_OF_VIEW) & (r_ours > 0) & ~np.isclose(r_ours, rd.range_max_m)
+        assert np.allclose(free_ours.coords[~step], free_theirs.coords), (free_ours, free_theirs)
+        assert np.allclose(free_ours.existence[~step], free_theirs.existence)
+        a = rate(partial(default_model.convert, rd, source="lidar"), args.seconds)
         b = rate(partial(naive_lidar, rd, params), args.seconds)
         c = rate(partial(decimating.convert, rd, source="lidar"), args.seconds)
         print(f"{f'lidar {n} beams / {span:g} deg':<44}{a:>12.0f}{b:>14.0f}{a / b:>8.1f}x")
