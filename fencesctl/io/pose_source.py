@@ -231,6 +231,7 @@ class PoseResolver:
         self.track_frame = track_frame
         self.reason = reason
         """Why this source was chosen (for summaries)."""
+        self._mounts: dict[str, Poses | None] = {}
 
     def base_poses(self, stamps_ns: ArrayLike) -> tuple[Poses, NDArray[np.int8]]:
         """``fixed_from_base`` at ``(Q,)`` stamps: ``(Q, 3)`` poses and :class:`PoseStatus` codes."""
@@ -244,6 +245,42 @@ class PoseResolver:
             poses = compose(above, poses)
             status = np.where(status != PoseStatus.OK, status, st).astype(np.int8)
         return poses, status
+
+    def _static_mount(self, frame: str) -> Poses | None:
+        """``base_from_sensor`` as a ``(1, 3)`` row when it cannot change over time, else ``None`` (cached)."""
+        if frame not in self._mounts:
+            mount = self.config.mounts.get(frame)
+            if mount is not None:
+                self._mounts[frame] = se2_row(mount)
+            elif self.base_frame in self.tree.ancestors(frame) and not self.tree.is_dynamic_path(
+                self.base_frame, frame
+            ):
+                row, st = self.tree.lookup(self.base_frame, frame, np.zeros(1, dtype=np.int64))
+                self._mounts[frame] = row if st[0] == PoseStatus.OK else None
+            else:
+                self._mounts[frame] = None
+        return self._mounts[frame]
+
+    def sensor_and_base_poses(
+        self, frame_id: str, stamps_ns: ArrayLike
+    ) -> tuple[Poses, Poses, NDArray[np.bool_], NDArray[np.int8]]:
+        """Like :meth:`sensor_poses`, with ``fixed_from_base`` at the same stamps as well.
+
+        A sensor whose mounting is static (the usual case) costs one base lookup: the mount is
+        looked up once per frame and cached.
+        """
+        frame = frame_id.lstrip("/")
+        mount = self._static_mount(frame)
+        base, status = self.base_poses(stamps_ns)
+        if mount is None:
+            poses, valid, status = self.sensor_poses(frame, stamps_ns)
+            base[~valid] = np.nan
+            return poses, base, valid, status
+        poses = compose(base, np.broadcast_to(mount, base.shape))
+        valid = status == PoseStatus.OK
+        poses[~valid] = np.nan
+        base[~valid] = np.nan
+        return poses, base, valid, status
 
     def sensor_poses(self, frame_id: str, stamps_ns: ArrayLike) -> tuple[Poses, NDArray[np.bool_], NDArray[np.int8]]:
         """Pose of sensor frame ``frame_id`` in :attr:`fixed_frame` at ``(Q,)`` stamps (int ns).

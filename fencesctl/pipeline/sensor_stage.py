@@ -15,6 +15,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from fencesctl.core.errors import PipelineConfigError
 from fencesctl.core.fences import Fences
 from fencesctl.core.poses import PoseStatus
@@ -148,17 +150,15 @@ class SensorStage:
         self.first_stamp_ns: int | None = None
         self.last_stamp_ns: int | None = None
         self._last_base_ns: int | None = None
+        self._base: StampedPose | None = None
 
     def vehicle_pose(self, stamp_ns: int) -> StampedPose | None:
-        """The base frame's pose at ``stamp_ns`` (for viewers), once per distinct stamp; ``None`` without poses."""
-        if self.resolver is None or stamp_ns == self._last_base_ns:
-            return None
-        poses, status = self.resolver.base_poses([stamp_ns])
-        if status[0] != PoseStatus.OK:
+        """The base frame's pose at the last reading if it has ``stamp_ns`` (for viewers), once per stamp."""
+        pose = self._base
+        if pose is None or pose.stamp_ns != stamp_ns or stamp_ns == self._last_base_ns:
             return None
         self._last_base_ns = stamp_ns
-        x, y, yaw = (float(v) for v in poses[0])
-        return StampedPose(stamp_ns, self.resolver.fixed_frame, self.resolver.base_frame, x, y, yaw)
+        return pose
 
     @property
     def frame_id(self) -> str | None:
@@ -177,13 +177,18 @@ class SensorStage:
             fences = self._convert(topic, reading)
             t = self.clock.add("models", t)
             if self.resolver is not None:
-                poses, valid, status = self.resolver.sensor_poses(reading.frame_id, [reading.stamp_ns])
+                poses, base, valid, status = self.resolver.sensor_and_base_poses(reading.frame_id, [reading.stamp_ns])
                 if not valid[0]:
                     self.pose_skips[topic, PoseStatus(int(status[0])).name.lower()] += 1
                     t = self.clock.add("poses", t)
                     continue
                 x, y, yaw = (float(v) for v in poses[0])
                 fences = fences.transformed(SE2(x, y, yaw), self.resolver.fixed_frame)
+                if np.all(np.isfinite(base[0])):
+                    bx, by, byaw = (float(v) for v in base[0])
+                    self._base = StampedPose(
+                        reading.stamp_ns, self.resolver.fixed_frame, self.resolver.base_frame, bx, by, byaw
+                    )
                 t = self.clock.add("poses", t)
             self.converted[topic] += 1
             self.frames.add(fences.frame_id)

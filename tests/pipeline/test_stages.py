@@ -145,3 +145,22 @@ def test_foxglove_views_follow_the_vehicle(run_out: Path) -> None:
     xs = [t["transforms"][0]["translation"]["x"] for t in tf]
     assert xs[0] == pytest.approx(-2.0, abs=1e-6)
     assert xs == sorted(xs)  # the robot drives along +x
+
+
+def test_cached_mounts_give_the_same_poses(room: Path) -> None:
+    from fencesctl.core.transforms import SE2
+    from fencesctl.io.pose_source import PoseConfig, load_pose_resolver
+    from fencesctl.io.reader import open_log
+
+    stamps = np.linspace(800_000_000, 3_200_000_000, 37).astype(np.int64)  # some outside the poses
+    for mounts in ({}, {"laser": SE2(0.5, -0.25, 0.3)}):
+        with open_log(room) as log:
+            resolver = load_pose_resolver(log, PoseConfig(mounts=mounts))
+        assert resolver is not None
+        full, valid, status = resolver.sensor_poses("laser", stamps)
+        cached, base, valid2, status2 = resolver.sensor_and_base_poses("laser", stamps)
+        np.testing.assert_array_equal(valid, valid2)
+        np.testing.assert_array_equal(status, status2)
+        np.testing.assert_allclose(cached[valid], full[valid], atol=1e-12)
+        np.testing.assert_allclose(base[valid], resolver.base_poses(stamps)[0][valid], atol=1e-12)
+        assert 0 < valid.sum() < stamps.size
