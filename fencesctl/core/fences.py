@@ -19,6 +19,7 @@ orientation; a polygon whose ``parent_id`` names another polygon is a hole in it
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -181,12 +182,12 @@ class Fences:
         if not np.all(ok):
             bad = int(np.flatnonzero(~ok)[0])
             fail(f"field 'existence': vertex {bad} has {self.existence[bad]!r}, expected in [0, 1]")
-        if not np.all(np.isin(self.label, [int(v) for v in Label])):
-            fail(f"field 'label': unknown codes {sorted(set(self.label.tolist()) - {int(v) for v in Label})}")
-        if not np.all(np.isin(self.kind, [int(v) for v in ContourKind])):
-            fail("field 'kind': unknown contour kind code")
-        if not np.all(np.isin(self.contour_class, [int(v) for v in ContourClass])):
-            fail("field 'contour_class': unknown contour class code")
+        # the enums are 0..n-1, so a range check is a membership check (and much cheaper)
+        for name, enum_type in (("label", Label), ("kind", ContourKind), ("contour_class", ContourClass)):
+            codes = getattr(self, name)
+            if codes.size and (int(codes.min()) < 0 or int(codes.max()) >= len(enum_type)):
+                unknown = sorted(set(codes.tolist()) - {int(v) for v in enum_type})
+                fail(f"field {name!r}: unknown codes {unknown}")
         counts = np.diff(self.offsets)
         need = np.where(self.kind == ContourKind.POLYGON, 3, 2)
         if np.any(counts < need):
@@ -264,20 +265,14 @@ class Fences:
             target_from_frame: pose of this set's frame expressed in the target frame.
             frame_id: name of the target frame.
         """
-        return Fences(
-            coords=target_from_frame.apply(self.coords),
-            offsets=self.offsets,
-            sigma_m=self.sigma_m,
-            existence=self.existence,
-            label=self.label,
-            kind=self.kind,
-            contour_class=self.contour_class,
-            contour_id=self.contour_id,
-            parent_id=self.parent_id,
-            stamp_ns=self.stamp_ns,
-            frame_id=frame_id,
-            source=self.source,
-        )
+        # A rigid transform of finite points is finite and changes no other field, so the
+        # moved set needs no re-validation: copy and swap the coordinates.
+        moved = copy.copy(self)
+        coords = target_from_frame.apply(self.coords)
+        coords.setflags(write=False)
+        object.__setattr__(moved, "coords", coords)
+        object.__setattr__(moved, "frame_id", frame_id)
+        return moved
 
     def __repr__(self) -> str:
         return (

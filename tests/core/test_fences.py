@@ -147,3 +147,19 @@ def test_transform_preserves_lengths(counts: list[int], x: float, y: float, yaw:
     d0 = np.linalg.norm(np.diff(f.coords, axis=0), axis=1)
     d1 = np.linalg.norm(np.diff(g.coords, axis=0), axis=1)
     np.testing.assert_allclose(d0, d1, atol=1e-9)
+
+
+@given(st.floats(-50, 50), st.floats(-50, 50), st.floats(-math.pi, math.pi))
+def test_fast_transform_equals_validated_transform(x: float, y: float, yaw: float) -> None:
+    f = sample()
+    fast = f.transformed(SE2(x, y, yaw), "map")
+    slow = Fences(
+        **{**_fields(f), "coords": SE2(x, y, yaw).apply(f.coords)}, stamp_ns=f.stamp_ns, frame_id="map", source=f.source
+    )
+    np.testing.assert_array_equal(fast.coords, slow.coords)
+    assert not fast.coords.flags.writeable
+    for name in ("offsets", "sigma_m", "existence", "label", "kind", "contour_class", "contour_id", "parent_id"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name))
+    assert (fast.frame_id, fast.stamp_ns, fast.source) == (slow.frame_id, slow.stamp_ns, slow.source)
+    np.testing.assert_array_equal(fast.vertex_contour, slow.vertex_contour)
+    assert f.frame_id == "odom"  # the original is untouched
