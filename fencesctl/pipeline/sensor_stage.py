@@ -90,11 +90,16 @@ def plan_topics(log: LogSource, config: PipelineConfig, ignored: dict[str, str] 
     return _drop_duplicate_ranges(log, config, plans, {} if ignored is None else ignored)
 
 
-def _first_frame(log: LogSource, topic: str) -> str | None:
-    for message in log.messages([topic]):
-        header = getattr(message.msg, "header", None)
-        return str(getattr(header, "frame_id", "")).lstrip("/") or None
-    return None
+def _first_frames(log: LogSource, topics: list[str]) -> dict[str, str | None]:
+    """``frame_id`` of the first message of each topic, in one pass that stops when all are seen."""
+    frames: dict[str, str | None] = {}
+    for message in log.messages(topics):
+        if message.topic not in frames:
+            header = getattr(message.msg, "header", None)
+            frames[message.topic] = str(getattr(header, "frame_id", "")).lstrip("/") or None
+            if len(frames) == len(topics):
+                break
+    return frames
 
 
 def duplicate_range_topics(log: LogSource, plans: list[TopicPlan]) -> dict[str, str]:
@@ -107,10 +112,11 @@ def duplicate_range_topics(log: LogSource, plans: list[TopicPlan]) -> dict[str, 
     ranges = [p.topic for p in plans if p.model == "ultrasonic" and p.msgtype.endswith("/Range")]
     if not multi or not ranges:
         return {}
-    multi_frames = {_first_frame(log, t): t for t in multi}
+    first = _first_frames(log, multi + ranges)
+    multi_frames = {first.get(t): t for t in multi}
     out: dict[str, str] = {}
     for topic in ranges:
-        frame = _first_frame(log, topic)
+        frame = first.get(topic)
         if frame is not None and frame in multi_frames:
             out[topic] = multi_frames[frame]
     return out
