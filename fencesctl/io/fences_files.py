@@ -139,11 +139,11 @@ class FencesOutputs:
             msg = f"{self.outdir}: FencesOutputs used outside its 'with' block"
             raise OutputError(msg)
 
-    def write(self, fences: Fences) -> None:
-        """Append one set to every selected output."""
+    def write(self, fences: Fences, *, view: bool = True) -> None:
+        """Append one set to every selected output (``view=False``: no Foxglove view of it)."""
         self._require()
         if self.mcap is not None:
-            self.mcap.write(fences)
+            self.mcap.write(fences, view=view)
         if self.parquet is not None:
             self.parquet.write(fences)
         self.sets_written += 1

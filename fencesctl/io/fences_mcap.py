@@ -296,8 +296,8 @@ class FencesMcapWriter:
 
     # -- messages -----------------------------------------------------------------------------
 
-    def write(self, fences: Fences) -> None:
-        """Append one set on its source's channel (and its SceneUpdate view if ``foxglove``).
+    def write(self, fences: Fences, *, view: bool = True) -> None:
+        """Append one set on its source's channel (and its SceneUpdate view if ``foxglove`` and ``view``).
 
         Raises:
             OutputError: outside the ``with`` block, for an empty source or a stamp that is
@@ -307,7 +307,7 @@ class FencesMcapWriter:
         topic = fences_topic(fences.source)
         data = typestore().serialize_cdr(_to_message(fences), FENCES_MSGTYPE)
         main.add(main.channel(topic, FENCES_MSGTYPE, "ros2msg"), fences.stamp_ns, bytes(data))
-        if self._views is not None:
+        if self._views is not None and view:
             channel = self._views.channel(scene_topic(fences.source), foxglove.SCENE_UPDATE, "jsonschema")
             self._views.add(channel, fences.stamp_ns, foxglove.encode(foxglove.scene_update(fences)))
 

@@ -107,6 +107,10 @@ class OutputsConfig:
         mcap: write ``fences.mcap``.
         parquet: write ``vertices.parquet`` and ``contours.parquet``.
         foxglove: add Foxglove visualisation channels.
+        foxglove_sensor_period_s: at most one Foxglove view of each sensor per this much log
+            time (fused sets always get one; the CDR channels keep every set). The JSON views
+            cost about 8x the rest of the writing, so on a 10 Hz scanner the default 0.2 s keeps
+            every other scan; 0 keeps all.
         png: write pictures.
     """
 
@@ -114,7 +118,13 @@ class OutputsConfig:
     mcap: bool = True
     parquet: bool = True
     foxglove: bool = True
+    foxglove_sensor_period_s: float = 0.2
     png: bool = True
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.foxglove_sensor_period_s) and self.foxglove_sensor_period_s >= 0):
+            msg = f"outputs.foxglove_sensor_period_s: got {self.foxglove_sensor_period_s!r}, expected a number of seconds >= 0"
+            raise PipelineConfigError(msg)
 
 
 @dataclass(frozen=True)

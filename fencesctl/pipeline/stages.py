@@ -96,6 +96,22 @@ def _write_summary(outdir: Path, summary: dict[str, Any]) -> None:
         tmp.write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
 
 
+class ViewThrottle:
+    """Decides which sensor sets get a Foxglove view: at most one per source per period of log time."""
+
+    def __init__(self, period_s: float) -> None:
+        self.period_ns = round(period_s * 1e9)
+        self._last: dict[str, int] = {}
+
+    def __call__(self, fences: Fences) -> bool:
+        """Whether ``fences`` gets a view (and, if so, remember its stamp)."""
+        last = self._last.get(fences.source)
+        if last is not None and 0 <= fences.stamp_ns - last < self.period_ns:
+            return False
+        self._last[fences.source] = fences.stamp_ns
+        return True
+
+
 def _write_vehicle_pose(stage: SensorStage, stamp_ns: int, out: FencesOutputs, config: PipelineConfig) -> None:
     """The vehicle's pose as a Foxglove frame transform, so viewers can follow the drive."""
     if config.outputs.foxglove and config.outputs.mcap:
@@ -121,9 +137,10 @@ def convert(log_path: Path, outdir: Path, config: PipelineConfig, progress: Prog
     with open_log(log_path) as log:
         stage = SensorStage(log, config)
         with _outputs(outdir, config) as out:
+            views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
             for fences in stage:
                 t = time.perf_counter()
-                out.write(fences)
+                out.write(fences, view=views(fences))
                 _write_vehicle_pose(stage, fences.stamp_ns, out, config)
                 clock.add("write", t)
                 n_sets += 1
@@ -241,10 +258,11 @@ def run(log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress
         grid = _grid_from(config, stage.frame_id or "")
         with _outputs(outdir, config) as out:
             next_extract: int | None = None
+            views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
             for fences in stage:
                 t = time.perf_counter()
                 if config.outputs.sensor_fences:
-                    out.write(fences)
+                    out.write(fences, view=views(fences))
                     _write_vehicle_pose(stage, fences.stamp_ns, out, config)
                     t = clock.add("write", t)
                 sensor_bytes += fences_nbytes(fences)

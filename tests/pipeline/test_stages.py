@@ -164,3 +164,27 @@ def test_cached_mounts_give_the_same_poses(room: Path) -> None:
         np.testing.assert_allclose(cached[valid], full[valid], atol=1e-12)
         np.testing.assert_allclose(base[valid], resolver.base_poses(stamps)[0][valid], atol=1e-12)
         assert 0 < valid.sum() < stamps.size
+
+
+def test_view_throttle_per_source() -> None:
+    from fencesctl.core import Fences
+    from fencesctl.pipeline.stages import ViewThrottle
+
+    throttle = ViewThrottle(0.2)
+    stamps = [0, 100_000_000, 200_000_000, 250_000_000, 400_000_000, 150_000_000]
+    picked = [throttle(Fences.empty(stamp_ns=t, source="a")) for t in stamps]
+    # 0 -> yes, 0.1 -> too soon, 0.2 -> yes, 0.25 -> too soon, 0.4 -> yes; time going back -> yes
+    assert picked == [True, False, True, False, True, True]
+    assert throttle(Fences.empty(stamp_ns=100_000_000, source="b"))  # each source on its own
+    keep_all = ViewThrottle(0.0)
+    assert all(keep_all(Fences.empty(stamp_ns=0, source="a")) for _ in range(3))
+
+
+def test_sensor_views_are_throttled_but_channels_keep_every_set(run_out: Path) -> None:
+    from mcap.reader import make_reader
+
+    with (run_out / "fences.foxglove.mcap").open("rb") as stream:
+        topics = [ch.topic for _, ch, _ in make_reader(stream).iter_messages()]
+    assert topics.count("/fences/sensor/scan/scene") == 10  # 20 scans at 10 Hz, one view per 0.2 s
+    assert topics.count("/fences/fused/scene") == 1
+    assert sum(1 for s in read_fences(run_out) if s.source == "scan") == 20
