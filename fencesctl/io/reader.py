@@ -27,6 +27,7 @@ in file order; messages whose log time goes backwards are counted in
 
 from __future__ import annotations
 
+import abc
 import io
 from collections import Counter
 from collections.abc import Collection, Iterator
@@ -94,7 +95,7 @@ class Message:
     msg: Any
 
 
-class LogSource:
+class LogSource(abc.ABC):
     """An open log; use as a context manager (``with open_log(p) as log:``)."""
 
     path: Path
@@ -110,9 +111,9 @@ class LogSource:
 
     # -- metadata -------------------------------------------------------------------------
     @property
+    @abc.abstractmethod
     def topics(self) -> list[TopicInfo]:
         """All topics, sorted by name."""
-        raise NotImplementedError
 
     @property
     def message_count(self) -> int:
@@ -120,14 +121,14 @@ class LogSource:
         return sum(t.count for t in self.topics)
 
     @property
+    @abc.abstractmethod
     def start_ns(self) -> int | None:
         """Log time of the first message, int ns (``None`` for an empty log)."""
-        raise NotImplementedError
 
     @property
+    @abc.abstractmethod
     def end_ns(self) -> int | None:
         """Log time of the last message, int ns (``None`` for an empty log)."""
-        raise NotImplementedError
 
     @property
     def duration_ns(self) -> int:
@@ -175,9 +176,11 @@ class LogSource:
             return iter(())
         return self._messages({t.name for t in wanted})
 
+    @abc.abstractmethod
     def _messages(self, topics: set[str]) -> Iterator[Message]:
-        raise NotImplementedError
+        """Messages of ``topics`` in log-time order (the container-specific part)."""
 
+    @abc.abstractmethod
     def close(self) -> None:
         """Release the file handles."""
 
