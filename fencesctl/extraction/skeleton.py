@@ -45,8 +45,13 @@ def _neighbour_offsets(width: int) -> NDArray[np.int64]:
     return np.array([-w, -w + 1, 1, w + 1, w, w - 1, -1, -w - 1], dtype=np.int64)
 
 
-def _zhang_suen(img: NDArray[np.uint8], width: int) -> None:
-    """Thin the flat padded binary image ``img`` in place."""
+def _zhang_suen(img: NDArray[np.uint8], width: int, min_neighbours: int = 2) -> None:
+    """Thin the flat padded binary image ``img`` in place.
+
+    ``min_neighbours`` is the lower bound on B (the count of set neighbours) for a pixel to be
+    deleted: 2 in Zhang & Suen, 3 in Lü & Wang's correction, which keeps diagonal bands two
+    pixels thick from being eaten away.
+    """
     offs = _neighbour_offsets(width)
     # pending[s]: pixels sub-iteration s must (re-)evaluate; a pixel whose neighbourhood did
     # not change since it last failed a sub-iteration would fail it again
@@ -66,7 +71,7 @@ def _zhang_suen(img: NDArray[np.uint8], width: int) -> None:
         first_pass = (p2 * p4 * p6 == 0) & (p4 * p6 * p8 == 0)
         second_pass = (p2 * p4 * p8 == 0) & (p2 * p6 * p8 == 0)
         direction = first_pass if sub == 0 else second_pass
-        remove = cand[(b >= 2) & (b <= 6) & (a == 1) & direction]
+        remove = cand[(b >= min_neighbours) & (b <= 6) & (a == 1) & direction]
         if remove.size:
             img[remove] = 0
             touched = (remove[:, None] + offs[None, :]).ravel()
@@ -111,12 +116,42 @@ def thin(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
     """
     rows, cols = mask.shape
     width = cols + 2
-    padded = np.zeros((rows + 2, width), dtype=np.uint8)
-    padded[1:-1, 1:-1] = mask
-    flat = padded.ravel()
-    _zhang_suen(flat, width)
-    _remove_staircases(flat, width)
-    return padded[1:-1, 1:-1].astype(bool)
+    skeletons = []
+    for min_neighbours in (2, 3):
+        padded = np.zeros((rows + 2, width), dtype=np.uint8)
+        padded[1:-1, 1:-1] = mask
+        flat = padded.ravel()
+        _zhang_suen(flat, width, min_neighbours)
+        _remove_staircases(flat, width)
+        if min_neighbours == 3:
+            _prune_ends(flat, width, rounds=2)
+        skeletons.append(padded[1:-1, 1:-1].astype(bool))
+    plain, corrected = skeletons
+    # Zhang-Suen can eat a diagonal band two pixels thick down to a few pixels (a 4.4 m wall
+    # became 3 pixels, found by Hypothesis); where a component's plain skeleton is under half
+    # as long as the Lü-Wang one, take the latter. Elsewhere the plain one, whose ends sit better.
+    n_labels, labels = cv2.connectedComponents(np.ascontiguousarray(mask, dtype=np.uint8), connectivity=8)
+    if n_labels <= 1:
+        return plain
+    collapsed = 2 * np.bincount(labels[plain], minlength=n_labels) < np.bincount(labels[corrected], minlength=n_labels)
+    collapsed[0] = False
+    if not collapsed.any():
+        return plain
+    return np.asarray(np.where(collapsed[labels], corrected, plain), dtype=bool)
+
+
+def _prune_ends(img: NDArray[np.uint8], width: int, rounds: int) -> None:
+    """Remove end pixels (one set neighbour) ``rounds`` times: Lü-Wang leaves a hook at band ends."""
+    offs = _neighbour_offsets(width)
+    for _ in range(rounds):
+        idx = np.flatnonzero(img)
+        if idx.size <= 2:
+            return
+        degree = img[idx[:, None] + offs[None, :]].sum(axis=1)
+        ends = idx[degree == 1]
+        if ends.size == 0 or ends.size >= idx.size - 1:
+            return
+        img[ends] = 0
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ from fencesctl.core.fences import ContourClass, ContourKind, Fences, Label
 from fencesctl.core.grid import GridSpec
 from fencesctl.extraction.obstacles import extract_obstacles
 from fencesctl.extraction.params import ExtractionMethod, ExtractionParams
+from fencesctl.extraction.skeleton import thin
 
 Segment = tuple[tuple[float, float], tuple[float, float]]
 RES = 0.1
@@ -178,3 +179,25 @@ def test_random_walls_refined_within_half_a_cell(angle: float, offset: tuple[flo
     assert fences.n_contours == 1
     assert error_cells(fences, segments).max() <= 0.5
     assert np.median(fences.sigma_m) == pytest.approx(sigma_cells * RES, rel=0.06)
+
+
+@pytest.mark.parametrize("method", ["paper", "refined"])
+def test_diagonal_band_two_cells_thick_keeps_its_length(method: ExtractionMethod) -> None:
+    # Hypothesis found this wall (136 deg, sigma 1.1 cells): plain Zhang-Suen thinned the
+    # 4.4 m band to 3 pixels, so the refined sigma came out 39 % too large
+    spec = GridSpec(0.0, 0.0, RES, 70, 70)
+    centre = np.array([3.5, 3.5])
+    half = 2.2 * np.array([math.cos(2.375), math.sin(2.375)])
+    segments: list[Segment] = [(tuple(centre - half), tuple(centre + half))]
+    sigma = 1.109375 * RES
+    skeleton = thin(walls(spec, segments, sigma) > 0.7)
+    assert skeleton.sum() >= 25  # about 4.4 m / (0.1 m * sqrt 2) pixels along the diagonal
+    fences = extract_obstacles(
+        walls(spec, segments, sigma), spec, ExtractionParams(method=method, simplify_tolerance_m=0.0)
+    )
+    assert fences.n_contours == 1
+    assert error_cells(fences, segments).max() <= (0.5 if method == "refined" else 1.0)
+    length = float(np.hypot(*np.diff(fences.coords, axis=0).T).sum())
+    assert length > 3.5
+    if method == "refined":
+        assert np.median(fences.sigma_m) == pytest.approx(sigma, rel=0.06)
