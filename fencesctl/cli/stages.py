@@ -43,8 +43,13 @@ def print_sensor_summary(summary: dict[str, Any]) -> None:
         skips = ", ".join(f"{k}: {v}" for k, v in t["skipped"].items()) or "-"
         table.add_row(topic, t["model"], str(t["messages"]), str(t["converted"]), skips)
     stdout.print(table)
-    for topic, reason in summary.get("ignored_topics", {}).items():
-        stdout.print(f"ignored {topic}: {reason}")
+    ignored = summary.get("ignored_topics", {})
+    if ignored:
+        stdout.print(
+            f"ignored {len(ignored)} Range topic(s) repeating the first echo of a MultiEchoRange topic of the same "
+            f"sensor (which is used instead): {', '.join(ignored)}",
+            highlight=False,
+        )
     poses = summary["poses"]
     if poses.get("source") is None:
         stdout.print(f"[yellow]poses: none[/] — {poses.get('note', '')}")
