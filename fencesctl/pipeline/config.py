@@ -109,8 +109,8 @@ class OutputsConfig:
         foxglove: add Foxglove visualisation channels.
         foxglove_sensor_period_s: at most one Foxglove view of each sensor per this much log
             time (fused sets always get one; the CDR channels keep every set). The JSON views
-            cost about 8x the rest of the writing, so on a 10 Hz scanner the default 0.2 s keeps
-            every other scan; 0 keeps all.
+            cost about 8x the rest of the writing, so on a 10 Hz scanner the default 0.5 s keeps
+            one scan in five; 0 keeps all.
         png: write pictures.
     """
 
@@ -118,7 +118,7 @@ class OutputsConfig:
     mcap: bool = True
     parquet: bool = True
     foxglove: bool = True
-    foxglove_sensor_period_s: float = 0.2
+    foxglove_sensor_period_s: float = 0.5
     png: bool = True
 
     def __post_init__(self) -> None:

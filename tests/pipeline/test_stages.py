@@ -185,6 +185,6 @@ def test_sensor_views_are_throttled_but_channels_keep_every_set(run_out: Path) -
 
     with (run_out / "fences.foxglove.mcap").open("rb") as stream:
         topics = [ch.topic for _, ch, _ in make_reader(stream).iter_messages()]
-    assert topics.count("/fences/sensor/scan/scene") == 10  # 20 scans at 10 Hz, one view per 0.2 s
+    assert topics.count("/fences/sensor/scan/scene") == 4  # 20 scans at 10 Hz over 2 s, one view per 0.5 s
     assert topics.count("/fences/fused/scene") == 1
     assert sum(1 for s in read_fences(run_out) if s.source == "scan") == 20
