@@ -30,11 +30,11 @@ from __future__ import annotations
 import abc
 import io
 from collections import Counter
-from collections.abc import Collection, Iterator
+from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Any, BinaryIO, Literal
+from typing import Any, BinaryIO, Literal, TypeVar
 
 import yaml
 from mcap.reader import SeekingReader
@@ -47,6 +47,8 @@ from rosbags.typesys.store import Typestore
 
 from fencesctl.core.errors import FencesError, LogReadError
 from fencesctl.io.schemas import ros1_typestore, typestore
+
+T = TypeVar("T")
 
 FormatName = Literal["mcap", "ros1", "ros2-sqlite3", "ros2-mcap"]
 
@@ -242,15 +244,11 @@ class _BagSource(LogSource):
         reader = self._reader
         conns = [c for c in reader.connections if c.topic in topics]
         counts: Counter[str] = Counter()
-        raw = reader.messages(connections=conns)
-        while True:
-            try:
-                conn, stamp_ns, data = next(raw)
-            except StopIteration:
-                return
-            except Exception as err:
-                msg = f"{self.path}: {self._what} is truncated or corrupt after {counts.total()} messages: {_describe(err)}"
-                raise LogReadError(msg) from err
+        raw = _guarded(
+            reader.messages(connections=conns),
+            lambda n, err: f"{self.path}: {self._what} is truncated or corrupt after {n} messages: {_describe(err)}",
+        )
+        for conn, stamp_ns, data in raw:
             topic = conn.topic
             index = counts[topic]
             counts[topic] += 1
@@ -426,17 +424,11 @@ class _McapSource(LogSource):
                     previous = max(previous, record.log_time)
                     yield self._channels[record.channel_id], record
             return
-        it = self._reader.iter_messages(topics=sorted(topics), log_time_order=True)
-        n = 0
-        while True:
-            try:
-                _, ch, record = next(it)
-            except StopIteration:
-                return
-            except Exception as err:
-                msg = f"{self.path}: corrupt MCAP chunk after {n} messages: {_describe(err)}"
-                raise LogReadError(msg) from err
-            n += 1
+        it = _guarded(
+            self._reader.iter_messages(topics=sorted(topics), log_time_order=True),
+            lambda n, err: f"{self.path}: corrupt MCAP chunk after {n} messages: {_describe(err)}",
+        )
+        for _, ch, record in it:
             yield ch, record
 
     def _messages(self, topics: set[str]) -> Iterator[Message]:
@@ -457,6 +449,20 @@ class _McapSource(LogSource):
 
 
 # ---------------------------------------------------------------------------------------
+
+
+def _guarded(items: Iterator[T], failure: Callable[[int, Exception], str]) -> Iterator[T]:
+    """Yield from a third-party iterator; its exception becomes one LogReadError saying how far it got."""
+    n = 0
+    while True:
+        try:
+            item = next(items)
+        except StopIteration:
+            return
+        except Exception as err:  # any reader error is wrapped once, here at the I/O boundary
+            raise LogReadError(failure(n, err)) from err
+        n += 1
+        yield item
 
 
 def _describe(err: BaseException) -> str:
