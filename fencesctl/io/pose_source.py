@@ -238,6 +238,12 @@ class PoseResolver:
         q = np.asarray(stamps_ns, dtype=np.int64).reshape(-1)
         gap = self.config.max_gap_ns
         if self.track is None:
+            edge = self.tree.dynamic.get(self.base_frame)
+            if edge is not None and edge[0] == self.fixed_frame:
+                # the usual odom -> base_link: one time-varying edge, no chain to walk
+                poses, status = edge[1].at(q, gap)
+                poses[status != PoseStatus.OK] = np.nan
+                return poses, status
             return self.tree.lookup(self.fixed_frame, self.base_frame, q, max_gap_ns=gap)
         poses, status = self.track.at(q, gap)
         if self.track_frame is not None and self.track_frame != self.fixed_frame:

@@ -163,6 +163,13 @@ def test_cached_mounts_give_the_same_poses(room: Path) -> None:
         np.testing.assert_array_equal(status, status2)
         np.testing.assert_allclose(cached[valid], full[valid], atol=1e-12)
         np.testing.assert_allclose(base[valid], resolver.base_poses(stamps)[0][valid], atol=1e-12)
+        # the one-edge shortcut of base_poses equals walking the TF tree
+        walked, walked_status = resolver.tree.lookup(
+            resolver.fixed_frame, resolver.base_frame, stamps, max_gap_ns=resolver.config.max_gap_ns
+        )
+        short, short_status = resolver.base_poses(stamps)
+        np.testing.assert_array_equal(short_status, walked_status)
+        np.testing.assert_allclose(short, walked, atol=1e-12, equal_nan=True)
         assert 0 < valid.sum() < stamps.size
 
 
