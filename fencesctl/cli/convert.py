@@ -31,9 +31,8 @@ def convert(
     """
     with handle_errors("convert"):
         config = load_pipeline(pipeline)
-        total = stages.reading_count(log, config)
-        with progress_bar("convert", total, quiet=quiet or json_out) as advance:
-            summary = stages.convert(log, out, config, advance)
+        with progress_bar("convert", None, quiet=quiet or json_out) as bar:
+            summary = stages.convert(log, out, config, bar.advance, bar.set_total)
         if json_out:
             print_json(summary)
         else:

@@ -29,8 +29,8 @@ def fuse(
     """
     with handle_errors("fuse"):
         config = load_pipeline(pipeline)
-        with progress_bar("fuse", None, quiet=quiet or json_out) as advance:
-            summary = stages.fuse(fences, out, config, advance)
+        with progress_bar("fuse", None, quiet=quiet or json_out) as bar:
+            summary = stages.fuse(fences, out, config, bar.advance)
         if json_out:
             print_json(summary)
         else:

@@ -39,9 +39,8 @@ def run(
         if method is not None:
             data = {**to_mapping(config.extraction), "method": method}
             config = replace(config, extraction=from_mapping(ExtractionParams, data, "extraction"))
-        total = stages.reading_count(log, config)
-        with progress_bar("run", total, quiet=quiet or json_out) as advance:
-            summary = stages.run(log, out, config, advance)
+        with progress_bar("run", None, quiet=quiet or json_out) as bar:
+            summary = stages.run(log, out, config, bar.advance, bar.set_total)
         if json_out:
             print_json(summary)
             return

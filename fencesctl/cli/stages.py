@@ -7,11 +7,11 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from rich.progress import Progress
 from rich.table import Table
 
 from fencesctl.cli.common import progress, stderr, stdout
 from fencesctl.pipeline.config import PIPELINES_DIR, PipelineConfig, load_config
-from fencesctl.pipeline.stages import Progress
 
 
 def load_pipeline(file: Path | None) -> PipelineConfig:
@@ -21,17 +21,28 @@ def load_pipeline(file: Path | None) -> PipelineConfig:
     return load_config(file)
 
 
+class Bar:
+    """The two callbacks a stage reports progress through."""
+
+    def __init__(self, bar: Progress, description: str, total: int | None) -> None:
+        self._bar = bar
+        self._task = bar.add_task(description, total=total)
+
+    def advance(self, n: int) -> None:
+        """``n`` more items done."""
+        self._bar.advance(self._task, n)
+
+    def set_total(self, total: int) -> None:
+        """The number of items, once the stage knows it."""
+        self._bar.update(self._task, total=total)
+
+
 @contextlib.contextmanager
-def progress_bar(description: str, total: int | None, *, quiet: bool) -> Iterator[Progress]:
-    """A progress bar on stderr (terminals only); yields the ``advance(n)`` callback."""
+def progress_bar(description: str, total: int | None, *, quiet: bool) -> Iterator[Bar]:
+    """A progress bar on stderr (terminals only)."""
     bar = progress(enabled=None if not quiet else False)
     with bar:
-        task = bar.add_task(description, total=total)
-
-        def advance(n: int) -> None:
-            bar.advance(task, n)
-
-        yield advance
+        yield Bar(bar, description, total)
 
 
 def print_sensor_summary(summary: dict[str, Any]) -> None:

@@ -167,6 +167,11 @@ class SensorStage:
         return pose
 
     @property
+    def expected_readings(self) -> int:
+        """Messages on the planned topics: what a progress bar counts to."""
+        return sum(p.count for p in self.plans)
+
+    @property
     def frame_id(self) -> str | None:
         """Frame of the sets: the fixed frame, or ``None`` while there are no poses."""
         return self.resolver.fixed_frame if self.resolver is not None else None

@@ -40,6 +40,8 @@ from fencesctl.render.grid import render_grid
 
 Progress = Callable[[int], None]
 """Called with the number of items just processed."""
+Total = Callable[[int], None]
+"""Called once, before the first item, with the number of items to expect."""
 
 GRID_FILE = "grid.npz"
 GRID_MCAP = "grid.mcap"
@@ -120,15 +122,9 @@ def _write_vehicle_pose(stage: SensorStage, stamp_ns: int, out: FencesOutputs, c
             out.write_poses([pose])
 
 
-def reading_count(log_path: Path, config: PipelineConfig) -> int:
-    """Number of messages on the topics that will be converted (for progress bars)."""
-    from fencesctl.pipeline.sensor_stage import plan_topics
-
-    with open_log(log_path) as log:
-        return sum(p.count for p in plan_topics(log, config))
-
-
-def convert(log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop) -> dict[str, Any]:
+def convert(
+    log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop, total: Total = _noop
+) -> dict[str, Any]:
     """Every reading of ``log_path`` -> sensor Fences in ``outdir``; returns the summary."""
     start = time.perf_counter()
     clock = StageClock()
@@ -136,6 +132,7 @@ def convert(log_path: Path, outdir: Path, config: PipelineConfig, progress: Prog
     nbytes = 0
     with open_log(log_path) as log:
         stage = SensorStage(log, config)
+        total(stage.expected_readings)
         with _outputs(outdir, config) as out:
             views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
             for fences in stage:
@@ -148,11 +145,12 @@ def convert(log_path: Path, outdir: Path, config: PipelineConfig, progress: Prog
                 progress(1)
             t = time.perf_counter()
         clock.add("write", t)  # closing flushes and renames
+        written = [str(p) for p in out.paths]
     summary = stage.summary()
     summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
     summary["sets_written"] = n_sets
     summary["fences_bytes"] = nbytes
-    summary["outputs"] = [str(p) for p in _outputs(outdir, config).paths]
+    summary["outputs"] = written
     return summary
 
 
@@ -245,7 +243,9 @@ def extract(grid_path: Path, outdir: Path, config: PipelineConfig) -> dict[str, 
     }
 
 
-def run(log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop) -> dict[str, Any]:
+def run(
+    log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop, total: Total = _noop
+) -> dict[str, Any]:
     """Convert -> fuse -> extract in one streaming pass; writes everything and ``summary.json``."""
     start = time.perf_counter()
     clock = StageClock()
@@ -255,6 +255,7 @@ def run(log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress
     extractions = 0
     with open_log(log_path) as log:
         stage = SensorStage(log, config)
+        total(stage.expected_readings)
         grid = _grid_from(config, stage.frame_id or "")
         with _outputs(outdir, config) as out:
             next_extract: int | None = None

@@ -195,3 +195,11 @@ def test_sensor_views_are_throttled_but_channels_keep_every_set(run_out: Path) -
     assert topics.count("/fences/sensor/scan/scene") == 4  # 20 scans at 10 Hz over 2 s, one view per 0.5 s
     assert topics.count("/fences/fused/scene") == 1
     assert sum(1 for s in read_fences(run_out) if s.source == "scan") == 20
+
+
+def test_progress_learns_its_total_from_the_stage(room: Path, tmp_path: Path) -> None:
+    totals: list[int] = []
+    done: list[int] = []
+    stages.convert(room, tmp_path, PipelineConfig(), done.append, totals.append)
+    assert totals == [20]  # announced once, before the first reading
+    assert sum(done) == 20
