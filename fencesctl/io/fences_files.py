@@ -10,7 +10,7 @@ An output folder of ``convert`` / ``extract`` / ``run`` holds, by name:
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterable, Iterator
+from collections.abc import Collection, Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -31,12 +31,14 @@ MCAP_FILE = "fences.mcap"
 FOXGLOVE_FILE = foxglove_views_path(MCAP_FILE).name
 
 
-def read_fences(path: Path | str) -> Iterator[Fences]:
+def read_fences(path: Path | str, sources: Collection[str] | None = None) -> Iterator[Fences]:
     """Stream the Fences sets stored at ``path``.
 
     Args:
         path: an output folder (``fences.mcap`` is preferred, else the Parquet pair), an
             ``.mcap`` file, or a folder holding ``vertices.parquet`` + ``contours.parquet``.
+        sources: only sets of these sources (e.g. ``["fused"]``); in MCAP the other channels
+            are not even decoded. ``None`` reads every set.
 
     Raises:
         LogReadError: when nothing readable is there (the message lists what was looked for),
@@ -45,14 +47,15 @@ def read_fences(path: Path | str) -> Iterator[Fences]:
     path = Path(path)
     if path.is_file():
         if path.suffix == ".mcap":
-            return read_fences_mcap(path)
+            return read_fences_mcap(path, sources)
         msg = f"{path}: not a Fences output (expected an .mcap file or a folder with {MCAP_FILE} or Parquet tables)"
         raise LogReadError(msg)
     if path.is_dir():
         if (path / MCAP_FILE).is_file():
-            return read_fences_mcap(path / MCAP_FILE)
+            return read_fences_mcap(path / MCAP_FILE, sources)
         if (path / VERTICES_FILE).is_file() and (path / CONTOURS_FILE).is_file():
-            return read_fences_parquet(path)
+            sets = read_fences_parquet(path)
+            return sets if sources is None else (f for f in sets if f.source in set(sources))
         msg = f"{path}: no Fences output in this folder (looked for {MCAP_FILE}, or {VERTICES_FILE} + {CONTOURS_FILE})"
         raise LogReadError(msg)
     msg = f"{path}: no such file or folder"

@@ -26,9 +26,8 @@ def latest_fused(outdir: Path) -> Fences:
         LogReadError: if the folder holds no fused Fences.
     """
     last: Fences | None = None
-    for fences in read_fences(outdir):
-        if fences.source == FUSED_SOURCE:
-            last = fences
+    for fences in read_fences(outdir, [FUSED_SOURCE]):
+        last = fences
     if last is None:
         msg = f"{outdir}: no fused Fences (source 'fused'); run 'fencesctl run' or 'fencesctl extract' first"
         raise LogReadError(msg)

@@ -203,3 +203,16 @@ def test_progress_learns_its_total_from_the_stage(room: Path, tmp_path: Path) ->
     stages.convert(room, tmp_path, PipelineConfig(), done.append, totals.append)
     assert totals == [20]  # announced once, before the first reading
     assert sum(done) == 20
+
+
+def test_read_only_the_fused_sets(run_out: Path, tmp_path: Path) -> None:
+    import shutil
+
+    from_mcap = list(read_fences(run_out, ["fused"]))
+    assert [f.source for f in from_mcap] == ["fused"]
+    for name in ("vertices.parquet", "contours.parquet"):
+        shutil.copy(run_out / name, tmp_path / name)
+    from_parquet = list(read_fences(tmp_path, ["fused"]))
+    assert [f.source for f in from_parquet] == ["fused"]
+    np.testing.assert_array_equal(from_parquet[0].coords, from_mcap[0].coords)
+    assert len(list(read_fences(tmp_path, ["scan"]))) == 20
