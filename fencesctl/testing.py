@@ -40,7 +40,7 @@ def assert_fences_equal(actual: Fences, expected: Fences, *, atol: float = 0.0) 
     Raises:
         AssertionError: naming the first field that differs.
     """
-    for name in ("stamp_ns", "frame_id", "source"):
+    for name in ("stamp_ns", "frame_id", "source", "viewpoint"):
         got, want = getattr(actual, name), getattr(expected, name)
         if got != want:
             msg = f"Fences differ in {name}: {got!r} != {want!r}"

@@ -20,6 +20,7 @@ orientation; a polygon whose ``parent_id`` names another polygon is a hole in it
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -112,6 +113,10 @@ class Fences:
         stamp_ns: time of validity, integer nanoseconds.
         frame_id: frame of ``coords``.
         source: sensor name, or ``"fused"`` for sets extracted from a grid.
+        viewpoint: pose ``(x_m, y_m, yaw_rad)`` in ``frame_id`` of the sensor that produced the
+            set, or ``None`` for sets that have no single viewpoint (fused sets). Fusion uses it
+            to interpolate a fan's certainty along the sensor's rays and to recognise readings
+            that repeat the same view.
 
     Raises:
         FencesValidationError: if any invariant is violated; the message names the field.
@@ -129,6 +134,7 @@ class Fences:
     stamp_ns: int = 0
     frame_id: str = ""
     source: str = ""
+    viewpoint: tuple[float, float, float] | None = None
     _vertex_contour: NDArray[np.int64] = field(init=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -147,6 +153,12 @@ class Fences:
         for name, dtype in columns:
             put(self, name, _frozen(getattr(self, name), dtype, name))
         put(self, "stamp_ns", int(self.stamp_ns))
+        if self.viewpoint is not None:
+            view = tuple(float(v) for v in self.viewpoint)
+            if len(view) != 3 or not all(math.isfinite(v) for v in view):
+                msg = f"Fences (source {self.source!r}): field 'viewpoint' is {self.viewpoint!r}, expected (x_m, y_m, yaw_rad) finite or None"
+                raise FencesValidationError(msg)
+            put(self, "viewpoint", view)
         self._validate()
         counts = np.diff(self.offsets)
         vertex_contour = np.repeat(np.arange(counts.size, dtype=np.int64), counts)
@@ -256,6 +268,7 @@ class Fences:
             stamp_ns=self.stamp_ns,
             frame_id=self.frame_id,
             source=self.source,
+            viewpoint=self.viewpoint,
         )
 
     def transformed(self, target_from_frame: SE2, frame_id: str) -> Fences:
@@ -272,6 +285,11 @@ class Fences:
         coords.setflags(write=False)
         object.__setattr__(moved, "coords", coords)
         object.__setattr__(moved, "frame_id", frame_id)
+        if self.viewpoint is not None:
+            x, y, yaw = self.viewpoint
+            ((vx, vy),) = target_from_frame.apply(np.array([[x, y]]))
+            heading = math.atan2(math.sin(yaw + target_from_frame.yaw_rad), math.cos(yaw + target_from_frame.yaw_rad))
+            object.__setattr__(moved, "viewpoint", (float(vx), float(vy), heading))
         return moved
 
     def __repr__(self) -> str:
@@ -283,7 +301,14 @@ class Fences:
     # -- construction helpers --------------------------------------------------------------
 
     @classmethod
-    def empty(cls, *, stamp_ns: int = 0, frame_id: str = "", source: str = "") -> Fences:
+    def empty(
+        cls,
+        *,
+        stamp_ns: int = 0,
+        frame_id: str = "",
+        source: str = "",
+        viewpoint: tuple[float, float, float] | None = None,
+    ) -> Fences:
         """A set without contours."""
         return cls(
             coords=np.zeros((0, 2)),
@@ -298,6 +323,7 @@ class Fences:
             stamp_ns=stamp_ns,
             frame_id=frame_id,
             source=source,
+            viewpoint=viewpoint,
         )
 
     @classmethod
@@ -308,6 +334,7 @@ class Fences:
         stamp_ns: int = 0,
         frame_id: str = "",
         source: str = "",
+        viewpoint: tuple[float, float, float] | None = None,
     ) -> Fences:
         """Build a set from a few :class:`Contour` records (tests, small sensor sets).
 
@@ -315,7 +342,7 @@ class Fences:
         """
         items = list(contours)
         if not items:
-            return cls.empty(stamp_ns=stamp_ns, frame_id=frame_id, source=source)
+            return cls.empty(stamp_ns=stamp_ns, frame_id=frame_id, source=source, viewpoint=viewpoint)
         coords = [np.asarray(c.coords, dtype=np.float64).reshape(-1, 2) for c in items]
         counts = [len(c) for c in coords]
 
@@ -337,11 +364,14 @@ class Fences:
             stamp_ns=stamp_ns,
             frame_id=frame_id,
             source=source,
+            viewpoint=viewpoint,
         )
 
     @staticmethod
     def concat(sets: Sequence[Fences], *, stamp_ns: int | None = None, source: str | None = None) -> Fences:
         """Join sets of one frame; contour ids must stay unique across them.
+
+        The result keeps the viewpoint only if every set has the same one.
 
         Raises:
             FencesValidationError: on mixed frames or duplicate ids.
@@ -367,6 +397,7 @@ class Fences:
             stamp_ns=first.stamp_ns if stamp_ns is None else stamp_ns,
             frame_id=first.frame_id,
             source=first.source if source is None else source,
+            viewpoint=first.viewpoint if all(s.viewpoint == first.viewpoint for s in sets) else None,
         )
 
 

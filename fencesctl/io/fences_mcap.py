@@ -133,6 +133,7 @@ def _to_message(fences: Fences) -> Any:
     return types[FENCES_MSGTYPE](
         header=header,
         source=fences.source,
+        viewpoint=np.asarray(fences.viewpoint if fences.viewpoint is not None else [], dtype=np.float64),
         x_m=np.ascontiguousarray(fences.coords[:, 0]),
         y_m=np.ascontiguousarray(fences.coords[:, 1]),
         sigma_m=fences.sigma_m,
@@ -161,7 +162,15 @@ def _from_message(msg: Any) -> Fences:
         stamp_ns=int(stamp.sec) * _NS + int(stamp.nanosec),
         frame_id=msg.header.frame_id,
         source=msg.source,
+        viewpoint=_viewpoint(msg),
     )
+
+
+def _viewpoint(msg: Any) -> tuple[float, float, float] | None:
+    view = getattr(msg, "viewpoint", None)  # absent in files written before the field existed
+    if view is None or len(view) != 3:
+        return None
+    return float(view[0]), float(view[1]), float(view[2])
 
 
 class _McapFile:

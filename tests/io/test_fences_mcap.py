@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -50,7 +51,7 @@ def test_topic_rule() -> None:
 
 def test_round_trip_in_log_time_order(tmp_path: Path) -> None:
     path = tmp_path / "fences.mcap"
-    late = sample_fences(stamp_ns=3_000_000_001, source="lidar")
+    late = dataclasses.replace(sample_fences(stamp_ns=3_000_000_001, source="lidar"), viewpoint=(1.5, -2.0, 0.25))
     early = sample_fences(stamp_ns=2_500_000_000, source="fused", frame_id="map")
     mid = Fences.empty(stamp_ns=2_700_000_000, frame_id="base_link", source="us_fl")
     write_sets(path, [late, early, mid])
@@ -253,6 +254,7 @@ def test_invalid_fences_message_is_named(tmp_path: Path) -> None:
     bad = types[FENCES_MSGTYPE](
         header=types["std_msgs/msg/Header"](stamp=types["builtin_interfaces/msg/Time"](sec=1, nanosec=0), frame_id="m"),
         source="lidar",
+        viewpoint=np.zeros(0),
         x_m=np.zeros(2),
         y_m=np.zeros(2),
         sigma_m=np.zeros(2),

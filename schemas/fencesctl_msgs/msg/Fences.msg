@@ -18,6 +18,9 @@ int64 NO_PARENT=-1
 std_msgs/Header header
 # sensor name, or "fused" for sets extracted from a grid
 string source
+# pose of the sensor in frame_id when the set is one reading: [x_m, y_m, yaw_rad];
+# empty when the set has no single viewpoint (fused sets)
+float64[] viewpoint
 
 # per vertex (N entries each)
 float64[] x_m
