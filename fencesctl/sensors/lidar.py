@@ -97,6 +97,14 @@ class LidarParams:
             specular spot), not a view into the distance: its beams clear free space only up
             to the nearer of the two neighbouring hits. 1 turns this off (every no-return beam
             clears to ``r_vanish``, as in the paper). Default 3.
+        no_return_range_m: a no-return beam (not a dropout) clears free space up to
+            ``min(r_vanish, no_return_range_m)``; ``None`` clears up to ``r_vanish`` as in the
+            paper. Nothing reflected says less than a return does (glass, black paint and the
+            sky all look alike), so peers clear only part of such a ray (Cartographer's
+            ``missing_data_ray_length``, 5 m). Default 5 m.
+        no_return_certainty_fraction: existence of a no-return vertex as a fraction of
+            ``c(r)`` at its range (0.5): free space seen by a beam that returned nothing is
+            weaker evidence than free space in front of a hit.
     """
 
     max_range_m: float | None = None
@@ -111,12 +119,14 @@ class LidarParams:
     beam_divergence_rad: float = 0.003
     max_error_m: float = 0.0
     min_no_return_beams: int = 3
+    no_return_range_m: float | None = 5.0
+    no_return_certainty_fraction: float = 0.5
 
     def __post_init__(self) -> None:
-        for key in ("max_range_m", "vanish_range_m", "min_object_width_m"):
+        for key in ("max_range_m", "vanish_range_m", "min_object_width_m", "no_return_range_m"):
             value = getattr(self, key)
             require(value is None or (math.isfinite(value) and value > 0), key, "null or a number > 0", value)
-        for key in ("free_certainty", "obstacle_certainty", "edge_certainty_fraction"):
+        for key in ("free_certainty", "obstacle_certainty", "edge_certainty_fraction", "no_return_certainty_fraction"):
             value = getattr(self, key)
             require(0.0 <= value <= 1.0, key, "a certainty in [0, 1]", value)
         require(self.edge_vertices >= 1, "edge_vertices", "an integer >= 1", self.edge_vertices)
@@ -145,6 +155,8 @@ class _Beams:
     invalid: NDArray[np.bool_]
     max_range_m: float
     vanish_range_m: float
+    no_return_range_m: float
+    """Range of a no-return beam's vertex: ``min(r_vanish, no_return_range_m)``."""
     dropout: NDArray[np.bool_]
     """No-return beams of a short run between two hits (see ``LidarParams.min_no_return_beams``)."""
     dropout_range_m: NDArray[np.float64]
@@ -282,6 +294,7 @@ class LidarModel:
             invalid=status == BeamStatus.INVALID,
             max_range_m=float(max_range),
             vanish_range_m=float(vanish),
+            no_return_range_m=float(vanish if p.no_return_range_m is None else min(vanish, p.no_return_range_m)),
             dropout=dropout,
             dropout_range_m=dropout_range,
         )
@@ -337,7 +350,7 @@ class LidarModel:
         # in a sector, angles just before the first beam come out near 2 pi: make them negative
         wrapped = np.where(rel > b.n - 1 + 0.5, rel - _FULL_TURN / step, rel)
         rel = np.mod(rel, b.n) if b.full else wrapped
-        free_r = np.where(b.hit, b.ranges_m, b.vanish_range_m)
+        free_r = np.where(b.hit, b.ranges_m, np.where(b.dropout, b.dropout_range_m, b.no_return_range_m))
         valid = ~b.invalid
         j0 = np.floor(rel).astype(np.int64)
         inside = (rel >= 0) & (rel <= b.n - 1) if not b.full else np.ones(rel.shape, dtype=bool)
@@ -413,6 +426,7 @@ class LidarModel:
             stamp_ns=reading.stamp_ns,
             frame_id=reading.frame_id,
             source=source,
+            viewpoint=(0.0, 0.0, 0.0),
         )
         counts = {
             "beams": b.n,
@@ -438,10 +452,11 @@ class LidarModel:
         NDArray[np.bool_],
     ]:
         """Coords, offsets, sigma, existence, label and origin mask of the free polygons."""
-        free_r = np.where(b.hit, b.ranges_m, np.where(b.dropout, b.dropout_range_m, b.vanish_range_m))
+        free_r = np.where(b.hit, b.ranges_m, np.where(b.dropout, b.dropout_range_m, b.no_return_range_m))
         beam_xy = np.column_stack([free_r * np.cos(b.angles_rad), free_r * np.sin(b.angles_rad)])
         beam_sigma = np.where(b.hit, self.sigma_m(np.where(b.hit, b.ranges_m, 0.0)), 0.0)
-        beam_ex = np.where(b.hit | b.dropout, self.free_certainty(free_r, b.vanish_range_m), 0.0)
+        c = self.free_certainty(free_r, b.vanish_range_m)
+        beam_ex = np.where(b.hit | b.dropout, c, self.params.no_return_certainty_fraction * c)
         beam_label = np.where(b.hit, Label.OBSTACLE, Label.FIELD_OF_VIEW).astype(np.int8)
         valid = ~b.invalid
         if b.full and valid.all():

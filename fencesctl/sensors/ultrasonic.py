@@ -17,11 +17,16 @@ In polar form the boundary is ``r_fov(phi) = k R^2 / (4 asin(L_th / Gamma(phi)))
 **Existential certainty** (step 2). Normalised pressure times a base certainty (paper: 0.7
 free, 0.5 obstacle). Normalisation ``"db"`` (default) maps the level in decibels linearly from
 the threshold (0) to the on-axis level at the reference range (1),
-``n = log(L / L_th) / log(L_ref / L_th)`` clipped to ``[0, 1]``; the reference range is
-``reference_range_m`` or the reading's ``min_range`` (at least the near-field peak). On the dB
-scale free space keeps a useful certainty over the whole range (``~0.37`` at 1.5 m on the
-axis for a 0.2-5 m sensor) where ``"linear"``, ``n = (L - L_th) / (L_ref - L_th)``, drops to
-``~0.1`` within the first metres because ``p ~ 1/r``.
+``n = log(L / L_th) / log(L_ref / L_th)`` clipped to ``[0, 1]``. The reference range is
+``reference_range_m``, by default a quarter of the maximum range (``reference_range_fraction``):
+in the far field ``p ~ 1/r``, so on the axis ``n = log(r_max / r) / log(4)``: 1 up to a quarter
+of the range, 0.5 at half of it, 0.21 at three quarters (0.66 at 2 m for a 5 m sensor). The
+near-field level at the minimum range is *not* the reference: it is so much louder that
+everything beyond a metre would normalise to almost nothing (0.28 at 2 m of a 0.2-5 m
+sensor). ``"linear"``, ``n = (L - L_th) / (L_ref - L_th)``, falls off faster still.
+Vertices on the field-of-view boundary sit at the threshold (certainty 0); inside, fusion
+interpolates along the sensor's rays from the origin (certainty ``free_certainty``), so the
+whole lobe up to the first echo carries free certainty (:mod:`fencesctl.fusion.rasterise`).
 
 **Fences** (step 3). One free polygon: the sensor origin, then the field-of-view boundary
 sampled every ``angle_step_deg`` or less, always including the axis (or at the angle step
@@ -73,8 +78,10 @@ class UltrasonicParams:
         speed_of_sound_m_s: ``c`` of the medium (air: 344 m/s).
         max_range_m: range whose on-axis pressure is the detection threshold; ``None`` takes
             the reading's ``max_range``.
-        reference_range_m: range whose on-axis level maps to certainty 1; ``None`` takes the
-            reading's ``min_range``; never below the near-field peak.
+        reference_range_m: range whose on-axis level maps to certainty 1; ``None`` takes
+            ``reference_range_fraction`` of the maximum range; never below the near-field peak.
+        reference_range_fraction: the default reference range as a fraction of the maximum
+            range (0.25).
         free_certainty: base certainty of free space (paper: 0.7).
         obstacle_certainty: base certainty of obstacles (paper: 0.5).
         normalisation: ``"db"`` (default) or ``"linear"`` normalisation of the pressure.
@@ -90,6 +97,7 @@ class UltrasonicParams:
     speed_of_sound_m_s: float = SPEED_OF_SOUND_M_S
     max_range_m: float | None = None
     reference_range_m: float | None = None
+    reference_range_fraction: float = 0.25
     free_certainty: float = 0.7
     obstacle_certainty: float = 0.5
     normalisation: Literal["db", "linear"] = "db"
@@ -108,6 +116,12 @@ class UltrasonicParams:
         for key in ("free_certainty", "obstacle_certainty"):
             value = getattr(self, key)
             require(0.0 <= value <= 1.0, key, "a certainty in [0, 1]", value)
+        require(
+            math.isfinite(self.reference_range_fraction) and 0.0 < self.reference_range_fraction < 1.0,
+            "reference_range_fraction",
+            "a fraction in (0, 1)",
+            self.reference_range_fraction,
+        )
         for key in ("range_sigma_m", "range_sigma_fraction"):
             value = getattr(self, key)
             require(math.isfinite(value) and value >= 0, key, "a finite number >= 0", value)
@@ -203,15 +217,15 @@ class UltrasonicModel:
         p = self.params
         where = f"topic {reading.topic!r} message {reading.index}" if reading.topic else f"message {reading.index}"
         max_range = p.max_range_m if p.max_range_m is not None else reading.max_range_m
-        ref_range = p.reference_range_m if p.reference_range_m is not None else reading.min_range_m
+        ref_range = p.reference_range_m if p.reference_range_m is not None else p.reference_range_fraction * max_range
         ref_range = max(ref_range, self.radiator.near_field_peak_m)
         if max_range <= self.radiator.near_field_peak_m:
             # the threshold is the peak level: the field of view is empty
             return _Geometry(max_range, 1.0, 1.0, 0.0, math.radians(p.angle_step_deg))
         if ref_range >= max_range:
             msg = (
-                f"{where}: field 'min_range' (reference range {ref_range} m) must be below the maximum "
-                f"range {max_range} m for the ultrasonic model"
+                f"{where}: field 'max_range' ({max_range} m) must be above the reference range "
+                f"{ref_range} m of the ultrasonic model (reference_range_m)"
             )
             raise ReadingError(msg)
         threshold = float(self.axis_level(max_range))
@@ -302,7 +316,9 @@ class UltrasonicModel:
         echoes, counts = self._valid_echoes(reading, g)
         if g.edge_rad <= 0.0:
             counts["empty_field_of_view"] = 1
-            empty = Fences.empty(stamp_ns=reading.stamp_ns, frame_id=reading.frame_id, source=source)
+            empty = Fences.empty(
+                stamp_ns=reading.stamp_ns, frame_id=reading.frame_id, source=source, viewpoint=(0.0, 0.0, 0.0)
+            )
             return Conversion(empty, counts)
         free_xy, free_sigma, free_label, free_ex = self._free_polygon(echoes, g)
         arc_xy, arc_offsets, arc_sigma, arc_ex = self._arcs(echoes, g)
@@ -320,6 +336,7 @@ class UltrasonicModel:
             stamp_ns=reading.stamp_ns,
             frame_id=reading.frame_id,
             source=source,
+            viewpoint=(0.0, 0.0, 0.0),
         )
         return Conversion(fences, counts)
 

@@ -16,7 +16,7 @@ from fencesctl.sensors import LidarModel, LidarParams, get_model
 INF, NAN = math.inf, math.nan
 
 # r_vanish at the maximum range, as in the paper's figure 7 (the tests compute with 75 m)
-PAPER = LidarParams(min_object_width_m=None)
+PAPER = LidarParams(min_object_width_m=None, no_return_range_m=None)
 
 
 def scan(ranges: list[float] | np.ndarray, *, span_deg: float = 160.0, range_max: float = 75.0) -> LaserScanReading:
@@ -111,7 +111,7 @@ def test_no_return_clears_free_space_to_the_vanishing_range() -> None:
 
 def test_hits_beyond_a_configured_max_range_count_as_no_return() -> None:
     params = LidarParams(
-        min_object_width_m=None, max_range_m=20.0, min_no_return_beams=1
+        min_object_width_m=None, max_range_m=20.0, min_no_return_beams=1, no_return_range_m=None
     )  # no dropout rule: see its own test
     f = LidarModel(params).convert(scan([10.0, 30.0, 30.0, 10.0]), source="lidar")
     sl = f.contour_slice(0)
@@ -235,7 +235,9 @@ def test_decimation_bounds_the_error_and_keeps_label_changes() -> None:
     rd = scan(r)
     full = LidarModel(PAPER).convert(rd, source="lidar")
     tol = 0.05
-    dec = LidarModel(LidarParams(min_object_width_m=None, max_error_m=tol)).convert(rd, source="lidar")
+    dec = LidarModel(LidarParams(min_object_width_m=None, no_return_range_m=None, max_error_m=tol)).convert(
+        rd, source="lidar"
+    )
     assert dec.n_vertices < full.n_vertices / 5
     assert dec.n_contours == full.n_contours
     for k in range(full.n_contours):
@@ -285,7 +287,12 @@ RANGE = st.one_of(
 def test_properties_of_any_scan(ranges: list[float], span: float, decimate: bool) -> None:
     sigma_r = 0.03
     model = LidarModel(
-        LidarParams(min_object_width_m=None, range_sigma_m=sigma_r, max_error_m=0.5 * sigma_r if decimate else 0.0)
+        LidarParams(
+            min_object_width_m=None,
+            no_return_range_m=None,
+            range_sigma_m=sigma_r,
+            max_error_m=0.5 * sigma_r if decimate else 0.0,
+        )
     )
     rd = scan(ranges, span_deg=span)
     f = model.convert(rd, source="lidar")
@@ -331,9 +338,9 @@ def test_short_no_return_runs_between_hits_are_dropouts() -> None:
     assert np.count_nonzero(np.isclose(rng, 75.0)) == 4
     assert rng.max() == pytest.approx(75.0)
     assert not np.any((rng > 6.0 + 1e-9) & (rng < 75.0 - 1e-9))
-    paper = LidarModel(LidarParams(min_object_width_m=None, min_no_return_beams=1)).convert_counted(
-        scan(r), source="lidar"
-    )
+    paper = LidarModel(
+        LidarParams(min_object_width_m=None, min_no_return_beams=1, no_return_range_m=None)
+    ).convert_counted(scan(r), source="lidar")
     assert paper.counts["dropout_beams"] == 0
     rng1 = np.hypot(*paper.fences.coords[paper.fences.contour_slice(0)].T)
     assert np.count_nonzero(np.isclose(rng1, 75.0)) == 5
@@ -350,5 +357,29 @@ def test_vanishing_range_follows_the_beam_spacing() -> None:
     assert np.allclose(ex[hits], np.clip(0.7 * (1 - rng[hits] / r_vanish), 0, None))
     assert ex[hits][0] == 0.0  # the hit at 30 m is beyond r_vanish
     # never beyond the maximum range
-    wide = LidarModel(LidarParams(min_object_width_m=1000.0)).convert(scan([np.inf, np.inf]), source="lidar")
+    wide = LidarModel(LidarParams(min_object_width_m=1000.0, no_return_range_m=None)).convert(
+        scan([np.inf, np.inf]), source="lidar"
+    )
     assert np.hypot(*wide.coords.T).max() == pytest.approx(75.0)
+
+
+def test_no_return_beams_clear_only_to_the_no_return_range_with_weaker_certainty() -> None:
+    # defaults: a no-return beam (not a dropout) clears to min(r_vanish, 5 m) = 5 m, and its
+    # vertex carries half the free certainty at that range: 0.5 * 0.7 * (1 - 5 / 75) = 0.32667
+    params = LidarParams(min_object_width_m=None)
+    assert params.no_return_range_m == 5.0
+    assert params.no_return_certainty_fraction == 0.5
+    f = LidarModel(params).convert(scan([INF] * 6), source="lidar")
+    sl = f.contour_slice(0)
+    rng = np.hypot(*f.coords[sl].T)
+    assert rng[0] == 0.0
+    assert np.allclose(rng[1:], 5.0)
+    assert np.allclose(f.existence[sl][1:], 0.5 * 0.7 * (1.0 - 5.0 / 75.0))
+    assert np.all(f.label[sl][1:] == Label.FIELD_OF_VIEW)
+    # r_vanish nearer than the no-return range: the vertex sits at r_vanish with certainty 0
+    near = LidarModel(LidarParams(vanish_range_m=3.0)).convert(scan([INF] * 6), source="lidar")
+    assert np.allclose(np.hypot(*near.coords[near.contour_slice(0)][1:].T), 3.0)
+    assert np.all(near.existence[near.contour_slice(0)][1:] == 0.0)
+    # a hit keeps its full certainty at any range
+    hit = LidarModel(params).convert(scan([20.0] * 6), source="lidar")
+    assert np.allclose(hit.existence[hit.contour_slice(0)][1:], 0.7 * (1.0 - 20.0 / 75.0))

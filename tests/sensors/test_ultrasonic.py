@@ -120,7 +120,8 @@ def test_echo_cuts_free_polygon_and_gives_an_arc() -> None:
 
 
 def test_existence_on_the_axis_by_hand_db_and_linear() -> None:
-    th, ref = axis_level(R_MAX), axis_level(0.2)
+    # the reference level is the on-axis level at a quarter of the maximum range
+    th, ref = axis_level(R_MAX), axis_level(0.25 * R_MAX)
     lv = axis_level(1.5)
     for norm, n in (("db", math.log(lv / th) / math.log(ref / th)), ("linear", (lv - th) / (ref - th))):
         model = UltrasonicModel(UltrasonicParams(normalisation=norm, angle_step_deg=2.0))  # type: ignore[arg-type]
@@ -134,7 +135,9 @@ def test_existence_on_the_axis_by_hand_db_and_linear() -> None:
         assert free_ex.max() == pytest.approx(0.7)
         # FoV boundary vertices sit at the threshold: certainty 0
         assert np.all(free_ex[1:][f.label[f.contour_slice(0)][1:] == Label.FIELD_OF_VIEW] == 0.0)
-    assert 0.3 < math.log(lv / th) / math.log(ref / th) < 0.45  # dB keeps free space useful at 1.5 m
+    # dB against the level at a quarter of the range keeps free space useful at 1.5 m of 5 m:
+    # 20 log10(L(1.5) / L_th) = 10.5 dB of the 12.0 dB between threshold and reference
+    assert 0.85 < math.log(lv / th) / math.log(ref / th) < 0.9
 
 
 def test_sigma_from_range_accuracy() -> None:
@@ -204,9 +207,9 @@ def test_degenerate_readings() -> None:
     conv = UltrasonicModel().convert_counted(tiny, source="us")
     assert conv.fences.n_contours == 0
     assert conv.counts["empty_field_of_view"] == 1
-    # reference range at or beyond max range: one clear error naming topic, message and field
-    with pytest.raises(ReadingError, match=r"topic '/us' message 3: field 'min_range'"):
-        UltrasonicModel(UltrasonicParams(max_range_m=0.1)).convert(reading(), source="us")
+    # reference range at or beyond the reading's max range: one clear error naming topic, message and field
+    with pytest.raises(ReadingError, match=r"topic '/us' message 3: field 'max_range'"):
+        UltrasonicModel(UltrasonicParams(reference_range_m=6.0)).convert(reading(), source="us")
 
 
 def test_existence_field_matches_vertices_and_the_echo() -> None:
@@ -217,8 +220,9 @@ def test_existence_field_matches_vertices_and_the_echo() -> None:
     free, obstacle = model.existence(rd, f.coords[arc])
     assert np.allclose(obstacle, f.existence[arc])
     free, obstacle = model.existence(rd, [[1.0, 0.0], [2.0, 0.0], [1.0, 1.0], [-1.0, 0.0]])
-    th, ref = axis_level(R_MAX), axis_level(0.2)
-    assert free[0] == pytest.approx(0.7 * math.log(axis_level(1.0) / th) / math.log(ref / th))
+    th, ref = axis_level(R_MAX), axis_level(0.25 * R_MAX)
+    expected = min(1.0, math.log(axis_level(1.0) / th) / math.log(ref / th))
+    assert free[0] == pytest.approx(0.7 * expected)
     assert free[1:].tolist() == [0.0, 0.0, 0.0]  # behind the echo, outside the lobe, behind the sensor
     assert obstacle[0] == pytest.approx(0.0, abs=1e-12)
 
@@ -250,3 +254,14 @@ def test_properties_of_any_reading(echoes: list[float], max_range: float, step: 
     assert np.all((f.existence >= 0) & (f.existence <= 0.7))
     for k, e in enumerate(valid, start=1):
         assert np.allclose(np.hypot(*f.coords[f.contour_slice(k)].T), e)
+
+
+def test_db_normalisation_stays_useful_over_the_range() -> None:
+    # far field p ~ 1/r: on the axis n = log(r_max / r) / log(4) with the default reference at r_max / 4
+    model = UltrasonicModel(UltrasonicParams(max_range_m=5.0))
+    rd = reading(max_range=5.0)
+    free, _ = model.existence(rd, [[0.5, 0.0], [2.5, 0.0], [3.75, 0.0], [4.99, 0.0]])
+    n = np.log(5.0 / np.array([2.5, 3.75])) / math.log(4.0)
+    assert free[0] == pytest.approx(0.7)  # within the reference range: full base certainty
+    assert free[1:3] == pytest.approx(0.7 * n, rel=2e-3)  # 0.35 at half the range, 0.145 at 3/4
+    assert free[3] == pytest.approx(0.0, abs=5e-3)
