@@ -1,12 +1,14 @@
 """Parameters of grid fusion: one frozen record, validated once at construction.
 
 Defaults follow common occupancy-grid practice (OctoMap and ROS costmaps clamp the fused
-probability to ``[0.12, 0.97]``) and the mapping of DESIGN.md "Grid fusion".
+probability to ``[0.12, 0.97]``; OctoMap's hit 0.7 / miss 0.4) and the mapping of DESIGN.md
+"Grid fusion"; :mod:`fencesctl.fusion.evidence` explains the evidence model.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from fencesctl.core.errors import PipelineConfigError
@@ -21,6 +23,10 @@ class FusionParams:
             log-odds are clipped to ``logit(clamp_min_p)`` after every update (keeps a cell
             able to change its mind, Matthies & Elfes style grids with peer defaults).
         clamp_max_p: upper bound of the fused occupancy probability.
+        hit_p: occupancy probability one reading gives a cell on an obstacle polyline of
+            certainty 1 (0.7, OctoMap's hit; :mod:`fencesctl.fusion.evidence` says why).
+        miss_p: occupancy probability one reading gives a cell of free certainty 1 (0.4,
+            OctoMap's miss): a free observation is weaker evidence than a hit.
         reading_min_p: smallest probability one reading may assign to a cell; a free-space
             certainty of 1 maps to ``P(occ) = 0`` whose log-odds are infinite, so the
             inverse sensor model is clipped to ``[reading_min_p, reading_max_p]`` first.
@@ -34,6 +40,10 @@ class FusionParams:
             with this half-life while the cell is not observed; ``None`` disables decay.
         polygon_shift_bits: fractional bits of the sub-pixel vertex coordinates handed to
             ``cv2.fillPoly`` (its ``shift`` argument, 0..16).
+        repeat_view_distance_m: a set whose sensor viewpoint moved less than this since the
+            last fused set of the same source, and turned less than ``repeat_view_angle_deg``,
+            repeats that view and is not fused (counted per source). 0.05 m; 0 fuses every set.
+        repeat_view_angle_deg: see ``repeat_view_distance_m`` (1 degree).
 
     Raises:
         PipelineConfigError: naming the ``fusion.<field>`` and the bad value.
@@ -41,12 +51,16 @@ class FusionParams:
 
     clamp_min_p: float = 0.12
     clamp_max_p: float = 0.97
+    hit_p: float = 0.7
+    miss_p: float = 0.4
     reading_min_p: float = 0.01
     reading_max_p: float = 0.99
     band_cutoff_sigmas: float = 3.0
     min_sigma_cells: float = 0.5
     decay_half_life_s: float | None = None
     polygon_shift_bits: int = 8
+    repeat_view_distance_m: float = 0.05
+    repeat_view_angle_deg: float = 1.0
 
     def __post_init__(self) -> None:
         def fail(name: str, value: object, want: str) -> None:
@@ -57,10 +71,14 @@ class FusionParams:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and 0.0 < value < 1.0):
                 fail(name, value, "a probability strictly between 0 and 1")
-        for name in ("clamp_min_p", "reading_min_p"):
+        for name in ("hit_p", "miss_p"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
+                fail(name, value, "a probability in [0, 1]")
+        for name in ("clamp_min_p", "miss_p", "reading_min_p"):
             if not getattr(self, name) < 0.5:
                 fail(name, getattr(self, name), "a probability below 0.5")
-        for name in ("clamp_max_p", "reading_max_p"):
+        for name in ("clamp_max_p", "hit_p", "reading_max_p"):
             if not getattr(self, name) > 0.5:
                 fail(name, getattr(self, name), "a probability above 0.5")
         if not (math.isfinite(self.band_cutoff_sigmas) and self.band_cutoff_sigmas > 0):
@@ -71,5 +89,12 @@ class FusionParams:
             math.isfinite(self.decay_half_life_s) and self.decay_half_life_s > 0
         ):
             fail("decay_half_life_s", self.decay_half_life_s, "None or a finite number of seconds > 0")
+        self._check_repeat_view(fail)
         if not (isinstance(self.polygon_shift_bits, int) and 0 <= self.polygon_shift_bits <= 16):
             fail("polygon_shift_bits", self.polygon_shift_bits, "an integer in 0..16")
+
+    def _check_repeat_view(self, fail: Callable[[str, object, str], None]) -> None:
+        for name in ("repeat_view_distance_m", "repeat_view_angle_deg"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                fail(name, value, "a finite number >= 0 (0 fuses every reading)")

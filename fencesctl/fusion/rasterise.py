@@ -7,8 +7,18 @@ frame becomes a window of log-odds increments on the world cell lattice:
 * **Free-space polygons** (``ContourKind.POLYGON`` + ``ContourClass.FREE_SPACE``, holes
   given by ``parent_id``) are filled with ``cv2.fillPoly`` at sub-pixel precision (``shift``),
   the outer ring and its holes in one call so that the holes stay empty (even-odd rule).
-  Every filled cell gets the free certainty ``c`` and ``P(occ) = 0.5 - 0.5 c``.
-* **What "interpolated" means inside a polygon.** The Fences carry certainties at vertices
+  Every filled cell gets a free certainty ``c`` and ``P(occ)`` from
+  :func:`~fencesctl.fusion.evidence.free_probability`.
+* **Fans.** A free polygon with a vertex at the set's ``viewpoint`` (a LiDAR sector, an
+  ultrasonic lobe: the sensor is its apex) is star-shaped from it, and its certainty is
+  interpolated along the sensor's rays: a cell at distance ``rho`` whose ray leaves the
+  polygon at ``rho_b`` gets ``c_apex + (c_b - c_apex) rho / rho_b``, ``c_b`` interpolated along
+  the boundary edge. That is exact for the LiDAR's certainty, linear in range, and it is the
+  radial reading of an ultrasonic lobe whose boundary sits at the detection threshold
+  (certainty 0): across the lobe the certainty falls from the sensor to the boundary, where
+  row-wise interpolation between two boundary crossings would give almost 0 everywhere.
+* **What "interpolated" means inside other polygons** (holes, rings around the sensor,
+  fused sets). The Fences carry certainties at vertices
   only, and the shared interpolation (:mod:`fencesctl.core.interpolation`) makes them linear
   along each edge. Inside, this module uses *scanline (Gouraud) interpolation*, the classic
   scanline-fill companion: along each grid row (cell centres at integer row coordinates),
@@ -22,7 +32,8 @@ frame becomes a window of log-odds increments on the world cell lattice:
   fan is oriented to the grid rows. A no-return vertex (label field of view, existence 0)
   still clears: the cells inside the polygon up to it get ``c > 0`` from the other vertices.
 * **Obstacle contours** (``ContourClass.OBSTACLE``; polylines, and polygons with their
-  closing edge) become bands ``P(occ) = 0.5 + 0.5 c exp(-d^2 / (2 sigma^2))`` where ``d`` is
+  closing edge) become bands of strength ``s = c exp(-d^2 / (2 sigma^2))``, computed here as
+  ``P = 0.5 + 0.5 s`` and mapped by :func:`~fencesctl.fusion.evidence.occupied_probability`, where ``d`` is
   the distance of the cell centre to the nearest point of a segment and ``c``, ``sigma`` are
   linearly interpolated at that point. Distances are exact point-to-segment distances
   computed for the cells in each segment's bounding box grown by the cutoff (vectorised over
@@ -52,6 +63,7 @@ from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.interpolation import interpolate, segments
+from fencesctl.fusion.evidence import free_probability, occupied_probability
 from fencesctl.fusion.params import FusionParams
 
 _PAIR_CHUNK = 1 << 22
@@ -154,7 +166,13 @@ def rasterise_into(
     observed = free | reach
     hit = np.flatnonzero(observed)
     band_hit = band.reshape(-1)[hit]
-    p_hit = np.where(band_hit > 0.5, band_hit, 0.5 - 0.5 * certainty.reshape(-1)[hit])
+    # occupied wins over free inside one reading: a reading never clears its own hits' band
+    occ = band_hit > 0.5
+    p_hit = np.where(
+        occ,
+        occupied_probability(2.0 * (band_hit - 0.5), params),
+        free_probability(certainty.reshape(-1)[hit], params),
+    )
     logodds = np.zeros(spec.shape, dtype=np.float32)
     p_hit32 = np.clip(p_hit, params.reading_min_p, params.reading_max_p).astype(np.float32)
     logodds.reshape(-1)[hit] = special.logit(p_hit32)
@@ -198,6 +216,14 @@ def free_certainty(
         flat = np.flatnonzero(fill)
         if flat.size == 0:
             continue
+        fan = _fan_apex(fences, k, uv, spec) if len(rings) == 1 else None
+        if fan is not None:
+            sl = ring_slices[0]
+            values = _fan_values(flat, spec, uv[sl], fences.existence[sl], fan)
+            if values is not None:
+                certainty.reshape(-1)[flat] = np.maximum(certainty.reshape(-1)[flat], values)
+                mask |= fill
+                continue
         in_group = np.isin(seg_contour, rings)
         values = _scanline_values(
             flat,
@@ -212,6 +238,77 @@ def free_certainty(
         certainty.reshape(-1)[flat] = np.maximum(certainty.reshape(-1)[flat], values)
         mask |= fill
     return certainty, mask
+
+
+_APEX_TOLERANCE_M = 1e-6
+"""A polygon vertex this close to the set's viewpoint is the apex of a fan."""
+
+
+def _fan_apex(fences: Fences, k: int, uv: NDArray[np.float64], spec: GridSpec) -> int | None:
+    """Index (within contour ``k``) of the vertex at the set's viewpoint, or ``None``.
+
+    A sensor's free polygon that starts at the sensor (a LiDAR sector, an ultrasonic lobe) is
+    star-shaped from that vertex: every ray from the sensor leaves it once.
+    """
+    if fences.viewpoint is None:
+        return None
+    sl = fences.contour_slice(k)
+    d = np.hypot(*(fences.coords[sl] - np.asarray(fences.viewpoint[:2])).T)
+    j = int(np.argmin(d)) if d.size else -1
+    return j if j >= 0 and d[j] <= _APEX_TOLERANCE_M else None
+
+
+def _fan_values(
+    flat: NDArray[np.intp],
+    spec: GridSpec,
+    ring_uv: NDArray[np.float64],
+    ring_c: NDArray[np.float64],
+    apex: int,
+) -> NDArray[np.float64] | None:
+    """Certainty at filled cells of a fan: linear along the ray from the apex to the far boundary.
+
+    The far boundary is the ring without the apex's two edges; its vertices seen from the
+    apex must turn one way (star-shaped). A cell at distance ``rho`` from the apex whose ray
+    meets the far boundary at ``rho_b`` with certainty ``c_b`` (edge-interpolated) gets
+    ``c_apex + (c_b - c_apex) * min(rho / rho_b, 1)``: exact for a LiDAR's certainty that is
+    linear in range, and the radial reading of an ultrasonic lobe. Returns ``None`` when the
+    far boundary is not angularly monotone (the caller falls back to scanline interpolation).
+    """
+    n = ring_uv.shape[0]
+    order = (apex + 1 + np.arange(n - 1)) % n
+    chain = ring_uv[order]
+    chain_c = ring_c[order]
+    apex_uv = ring_uv[apex]
+    rel = chain - apex_uv
+    ang = np.unwrap(np.arctan2(rel[:, 1], rel[:, 0]))
+    step = np.diff(ang)
+    if step.size == 0 or not (np.all(step >= -1e-9) or np.all(step <= 1e-9)):
+        return None
+    if step.sum() < 0:
+        chain, chain_c, ang = chain[::-1], chain_c[::-1], ang[::-1]
+    rr, cc = np.divmod(flat, spec.cols)
+    d = np.column_stack([cc, rr]).astype(np.float64) - apex_uv
+    rho = np.hypot(d[:, 0], d[:, 1])
+    theta = np.arctan2(d[:, 1], d[:, 0])
+    # bring each cell's angle into the chain's unwrapped range
+    theta = ang[0] + np.mod(theta - ang[0] + np.pi, 2.0 * np.pi) - np.pi
+    theta = np.where(theta < ang[0] - 1e-12, theta + 2.0 * np.pi, theta)
+    e = np.clip(np.searchsorted(ang, theta, side="right") - 1, 0, chain.shape[0] - 2)
+    a, b = chain[e], chain[e + 1]
+    ab = b - a
+    # ray apex + t * d meets a + s * ab:  t * d - s * ab = a - apex
+    det = d[:, 0] * (-ab[:, 1]) + ab[:, 0] * d[:, 1]
+    rhs = a - apex_uv
+    ok = np.abs(det) > 1e-12
+    safe = np.where(ok, det, 1.0)
+    t = (rhs[:, 0] * (-ab[:, 1]) + ab[:, 0] * rhs[:, 1]) / safe
+    sp = (d[:, 0] * rhs[:, 1] - d[:, 1] * rhs[:, 0]) / safe
+    sp = np.clip(np.where(ok, sp, 0.0), 0.0, 1.0)
+    c_b = interpolate(chain_c[e], chain_c[e + 1], sp)
+    frac = np.where(ok & (t > 1e-12), np.minimum(1.0 / np.where(t > 1e-12, t, 1.0), 1.0), 1.0)
+    frac = np.where(rho > 1e-12, frac, 0.0)
+    c_apex = float(ring_c[apex])
+    return np.asarray(c_apex + (c_b - c_apex) * frac, dtype=np.float64)
 
 
 def _fill_rings(rings_uv: list[NDArray[np.float64]], spec: GridSpec, shift: int) -> NDArray[np.bool_]:

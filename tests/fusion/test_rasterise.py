@@ -58,7 +58,8 @@ def test_free_polygon_cells_get_the_free_probability() -> None:
     inside = ((centres[:, 0] > 0.15) & (centres[:, 0] < 3.9) & (centres[:, 1] > 0.15) & (centres[:, 1] < 2.9)).reshape(
         spec.shape
     )
-    np.testing.assert_allclose(p[inside], 0.5 - 0.5 * c, atol=1e-6)
+    # default evidence model: P = 0.5 - (0.5 - miss_p) c with OctoMap's miss_p = 0.4
+    np.testing.assert_allclose(p[inside], 0.5 - 0.1 * c, atol=1e-6)
     outside = ~(
         (centres[:, 0] > -0.15) & (centres[:, 0] < 4.2) & (centres[:, 1] > -0.15) & (centres[:, 1] < 3.2)
     ).reshape(spec.shape)
@@ -117,9 +118,14 @@ def test_occupied_evidence_wins_over_free_inside_one_reading() -> None:
     )
     spec = grid(rows=60, cols=70)
     p = expit(rasterise_into(fences, spec)[0])
-    assert value_at(p, spec, 2.0, 1.55) == pytest.approx(0.5 + 0.5 * c_obs, abs=1e-6)
-    assert value_at(p, spec, 2.0, 1.55 + 2 * sigma) == pytest.approx(0.5 + 0.5 * c_obs * math.exp(-2), abs=1e-6)
-    assert value_at(p, spec, 2.0, 1.55 + 5 * sigma) == pytest.approx(0.5 - 0.5 * c_free, abs=1e-6)
+    # default evidence model: band P = 0.5 + (hit_p - 0.5) s with hit_p = 0.7, free P = 0.5 - 0.1 c
+    assert value_at(p, spec, 2.0, 1.55) == pytest.approx(0.5 + 0.2 * c_obs, abs=1e-6)
+    assert value_at(p, spec, 2.0, 1.55 + 2 * sigma) == pytest.approx(0.5 + 0.2 * c_obs * math.exp(-2), abs=1e-6)
+    assert value_at(p, spec, 2.0, 1.55 + 5 * sigma) == pytest.approx(0.5 - 0.1 * c_free, abs=1e-6)
+    # the paper's band (hit_p = 1, miss_p = 0) gives P = 0.5 +/- 0.5 c
+    paper = expit(rasterise_into(fences, spec, FusionParams(hit_p=1.0, miss_p=0.0))[0])
+    assert value_at(paper, spec, 2.0, 1.55) == pytest.approx(0.5 + 0.5 * c_obs, abs=1e-6)
+    assert value_at(paper, spec, 2.0, 1.55 + 5 * sigma) == pytest.approx(0.5 - 0.5 * c_free, abs=1e-6)
 
 
 def fan(n_beams: int, range_m: np.ndarray, fov_rad: float, c0: float, range_max_m: float) -> Fences:
@@ -145,7 +151,7 @@ def test_no_return_beams_still_clear_free_space() -> None:
     p = expit(rasterise_into(fences, spec)[0])
     # along the centre beam the free certainty falls linearly from c0 at the sensor to 0
     for x in (0.55, 1.05, 2.05, 3.05):
-        assert value_at(p, spec, x, 0.05) == pytest.approx(0.5 - 0.5 * c0 * (1 - (x - 0.05) / r_max), abs=0.01)
+        assert value_at(p, spec, x, 0.05) == pytest.approx(0.5 - 0.1 * c0 * (1 - (x - 0.05) / r_max), abs=0.002)
     assert value_at(p, spec, 2.05, 0.05) < 0.5
 
 
@@ -214,3 +220,65 @@ def test_patch_window_is_on_the_lattice_and_holds_the_whole_band() -> None:
     assert window is not None
     assert window[2] == patch.spec
     assert patch.cells_observed == int(patch.observed.sum())
+
+
+def lobe(viewpoint: tuple[float, float, float] | None, c0: float = 0.7, r_b: float = 4.0) -> Fences:
+    """An ultrasonic-like lobe along +x: apex at the sensor (c0), boundary ``r_b cos(6 phi)`` at the threshold (0).
+
+    Like a real field of view the boundary closes at the sensor at +/-15 deg, so every row that
+    crosses the lobe away from the axis crosses the zero-certainty boundary twice.
+    """
+    phi = np.radians(np.linspace(-15.0, 15.0, 31))[1:-1]
+    r = r_b * np.cos(6.0 * phi)
+    ring = np.vstack([[0.0, 0.0], np.column_stack([r * np.cos(phi), r * np.sin(phi)])])
+    ex = np.concatenate([[c0], np.zeros(phi.size)])
+    return Fences.from_contours([free_polygon(ring + 0.05, ex)], viewpoint=viewpoint)
+
+
+def test_a_fan_is_interpolated_along_the_sensors_rays() -> None:
+    c0, r_b = 0.7, 4.0
+    spec = grid(-1.0, -2.0, 40, 60)
+    certainty, mask = free_certainty(lobe((0.05, 0.05, 0.0), c0, r_b), spec)
+    # along the axis (a boundary vertex at r_b): c0 (1 - rho / r_b)
+    for x in (0.55, 1.05, 2.05, 3.05):
+        assert value_at(certainty, spec, x, 0.05) == pytest.approx(c0 * (1.0 - (x - 0.05) / r_b), abs=1e-9)
+    # off the axis the ray meets a boundary chord: the value by hand for the cell at 7 deg, 2 m
+    phi = math.radians(7.0)
+    (row, col), *_ = spec.cell_of([[0.05 + 2.0 * math.cos(phi), 0.05 + 2.0 * math.sin(phi)]])
+    cx, cy = spec.cell_centres(np.array([row]), np.array([col]))[0]
+    rho, theta = math.hypot(cx - 0.05, cy - 0.05), math.atan2(cy - 0.05, cx - 0.05)
+    k = math.floor(math.degrees(theta))  # boundary vertices every degree
+    a0, a1 = math.radians(k), math.radians(k + 1)
+    p0 = r_b * math.cos(6 * a0) * np.array([math.cos(a0), math.sin(a0)])
+    p1 = r_b * math.cos(6 * a1) * np.array([math.cos(a1), math.sin(a1)])
+    u = np.array([math.cos(theta), math.sin(theta)])
+    rho_b = np.linalg.solve(np.column_stack([u, p0 - p1]), p0)[0]
+    assert certainty[row, col] == pytest.approx(c0 * (1.0 - rho / rho_b), abs=1e-9)
+    # without a viewpoint each row is interpolated between its two boundary crossings
+    # (certainty 0): off the axis the lobe would carry almost no free certainty
+    rows, row_mask = free_certainty(lobe(None, c0, r_b), spec)
+    assert value_at(certainty, spec, 1.55, 0.2) > 0.3
+    assert value_at(rows, spec, 1.55, 0.2) < 0.1 * value_at(certainty, spec, 1.55, 0.2)
+    np.testing.assert_array_equal(mask, row_mask)
+
+
+def test_a_lidar_sector_is_exact_along_each_beam() -> None:
+    from fencesctl.core.readings import LaserScanReading
+    from fencesctl.sensors.lidar import LidarModel, LidarParams
+
+    r = np.full(41, 8.0)
+    r[10:20] = 5.0
+    rd = LaserScanReading(0, "l", -math.radians(40), math.radians(2), 0.1, 30.0, r)
+    f = LidarModel(LidarParams(vanish_range_m=20.0)).convert(rd, source="l")
+    assert f.viewpoint == (0.0, 0.0, 0.0)
+    spec = GridSpec(-1.0, -7.0, RES, 140, 100)
+    certainty, _ = free_certainty(f, spec)
+    # c = 0.7 (1 - rho / 20) along every beam; between two beams the boundary is their chord,
+    # nearer than the range by at most 1 - cos(1 deg) = 1.5e-4 of it, hence the tolerance
+    rows, cols = np.nonzero(certainty > 0)
+    centres = spec.cell_centres(rows, cols)
+    rho = np.hypot(centres[:, 0], centres[:, 1])
+    inner = rho < 4.5  # well inside the polygon, away from the boundary cells the fill also takes
+    expected = 0.7 * (1.0 - rho[inner] / 20.0)
+    np.testing.assert_allclose(certainty[rows, cols][inner], expected, rtol=2e-4)
+    assert np.max(np.abs(certainty[rows, cols][inner] - expected)) > 0  # the chord is there
