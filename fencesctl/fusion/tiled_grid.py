@@ -6,15 +6,34 @@ origin, rows along +y, columns along +x). Tiles live in a dict keyed by
 ``(tile_row, tile_col)`` and are allocated the first time a reading observes one of their
 cells, so memory follows the area seen, not the bounding box of the drive.
 
-Each tile holds float32 log-odds (0 = prior ``P = 0.5``), a bool ``observed`` mask (cells
-some reading reached) and, only when decay is enabled, the int64 stamp at which each cell was
-last observed. Decay is applied lazily: a cell's stored value is relaxed for the time since
-its last observation when it is observed again, and when the grid is read.
+Each tile holds float32 log-odds (0 = prior ``P = 0.5``) per *visibility layer*, a bool
+``observed`` mask (cells some reading reached) and, only when decay is enabled, the int64
+stamp at which each cell was last observed. Decay is applied lazily: a cell's stored value is
+relaxed for the time since its last observation when it is observed again, and when the grid
+is read.
+
+**Visibility layers** (what a sensor can see, nav2's per-source marking and clearing). The
+grid keeps one log-odds layer per obstacle class (e.g. ``low``: kerbs below a LiDAR's plane,
+``tall``: everything a LiDAR plane meets). A reading updates only the layers of the classes
+its sensor sees (``sees``), its free space only if the sensor clears and its obstacles only
+if it marks. The fused value of a cell is the largest layer value when some layer holds
+obstacle evidence (``> 0``), else the smallest: free space from a sensor that cannot see a
+class never erases that class's obstacle evidence, and a cell is free once the layers that
+saw it agree. With one layer (every sensor sees the same classes) this is the plain grid.
+
+**Repeated views.** Readings of one source from (almost) the same viewpoint repeat the same
+geometry; fusing them all would treat thousands of copies of one observation as independent
+evidence and drive a far, weakly observed region to certain free. A set whose viewpoint moved
+less than ``fusion.repeat_view_distance_m`` and turned less than
+``fusion.repeat_view_angle_deg`` since the last fused set of its source is counted and
+skipped (Cartographer's motion filter makes the same choice for its range data).
 """
 
 from __future__ import annotations
 
 import math
+from collections import Counter
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +49,10 @@ from fencesctl.fusion.rasterise import Patch, rasterise
 
 @dataclass(eq=False)
 class Tile:
-    """Storage of one tile: ``(tile_cells, tile_cells)`` arrays indexed ``[row, col]``."""
+    """Storage of one tile: ``(tile_cells, tile_cells)`` arrays indexed ``[row, col]``.
+
+    ``logodds`` is ``(layers, tile_cells, tile_cells)``: one plane per visibility layer.
+    """
 
     logodds: NDArray[np.float32]
     observed: NDArray[np.bool_]
@@ -52,9 +74,11 @@ class TiledGrid:
         frame_id: frame of the grid; sets in another frame are rejected. Empty: the frame of
             the first set fused (with a non-empty frame) is adopted.
         params: fusion parameters (defaults if ``None``).
+        layers: names of the visibility layers (obstacle classes; see the module doc);
+            default one layer, ``("all",)``.
 
     Raises:
-        FencesValidationError: on a bad resolution or tile size.
+        FencesValidationError: on a bad resolution, tile size or layer list.
     """
 
     def __init__(
@@ -63,7 +87,11 @@ class TiledGrid:
         tile_cells: int = 256,
         frame_id: str = "",
         params: FusionParams | None = None,
+        layers: Sequence[str] = ("all",),
     ) -> None:
+        if not layers or len(set(layers)) != len(layers):
+            msg = f"TiledGrid: layers must be distinct names, at least one, got {list(layers)!r}"
+            raise FencesValidationError(msg)
         if not (math.isfinite(resolution_m) and resolution_m > 0):
             msg = f"TiledGrid: resolution_m must be finite and > 0, got {resolution_m!r}"
             raise FencesValidationError(msg)
@@ -74,6 +102,7 @@ class TiledGrid:
         self.tile_cells = tile_cells
         self.frame_id = frame_id
         self.params = FusionParams() if params is None else params
+        self.layers = tuple(layers)
         self._bounds = clamp_bounds(self.params)
         self._tiles: dict[tuple[int, int], Tile] = {}
         self.n_fused = 0
@@ -82,6 +111,9 @@ class TiledGrid:
         """Sum over all fuse calls of the cells each one updated."""
         self.last_stamp_ns: int | None = None
         """Latest ``stamp_ns`` fused so far."""
+        self.repeat_views: Counter[str] = Counter()
+        """Sets skipped per source because they repeat the previous view (see the module doc)."""
+        self._last_view: dict[str, tuple[float, float, float]] = {}
 
     # -- sizes -----------------------------------------------------------------------------
 
@@ -102,14 +134,23 @@ class TiledGrid:
 
     # -- fusion ----------------------------------------------------------------------------
 
-    def fuse(self, fences: Fences) -> int:
+    def fuse(
+        self, fences: Fences, *, sees: Collection[str] | None = None, clears: bool = True, marks: bool = True
+    ) -> int:
         """Rasterise one set (already in the grid's frame) and fuse it into the grid.
 
+        Args:
+            fences: the set, in the grid's frame.
+            sees: layers (obstacle classes) the sensor can see; ``None``: every layer.
+            clears: whether its free space is evidence (``False``: marking only).
+            marks: whether its obstacles are evidence (``False``: clearing only).
+
         Returns:
-            Number of cells the set updated.
+            Number of cells the set updated (0 for a skipped repeated view).
 
         Raises:
-            FencesValidationError: if the set's frame differs from the grid's.
+            FencesValidationError: if the set's frame differs from the grid's, or ``sees``
+                names an unknown layer.
         """
         if fences.frame_id and self.frame_id and fences.frame_id != self.frame_id:
             msg = (
@@ -119,19 +160,57 @@ class TiledGrid:
             raise FencesValidationError(msg)
         if not self.frame_id:
             self.frame_id = fences.frame_id
+        planes = self._planes(sees)
+        if self._repeats_view(fences):
+            self.repeat_views[fences.source] += 1
+            return 0
         patch = rasterise(fences, self.resolution_m, self.params)
         if patch is None:
             self._count(fences.stamp_ns, 0)
             return 0
-        return self.fuse_patch(patch, fences.stamp_ns)
+        return self.fuse_patch(patch, fences.stamp_ns, planes=planes, clears=clears, marks=marks)
 
-    def fuse_patch(self, patch: Patch, stamp_ns: int) -> int:
+    def _planes(self, sees: Collection[str] | None) -> tuple[int, ...]:
+        if sees is None:
+            return tuple(range(len(self.layers)))
+        unknown = sorted(set(sees) - set(self.layers))
+        if unknown:
+            msg = f"TiledGrid.fuse: layers {unknown} are not among the grid's layers {list(self.layers)}"
+            raise FencesValidationError(msg)
+        return tuple(i for i, name in enumerate(self.layers) if name in sees)
+
+    def _repeats_view(self, fences: Fences) -> bool:
+        """Whether ``fences`` repeats the last fused view of its source (and remember it if not)."""
+        view = fences.viewpoint
+        if view is None:
+            return False
+        last = self._last_view.get(fences.source)
+        if last is not None:
+            moved = math.hypot(view[0] - last[0], view[1] - last[1])
+            turned = abs(math.remainder(view[2] - last[2], 2.0 * math.pi))
+            if moved < self.params.repeat_view_distance_m and turned < math.radians(self.params.repeat_view_angle_deg):
+                return True
+        self._last_view[fences.source] = view
+        return False
+
+    def fuse_patch(
+        self,
+        patch: Patch,
+        stamp_ns: int,
+        *,
+        planes: Sequence[int] | None = None,
+        clears: bool = True,
+        marks: bool = True,
+    ) -> int:
         """Fuse a patch already rasterised on this grid's lattice, splitting it across tiles.
 
         Args:
             patch: evidence from :func:`~fencesctl.fusion.rasterise.rasterise` with the same
                 ``resolution_m``.
             stamp_ns: time of the reading, integer nanoseconds (used by decay).
+            planes: indices of the layers to update (``None``: all).
+            clears: apply the patch's free evidence (negative increments).
+            marks: apply the patch's obstacle evidence (positive increments).
 
         Returns:
             Number of cells the patch updated.
@@ -145,6 +224,12 @@ class TiledGrid:
         t = self.tile_cells
         rows, cols = patch.logodds.shape
         half_life = self.params.decay_half_life_s
+        increments = patch.logodds
+        if not clears:
+            increments = np.maximum(increments, np.float32(0.0))
+        if not marks:
+            increments = np.minimum(increments, np.float32(0.0))
+        layer_index = list(range(len(self.layers))) if planes is None else list(planes)
         for tile_row in range(patch.row0 // t, (patch.row0 + rows - 1) // t + 1):
             r_lo = max(patch.row0, tile_row * t)
             r_hi = min(patch.row0 + rows, (tile_row + 1) * t)
@@ -157,12 +242,14 @@ class TiledGrid:
                     continue
                 tile = self._tile((tile_row, tile_col))
                 dst = (slice(r_lo - tile_row * t, r_hi - tile_row * t), slice(c_lo - tile_col * t, c_hi - tile_col * t))
-                values = tile.logodds[dst]
                 if tile.last_seen_ns is not None:
                     last = tile.last_seen_ns[dst]
-                    values[seen] *= decay_factor(stamp_ns - last[seen], half_life).astype(np.float32)
+                    factor = decay_factor(stamp_ns - last[seen], half_life).astype(np.float32)
+                    for plane in tile.logodds:  # every layer ages with the cell, seen or not by this sensor
+                        plane[dst][seen] *= factor
                     last[seen] = stamp_ns
-                update(values, patch.logodds[src], self._bounds)
+                for index in layer_index:
+                    update(tile.logodds[index][dst], increments[src], self._bounds)
                 tile.observed[dst] |= seen
         cells = patch.cells_observed
         self._count(stamp_ns, cells)
@@ -178,7 +265,7 @@ class TiledGrid:
         if tile is None:
             shape = (self.tile_cells, self.tile_cells)
             last = np.zeros(shape, dtype=np.int64) if self.params.decay_half_life_s is not None else None
-            tile = Tile(np.zeros(shape, dtype=np.float32), np.zeros(shape, dtype=bool), last)
+            tile = Tile(np.zeros((len(self.layers), *shape), dtype=np.float32), np.zeros(shape, dtype=bool), last)
             self._tiles[key] = tile
         return tile
 
@@ -260,7 +347,7 @@ class TiledGrid:
                 c_hi = min(col0 + spec.cols, (tile_col + 1) * t)
                 dst = (slice(r_lo - row0, r_hi - row0), slice(c_lo - col0, c_hi - col0))
                 src = (slice(r_lo - tile_row * t, r_hi - tile_row * t), slice(c_lo - tile_col * t, c_hi - tile_col * t))
-                logodds[dst] = tile.logodds[src]
+                logodds[dst] = combine_layers(tile.logodds[(slice(None), *src)])
                 observed[dst] = tile.observed[src]
                 if last is not None and tile.last_seen_ns is not None:
                     last[dst] = tile.last_seen_ns[src]
@@ -297,3 +384,15 @@ class TiledGrid:
             )
             raise FencesValidationError(msg)
         return row0, col0
+
+
+def combine_layers(layers: NDArray[np.float32]) -> NDArray[np.float32]:
+    """Fused log-odds of ``(layers, ...)`` planes: the largest where any is ``> 0``, else the smallest.
+
+    Obstacle evidence of any class wins (a kerb seen by ultrasound stays occupied under a
+    LiDAR's free space); otherwise the best-supported free evidence counts.
+    """
+    if layers.shape[0] == 1:
+        return np.array(layers[0], dtype=np.float32)
+    high = layers.max(axis=0)
+    return np.asarray(np.where(high > 0, high, layers.min(axis=0)), dtype=np.float32)

@@ -28,6 +28,35 @@ CONFIG_VERSION = 1
 PIPELINES_DIR = Path(__file__).resolve().parent.parent.parent / "pipelines"
 
 
+DEFAULT_SEES: dict[str, tuple[str, ...]] = {"lidar": ("tall",), "ultrasonic": ("low", "tall")}
+"""Obstacle classes each sensor model sees by default: a LiDAR plane passes over kerbs
+(``low``), ultrasound reflects off them."""
+
+
+@dataclass(frozen=True)
+class VisibilityConfig:
+    """What one sensor can see, and which of its evidence the grid takes (nav2 observation sources).
+
+    Attributes:
+        sees: obstacle classes the sensor can detect; each class is a layer of the grid
+            (:mod:`fencesctl.fusion.tiled_grid`). Free space from a sensor never erases the
+            obstacle evidence of a class it does not see. ``null``: the model's default
+            (``lidar``: ``[tall]``, ``ultrasonic``: ``[low, tall]``; any other model sees
+            every class in use).
+        clears: its free space is evidence (``false``: a marking-only sensor).
+        marks: its obstacles are evidence (``false``: a clearing-only sensor).
+    """
+
+    sees: tuple[str, ...] | None = None
+    clears: bool = True
+    marks: bool = True
+
+    def __post_init__(self) -> None:
+        if self.sees is not None and (not self.sees or any(not isinstance(c, str) or not c for c in self.sees)):
+            msg = f"sees: got {list(self.sees)!r}, expected a non-empty list of class names"
+            raise PipelineConfigError(msg)
+
+
 @dataclass(frozen=True)
 class TopicConfig:
     """Per-topic choice of sensor model.
@@ -37,12 +66,15 @@ class TopicConfig:
         enabled: ``false`` ignores the topic.
         source: name of the sensor in the outputs; default: the topic without slashes.
         params: model parameters overriding ``sensors.defaults.<model>``.
+        visibility: what this sensor sees, clears and marks, overriding
+            ``sensors.visibility.<model>``.
     """
 
     model: str | None = None
     enabled: bool = True
     source: str | None = None
     params: dict[str, Any] = field(default_factory=dict)
+    visibility: VisibilityConfig | None = None
 
 
 @dataclass(frozen=True)
@@ -54,11 +86,13 @@ class SensorsConfig:
             MultiEchoRange topic the ``ultrasonic`` model, unless ``topics`` says otherwise.
         defaults: parameters per model name, applied to every topic of that model.
         topics: per-topic settings keyed by topic name.
+        visibility: what the sensors of each model see, clear and mark (per model name).
     """
 
     auto: bool = True
     defaults: dict[str, dict[str, Any]] = field(default_factory=dict)
     topics: dict[str, TopicConfig] = field(default_factory=dict)
+    visibility: dict[str, VisibilityConfig] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -155,6 +189,14 @@ class PipelineConfig:
         tc = self.sensors.topics.get(topic, TopicConfig())
         merged = {**self.sensors.defaults.get(model, {}), **tc.params}
         return registry.params_from_mapping(model, merged, f"sensors.topics.{topic}.params")
+
+    def visibility(self, topic: str | None, model: str) -> VisibilityConfig:
+        """Effective visibility of a topic of ``model``: per topic, else per model, else the default."""
+        tc = self.sensors.topics.get(topic, TopicConfig()) if topic is not None else TopicConfig()
+        chosen = tc.visibility or self.sensors.visibility.get(model) or VisibilityConfig()
+        if chosen.sees is None and model in DEFAULT_SEES:
+            chosen = VisibilityConfig(DEFAULT_SEES[model], chosen.clears, chosen.marks)
+        return chosen
 
     def source_name(self, topic: str) -> str:
         """Name of the sensor behind ``topic`` in outputs (``/front/scan`` -> ``front_scan``)."""

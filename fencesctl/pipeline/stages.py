@@ -34,7 +34,7 @@ from fencesctl.io.grid_files import read_grid, write_grid
 from fencesctl.io.png import write_png
 from fencesctl.io.reader import open_log
 from fencesctl.metrics import fences_nbytes, grid_nbytes
-from fencesctl.pipeline.config import PipelineConfig
+from fencesctl.pipeline.config import PipelineConfig, VisibilityConfig
 from fencesctl.pipeline.sensor_stage import SensorStage, StageClock
 from fencesctl.render.grid import render_grid
 
@@ -59,8 +59,58 @@ def _outputs(outdir: Path, config: PipelineConfig) -> FencesOutputs:
     return FencesOutputs(outdir, mcap=o.mcap, parquet=o.parquet, foxglove=o.foxglove and o.mcap)
 
 
-def _grid_from(config: PipelineConfig, frame_id: str = "") -> TiledGrid:
-    return TiledGrid(config.grid.resolution_m, config.grid.tile_cells, frame_id, config.fusion)
+@dataclass(frozen=True)
+class FusionPlan:
+    """Grid layers and what each source's readings may change (see :class:`~fencesctl.pipeline.config.VisibilityConfig`)."""
+
+    layers: tuple[str, ...]
+    sources: dict[str, VisibilityConfig]
+    note: str = ""
+
+    @classmethod
+    def for_sources(
+        cls, config: PipelineConfig, models: dict[str, tuple[str | None, str]], note: str = ""
+    ) -> FusionPlan:
+        """Plan for ``{source: (topic, model)}``: one layer per obstacle class any sensor sees."""
+        vis = {source: config.visibility(topic, model) for source, (topic, model) in models.items()}
+        classes = sorted({c for v in vis.values() if v.sees for c in v.sees})
+        return cls(tuple(classes) or ("all",), vis, note)
+
+    def fuse(self, grid: TiledGrid, fences: Fences) -> int:
+        """Fuse one set with its source's visibility (unknown sources: every layer, marking and clearing)."""
+        v = self.sources.get(fences.source)
+        if v is None:
+            return grid.fuse(fences)
+        return grid.fuse(fences, sees=v.sees, clears=v.clears, marks=v.marks)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary of the plan."""
+        out: dict[str, Any] = {
+            "layers": list(self.layers),
+            "sources": {s: to_mapping(v) for s, v in sorted(self.sources.items())},
+        }
+        if self.note:
+            out["note"] = self.note
+        return out
+
+
+def _plan_from_stage(stage: SensorStage, config: PipelineConfig) -> FusionPlan:
+    return FusionPlan.for_sources(config, {p.source: (p.topic, p.model) for p in stage.plans})
+
+
+def _plan_from_folder(fences_path: Path, config: PipelineConfig) -> FusionPlan:
+    """The plan of the ``convert`` run that wrote ``fences_path`` (its ``summary.json`` names each source's model)."""
+    folder = fences_path if fences_path.is_dir() else fences_path.parent
+    try:
+        summary = json.loads((folder / SUMMARY_FILE).read_text(encoding="utf-8"))
+        models = {t["source"]: (topic, t["model"]) for topic, t in summary["topics"].items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return FusionPlan(("all",), {}, f"no usable {SUMMARY_FILE} beside the input: every source sees every layer")
+    return FusionPlan.for_sources(config, models)
+
+
+def _grid_from(config: PipelineConfig, frame_id: str = "", layers: tuple[str, ...] = ("all",)) -> TiledGrid:
+    return TiledGrid(config.grid.resolution_m, config.grid.tile_cells, frame_id, config.fusion, layers)
 
 
 @dataclass
@@ -151,13 +201,15 @@ def convert(
     summary["sets_written"] = n_sets
     summary["fences_bytes"] = nbytes
     summary["outputs"] = written
+    _write_summary(outdir, summary)
     return summary
 
 
 def fuse(fences_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop) -> dict[str, Any]:
     """Sensor Fences (convert's output) -> grid files in ``outdir``; returns the summary."""
     start = time.perf_counter()
-    grid = _grid_from(config)
+    plan = _plan_from_folder(fences_path, config)
+    grid = _grid_from(config, layers=plan.layers)
     sources: dict[str, int] = {}
     skipped_fused = 0
     last_stamp = 0
@@ -165,7 +217,7 @@ def fuse(fences_path: Path, outdir: Path, config: PipelineConfig, progress: Prog
         if fences.source == FUSED_SOURCE:
             skipped_fused += 1
             continue
-        grid.fuse(fences)
+        plan.fuse(grid, fences)
         sources[fences.source] = sources.get(fences.source, 0) + 1
         last_stamp = max(last_stamp, fences.stamp_ns)
         progress(1)
@@ -181,6 +233,8 @@ def fuse(fences_path: Path, outdir: Path, config: PipelineConfig, progress: Prog
         "sets_fused": sum(sources.values()),
         "sources": sources,
         "fused_sets_ignored": skipped_fused,
+        "fusion": plan.as_dict(),
+        "repeat_views_skipped": dict(sorted(grid.repeat_views.items())),
         "grid": _grid_summary(grid, state),
         "seconds": {"fuse": round(fuse_s, 4), "total": round(time.perf_counter() - start, 4)},
     }
@@ -256,7 +310,8 @@ def run(
     with open_log(log_path) as log:
         stage = SensorStage(log, config)
         total(stage.expected_readings)
-        grid = _grid_from(config, stage.frame_id or "")
+        plan = _plan_from_stage(stage, config)
+        grid = _grid_from(config, stage.frame_id or "", plan.layers)
         with _outputs(outdir, config) as out:
             next_extract: int | None = None
             views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
@@ -269,7 +324,7 @@ def run(
                 sensor_bytes += fences_nbytes(fences)
                 n_sets += 1
                 try:
-                    grid.fuse(fences)
+                    plan.fuse(grid, fences)
                 except FencesError as err:
                     msg = f"{log_path}: topic {fences.source!r}: cannot fuse: {err}"
                     raise FencesError(msg) from err
@@ -308,6 +363,8 @@ def run(
             "sensor_fences_bytes": sensor_bytes,
             "extractions": extractions,
             "extraction_method": config.extraction.method,
+            "fusion": plan.as_dict(),
+            "repeat_views_skipped": dict(sorted(grid.repeat_views.items())),
             "fused": _fused_summary(fused),
             "grid": grid_info,
             "bytes": {

@@ -64,11 +64,12 @@ def test_one_reading_gives_free_band_and_unknown() -> None:
     assert grid.n_fused == 1
     p, observed = p_at(grid, 1.55, 1.05)
     assert observed
-    assert p == pytest.approx(0.2, abs=1e-6)
+    # free c = 0.6: P = 0.5 - (0.5 - 0.4) 0.6 = 0.44; wall c = 0.8: P = 0.5 + (0.7 - 0.5) 0.8 = 0.66
+    assert p == pytest.approx(0.44, abs=1e-6)
     p, _ = p_at(grid, 1.55, 2.05)
-    assert p == pytest.approx(0.9, abs=1e-6)
+    assert p == pytest.approx(0.66, abs=1e-6)
     p, _ = p_at(grid, 1.55, 2.05 + 0.2)
-    assert p == pytest.approx(0.5 + 0.4 * math.exp(-0.5), abs=1e-6)
+    assert p == pytest.approx(0.5 + 0.16 * math.exp(-0.5), abs=1e-6)
     for x, y in [(-2.05, 1.05), (1.55, 4.05), (7.05, 7.05)]:
         p, observed = p_at(grid, x, y)
         assert p == 0.5
@@ -93,7 +94,7 @@ def test_two_readings_fuse_to_the_same_grid_in_either_order() -> None:
     np.testing.assert_array_equal(oa, ob)
     # and the overlap really holds the sum of both readings' evidence
     p, _ = p_at(first, 1.55, 0.55)
-    odds = (0.35 / 0.65) * (0.4 / 0.6)  # above the clamp at 0.12
+    odds = (0.47 / 0.53) * (0.48 / 0.52)  # free c = 0.3 and 0.2: P = 0.5 - 0.1 c each
     assert p == pytest.approx(odds / (1 + odds), abs=1e-6)
 
 
@@ -180,7 +181,7 @@ def test_decay_relaxes_towards_one_half() -> None:
     grid.fuse(room(0.0, 0.0, stamp_ns=0))
     spec = GridSpec(1.5, 1.0, RES, 1, 1)  # the cell with centre (1.55, 1.05)
     l0 = float(grid.to_dense(spec, at_ns=0)[0][0, 0])
-    assert l0 == pytest.approx(math.log(0.2 / 0.8), rel=1e-6)
+    assert l0 == pytest.approx(math.log(0.44 / 0.56), rel=1e-6)
     assert float(grid.to_dense(spec, at_ns=2_000_000_000)[0][0, 0]) == pytest.approx(l0 / 2, rel=1e-6)
     grid.fuse(room(0.0, 0.0, stamp_ns=4_000_000_000))
     assert float(grid.to_dense(spec)[0][0, 0]) == pytest.approx(l0 / 4 + l0, rel=1e-6)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -81,6 +82,27 @@ def test_stage_by_stage_equals_one_pass(room: Path, run_out: Path, tmp_path: Pat
     fused_run = next(s for s in read_fences(run_out) if s.source == "fused")
     fused_stage = next(iter(read_fences(tmp_path / "e")))
     np.testing.assert_allclose(fused_run.coords, fused_stage.coords, atol=1e-6)
+
+
+def test_stage_by_stage_equals_one_pass_for_a_sector_scanner_that_stops(tmp_path: Path) -> None:
+    # a 180 deg scanner (its free polygons are fans from the sensor) standing still for 1 s:
+    # the viewpoints travel in fences.mcap, so fuse skips the same repeated views as run
+    from tests.pipeline.conftest import write_room_log
+
+    log = write_room_log(tmp_path / "sector.mcap", n_scans=10, span_rad=math.pi, pause_s=1.0)
+    cfg = PipelineConfig()
+    summary = stages.run(log, tmp_path / "r", cfg)
+    # 11 scans at x = -2 m (10 while standing, the first as it starts): 10 repeat the first
+    assert summary["repeat_views_skipped"] == {"scan": 10}
+    assert summary["fusion"]["layers"] == ["tall"]
+    stages.convert(log, tmp_path / "c", cfg)
+    fused = stages.fuse(tmp_path / "c", tmp_path / "f", cfg)
+    assert fused["repeat_views_skipped"] == {"scan": 10}
+    a, spec_a, obs_a, _ = read_grid(tmp_path / "r" / "grid.npz")
+    b, spec_b, obs_b, _ = read_grid(tmp_path / "f" / "grid.npz")
+    assert spec_a == spec_b
+    np.testing.assert_array_equal(obs_a, obs_b)
+    np.testing.assert_array_equal(a, b)
 
 
 def test_extract_every_seconds(room: Path, tmp_path: Path) -> None:
