@@ -12,19 +12,22 @@ from rich.table import Table
 from fencesctl.cli.app import app
 from fencesctl.cli.common import EXIT_THRESHOLD, handle_errors, print_json, stderr, stdout
 from fencesctl.cli.stages import load_pipeline
+from fencesctl.core.errors import PipelineConfigError
 from fencesctl.io.metrics_table import write_metrics_row
-from fencesctl.metrics import failed, parse_fail_ifs
+from fencesctl.metrics import METRIC_KEYS, failed, parse_fail_ifs
 from fencesctl.pipeline import metrics_stage
 
-metrics_app = typer.Typer(no_args_is_help=True, help="Score fused Fences against ground truth or against their grid.")
+metrics_app = typer.Typer(
+    no_args_is_help=True, help="Score fused Fences against ground truth, their grid, or the log's own returns."
+)
 app.add_typer(metrics_app, name="metrics")
 
 FAIL_IF_HELP = "Condition that fails the run (exit 3), e.g. 'false_free_ratio>0.001'; repeatable."
 
 
 def _report(data: dict[str, Any], *, json_out: bool, parquet: Path | None, fail_if: list[str], title: str) -> None:
-    thresholds = parse_fail_ifs(fail_if)
     numbers = {k: v for k, v in data.items() if isinstance(v, int | float) and not isinstance(v, bool)}
+    thresholds = parse_fail_ifs(fail_if, known_keys=METRIC_KEYS | numbers.keys())
     violated = failed(numbers, thresholds)
     data = {**data, "passed": not violated, "violations": violated}
     if parquet is not None:
@@ -84,3 +87,37 @@ def grid(
         config = load_pipeline(pipeline)
         data = metrics_stage.grid_report(outdir, config, grid_path)
         _report(data, json_out=json_out, parquet=parquet, fail_if=fail_if, title=f"{outdir} vs its grid")
+
+
+@metrics_app.command("hits")
+def hits(
+    outdir: Path = typer.Argument(..., help="Output folder of 'run' or 'extract' (holds the fused Fences)."),
+    log: Path = typer.Option(
+        ..., "--log", help="The log the map was built from (any real log; no ground truth needed)."
+    ),
+    pipeline: Path | None = typer.Option(
+        None, "--pipeline", "-p", help="Pipeline YAML of the run (same topics, poses and mounts); default: built-in."
+    ),
+    tol_m: float = typer.Option(
+        0.25, "--tol-m", help="Tolerance in metres for 'inside free space' and 'near an obstacle'."
+    ),
+    json_out: bool = typer.Option(False, "--json", help="Print JSON (keys hits_in_free, hit_coverage, ...)."),
+    parquet: Path | None = typer.Option(None, "--parquet", help="Also write the metrics as a one-row Parquet file."),
+    fail_if: list[str] = typer.Option(
+        [], "--fail-if", help="Condition that fails the run (exit 3), e.g. 'hits_in_free>0.005'."
+    ),
+) -> None:
+    """Fused Fences vs the log's own LiDAR returns: a check for any real log.
+
+    hits_in_free is the share of valid returns (placed with the run's poses and mounts) lying
+    inside fused free space by more than --tol-m: the map contradicts its evidence there.
+    hit_coverage is the share within --tol-m of a fused obstacle polyline. Both are also
+    given per LiDAR source; ultrasonic echoes (placed on the sensor axis) are reported beside them.
+    """
+    with handle_errors("metrics hits"):
+        if not (math.isfinite(tol_m) and tol_m > 0):
+            msg = f"--tol-m: got {tol_m!r}, expected a finite number of metres > 0"
+            raise PipelineConfigError(msg)
+        config = load_pipeline(pipeline)
+        data = metrics_stage.hits_report(outdir, log, config, tol_m=tol_m)
+        _report(data, json_out=json_out, parquet=parquet, fail_if=fail_if, title=f"{outdir} vs the returns of {log}")
