@@ -23,29 +23,46 @@ record; :attr:`LogSource.problems` then says where reading stopped. A complete M
 without a summary section (unindexed) is always read linearly. Linear reading yields messages
 in file order; messages whose log time goes backwards are counted in
 :attr:`LogSource.out_of_order` (writers append in time order, so this is rare).
+
+**What a log claims is checked, not trusted** (:attr:`LogSource.findings`,
+:attr:`LogSource.figures_from`):
+
+- MCAP: the summary section (topic names, counts, time span) is used only when the footer's
+  summary CRC matches (the ``mcap`` reader checks chunk CRCs but not this one; a CRC of 0 means
+  the writer did not compute it, and the summary is then used unverified). When it does not
+  match, the summary is ignored and the data section is scanned instead (up to its DataEnd
+  record, whose CRC the ``mcap`` stream reader does check), with a ``summary_crc`` finding.
+- ROS 2 bags: ``metadata.yaml``'s message counts and times are the bag's claim; the storage is
+  counted (sqlite3: one ``COUNT`` query; mcap: the files' verified summaries) and the counted
+  figures are used, with a ``metadata_count`` finding per topic whose claim differs. Compressed
+  storage is not counted, and the figures are labelled as the claim.
+- ROS 1 bags: counts come from the bag's index records.
 """
 
 from __future__ import annotations
 
 import abc
 import io
+import sqlite3
+import zlib
 from collections import Counter
 from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass
-from pathlib import Path
+from pathlib import Path, PurePath
 from types import TracebackType
 from typing import Any, BinaryIO, Literal, TypeVar
 
 import yaml
-from mcap.reader import SeekingReader
-from mcap.records import Channel, Schema
+from mcap.reader import FOOTER_SIZE, SeekingReader
+from mcap.records import Channel, DataEnd, Footer, Schema
 from mcap.records import Message as McapMessage
-from mcap.stream_reader import StreamReader
+from mcap.stream_reader import MAGIC_SIZE, StreamReader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 from fencesctl.core.errors import FencesError, LogReadError
+from fencesctl.core.findings import Findings
 from fencesctl.io.schemas import ros1_typestore, typestore
 
 T = TypeVar("T")
@@ -66,9 +83,11 @@ class TopicInfo:
     Attributes:
         name: topic name, e.g. ``/scan``.
         msgtype: ROS 2 style type name, e.g. ``sensor_msgs/msg/LaserScan`` ("" if unknown).
-        count: number of messages on the topic.
+        count: number of messages on the topic (see :attr:`LogSource.figures_from`).
         encoding: message encoding (``cdr``, ``ros1``, ``json``, ...).
         decodable: whether :meth:`LogSource.messages` can deserialise it.
+        claimed_count: what the log's own metadata claims when that differs from ``count``
+            (ROS 2 ``metadata.yaml``), else ``None``.
     """
 
     name: str
@@ -76,6 +95,7 @@ class TopicInfo:
     count: int
     encoding: str
     decodable: bool = True
+    claimed_count: int | None = None
 
 
 @dataclass(frozen=True)
@@ -110,6 +130,10 @@ class LogSource(abc.ABC):
         """Problems met while reading that did not stop it (e.g. where a recovered file ends)."""
         self.out_of_order = 0
         """Messages whose log time went backwards (only possible when reading linearly)."""
+        self.findings = Findings()
+        """What the log claims that did not check out (summary CRC, metadata counts, a cut)."""
+        self.figures_from = ""
+        """Where :attr:`topics` counts and the time span come from, for a person."""
 
     # -- metadata -------------------------------------------------------------------------
     @property
@@ -223,6 +247,42 @@ class _BagSource(LogSource):
         self._count = int(self._reader.message_count)
         self._start = int(self._reader.start_time) if self._count else None
         self._end = int(self._reader.end_time) - 1 if self._count else None
+        self.figures_from = "the bag's index records" if fmt == "ros1" else "metadata.yaml (the bag's claim)"
+        if fmt != "ros1":
+            try:
+                counted = _count_ros2_storage(path, fmt, default_store)
+            except BaseException:
+                self.close()
+                raise
+            if counted is not None:
+                self._use_counted(*counted)
+            else:
+                self.figures_from = "metadata.yaml (the bag's claim; compressed storage is not counted)"
+
+    def _use_counted(self, counts: dict[str, int], start: int | None, end: int | None, found: Findings) -> None:
+        """Replace metadata.yaml's claims by what the storage holds; a finding per claim that differs."""
+        topics: list[TopicInfo] = []
+        for t in self._topics:
+            n = counts.get(t.name, 0)
+            if n != t.count:
+                detail = f"metadata.yaml claims {t.count} messages, the storage holds {n}; the counted figure is used"
+                self.findings.add("metadata_count", t.name, 1, None, detail)
+            topics.append(TopicInfo(t.name, t.msgtype, n, t.encoding, t.decodable, t.count if n != t.count else None))
+        differs = bool(self.findings)
+        claimed = (self._count, self._start, self._end)
+        self._topics = topics
+        self._count = sum(t.count for t in topics)
+        self._start, self._end = (start, end) if self._count else (None, None)
+        if claimed != (self._count, self._start, self._end):
+            detail = (
+                f"metadata.yaml claims {claimed[0]} messages from {claimed[1]} to {claimed[2]} ns, the storage holds "
+                f"{self._count} from {self._start} to {self._end} ns; the counted figures are used"
+            )
+            self.findings.add("metadata_count", "", 1, None, detail)
+        differs = differs or bool(self.findings)
+        self.findings.extend(found)
+        agree = "claims otherwise" if differs else "agrees"
+        self.figures_from = f"counted in the storage files (metadata.yaml {agree})"
 
     @property
     def topics(self) -> list[TopicInfo]:
@@ -289,37 +349,13 @@ class _McapSource(LogSource):
         except Exception as err:
             msg = f"{self.path}: not a readable MCAP file: {_describe(err)}"
             raise LogReadError(msg) from err
-        summary: Any = None
-        try:
-            summary = self._reader.get_summary()
-            truncated = False
-        except Exception as err:
-            truncated = True
-            if not recover:
-                msg = (
-                    f"{self.path}: truncated or corrupt MCAP file (no valid footer/summary: {_describe(err)}); "
-                    "it can be read up to the cut with recover=True (fencesctl info --recover)"
-                )
-                raise LogReadError(msg) from err
+        summary = self._verified_summary(recover=recover)
         self._linear = summary is None or not summary.chunk_indexes or summary.statistics is None
-        self._recovering = truncated
         counts: Counter[int] = Counter()
+        self._schemas: dict[int, Schema] = {}
+        self._channels: dict[int, Channel] = {}
         if self._linear:
-            # no usable index: one streaming pass to learn channels and counts
-            self._schemas: dict[int, Schema] = {}
-            self._channels: dict[int, Channel] = {}
-            first: int | None = None
-            last: int | None = None
-            for record in self._records():
-                if isinstance(record, Schema):
-                    self._schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    self._channels[record.id] = record
-                elif isinstance(record, McapMessage):
-                    counts[record.channel_id] += 1
-                    first = record.log_time if first is None else min(first, record.log_time)
-                    last = record.log_time if last is None else max(last, record.log_time)
-            self._start, self._end = first, last
+            self._scan(counts)
         else:
             self._schemas = dict(summary.schemas)
             self._channels = dict(summary.channels)
@@ -336,8 +372,97 @@ class _McapSource(LogSource):
             by_topic[ch.topic] = TopicInfo(ch.topic, name, n, ch.message_encoding, cid in self._decoders)
         self._topics = sorted(by_topic.values(), key=lambda t: t.name)
 
+    def _verified_summary(self, *, recover: bool) -> Any:
+        """The summary section if its CRC checks out, else ``None`` (and a finding); sets :attr:`figures_from`."""
+        self._recovering = False
+        try:
+            footer = self._footer()
+            bad = self._summary_crc_problem(footer) if footer.summary_start != 0 else None
+            summary = self._reader.get_summary() if bad is None else None
+        except Exception as err:
+            if not recover:
+                msg = (
+                    f"{self.path}: truncated or corrupt MCAP file (no valid footer/summary: {_describe(err)}); "
+                    "it can be read up to the cut with recover=True (fencesctl info --recover)"
+                )
+                raise LogReadError(msg) from err
+            self._recovering = True
+            self.figures_from = "a scan of the data section up to the cut (recovered file)"
+            return None
+        if bad is not None:
+            self.figures_from = "a scan of the data section (the summary section fails its CRC)"
+            detail = f"{bad}; the summary is ignored and every figure comes from a scan of the data section"
+            self.findings.add("summary_crc", "", 1, None, detail)
+        elif summary is None or not summary.chunk_indexes or summary.statistics is None:
+            self.figures_from = "a scan of the data section (the file has no summary index)"
+        elif footer.summary_crc == 0:
+            self.figures_from = "the summary section (written without a CRC, so not verified)"
+        else:
+            self.figures_from = "the summary section (CRC verified)"
+        return summary
+
+    def _scan(self, counts: Counter[int]) -> None:
+        """No usable index: one streaming pass over the data section to learn channels, counts and times."""
+        self._schemas = {}
+        self._channels = {}
+        first: int | None = None
+        last: int | None = None
+        for record in self._records():
+            if isinstance(record, Schema):
+                self._schemas[record.id] = record
+            elif isinstance(record, Channel):
+                self._channels[record.id] = record
+            elif isinstance(record, McapMessage):
+                counts[record.channel_id] += 1
+                if last is not None and record.log_time < last:
+                    self.out_of_order += 1
+                first = record.log_time if first is None else min(first, record.log_time)
+                last = record.log_time if last is None else max(last, record.log_time)
+        self._start, self._end = first, last
+        for note in self.problems:
+            self.findings.add("truncated", "", 1, None, note)
+        if self.out_of_order:
+            detail = f"{self.out_of_order} messages have a log time before an earlier message's; used in file order"
+            self.findings.add("out_of_order", "", self.out_of_order, None, detail)
+
+    def _footer(self) -> Footer:
+        """The footer record (the ``mcap`` reader reads it but does not expose it)."""
+        self._stream.seek(-(FOOTER_SIZE + MAGIC_SIZE), io.SEEK_END)
+        record = next(StreamReader(self._stream, skip_magic=True).records)
+        if not isinstance(record, Footer):
+            msg = f"expected a footer record at the end of the file, found {type(record).__name__}"
+            raise LogReadError(msg)
+        return record
+
+    def _summary_crc_problem(self, footer: Footer) -> str | None:
+        """Why the summary section cannot be trusted, or ``None`` (CRC matches, or the writer wrote none).
+
+        The CRC covers the summary section and the footer up to its ``summary_crc`` field (MCAP spec).
+        """
+        size = self._stream.seek(0, io.SEEK_END)
+        end = size - MAGIC_SIZE - 4
+        if not 0 < footer.summary_start < end:
+            return f"the footer's summary_start {footer.summary_start} points outside the file ({size} bytes)"
+        if footer.summary_crc == 0:
+            return None
+        self._stream.seek(footer.summary_start, io.SEEK_SET)
+        crc, left = 0, end - footer.summary_start
+        while left > 0:
+            block = self._stream.read(min(left, 1 << 20))
+            if not block:
+                break
+            crc = zlib.crc32(block, crc)
+            left -= len(block)
+        if crc != footer.summary_crc:
+            return f"the summary section's CRC is {crc:#010x}, the footer says {footer.summary_crc:#010x}"
+        return None
+
     def _records(self) -> Iterator[Any]:
-        """All records of the file, linearly; stops at a cut when recovering."""
+        """All records of the data section, linearly; stops at a cut when recovering.
+
+        The summary section after the DataEnd record only repeats schemas and channels (and
+        may be the corrupt part), so reading stops there.
+        """
         self._stream.seek(0, io.SEEK_SET)
         records = StreamReader(self._stream, skip_magic=False, validate_crcs=True).records
         n = 0
@@ -355,6 +480,8 @@ class _McapSource(LogSource):
                     self.problems.append(note)
                 return
             n += 1
+            if isinstance(record, DataEnd):
+                return
             yield record
 
     def _msgtype(self, ch: Channel) -> str:
@@ -416,12 +543,8 @@ class _McapSource(LogSource):
     def _raw(self, topics: set[str]) -> Iterator[tuple[Channel, McapMessage]]:
         if self._linear:
             wanted = {cid for cid, ch in self._channels.items() if ch.topic in topics}
-            previous = -1
-            for record in self._records():
+            for record in self._records():  # out-of-order log times were counted when opening
                 if isinstance(record, McapMessage) and record.channel_id in wanted:
-                    if record.log_time < previous:
-                        self.out_of_order += 1
-                    previous = max(previous, record.log_time)
                     yield self._channels[record.channel_id], record
             return
         it = _guarded(
@@ -468,6 +591,56 @@ def _guarded(items: Iterator[T], failure: Callable[[int, Exception], str]) -> It
 def _describe(err: BaseException) -> str:
     text = str(err).strip().splitlines()
     return f"{type(err).__name__}: {text[0]}" if text else type(err).__name__
+
+
+def _count_ros2_storage(
+    path: Path, fmt: FormatName, store: Typestore
+) -> tuple[dict[str, int], int | None, int | None, Findings] | None:
+    """``(counts per topic, first, last log time, findings)`` of a ROS 2 bag's storage files.
+
+    ``None`` for compressed storage, which is not counted. sqlite3: one ``COUNT`` query per
+    file; mcap: each file's summary, CRC-checked by :class:`_McapSource`.
+
+    Raises:
+        LogReadError: naming the storage file that cannot be counted.
+    """
+    meta = path / "metadata.yaml"
+    try:
+        info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+        compressed = str(info.get("compression_mode") or "").lower() not in ("", "none")
+        files = [path / PurePath(str(x)).name for x in info["relative_file_paths"]]
+    except Exception as err:
+        msg = f"{meta}: not a readable ROS 2 bag metadata file: {_describe(err)}"
+        raise LogReadError(msg) from err
+    if compressed:
+        return None
+    counts: Counter[str] = Counter()
+    stamps: list[int] = []
+    found = Findings()
+    for file in files:
+        if fmt == "ros2-mcap":
+            with _McapSource(file, store, recover=False) as src:
+                counts.update({t.name: t.count for t in src.topics})
+                stamps += [v for v in (src.start_ns, src.end_ns) if v is not None]
+                found.extend(src.findings)
+            continue
+        query = (
+            "SELECT t.name, COUNT(m.id), MIN(m.timestamp), MAX(m.timestamp) "
+            "FROM topics t LEFT JOIN messages m ON m.topic_id = t.id GROUP BY t.name"
+        )
+        try:
+            con = sqlite3.connect(f"{file.resolve().as_uri()}?mode=ro", uri=True)
+            try:
+                rows = con.execute(query).fetchall()
+            finally:
+                con.close()
+        except sqlite3.Error as err:
+            msg = f"{file}: cannot count the messages of the ROS 2 bag: {_describe(err)}"
+            raise LogReadError(msg) from err
+        for name, n, lo, hi in rows:
+            counts[str(name)] += int(n)
+            stamps += [int(v) for v in (lo, hi) if v is not None]
+    return dict(counts), (min(stamps) if stamps else None), (max(stamps) if stamps else None), found
 
 
 def detect_format(path: Path | str) -> FormatName:
