@@ -7,10 +7,15 @@ A pose is ``(x_m, y_m, yaw_rad)`` of a child frame in a parent frame, i.e. the t
 
 Every query gets a :class:`PoseStatus`, so callers can skip readings without a pose and
 count why.
+
+Orientations arrive as quaternions; :func:`planar_yaw` uses one only when it is of unit
+length within :data:`QUATERNION_NORM_TOLERANCE` (normalising it first), so that a quaternion
+such as ``(0, 0, 3, 4)`` or ``(0, 0, 0, 0)`` is rejected rather than read as some yaw.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -37,6 +42,28 @@ class PoseStatus(IntEnum):
     """Between two poses further apart than the allowed gap."""
     NO_TRANSFORM = 4
     """The frames are not connected (unknown frame or separate trees)."""
+
+
+QUATERNION_NORM_TOLERANCE = 0.01
+"""Largest ``|x^2 + y^2 + z^2 + w^2 - 1|`` of a quaternion that is normalised and used.
+
+The same bound as tf2's ``setTransform``, which refuses a transform whose quaternion is not
+normalised; anything further from unit length is a broken message, not rounding.
+"""
+
+
+def planar_yaw(x: float, y: float, z: float, w: float) -> float | None:
+    """Yaw (rotation about +z, radians) of a quaternion that is of unit length, else ``None``.
+
+    A quaternion whose squared norm is within :data:`QUATERNION_NORM_TOLERANCE` of 1 is
+    normalised first; a non-finite one or one further from unit length gives ``None``.
+    """
+    n2 = x * x + y * y + z * z + w * w
+    if not math.isfinite(n2) or abs(n2 - 1.0) > QUATERNION_NORM_TOLERANCE:
+        return None
+    n = math.sqrt(n2)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def compose(a: ArrayLike, b: ArrayLike) -> Poses:
@@ -231,6 +258,29 @@ class TransformTree:
         status = _merge_status(st_t, st_s)
         out[status != PoseStatus.OK] = np.nan
         return out, status
+
+
+def find_loops(parents: Mapping[str, str]) -> list[list[str]]:
+    """Every cycle of a child -> parent map, each as ``[frame, parent, ..., last]`` (``last``'s parent is ``frame``).
+
+    Each cycle is reported once, starting at its smallest frame name (deterministic).
+    """
+    state: dict[str, int] = {}  # 1: on the current walk, 2: done
+    loops: list[list[str]] = []
+    for start in sorted(parents):
+        walk: list[str] = []
+        frame: str | None = start
+        while frame is not None and state.get(frame, 0) == 0:
+            state[frame] = 1
+            walk.append(frame)
+            frame = parents.get(frame)
+        if frame is not None and state.get(frame) == 1:
+            cycle = walk[walk.index(frame) :]
+            i = cycle.index(min(cycle))
+            loops.append(cycle[i:] + cycle[:i])
+        for f in walk:
+            state[f] = 2
+    return loops
 
 
 def status_counts(status: NDArray[np.int8]) -> dict[str, int]:

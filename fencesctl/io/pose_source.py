@@ -24,6 +24,20 @@ the first pose, after the last, or inside a gap longer than ``max_gap_s`` gets n
 :class:`~fencesctl.core.poses.PoseStatus` saying why. Samples whose time goes backwards are
 sorted, duplicates of one stamp keep the last, and both are counted in :meth:`describe`.
 Frame names lose a ROS 1 style leading ``/``.
+
+What the log claims is checked (each a :class:`~fencesctl.core.findings.Finding` in
+:attr:`PoseData.findings`, with topic, count and first message index):
+
+- TF, static TF, odometry and pose samples with a NaN/inf component are skipped
+  (``invalid_pose``); so are those whose quaternion is not of unit length within
+  :data:`~fencesctl.core.poses.QUATERNION_NORM_TOLERANCE` (``bad_quaternion``; closer ones are
+  normalised). A log whose poses are all skipped has no pose source, and
+  :func:`no_poses_note` says why rather than "no poses".
+- Samples stamped before the previous one on their topic and edge (``pose_stamp_backwards``)
+  or with a stamp seen before (``pose_stamp_duplicate``) are sorted / de-duplicated as above.
+- TF edges that form a loop (``tf_loop``): in each loop the static edge seen last in the log
+  is ignored (a loop of dynamic edges only: the dynamic edge seen last), and the pose source is
+  chosen from the tree without it. Without this, a 3-edge loop made the sensor frame the root.
 """
 
 from __future__ import annotations
@@ -40,8 +54,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from fencesctl.core.errors import PipelineConfigError
-from fencesctl.core.poses import Poses, PoseStatus, PoseTrack, TransformTree, compose, se2_row
-from fencesctl.core.transforms import SE2, yaw_from_quaternion
+from fencesctl.core.findings import Finding, Findings
+from fencesctl.core.poses import Poses, PoseStatus, PoseTrack, TransformTree, compose, find_loops, planar_yaw, se2_row
+from fencesctl.core.transforms import SE2
 from fencesctl.io.decode import ODOMETRY_MSGTYPE, POSE_STAMPED_MSGTYPE, role_of, stamp_ns
 from fencesctl.io.reader import LogSource
 
@@ -93,20 +108,37 @@ class PoseConfig:
 
 
 class _Samples:
-    """Growing columns ``stamp_ns, x, y, yaw`` (``array`` keeps them compact)."""
+    """Growing columns ``stamp_ns, x, y, yaw`` and message index (``array`` keeps them compact)."""
 
-    def __init__(self) -> None:
+    def __init__(self, topic: str) -> None:
+        self.topic = topic
         self.stamps = array("q")
         self.xyz = array("d")
+        self.index = array("q")
 
-    def add(self, stamp: int, x: float, y: float, yaw: float) -> None:
+    def add(self, stamp: int, x: float, y: float, yaw: float, index: int) -> None:
         self.stamps.append(stamp)
         self.xyz.extend((x, y, yaw))
+        self.index.append(index)
 
-    def track(self) -> PoseTrack:
+    def track(self, findings: Findings | None = None, what: str = "") -> PoseTrack:
+        """The sorted, de-duplicated track; stamps going backwards or repeated become findings."""
         s = np.frombuffer(self.stamps, dtype=np.int64) if len(self.stamps) else np.zeros(0, np.int64)
         v = np.frombuffer(self.xyz, dtype=np.float64).reshape(-1, 3) if len(self.xyz) else np.zeros((0, 3))
-        return PoseTrack.from_samples(s, v[:, 0], v[:, 1], v[:, 2])
+        track = PoseTrack.from_samples(s, v[:, 0], v[:, 1], v[:, 2])
+        if findings is not None and (track.n_backwards or track.n_duplicates):
+            idx = np.frombuffer(self.index, dtype=np.int64)
+            if track.n_backwards:
+                first = int(idx[1:][np.diff(s) < 0].min())
+                detail = f"{what}: {track.n_backwards} samples stamped before the previous one; sorted by stamp"
+                findings.add("pose_stamp_backwards", self.topic, track.n_backwards, first, detail)
+            if track.n_duplicates:
+                order = np.argsort(s, kind="stable")
+                ss = s[order]
+                dropped = order[:-1][ss[1:] == ss[:-1]]
+                detail = f"{what}: {track.n_duplicates} samples repeat another's stamp; the last in the log is kept"
+                findings.add("pose_stamp_duplicate", self.topic, track.n_duplicates, int(idx[dropped].min()), detail)
+        return track
 
 
 @dataclass(frozen=True)
@@ -129,20 +161,46 @@ class PoseData:
         tracks: ``{topic: (frame_id, child_frame_id, track)}`` of odometry / pose topics
             (``child_frame_id`` is ``""`` for PoseStamped).
         types: ``{topic: msgtype}`` of those topics.
+        findings: what did not check out (see the module doc), in the order found.
+        rejected: ``{topic: samples skipped}`` (non-finite or bad quaternion), for
+            :func:`no_poses_note`.
     """
 
     tree: TransformTree
     edges: tuple[TfEdge, ...]
     tracks: Mapping[str, tuple[str, str, PoseTrack]]
     types: Mapping[str, str]
+    findings: tuple[Finding, ...] = ()
+    rejected: Mapping[str, int] = field(default_factory=dict)
 
 
 def _frame(name: Any) -> str:
     return str(name).lstrip("/")
 
 
-def _yaw(q: Any) -> float:
-    return yaw_from_quaternion(float(q.x), float(q.y), float(q.z), float(q.w))
+class _Checker:
+    """Turns message fields into ``(x, y, yaw)`` or a counted rejection."""
+
+    def __init__(self, findings: Findings) -> None:
+        self.findings = findings
+        self.rejected: Counter[str] = Counter()
+
+    def planar(self, position: Any, q: Any, topic: str, index: int, what: str) -> tuple[float, float, float] | None:
+        x, y = float(position.x), float(position.y)
+        qv = (float(q.x), float(q.y), float(q.z), float(q.w))
+        if not all(math.isfinite(v) for v in (x, y, *qv)):
+            detail = f"{what}: position ({x}, {y}) or orientation {qv} is not finite; the sample is skipped"
+            self.findings.add("invalid_pose", topic, 1, index, detail)
+            self.rejected[topic] += 1
+            return None
+        yaw = planar_yaw(*qv)
+        if yaw is None:
+            norm = math.sqrt(sum(v * v for v in qv))
+            detail = f"{what}: quaternion (x, y, z, w) = {qv} has norm {norm:.6g}, not 1; the sample is skipped"
+            self.findings.add("bad_quaternion", topic, 1, index, detail)
+            self.rejected[topic] += 1
+            return None
+        return x, y, yaw
 
 
 def pose_topics(log: LogSource) -> dict[str, str]:
@@ -169,6 +227,9 @@ def read_pose_data(log: LogSource, config: PoseConfig | None = None) -> PoseData
     dynamic: dict[tuple[str, str], _Samples] = {}
     samples: dict[str, _Samples] = {}
     frames: dict[str, tuple[str, str]] = {}
+    first_seen: dict[tuple[str, str, bool], tuple[int, str, int]] = {}  # edge -> (order, topic, message index)
+    findings = Findings()
+    check = _Checker(findings)
     for m in log.messages(sorted(tf_topics | set(ptypes))):
         msg = m.msg
         if m.topic in tf_topics:
@@ -176,33 +237,78 @@ def read_pose_data(log: LogSource, config: PoseConfig | None = None) -> PoseData
             for tr in msg.transforms:
                 parent, child = _frame(tr.header.frame_id), _frame(tr.child_frame_id)
                 t = tr.transform
-                x, y, yaw = float(t.translation.x), float(t.translation.y), _yaw(t.rotation)
+                what = f"{'static ' if is_static else ''}transform {parent} -> {child}"
+                planar = check.planar(t.translation, t.rotation, m.topic, m.index, what)
+                if planar is None:
+                    continue
+                first_seen.setdefault((parent, child, is_static), (len(first_seen), m.topic, m.index))
                 if is_static:
-                    if all(math.isfinite(v) for v in (x, y, yaw)):
-                        static[child] = (parent, SE2(x, y, yaw))
-                        static_count[parent, child] += 1
+                    static[child] = (parent, SE2(*planar))
+                    static_count[parent, child] += 1
                 else:
-                    dynamic.setdefault((parent, child), _Samples()).add(stamp_ns(tr.header, m.log_time_ns), x, y, yaw)
+                    dynamic.setdefault((parent, child), _Samples(m.topic)).add(
+                        stamp_ns(tr.header, m.log_time_ns), *planar, m.index
+                    )
             continue
         pose = msg.pose.pose if m.msgtype.endswith("Odometry") else msg.pose
         child = _frame(msg.child_frame_id) if m.msgtype.endswith("Odometry") else ""
         frames.setdefault(m.topic, (_frame(msg.header.frame_id), child))
-        samples.setdefault(m.topic, _Samples()).add(
-            stamp_ns(msg.header, m.log_time_ns), float(pose.position.x), float(pose.position.y), _yaw(pose.orientation)
-        )
+        planar = check.planar(pose.position, pose.orientation, m.topic, m.index, m.msgtype.rsplit("/", 1)[-1])
+        topic_samples = samples.setdefault(m.topic, _Samples(m.topic))
+        if planar is not None:
+            topic_samples.add(stamp_ns(msg.header, m.log_time_ns), *planar, m.index)
     # one parent per child: a dynamic edge beats a static one, the most sampled dynamic edge wins
     dyn_tree: dict[str, tuple[str, PoseTrack]] = {}
     for (parent, child), s in sorted(dynamic.items(), key=lambda kv: len(kv[1].stamps)):
-        dyn_tree[child] = (parent, s.track())
+        dyn_tree[child] = (parent, s.track(findings, f"transform {parent} -> {child}"))
+    static_tree = {c: v for c, v in static.items() if c not in dyn_tree}
+    _break_loops(static_tree, dyn_tree, first_seen, static_count, dynamic, findings)
     edges = [TfEdge(p, c, True, n) for (p, c), n in sorted(static_count.items())]
     edges += [TfEdge(p, c, False, len(s.stamps)) for (p, c), s in sorted(dynamic.items())]
-    tracks = {topic: (*frames[topic], s.track()) for topic, s in samples.items()}
+    tracks = {
+        topic: (*frames[topic], s.track(findings, f"pose of {frames[topic][1] or topic}"))
+        for topic, s in samples.items()
+    }
     return PoseData(
-        TransformTree({c: v for c, v in static.items() if c not in dyn_tree}, dyn_tree),
+        TransformTree(static_tree, dyn_tree),
         tuple(edges),
         MappingProxyType(tracks),
         MappingProxyType({t: ptypes[t] for t in tracks}),
+        tuple(findings),
+        MappingProxyType(dict(check.rejected)),
     )
+
+
+def _break_loops(
+    static_tree: dict[str, tuple[str, SE2]],
+    dyn_tree: dict[str, tuple[str, PoseTrack]],
+    first_seen: Mapping[tuple[str, str, bool], tuple[int, str, int]],
+    static_count: Mapping[tuple[str, str], int],
+    dynamic: Mapping[tuple[str, str], _Samples],
+    findings: Findings,
+) -> None:
+    """Remove, from each TF loop, its static edge seen last (else its dynamic edge seen last), in place."""
+    while True:
+        parents = {c: p for c, (p, _) in static_tree.items()} | {c: p for c, (p, _) in dyn_tree.items()}
+        loops = find_loops(parents)
+        if not loops:
+            return
+        for loop in loops:
+            members = [(parents[c], c, c not in dyn_tree) for c in loop]
+
+            def rank(edge: tuple[str, str, bool]) -> tuple[bool, int]:
+                return edge[2], first_seen.get(edge, (-1, "", 0))[0]
+
+            parent, child, is_static = max(members, key=rank)
+            _, topic, index = first_seen.get((parent, child, is_static), (0, "", 0))
+            count = static_count.get((parent, child), 0) if is_static else len(dynamic[parent, child].stamps)
+            ring = " -> ".join([*reversed(loop), loop[-1]])
+            detail = (
+                f"TF frames form a loop {ring}; the {'static' if is_static else 'dynamic'} edge {parent} -> {child} "
+                "(seen last) is ignored"
+            )
+            findings.add("tf_loop", topic, count, index, detail)
+            (static_tree if is_static else dyn_tree).pop(child)
 
 
 class PoseResolver:
