@@ -23,8 +23,19 @@ Rules:
   Any ``NaN`` / ``-inf`` / below-minimum entry makes the whole reading invalid (a closer
   object may have been missed, so no free space may be cleared from it).
 
+- **Implausible sensor limits** are a skip, never silently used: ``range_min >= range_max``,
+  a negative or non-finite limit (reason ``implausible_limits``, LaserScan, Range and
+  MultiEchoRange), and a Range / MultiEchoRange ``field_of_view`` outside ``(0, pi]`` rad
+  (reason ``implausible_fov``: a sensor cannot see nothing, nor behind itself).
+
 :func:`iter_readings` streams the readings of a log and turns each :class:`DecodeError` into
-a counted skip (``DecodeStats``), or re-raises it with ``strict=True``.
+a counted skip (``DecodeStats``), or re-raises it with ``strict=True``. It also skips a
+reading whose header stamp repeats (``stamp_duplicate``) or precedes (``stamp_backwards``)
+the stamp of the previous reading of the same sensor (same topic and frame): such a reading
+would be placed at a pose it was not taken at, and of two readings with one stamp the first
+is kept. The comparison is with the previous reading, not the latest stamp seen, so a clock
+that is reset once costs one reading, not the rest of the log. :meth:`DecodeStats.findings`
+turns the skips that mean a broken message into warnings.
 """
 
 from __future__ import annotations
@@ -38,6 +49,7 @@ from typing import Any, Literal
 import numpy as np
 
 from fencesctl.core.errors import ReadingError
+from fencesctl.core.findings import Finding, Findings
 from fencesctl.core.readings import LaserScanReading, UltrasonicReading
 from fencesctl.io.reader import LogSource, Message
 from fencesctl.io.schemas import MULTI_ECHO_MSGTYPE
@@ -65,6 +77,25 @@ _ROLES: dict[str, Role] = {
 
 BEAM_COUNT_TOLERANCE = 1
 """Beams by which ``len(ranges)`` may differ from the count implied by the angles."""
+
+MAX_FIELD_OF_VIEW_RAD = math.pi
+"""Widest plausible full opening angle of a Range sensor (``field_of_view`` must be in ``(0, pi]``)."""
+
+WARNING_KINDS: dict[str, str] = {
+    "beam_count": "malformed_reading",
+    "empty_scan": "malformed_reading",
+    "bad_amplitudes": "malformed_reading",
+    "invalid_field": "malformed_reading",
+    "implausible_fov": "implausible_fov",
+    "implausible_limits": "implausible_limits",
+    "stamp_duplicate": "stamp_duplicate",
+    "stamp_backwards": "stamp_backwards",
+}
+"""Skip reasons that mean a broken or implausible message -> the finding kind they are reported as.
+
+``invalid_range`` (a sensor saying "nothing measurable", REP-117) and ``not_ultrasound`` (an
+infrared Range topic) are ordinary skips, not warnings.
+"""
 
 
 class DecodeError(ReadingError):
@@ -106,6 +137,18 @@ def _where(topic: str, index: int) -> str:
     return f"topic {topic!r} message {index}" if topic else f"message {index}"
 
 
+def _check_limits(lo: float, hi: float, where: str, names: tuple[str, str]) -> None:
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo < hi):
+        text = f"{where}: fields '{names[0]}'/'{names[1]}' are {lo!r}/{hi!r}, expected finite 0 <= min < max"
+        raise DecodeError(text, "implausible_limits")
+
+
+def _check_fov(fov: float, where: str) -> None:
+    if not (0.0 < fov <= MAX_FIELD_OF_VIEW_RAD):
+        text = f"{where}: field 'field_of_view' is {fov!r} rad, expected 0 < field_of_view <= pi"
+        raise DecodeError(text, "implausible_fov")
+
+
 def decode_laser_scan(msg: Any, *, topic: str = "", index: int = 0, log_time_ns: int = 0) -> LaserScanReading:
     """A ``sensor_msgs/LaserScan`` as a :class:`LaserScanReading` (ranges float64, inf/NaN kept).
 
@@ -119,6 +162,7 @@ def decode_laser_scan(msg: Any, *, topic: str = "", index: int = 0, log_time_ns:
     n = ranges.size
     if n == 0:
         raise DecodeError(f"{where}: field 'ranges' is empty", "empty_scan")
+    _check_limits(float(msg.range_min), float(msg.range_max), where, ("range_min", "range_max"))
     a0, a1, da = float(msg.angle_min), float(msg.angle_max), float(msg.angle_increment)
     if all(math.isfinite(v) for v in (a0, a1, da)) and da != 0.0:
         expected = round((a1 - a0) / da) + 1
@@ -156,6 +200,8 @@ def decode_range(msg: Any, *, topic: str = "", index: int = 0, log_time_ns: int 
     where = _where(topic, index)
     _check_ultrasound(msg, where)
     r, lo, hi = float(msg.range), float(msg.min_range), float(msg.max_range)
+    _check_limits(lo, hi, where, ("min_range", "max_range"))
+    _check_fov(float(msg.field_of_view), where)
     if math.isnan(r) or r < lo:
         raise DecodeError(f"{where}: field 'range' is {r!r}, below min_range {lo!r} or NaN", "invalid_range")
     echoes = np.asarray([r] if r <= hi else [], dtype=np.float64)
@@ -182,6 +228,8 @@ def decode_multi_echo_range(msg: Any, *, topic: str = "", index: int = 0, log_ti
     _check_ultrasound(msg, where)
     r = np.asarray(msg.ranges, dtype=np.float64).reshape(-1)
     lo, hi = float(msg.min_range), float(msg.max_range)
+    _check_limits(lo, hi, where, ("min_range", "max_range"))
+    _check_fov(float(msg.field_of_view), where)
     n_amp = len(msg.amplitudes)
     if n_amp not in (0, r.size):
         raise DecodeError(f"{where}: field 'amplitudes' has {n_amp} entries for {r.size} ranges", "bad_amplitudes")
@@ -230,6 +278,27 @@ class DecodeStats:
     skipped: Counter[tuple[str, str]] = field(default_factory=Counter)
     first_error: dict[str, str] = field(default_factory=dict)
     """The first skip message per topic, to show the user an example."""
+    first_index: dict[tuple[str, str], int] = field(default_factory=dict)
+    """Message index of the first skip per ``(topic, reason)``."""
+    first_text: dict[tuple[str, str], str] = field(default_factory=dict)
+    """The first skip message per ``(topic, reason)``."""
+
+    def skip(self, topic: str, reason: str, index: int, text: str) -> None:
+        """Count one skipped reading."""
+        self.skipped[topic, reason] += 1
+        self.first_error.setdefault(topic, text)
+        self.first_index.setdefault((topic, reason), index)
+        self.first_text.setdefault((topic, reason), text)
+
+    def findings(self) -> list[Finding]:
+        """The skips that mean a broken or implausible message (:data:`WARNING_KINDS`), as findings."""
+        out = Findings()
+        for (topic, reason), n in self.skipped.items():
+            kind = WARNING_KINDS.get(reason)
+            if kind is not None:
+                text = f"{n} readings skipped ({reason}), e.g. {self.first_text[topic, reason]}"
+                out.add(kind, topic, n, self.first_index[topic, reason], text)
+        return list(out)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary ``{topic: {"decoded": n, "skipped": {reason: n}, "example": ...}}``."""
@@ -269,16 +338,38 @@ def iter_readings(
     """
     names = reading_topics(log) if topics is None else list(topics)
     st = stats if stats is not None else DecodeStats()
+    previous: dict[tuple[str, str], int] = {}  # (topic, frame) -> stamp of the previous reading
     for message in log.messages(names):
         try:
             reading = decode_message(message)
+            if reading is not None:
+                _check_stamp(reading, previous)
         except ReadingError as err:
             if strict:
                 raise
             reason = err.reason if isinstance(err, DecodeError) else "invalid_field"
-            st.skipped[message.topic, reason] += 1
-            st.first_error.setdefault(message.topic, str(err))
+            st.skip(message.topic, reason, message.index, str(err))
             continue
         if reading is not None:
             st.decoded[message.topic] += 1
             yield reading
+
+
+def _check_stamp(reading: Reading, previous: dict[tuple[str, str], int]) -> None:
+    """A reading stamped at or before the previous reading of its sensor raises (see the module doc)."""
+    key = (reading.topic, reading.frame_id)
+    last = previous.get(key)
+    previous[key] = reading.stamp_ns
+    if last is None or reading.stamp_ns > last:
+        return
+    where = _where(reading.topic, reading.index)
+    if reading.stamp_ns == last:
+        text = (
+            f"{where}: header stamp {reading.stamp_ns} ns repeats the previous reading's of frame {reading.frame_id!r}"
+        )
+        raise DecodeError(text, "stamp_duplicate")
+    text = (
+        f"{where}: header stamp {reading.stamp_ns} ns is {(last - reading.stamp_ns) / 1e9:.6g} s before the previous "
+        f"reading's of frame {reading.frame_id!r}"
+    )
+    raise DecodeError(text, "stamp_backwards")
