@@ -17,7 +17,7 @@ from typing import Any
 
 import yaml
 
-from fencesctl.core.config import from_mapping, to_mapping
+from fencesctl.core.config import from_mapping, load_yaml, to_mapping
 from fencesctl.core.errors import PipelineConfigError
 from fencesctl.extraction.params import ExtractionParams
 from fencesctl.fusion.params import FusionParams
@@ -201,7 +201,7 @@ def load_config(path: Path | str | None = None) -> PipelineConfig:
         msg = f"{p}: cannot read pipeline file: {err.strerror or err}"
         raise PipelineConfigError(msg) from err
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text, origin=str(p))
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
