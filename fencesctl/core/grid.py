@@ -115,3 +115,29 @@ class GridSpec:
         cols = max(1, math.ceil((x_max - ox) / resolution_m))
         rows = max(1, math.ceil((y_max - oy) / resolution_m))
         return cls(ox, oy, resolution_m, rows, cols, frame_id)
+
+
+def check_probabilities(prob: ArrayLike, who: str, name: str = "prob") -> None:
+    """Refuse a grid of occupancy probabilities holding NaN, inf or values outside ``[0, 1]``.
+
+    The one check that extraction and the grid metrics share, so both refuse the same grids.
+
+    Args:
+        prob: ``(rows, cols)`` ``P(occ)``.
+        who: the caller, first word of the message (``extract``, ``grid_metrics``).
+        name: the array's name in the message.
+
+    Raises:
+        FencesValidationError: naming the first bad cell ``[row, col]`` and its value.
+    """
+    p = np.asarray(prob)
+    with np.errstate(invalid="ignore"):
+        bad = ~np.isfinite(p) | (p < 0.0) | (p > 1.0)
+    if np.any(bad):
+        r, c = (int(v) for v in np.argwhere(bad)[0])
+        n = int(np.count_nonzero(bad))
+        msg = (
+            f"{who}: grid {name!r} cell [{r}, {c}] is {float(p[r, c])!r}, expected a probability in [0, 1] "
+            f"({n} of {p.size} cells are not)"
+        )
+        raise FencesValidationError(msg)

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import Fences
-from fencesctl.core.grid import GridSpec
+from fencesctl.core.grid import GridSpec, check_probabilities
 from fencesctl.extraction.free_space import extract_free_space
 from fencesctl.extraction.obstacles import extract_obstacles
 from fencesctl.extraction.params import ExtractionParams
@@ -39,11 +39,7 @@ def prepare_grid(prob: ArrayLike, spec: GridSpec, observed: ArrayLike | None = N
     if grid.shape != spec.shape:
         msg = f"extract: grid 'prob' has shape {grid.shape}, GridSpec says {spec.shape}"
         raise FencesValidationError(msg)
-    bad = ~np.isfinite(grid) | (grid < 0.0) | (grid > 1.0)
-    if np.any(bad):
-        r, c = (int(v) for v in np.argwhere(bad)[0])
-        msg = f"extract: grid 'prob' cell [{r}, {c}] is {float(grid[r, c])!r}, expected a probability in [0, 1]"
-        raise FencesValidationError(msg)
+    check_probabilities(grid, "extract")
     if observed is not None:
         seen = np.asarray(observed)
         if seen.shape != spec.shape:

@@ -29,7 +29,7 @@ from scipy.spatial import cKDTree
 
 from fencesctl.core.errors import FencesValidationError, PipelineConfigError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
-from fencesctl.core.grid import GridSpec
+from fencesctl.core.grid import GridSpec, check_probabilities
 from fencesctl.metrics.geometry import obstacle_samples, path_distance, weighted_mean
 
 _FILL_SHIFT = 8
@@ -151,6 +151,7 @@ def _check_inputs(
     if observed is not None and observed.shape != spec.shape:
         msg = f"grid_metrics: observed mask of shape {observed.shape} does not match the GridSpec {spec.shape}"
         raise FencesValidationError(msg)
+    check_probabilities(prob, "grid_metrics")  # the check extract makes: a NaN grid has no metrics
     if not (0.0 <= p_free < 0.5):
         msg = f"grid_metrics: p_free must satisfy 0 <= p_free < 0.5 (paper Fig. 10), got {p_free!r}"
         raise PipelineConfigError(msg)
@@ -173,8 +174,8 @@ def grid_metrics(
 
     Args:
         fences: Fences in ``spec.frame_id`` (usually extracted from ``prob``).
-        prob: ``(rows, cols)`` occupancy probabilities ``P(occ)`` on ``spec``; NaN cells count
-            as neither free nor occupied.
+        prob: ``(rows, cols)`` occupancy probabilities ``P(occ)`` in ``[0, 1]`` on ``spec``; a
+            grid holding NaN, inf or other values is refused, as extraction refuses it.
         spec: placement of ``prob``.
         p_free: free-space bound of the extraction, ``0 <= p_free < 0.5``.
         p_occupied: obstacle bound of the extraction, ``0.5 < p_occupied <= 1``.
@@ -186,7 +187,8 @@ def grid_metrics(
         The metrics (see :class:`GridMetrics`).
 
     Raises:
-        FencesValidationError: if shapes or frames disagree.
+        FencesValidationError: if shapes or frames disagree, or ``prob`` holds a value that is
+            not a probability (:func:`~fencesctl.core.grid.check_probabilities`).
         PipelineConfigError: if the thresholds are outside the ranges of paper Fig. 10.
     """
     p = np.asarray(prob)

@@ -162,9 +162,8 @@ def test_coverage_depends_on_sigma() -> None:
     assert half.n_cells_occupied == 21
 
 
-def test_observed_mask_and_nan_cells_are_left_out() -> None:
+def test_observed_mask_leaves_cells_out() -> None:
     p = block_grid()
-    p[3, 4] = np.nan
     observed = np.ones(SPEC.shape, dtype=bool)
     observed[:, 12:] = False
     m = grid_metrics(fences_from_mask(p < 0.3, SPEC), p, SPEC, p_free=0.3, p_occupied=0.7, observed=observed)
