@@ -8,6 +8,7 @@ import typer
 
 from fencesctl.cli.app import app
 from fencesctl.cli.common import handle_errors, print_json
+from fencesctl.cli.findings import STRICT_HELP, exit_if_strict
 from fencesctl.cli.stages import load_pipeline, print_outputs, print_sensor_summary, progress_bar
 from fencesctl.pipeline import stages
 
@@ -21,6 +22,7 @@ def convert(
     pipeline: Path | None = typer.Option(None, "--pipeline", "-p", help="Pipeline YAML (or a name in pipelines/)."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+    strict: bool = typer.Option(False, "--strict", help=STRICT_HELP),
 ) -> None:
     """Convert every LiDAR and ultrasonic reading of LOG into sensor Fences (paper Fig. 3).
 
@@ -38,3 +40,4 @@ def convert(
         else:
             print_sensor_summary(summary)
             print_outputs(out)
+        exit_if_strict("convert", summary["warnings"], strict=strict)

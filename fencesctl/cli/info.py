@@ -13,10 +13,12 @@ from rich.table import Table
 
 from fencesctl.cli.app import app
 from fencesctl.cli.common import handle_errors, print_json, stdout
+from fencesctl.cli.findings import STRICT_HELP, exit_if_strict, print_warnings
 from fencesctl.core.errors import FencesError
+from fencesctl.core.findings import Findings
 from fencesctl.core.poses import status_counts
 from fencesctl.io.decode import ULTRASOUND, DecodeStats, iter_readings, role_of
-from fencesctl.io.pose_source import PoseConfig, PoseData, read_pose_data, resolver_from_data
+from fencesctl.io.pose_source import PoseConfig, PoseData, no_poses_note, read_pose_data, resolver_from_data
 from fencesctl.io.reader import LogSource, open_log
 
 
@@ -44,9 +46,8 @@ def _roles(log: LogSource) -> dict[str, str | None]:
     return out
 
 
-def _coverage(log: LogSource, resolver: Any) -> dict[str, Any]:
+def _coverage(log: LogSource, resolver: Any, stats: DecodeStats) -> dict[str, Any]:
     """Per reading topic: how many readings decode and how many get a pose (and why not)."""
-    stats = DecodeStats()
     stamps: dict[tuple[str, str], array[int]] = defaultdict(lambda: array("q"))
     for reading in iter_readings(log, stats=stats):
         stamps[reading.topic, reading.frame_id].append(reading.stamp_ns)
@@ -79,11 +80,13 @@ def _summary(log: LogSource, data: PoseData, config: PoseConfig, *, coverage: bo
         "start": _iso(log.start_ns),
         "end": _iso(log.end_ns),
         "duration_s": log.duration_ns / 1e9,
+        "figures_from": log.figures_from,
         "topics": [
             {
                 "name": t.name,
                 "msgtype": t.msgtype,
                 "count": t.count,
+                **({"claimed_count": t.claimed_count} if t.claimed_count is not None else {}),
                 "encoding": t.encoding,
                 "decodable": t.decodable,
                 "role": roles[t.name],
@@ -100,14 +103,21 @@ def _summary(log: LogSource, data: PoseData, config: PoseConfig, *, coverage: bo
     try:
         resolver = resolver_from_data(log, data, config)
         summary["pose_source"] = resolver.describe() if resolver is not None else None
+        if resolver is None:
+            summary["pose_source_error"] = no_poses_note(data)
     except FencesError as err:  # an ambiguous or missing pose source is information here
         summary["pose_source"] = None
         summary["pose_source_error"] = str(err)
+    stats = DecodeStats()
     if coverage:
-        summary["coverage"] = _coverage(log, resolver)
+        summary["coverage"] = _coverage(log, resolver, stats)
     summary["problems"] = list(log.problems)
     if log.out_of_order:
         summary["problems"].append(f"{log.out_of_order} messages out of log-time order")
+    found = Findings(log.findings)
+    found.extend(data.findings)
+    found.extend(stats.findings())
+    summary["warnings"] = found.as_list()
     return summary
 
 
@@ -117,12 +127,14 @@ def _print(summary: dict[str, Any]) -> None:
     stdout.print(
         f"{s['message_count']} messages, {s['duration_s']:.3f} s  from {s['start']}  to {s['end']}", highlight=False
     )
+    stdout.print(f"counts and times from {s['figures_from']}", highlight=False)
     topics = Table(title="Topics", title_justify="left")
     for col in ("topic", "type", "count", "encoding", "used as"):
         topics.add_column(col, justify="right" if col == "count" else "left")
     for t in s["topics"]:
         use = t["role"] or ("[dim]not decodable[/dim]" if not t["decodable"] else "[dim]-[/dim]")
-        topics.add_row(t["name"], t["msgtype"] or "?", str(t["count"]), t["encoding"], use)
+        count = str(t["count"]) + (f" [yellow](claimed {t['claimed_count']})[/]" if "claimed_count" in t else "")
+        topics.add_row(t["name"], t["msgtype"] or "?", count, t["encoding"], use)
     stdout.print(topics)
     if s["tf"]["edges"]:
         tf = Table(title="TF edges", title_justify="left")
@@ -153,6 +165,7 @@ def _print(summary: dict[str, Any]) -> None:
         )
     for p in s["problems"]:
         stdout.print(f"[yellow]warning:[/yellow] {p}", highlight=False)
+    print_warnings(s["warnings"])
 
 
 @app.command()
@@ -168,6 +181,7 @@ def info(
     base_frame: str | None = typer.Option(None, "--base-frame", help="Vehicle base frame."),
     pose_topic: str | None = typer.Option(None, "--pose-topic", help="Odometry/PoseStamped topic to use."),
     max_gap_s: float = typer.Option(0.5, "--max-gap-s", help="Longest interpolated gap between poses, seconds."),
+    strict: bool = typer.Option(False, "--strict", help=STRICT_HELP),
 ) -> None:
     """Show a log's format, topics, time span, TF frames and the pose source fencesctl would use."""
     with handle_errors("info"):
@@ -185,3 +199,4 @@ def info(
             print_json(summary)
         else:
             _print(summary)
+        exit_if_strict("info", summary["warnings"], strict=strict)

@@ -9,6 +9,7 @@ import typer
 
 from fencesctl.cli.app import app
 from fencesctl.cli.common import handle_errors, print_json, stdout
+from fencesctl.cli.findings import STRICT_HELP, exit_if_strict
 from fencesctl.cli.stages import load_pipeline, print_outputs, print_sensor_summary, progress_bar
 from fencesctl.core.config import from_mapping, to_mapping
 from fencesctl.extraction.params import ExtractionParams
@@ -25,6 +26,7 @@ def run(
     ),
     json_out: bool = typer.Option(False, "--json", help="Print summary.json to stdout as well."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+    strict: bool = typer.Option(False, "--strict", help=STRICT_HELP),
 ) -> None:
     """Run the whole chain on LOG in one streaming pass: sensors -> Fences -> grid -> Fences.
 
@@ -43,6 +45,7 @@ def run(
             summary = stages.run(log, out, config, bar.advance, bar.set_total)
         if json_out:
             print_json(summary)
+            exit_if_strict("run", summary["warnings"], strict=strict)
             return
         print_sensor_summary(summary)
         f = summary["fused"]
@@ -54,3 +57,4 @@ def run(
             f"grid/Fences bytes {summary['bytes']['ratio_grid_to_fences']}x"
         )
         print_outputs(out)
+        exit_if_strict("run", summary["warnings"], strict=strict)

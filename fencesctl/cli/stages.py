@@ -11,6 +11,7 @@ from rich.progress import Progress
 from rich.table import Table
 
 from fencesctl.cli.common import progress, stderr, stdout
+from fencesctl.cli.findings import print_warnings
 from fencesctl.pipeline.config import PIPELINES_DIR, PipelineConfig, load_config
 
 
@@ -66,6 +67,7 @@ def print_sensor_summary(summary: dict[str, Any]) -> None:
         stdout.print(f"[yellow]poses: none[/] — {poses.get('note', '')}")
     else:
         stdout.print(f"poses: {poses['source']} ({poses.get('reason', '')}); frame [bold]{summary['frame_id']}[/]")
+    print_warnings(summary.get("warnings", []))
     secs = summary["seconds"]
     stdout.print("time: " + ", ".join(f"{k} {v:.2f} s" for k, v in secs.items()))
 

@@ -543,6 +543,16 @@ def resolver_from_data(log: LogSource, data: PoseData, config: PoseConfig | None
     return None
 
 
+def no_poses_note(data: PoseData | None) -> str:
+    """Why there is no pose source, for summaries: no poses at all, or poses that were all invalid."""
+    base = "Fences stay in their sensor frames"
+    rejected = {t: n for t, n in (data.rejected if data is not None else {}).items() if n}
+    if not rejected:
+        return f"the log has no poses: {base}"
+    parts = ", ".join(f"{t}: {n}" for t, n in sorted(rejected.items()))
+    return f"the log's poses are all invalid (samples skipped for NaN/inf or a non-unit quaternion: {parts}): {base}"
+
+
 def load_pose_resolver(log: LogSource, config: PoseConfig | None = None) -> PoseResolver | None:
     """First pass over ``log``: read its poses and choose the pose source.
 

@@ -19,11 +19,12 @@ import numpy as np
 
 from fencesctl.core.errors import PipelineConfigError
 from fencesctl.core.fences import Fences
+from fencesctl.core.findings import Findings
 from fencesctl.core.poses import PoseStatus
 from fencesctl.core.readings import StampedPose
 from fencesctl.core.transforms import SE2
 from fencesctl.io.decode import DecodeStats, iter_readings, role_of
-from fencesctl.io.pose_source import PoseResolver, load_pose_resolver
+from fencesctl.io.pose_source import PoseData, PoseResolver, no_poses_note, read_pose_data, resolver_from_data
 from fencesctl.io.reader import LogSource
 from fencesctl.pipeline.config import PipelineConfig
 from fencesctl.sensors import get_model
@@ -146,7 +147,10 @@ class SensorStage:
             for p in self.plans
         }
         self.sources = {p.topic: p.source for p in self.plans}
-        self.resolver: PoseResolver | None = load_pose_resolver(log, config.pose) if self.plans else None
+        self.pose_data: PoseData | None = read_pose_data(log, config.pose) if self.plans else None
+        self.resolver: PoseResolver | None = (
+            resolver_from_data(log, self.pose_data, config.pose) if self.pose_data is not None else None
+        )
         self.clock.add("poses", start)
         self.decode_stats = DecodeStats()
         self.pose_skips: Counter[tuple[str, str]] = Counter()
@@ -239,7 +243,7 @@ class SensorStage:
         poses: dict[str, Any] = (
             self.resolver.describe()
             if self.resolver is not None
-            else {"source": None, "note": "the log has no poses: Fences stay in their sensor frames"}
+            else {"source": None, "note": no_poses_note(self.pose_data)}
         )
         return {
             "log": str(self.log.path),
@@ -249,5 +253,13 @@ class SensorStage:
             "topics": topics,
             "ignored_topics": self.ignored_topics,
             "poses": poses,
+            "warnings": self.warnings(),
             "seconds": self.clock.as_dict(),
         }
+
+    def warnings(self) -> list[dict[str, Any]]:
+        """What the log claims that did not check out: reader, poses, readings (JSON-ready findings)."""
+        found = Findings(self.log.findings)
+        found.extend(self.pose_data.findings if self.pose_data is not None else ())
+        found.extend(self.decode_stats.findings())
+        return found.as_list()
