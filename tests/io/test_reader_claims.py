@@ -54,13 +54,9 @@ def flipped(src: Path, dst: Path, where: str) -> Path:
     else:
         _, start, _ = next(r for r in records if r[0] == STATISTICS)
         # Statistics: message_count u64, schema u16, channel u32, attachment u32, metadata u32, chunk u32,
-        # message_start_time u64, message_end_time u64, channel_message_counts map
-        at = (
-            start
-            + {"message_count": 1, "start_time": 8 + 2 + 4 * 4 + 4, "channel_count": 8 + 2 + 4 * 4 + 16 + 4 + 2 + 4}[
-                where
-            ]
-        )
+        # message_start_time u64, message_end_time u64, channel_message_counts (u32 length, then u16 id + u64 count)
+        offsets = {"start_time": 26 + 4, "end_time": 34 + 4, "channel_count": 42 + 4 + 2 + 4}  # byte 4: +2^32
+        at = start + offsets[where]
     data[at] ^= 0x01
     dst.write_bytes(bytes(data))
     return dst
@@ -79,7 +75,7 @@ def test_intact_summary_is_verified_and_used(tmp_path: Path) -> None:
         assert not log.findings
 
 
-@pytest.mark.parametrize("where", ["topic", "message_count", "start_time", "channel_count"])
+@pytest.mark.parametrize("where", ["topic", "start_time", "end_time", "channel_count"])
 def test_flipped_summary_byte_gives_the_true_figures_and_says_so(tmp_path: Path, where: str) -> None:
     good = small_log(tmp_path / "good.mcap")
     bad = flipped(good, tmp_path / "bad.mcap", where)
