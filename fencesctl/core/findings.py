@@ -7,7 +7,7 @@ pose source and the decoders collect them in a :class:`Findings`; ``info``, ``co
 ``run`` report them under ``warnings`` (``--strict`` turns any of them into exit code 1).
 
 :data:`KINDS` says, for every kind, what is checked and what fencesctl does about it; the
-README's table is the same text.
+README's table says the same.
 """
 
 from __future__ import annotations
