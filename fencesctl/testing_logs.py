@@ -8,11 +8,13 @@ Stamps are int nanoseconds; angles radians; lengths metres.
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 from numpy.typing import ArrayLike
 from rosbags.typesys import get_types_from_msg
 
@@ -25,7 +27,9 @@ __all__ = [
     "POSE_STAMPED",
     "RANGE",
     "TF_MESSAGE",
+    "flip_summary_bit",
     "header",
+    "inflate_ros2_count",
     "laser_scan",
     "multi_echo_range",
     "odometry",
@@ -196,3 +200,53 @@ def write_log(path: Path | str, fmt: str, entries: Sequence[Entry] | Iterable[En
             writer.add_topic(topic, msgtype)
             writer.write(topic, stamp_ns, message)
     return Path(path)
+
+
+_MCAP_TAIL = 8 + 29
+"""Bytes after the summary section: the footer record (opcode, length, 2 offsets, CRC) and the magic."""
+
+
+def _summary_records(data: bytes) -> list[tuple[int, int, int]]:
+    """``(opcode, content offset, content length)`` of an MCAP file's summary section records (spec layout)."""
+    pos = struct.unpack_from("<Q", data, len(data) - _MCAP_TAIL + 9)[0]
+    out = []
+    while pos < len(data) - _MCAP_TAIL:
+        length = struct.unpack_from("<Q", data, pos + 1)[0]
+        out.append((data[pos], pos + 9, length))
+        pos += 9 + length
+    return out
+
+
+def flip_summary_bit(src: Path, dst: Path, where: str, topic: str) -> Path:
+    """Copy the MCAP file ``src`` to ``dst`` with one bit flipped in its summary section.
+
+    ``where``: ``"topic"`` (a character of ``topic``'s name in its Channel record), or a field of
+    the Statistics record: ``"start_time"`` / ``"end_time"`` (+2^32 ns) or ``"channel_count"``
+    (the first channel's message count, +2^32).
+    """
+    data = bytearray(Path(src).read_bytes())
+    records = _summary_records(bytes(data))
+    name = topic.encode()
+    if where == "topic":
+        _, start, _ = next(r for r in records if r[0] == 0x04 and name in data[r[1] : r[1] + r[2]])  # Channel
+        at = data.index(name, start) + len(name) - 3
+    else:
+        _, start, _ = next(r for r in records if r[0] == 0x0B)  # Statistics
+        # message_count u64, schema u16, channel u32, attachment u32, metadata u32, chunk u32,
+        # message_start_time u64, message_end_time u64, channel_message_counts (u32 length, u16 id + u64 count)
+        at = start + {"start_time": 26 + 4, "end_time": 34 + 4, "channel_count": 42 + 4 + 2 + 4}[where]
+    data[at] ^= 0x01
+    Path(dst).write_bytes(bytes(data))
+    return Path(dst)
+
+
+def inflate_ros2_count(bag: Path, topic: str, claim: int) -> None:
+    """Make a ROS 2 bag's ``metadata.yaml`` claim ``claim`` messages on ``topic`` (the storage is untouched)."""
+    meta = Path(bag) / "metadata.yaml"
+    doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+    info = doc["rosbag2_bagfile_information"]
+    for entry in info["topics_with_message_count"]:
+        if entry["topic_metadata"]["name"] == topic:
+            info["message_count"] += claim - entry["message_count"]
+            entry["message_count"] = claim
+    meta.write_text(yaml.safe_dump(doc), encoding="utf-8")

@@ -144,7 +144,7 @@ def _check_limits(lo: float, hi: float, where: str, names: tuple[str, str]) -> N
 
 
 def _check_fov(fov: float, where: str) -> None:
-    if not (0.0 < fov <= MAX_FIELD_OF_VIEW_RAD):
+    if not (0.0 < fov <= MAX_FIELD_OF_VIEW_RAD + 1e-6):  # float32 rounds pi up by 9e-8
         text = f"{where}: field 'field_of_view' is {fov!r} rad, expected 0 < field_of_view <= pi"
         raise DecodeError(text, "implausible_fov")
 

@@ -20,17 +20,30 @@ from fencesctl.testing_logs import (
     RANGE,
     TF_MESSAGE,
     Entry,
+    flip_summary_bit,
+    inflate_ros2_count,
     laser_scan,
     odometry,
     range_msg,
     tf_message,
     write_log,
 )
-from tests.io.test_reader_claims import flipped, inflate_metadata, small_log
 
 T0 = 1_700_000_000 * 10**9
 MS = 1_000_000
 runner = CliRunner()
+
+
+def small_log(path: Path, fmt: str = "mcap") -> Path:
+    """12 odometry messages and 7 scans on ``/lidar_front/scan`` over 1.1 s."""
+    out: list[Entry] = [
+        ("/odom", ODOMETRY, T0 + i * 100 * MS, odometry(T0 + i * 100 * MS, 0.1 * i, 0, 0)) for i in range(12)
+    ]
+    out += [
+        ("/lidar_front/scan", LASER_SCAN, T0 + i * 150 * MS, laser_scan(T0 + i * 150 * MS, [1.0, 2.0]))
+        for i in range(7)
+    ]
+    return write_log(path, fmt, sorted(out, key=lambda e: e[2]))
 
 
 def invoke_json(*args: str) -> tuple[int, Any, str]:
@@ -49,7 +62,7 @@ def test_info_json_on_a_flipped_summary_byte_gives_the_true_topics_and_counts(tm
     assert truth["warnings"] == []
     assert truth["figures_from"] == "the summary section (CRC verified)"
     for where in ("topic", "channel_count"):
-        bad = flipped(good, tmp_path / f"bad_{where}.mcap", where)
+        bad = flip_summary_bit(good, tmp_path / f"bad_{where}.mcap", where, "/lidar_front/scan")
         code, info, _ = invoke_json("info", str(bad))
         assert code == 0
         assert [(t["name"], t["count"]) for t in info["topics"]] == [("/lidar_front/scan", 7), ("/odom", 12)]
@@ -65,7 +78,7 @@ def test_info_json_on_a_flipped_summary_byte_gives_the_true_topics_and_counts(tm
 
 def test_info_labels_inflated_ros2_counts_as_claims(tmp_path: Path) -> None:
     bag = small_log(tmp_path / "bag", "ros2")
-    inflate_metadata(bag, "/lidar_front/scan", 999_251)
+    inflate_ros2_count(bag, "/lidar_front/scan", 999_251)
     code, info, _ = invoke_json("info", str(bag))
     assert code == 0
     scan = next(t for t in info["topics"] if t["name"] == "/lidar_front/scan")

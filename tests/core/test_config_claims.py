@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import pytest
@@ -49,7 +48,7 @@ def test_bounds_are_inclusive_and_the_defaults_lie_inside() -> None:
     assert load_yaml(load_config_text) == {"grid": {"resolution_m": 0.005, "tile_cells": 4096}}
     for (cls_name, name), bound in SIZE_BOUNDS.items():
         cls = CLASSES[cls_name]
-        default = {f.name: f.default for f in dataclasses.fields(cls)}[name]
+        default = getattr(cls(), name)
         assert default is None or bound.lo <= default <= bound.hi, (cls_name, name)
     assert PipelineConfig().grid.resolution_m == 0.1
 

@@ -9,9 +9,9 @@ import pytest
 
 from fencesctl.io.decode import DecodeStats, iter_readings
 from fencesctl.io.reader import open_log
+from fencesctl.io.schemas import MULTI_ECHO_MSGTYPE
 from fencesctl.testing_logs import (
     LASER_SCAN,
-    MULTI_ECHO_MSGTYPE,
     RANGE,
     Entry,
     laser_scan,

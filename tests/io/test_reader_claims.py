@@ -6,15 +6,21 @@ import struct
 from pathlib import Path
 
 import pytest
-import yaml
 
 from fencesctl.io.reader import open_log
-from fencesctl.testing_logs import LASER_SCAN, ODOMETRY, Entry, laser_scan, odometry, write_log
+from fencesctl.testing_logs import (
+    LASER_SCAN,
+    ODOMETRY,
+    Entry,
+    flip_summary_bit,
+    inflate_ros2_count,
+    laser_scan,
+    odometry,
+    write_log,
+)
 
 T0 = 1_700_000_000 * 10**9
 MS = 1_000_000
-STATISTICS = 0x0B
-CHANNEL = 0x04
 
 
 def small_log(path: Path, fmt: str = "mcap") -> Path:
@@ -27,39 +33,6 @@ def small_log(path: Path, fmt: str = "mcap") -> Path:
         for i in range(7)
     ]
     return write_log(path, fmt, sorted(out, key=lambda e: e[2]))
-
-
-def summary_records(data: bytes) -> list[tuple[int, int, int]]:
-    """``(opcode, content offset, content length)`` of the summary section's records (MCAP spec layout)."""
-    summary_start = struct.unpack_from("<Q", data, len(data) - 8 - 29 + 9)[0]
-    out = []
-    pos = summary_start
-    while pos < len(data) - 8 - 29:
-        opcode = data[pos]
-        length = struct.unpack_from("<Q", data, pos + 1)[0]
-        out.append((opcode, pos + 9, length))
-        pos += 9 + length
-    return out
-
-
-def flipped(src: Path, dst: Path, where: str) -> Path:
-    """A copy of ``src`` with one bit flipped in the summary section: a topic name, a count or the start time."""
-    data = bytearray(src.read_bytes())
-    records = summary_records(bytes(data))
-    if where == "topic":
-        _, start, _length = next(
-            r for r in records if r[0] == CHANNEL and b"/lidar_front/scan" in data[r[1] : r[1] + r[2]]
-        )
-        at = data.index(b"/lidar_front/scan", start) + len("/lidar_front/s")
-    else:
-        _, start, _ = next(r for r in records if r[0] == STATISTICS)
-        # Statistics: message_count u64, schema u16, channel u32, attachment u32, metadata u32, chunk u32,
-        # message_start_time u64, message_end_time u64, channel_message_counts (u32 length, then u16 id + u64 count)
-        offsets = {"start_time": 26 + 4, "end_time": 34 + 4, "channel_count": 42 + 4 + 2 + 4}  # byte 4: +2^32
-        at = start + offsets[where]
-    data[at] ^= 0x01
-    dst.write_bytes(bytes(data))
-    return dst
 
 
 def figures(path: Path) -> tuple[list[tuple[str, int]], int, int | None, int | None]:
@@ -78,7 +51,7 @@ def test_intact_summary_is_verified_and_used(tmp_path: Path) -> None:
 @pytest.mark.parametrize("where", ["topic", "start_time", "end_time", "channel_count"])
 def test_flipped_summary_byte_gives_the_true_figures_and_says_so(tmp_path: Path, where: str) -> None:
     good = small_log(tmp_path / "good.mcap")
-    bad = flipped(good, tmp_path / "bad.mcap", where)
+    bad = flip_summary_bit(good, tmp_path / "bad.mcap", where, "/lidar_front/scan")
     assert bad.read_bytes() != good.read_bytes()
     assert figures(bad) == figures(good) == ([("/lidar_front/scan", 7), ("/odom", 12)], 19, T0, T0 + 1100 * MS)
     with open_log(bad) as log:
@@ -102,24 +75,13 @@ def test_footer_pointing_outside_the_file_falls_back_too(tmp_path: Path) -> None
         assert "outside the file" in next(iter(log.findings)).detail
 
 
-def inflate_metadata(bag: Path, topic: str, claim: int) -> None:
-    meta = bag / "metadata.yaml"
-    doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
-    info = doc["rosbag2_bagfile_information"]
-    for entry in info["topics_with_message_count"]:
-        if entry["topic_metadata"]["name"] == topic:
-            entry["message_count"] = claim
-    info["message_count"] += claim
-    meta.write_text(yaml.safe_dump(doc), encoding="utf-8")
-
-
 @pytest.mark.parametrize("fmt", ["ros2", "ros2-mcap"])
 def test_ros2_metadata_counts_are_counted_not_trusted(tmp_path: Path, fmt: str) -> None:
     bag = small_log(tmp_path / "bag", fmt)
     with open_log(bag) as log:
         assert not log.findings
         assert log.figures_from == "counted in the storage files (metadata.yaml agrees)"
-    inflate_metadata(bag, "/odom", 999_251)
+    inflate_ros2_count(bag, "/odom", 999_251)
     with open_log(bag) as log:
         odom = log.topic("/odom")
         assert (odom.count, odom.claimed_count) == (12, 999_251)
