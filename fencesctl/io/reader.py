@@ -419,6 +419,8 @@ class _McapSource(LogSource):
                 first = record.log_time if first is None else min(first, record.log_time)
                 last = record.log_time if last is None else max(last, record.log_time)
         self._start, self._end = first, last
+        if self._recovering and not self.problems:
+            self.problems.append("the data section is complete; the summary section or footer after it is cut or corrupt")
         for note in self.problems:
             self.findings.add("truncated", "", 1, None, note)
         if self.out_of_order:
