@@ -420,7 +420,9 @@ class _McapSource(LogSource):
                 last = record.log_time if last is None else max(last, record.log_time)
         self._start, self._end = first, last
         if self._recovering and not self.problems:
-            self.problems.append("the data section is complete; the summary section or footer after it is cut or corrupt")
+            self.problems.append(
+                "the data section is complete; the summary section or footer after it is cut or corrupt"
+            )
         for note in self.problems:
             self.findings.add("truncated", "", 1, None, note)
         if self.out_of_order:
@@ -601,7 +603,7 @@ def _count_ros2_storage(
     """``(counts per topic, first, last log time, findings)`` of a ROS 2 bag's storage files.
 
     ``None`` for compressed storage, which is not counted. sqlite3: one ``COUNT`` query per
-    file; mcap: each file's summary, CRC-checked by :class:`_McapSource`.
+    file; mcap: each file's summary, CRC-checked by :class:`_McapSource` (a cut file is counted up to the cut).
 
     Raises:
         LogReadError: naming the storage file that cannot be counted.
@@ -621,7 +623,7 @@ def _count_ros2_storage(
     found = Findings()
     for file in files:
         if fmt == "ros2-mcap":
-            with _McapSource(file, store, recover=False) as src:
+            with _McapSource(file, store, recover=True) as src:  # a cut storage file is counted to the cut
                 counts.update({t.name: t.count for t in src.topics})
                 stamps += [v for v in (src.start_ns, src.end_ns) if v is not None]
                 found.extend(src.findings)
