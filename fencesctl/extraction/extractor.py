@@ -18,6 +18,7 @@ from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec, check_probabilities
 from fencesctl.extraction.free_space import extract_free_space
 from fencesctl.extraction.obstacles import extract_obstacles
+from fencesctl.extraction.outlines import extract_outlines
 from fencesctl.extraction.params import ExtractionParams
 
 UNKNOWN_P = 0.5
@@ -71,7 +72,9 @@ class FencesExtractor:
         grid = prepare_grid(prob, spec, observed)
         free = extract_free_space(grid, spec, self.params, first_id=0, stamp_ns=stamp_ns)
         obstacles = extract_obstacles(grid, spec, self.params, first_id=free.n_contours, stamp_ns=stamp_ns)
-        joined = Fences.concat([free, obstacles], stamp_ns=stamp_ns, source="fused")
+        first = free.n_contours + obstacles.n_contours
+        outlines = extract_outlines(grid, spec, self.params, first_id=first, stamp_ns=stamp_ns)
+        joined = Fences.concat([free, obstacles, outlines], stamp_ns=stamp_ns, source="fused")
         if joined.n_contours == 0:
             return Fences.empty(stamp_ns=stamp_ns, frame_id=spec.frame_id, source="fused")
         return joined

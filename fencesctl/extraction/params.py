@@ -46,6 +46,12 @@ class ExtractionParams:
             cell (``P > p_occupied``) lies within this Chebyshev distance, in cells, of a cell
             touching the vertex; ``field_of_view`` otherwise. Default 1 (occupied cell within
             one to two cells of the boundary).
+        outline_halfwidth_m: an obstacle component whose band is wider than twice this
+            somewhere (a table, clutter, a car seen from all round: an extended object, not a
+            line) also gets its outline, the boundary of its occupied cells, as a closed
+            obstacle polyline, so its observed edges are represented where they are and not
+            only by a medial axis up to half its width away. Default 0.2 m; ``null``: medial
+            axes only (Fig. 10 as published).
 
     Raises:
         PipelineConfigError: naming ``extraction.<field>`` and the bad value.
@@ -58,6 +64,7 @@ class ExtractionParams:
     min_free_area_m2: float = 0.0
     min_obstacle_length_m: float = 0.0
     obstacle_contact_cells: int = 1
+    outline_halfwidth_m: float | None = 0.2
 
     def __post_init__(self) -> None:
         def fail(name: str, value: object, want: str) -> None:
@@ -85,6 +92,8 @@ class ExtractionParams:
         contact = self.obstacle_contact_cells
         if isinstance(contact, bool) or not isinstance(contact, int) or not 0 <= contact <= 16:
             fail("obstacle_contact_cells", contact, "an integer number of cells in 0..16")
+        if self.outline_halfwidth_m is not None and not real("outline_halfwidth_m") > 0:
+            fail("outline_halfwidth_m", self.outline_halfwidth_m, "null or a half-width > 0 in metres")
 
     def tolerance_m(self, resolution_m: float) -> float:
         """The Douglas-Peucker tolerance in metres for a grid of ``resolution_m``."""
