@@ -30,7 +30,7 @@ def wide_components(band: NDArray[np.bool_], halfwidth_cells: float) -> NDArray[
     dist = cv2.distanceTransform(band8, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     n, labels = cv2.connectedComponents(band8, connectivity=8)
     widest = np.zeros(n, dtype=np.float64)
-    np.maximum.at(widest, labels.ravel(), dist.ravel())
+    np.maximum.at(widest, np.asarray(labels, dtype=np.intp).ravel(), dist.ravel())
     wide = widest > halfwidth_cells + 0.5
     wide[0] = False  # the background
     return np.asarray(wide[labels], dtype=bool)
