@@ -46,22 +46,24 @@ class _Counts:
 
 
 def obstacle_geometry(fences: Fences) -> shapely.Geometry:
-    """All obstacle contours of ``fences`` as one (Multi)LineString, metres (empty if none)."""
-    is_obstacle = fences.contour_class == ContourClass.OBSTACLE
-    obstacles = fences.select(is_obstacle)
+    """All obstacle contours of ``fences`` as one geometry, metres (empty if none).
+
+    Lines through the vertices, plus the vertices themselves: a point obstacle (a polyline of
+    coincident vertices) has no length, and a zero-length line buffers to nothing.
+    """
+    obstacles = fences.select(fences.contour_class == ContourClass.OBSTACLE)
     if obstacles.n_vertices == 0:
-        return shapely.MultiLineString([])
+        return shapely.GeometryCollection()
     counts = np.diff(obstacles.offsets)
-    # a one-vertex contour is a point obstacle: a zero-length line keeps it in the union
-    lone = counts == 1
-    coords = obstacles.coords
-    index = obstacles.vertex_contour
-    if np.any(lone):
-        extra = obstacles.offsets[:-1][lone]
-        coords = np.insert(coords, extra, coords[extra], axis=0)
-        index = np.insert(index, extra, index[extra])
-    lines = shapely.linestrings(coords, indices=index)
-    return shapely.union_all(lines)
+    lined = np.repeat(counts >= 2, counts)
+    parts = [shapely.multipoints(obstacles.coords)]
+    if np.any(lined):
+        parts.append(
+            shapely.multilinestrings(
+                shapely.linestrings(obstacles.coords[lined], indices=obstacles.vertex_contour[lined])
+            )
+        )
+    return shapely.union_all(parts)
 
 
 @dataclass

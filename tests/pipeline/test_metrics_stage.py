@@ -110,3 +110,21 @@ def test_truth_missing_is_one_line(scored: tuple[Path, Path], room: Path) -> Non
     assert res.exit_code == 1
     assert "ground truth" in res.stderr
     assert "Traceback" not in res.stderr
+
+
+def test_a_run_agrees_with_its_own_returns(room: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    stages.run(room, out, PipelineConfig())
+    runner = CliRunner()
+    result = runner.invoke(app, ["metrics", "hits", str(out), "--log", str(room), "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert data["hit_points"] > 5000
+    assert data["hits_in_free"] < 0.005  # a static room: no return may lie in its free space
+    assert data["hit_coverage"] > 0.95
+    assert data["lidar_scan_points"] == data["hit_points"]
+    failed = runner.invoke(app, ["metrics", "hits", str(out), "--log", str(room), "--fail-if", "hit_coverage>0.5"])
+    assert failed.exit_code == 3
+    bad = runner.invoke(app, ["metrics", "hits", str(out), "--log", str(room), "--tol-m", "-1"])
+    assert bad.exit_code == 1
+    assert "--tol-m" in bad.output
