@@ -11,7 +11,7 @@ from fencesctl.cli.app import app
 from fencesctl.cli.common import handle_errors, print_json, progress, stdout
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.io.logwriter import LogFormat
-from fencesctl.pipeline.simulate import SimulationConfig, SimulationSummary, format_for, simulate_log
+from fencesctl.pipeline.simulate import SENSOR_KINDS, SimulationConfig, SimulationSummary, format_for, simulate_log
 from fencesctl.simulation.scenarios import SCENARIOS
 
 _FORMATS = ("mcap", "ros1", "ros2")
@@ -30,12 +30,29 @@ def simulate(
     ),
     lidar_beams: int = typer.Option(321, "--lidar-beams", help="Beams per LiDAR scan."),
     drift: bool = typer.Option(True, "--drift/--no-drift", help="Small odometry drift, or odometry = truth."),
+    sensors: str = typer.Option(
+        ",".join(SENSOR_KINDS),
+        "--sensors",
+        help=(
+            "Comma-separated sensor kinds to simulate: lidar, ultrasonic (default both). "
+            "'--sensors ultrasonic' writes an ultrasonic-only log, '--sensors lidar' a LiDAR-only one; "
+            "the ground truth's observable region is what the chosen sensors see."
+        ),
+    ),
     range_topics: bool = typer.Option(
         True, "--range/--no-range", help="Also publish sensor_msgs/Range per ultrasonic sensor."
     ),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
-    """Simulate a drive through a scenario and write the log with its ground truth."""
+    """Simulate a drive through a scenario and write the log with its ground truth.
+
+    The log carries /tf_static, /odom and /tf (50 Hz, dead-reckoned with drift unless
+    --no-drift), the LiDAR scans and the ultrasonic echoes of the chosen --sensors, and one
+    /ground_truth message at the end: the obstacles (materials, dark and low flags), the
+    observable free space, the parking gaps between parked cars, the corridor along the
+    driven path and the true trajectory. Scenario 'parking' is a parking search past
+    parallel-parked cars and perpendicular bays.
+    """
     with handle_errors("simulate"):
         if fmt is not None and fmt not in _FORMATS:
             msg = f"unknown format {fmt!r}; expected one of {', '.join(_FORMATS)}"
@@ -50,6 +67,7 @@ def simulate(
             lidar_beams=lidar_beams,
             drift=drift,
             publish_range=range_topics,
+            sensors=tuple(k for k in sensors.split(",") if k.strip()),
         )
         log_format = LogFormat(fmt) if fmt is not None else format_for(output)
         with progress() as bar:

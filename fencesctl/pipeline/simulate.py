@@ -17,7 +17,14 @@ Topics (stamps in int ns from ``start_ns``):
   ``/ultrasonic/<name>/range`` (``sensor_msgs/msg/Range``, first echo or ``+inf``), 10 Hz each,
   the sensors of the ring firing in turn.
 - ``/ground_truth`` (``fencesctl_msgs/msg/GroundTruth``), once, at the last stamp: obstacles,
-  the observable free space and the true trajectory, in ``odom`` of the *true* trajectory.
+  the observable free space (and its part where low objects are seen: the ultrasonic lobes),
+  the parking gaps, the corridor along the driven path and the true trajectory, in ``odom`` of
+  the *true* trajectory.
+
+``SimulationConfig.sensors`` selects the sensor kinds (``lidar``, ``ultrasonic``); a kind left
+out has no topics and no ``/tf_static`` entry, and the observable region is what the remaining
+sensors see. The noise streams do not depend on the selection, so the readings of a kind are
+the same with or without the other.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 
 from fencesctl.core.errors import FencesValidationError
@@ -37,6 +45,8 @@ from fencesctl.core.truth import GroundTruth
 from fencesctl.io.ground_truth import TRUTH_TOPIC, TrueTrajectory, ground_truth_to_message, stamp_msg
 from fencesctl.io.logwriter import LogFormat, open_log_writer
 from fencesctl.io.schemas import GROUND_TRUTH_MSGTYPE, MULTI_ECHO_MSGTYPE, typestore
+from fencesctl.simulation.corridor import corridor
+from fencesctl.simulation.parking import with_observed_fraction
 from fencesctl.simulation.scenarios import Scenario, scenario
 from fencesctl.simulation.sensors import (
     LidarScans,
@@ -55,6 +65,8 @@ TF_TOPIC = "/tf"
 TF_STATIC_TOPIC = "/tf_static"
 ODOM_FRAME = "odom"
 BASE_FRAME = "base_link"
+SENSOR_KINDS = ("lidar", "ultrasonic")
+"""Sensor kinds a simulation can include (``SimulationConfig.sensors``)."""
 DEFAULT_START_NS = 1_700_000_000_000_000_000
 """Stamp of the first message (2023-11-14T22:13:20Z): fixed, so logs are reproducible."""
 
@@ -77,6 +89,9 @@ class SimulationConfig:
         start_ns: stamp of the first message.
         truth_tolerance_m: simplification tolerance of the observable region.
         truth_trajectory_rate_hz: rate of the true trajectory stored with the truth.
+        sensors: the sensor kinds to simulate, a non-empty subset of :data:`SENSOR_KINDS`.
+        corridor_step_m: arc-length spacing of the corridor ground truth, metres.
+        corridor_max_m: how far the corridor ground truth looks to each side, metres.
     """
 
     scenario: str = "street"
@@ -89,8 +104,16 @@ class SimulationConfig:
     start_ns: int = DEFAULT_START_NS
     truth_tolerance_m: float = 0.02
     truth_trajectory_rate_hz: float = 10.0
+    sensors: tuple[str, ...] = SENSOR_KINDS
+    corridor_step_m: float = 0.5
+    corridor_max_m: float = 20.0
 
     def __post_init__(self) -> None:
+        kinds = tuple(dict.fromkeys(str(k).strip() for k in self.sensors))
+        if not kinds or any(k not in SENSOR_KINDS for k in kinds):
+            msg = f"sensors must be a non-empty list of {', '.join(SENSOR_KINDS)}, got {','.join(self.sensors)!r}"
+            raise FencesValidationError(msg)
+        object.__setattr__(self, "sensors", tuple(k for k in SENSOR_KINDS if k in kinds))
         if self.duration_s is not None and not (math.isfinite(self.duration_s) and 0 < self.duration_s <= 3600):
             msg = f"duration must be in (0, 3600] seconds, got {self.duration_s!r}"
             raise FencesValidationError(msg)
@@ -100,7 +123,13 @@ class SimulationConfig:
         if self.seed < 0:
             msg = f"seed must be >= 0, got {self.seed!r}"
             raise FencesValidationError(msg)
-        if not (self.odom_rate_hz > 0 and self.truth_trajectory_rate_hz > 0 and self.truth_tolerance_m >= 0):
+        if not (
+            self.odom_rate_hz > 0
+            and self.truth_trajectory_rate_hz > 0
+            and self.truth_tolerance_m >= 0
+            and self.corridor_step_m > 0
+            and self.corridor_max_m > 0
+        ):
             msg = f"bad rates or tolerance in {self!r}"
             raise FencesValidationError(msg)
 
@@ -144,6 +173,8 @@ class SimulationSummary:
     bytes: int
     messages: int
     topics: dict[str, int] = field(default_factory=dict)
+    sensors: tuple[str, ...] = SENSOR_KINDS
+    parking_gaps: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
@@ -156,6 +187,8 @@ class SimulationSummary:
             "bytes": self.bytes,
             "messages": self.messages,
             "topics": dict(self.topics),
+            "sensors": list(self.sensors),
+            "parking_gaps": self.parking_gaps,
         }
 
 
@@ -175,7 +208,7 @@ def run_simulation(config: SimulationConfig, progress: ProgressFn | None = None)
     duration_s = config.duration_s if config.duration_s is not None else scen.default_duration_s
     duration_ns = round(duration_s * 1e9)
     t0 = config.start_ns
-    n_steps = 3 + len(scen.rig.ultrasonics)
+    n_steps = 3 + (len(scen.rig.ultrasonics) if "ultrasonic" in config.sensors else 0)
     step = 0
 
     def tick() -> None:
@@ -193,22 +226,29 @@ def run_simulation(config: SimulationConfig, progress: ProgressFn | None = None)
     tick()
 
     lidar_spec = scen.rig.lidar
-    lidar_stamps = _stamps(t0, 0, round(1e9 / lidar_spec.rate_hz), duration_ns)
+    with_lidar = "lidar" in config.sensors
+    lidar_stamps = (
+        _stamps(t0, 0, round(1e9 / lidar_spec.rate_hz), duration_ns) if with_lidar else np.zeros(0, dtype=np.int64)
+    )
     scans = simulate_lidar(
         lidar_spec, world, drive.poses_at((lidar_stamps - t0) / 1e9), np.random.default_rng(streams[0])
     )
-    fans: list[Any] = list(lidar_fans(lidar_spec, scans))
+    lidar_seen = observable_region(list(lidar_fans(lidar_spec, scans)), world, tolerance_m=config.truth_tolerance_m)
     tick()
     us: list[UltrasonicStream] = []
-    for spec, ss in zip(scen.rig.ultrasonics, streams[1:], strict=True):
+    us_fans: list[Any] = []
+    specs = scen.rig.ultrasonics if "ultrasonic" in config.sensors else ()
+    for spec, ss in zip(specs, streams[1:], strict=False):
         stamps = _stamps(t0, round(spec.phase_s * 1e9), round(1e9 / spec.rate_hz), duration_ns)
         readings = simulate_ultrasonic(spec, world, drive.poses_at((stamps - t0) / 1e9), np.random.default_rng(ss))
         us.append(UltrasonicStream(spec, stamps, readings))
         for lobe in ultrasonic_fans(spec, readings):
-            fans.extend(lobe)
+            us_fans.extend(lobe)
         tick()
 
-    seen = observable_region(fans, world, tolerance_m=config.truth_tolerance_m)
+    # low objects (under the LiDAR plane) are observed only where the ultrasonic lobes reach
+    low_seen = observable_region(us_fans, world, tolerance_m=config.truth_tolerance_m)
+    seen = shapely.union(lidar_seen, low_seen)
     last_ns = int(odom_stamps[-1])
     for s in us:
         if s.stamps_ns.size:
@@ -225,7 +265,21 @@ def run_simulation(config: SimulationConfig, progress: ProgressFn | None = None)
             f"yaw_rate_bias_rad_s={drift.yaw_rate_bias_rad_s!r}"
         ),
     }
-    truth = ground_truth(world, seen, frame_id=ODOM_FRAME, stamp_ns=last_ns, extra=extra)
+    extra["sensors"] = ",".join(config.sensors)
+    gaps = with_observed_fraction(scen.parking_gaps_in_odom(world), seen)
+    lane = corridor(
+        drive.path, world, scen.speed_m_s * duration_s, step_m=config.corridor_step_m, max_m=config.corridor_max_m
+    )
+    truth = ground_truth(
+        world,
+        seen,
+        frame_id=ODOM_FRAME,
+        stamp_ns=last_ns,
+        extra=extra,
+        observable_low=low_seen,
+        parking_gaps=gaps,
+        corridor=lane,
+    )
     every = max(1, round(config.odom_rate_hz / config.truth_trajectory_rate_hz))
     trajectory = TrueTrajectory(
         odom_stamps[::every].copy(),
@@ -318,7 +372,8 @@ def write_simulation(
         log.add_topic(TF_STATIC_TOPIC, "tf2_msgs/msg/TFMessage")
         log.add_topic(ODOM_TOPIC, "nav_msgs/msg/Odometry")
         log.add_topic(TF_TOPIC, "tf2_msgs/msg/TFMessage")
-        log.add_topic(lidar.topic, "sensor_msgs/msg/LaserScan")
+        if "lidar" in sim.config.sensors:
+            log.add_topic(lidar.topic, "sensor_msgs/msg/LaserScan")
         for s in us:
             log.add_topic(s.spec.echo_topic, MULTI_ECHO_MSGTYPE)
             if sim.config.publish_range:
@@ -329,7 +384,8 @@ def write_simulation(
             log.write(topic, stamp, msg)
             counts[topic] += 1
 
-        mounts = [(lidar.frame_id, lidar.mount)] + [(s.spec.frame_id, s.spec.mount) for s in us]
+        mounts = [(lidar.frame_id, lidar.mount)] if "lidar" in sim.config.sensors else []
+        mounts += [(s.spec.frame_id, s.spec.mount) for s in us]
         put(
             TF_STATIC_TOPIC,
             t0,
@@ -417,6 +473,8 @@ def write_simulation(
         bytes=int(size),
         messages=int(sum(counts.values())),
         topics=dict(sorted(counts.items())),
+        sensors=sim.config.sensors,
+        parking_gaps=len(sim.truth.parking_gaps),
     )
 
 

@@ -9,6 +9,14 @@
   vehicle drives the aisle loop.
 - ``indoor``: a small robot in a building: rooms along the outer walls and a central block of
   rooms, doors (gaps in walls) to a ring corridor, furniture (a dark cabinet, a low shelf).
+- ``parking``: a parking search: a kerb-side row of parallel-parked cars with gaps of 7.0 m,
+  4.0 m (too short) and 6.0 m on the right, a row of perpendicular bays (one empty bay, one
+  double gap, one dark car) on the other side, driven past at 2.5 m/s (9 km/h) about 1.2 m
+  from the parked cars' flanks, so that the side ultrasonic sensors see them; the vehicle
+  drives east along the parallel row, turns and drives back west along the bays.
+
+Scenarios with parked cars name their parking rows (:class:`~fencesctl.simulation.parking.ParkingRow`);
+the free gaps in them are part of the ground truth.
 
 Worlds are laid out in a ``map`` frame; :meth:`Scenario.in_odom` moves everything into the
 ``odom`` frame, the true start pose of the vehicle (origin at the start, x along its heading).
@@ -26,6 +34,8 @@ from shapely.geometry import LineString, Point
 
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.transforms import SE2
+from fencesctl.core.truth import ParkingGaps, ParkingKind
+from fencesctl.simulation.parking import ParkingRow, parking_gaps
 from fencesctl.simulation.sensors import SensorRig, vehicle_rig
 from fencesctl.simulation.vehicle import Drive, Path, arc, line
 from fencesctl.simulation.world import World, WorldObject
@@ -46,6 +56,7 @@ class Scenario:
         speed_m_s: constant speed along the path.
         rig: the vehicle and its sensors.
         default_duration_s: duration when none is asked for.
+        parking_rows: the rows of parking places (for the parking-gap ground truth), in ``map``.
     """
 
     name: str
@@ -55,6 +66,7 @@ class Scenario:
     speed_m_s: float
     rig: SensorRig
     default_duration_s: float = 30.0
+    parking_rows: tuple[ParkingRow, ...] = ()
 
     @property
     def map_from_odom(self) -> SE2:
@@ -66,6 +78,12 @@ class Scenario:
         odom_from_map = self.map_from_odom.inverse()
         path = Path(SE2(), self.path.segments, self.path.closed_tolerance_m)
         return self.world.transformed(odom_from_map), Drive(path, self.speed_m_s)
+
+    def parking_gaps_in_odom(self, world_odom: World | None = None) -> ParkingGaps:
+        """The free gaps of the parking rows, in ``odom`` (``world_odom``: the world already moved there)."""
+        odom_from_map = self.map_from_odom.inverse()
+        world = world_odom if world_odom is not None else self.world.transformed(odom_from_map)
+        return parking_gaps(tuple(r.transformed(odom_from_map) for r in self.parking_rows), world)
 
 
 def _car(name: str, x: float, y: float, yaw: float, *, dark: bool = False) -> WorldObject:
@@ -141,6 +159,10 @@ def street(*, lidar_beams: int = 321) -> Scenario:
         SE2(5.0, -3.0, 0.0),
         (line(90.0), arc(3.0, HALF_TURN), line(90.0), arc(3.0, HALF_TURN)),
     )
+    rows = (
+        ParkingRow("south", ParkingKind.PARALLEL, (-8.0, -7.0), (108.0, -7.0), 1.9, "kerb_south"),
+        ParkingRow("north", ParkingKind.PARALLEL, (108.0, 7.0), (-8.0, 7.0), 1.9, "kerb_north"),
+    )
     return Scenario(
         "street",
         "street with parked cars, two free parking spaces, kerbs, posts and walls",
@@ -148,6 +170,7 @@ def street(*, lidar_beams: int = 321) -> Scenario:
         path,
         4.0,
         vehicle_rig(lidar_beams=lidar_beams),
+        parking_rows=rows,
     )
 
 
@@ -187,6 +210,13 @@ def car_park(*, lidar_beams: int = 321) -> Scenario:
             arc(4.0, QUARTER_TURN),
         ),
     )
+    perpendicular = ParkingKind.PERPENDICULAR
+    parking_rows = (  # back lines: the wall's inner face, or the cars' far ends in the middle rows
+        ParkingRow("south", perpendicular, (8.0, 0.0), (53.0, 0.0), 5.25, "outer_wall"),
+        ParkingRow("mid_a", perpendicular, (53.0, 18.25), (8.0, 18.25), 4.5),
+        ParkingRow("mid_b", perpendicular, (8.0, 21.75), (53.0, 21.75), 4.5),
+        ParkingRow("north", perpendicular, (53.0, 40.0), (8.0, 40.0), 5.25, "outer_wall"),
+    )
     return Scenario(
         "car_park",
         "walled car park with rows of bays, empty bays with wheel stops, pillars and a dark car",
@@ -194,6 +224,7 @@ def car_park(*, lidar_beams: int = 321) -> Scenario:
         path,
         3.0,
         vehicle_rig(lidar_beams=lidar_beams),
+        parking_rows=parking_rows,
     )
 
 
@@ -243,7 +274,48 @@ def indoor(*, lidar_beams: int = 321) -> Scenario:
     )
 
 
-SCENARIOS: dict[str, Callable[..., Scenario]] = {"car_park": car_park, "indoor": indoor, "street": street}
+def parking(*, lidar_beams: int = 321) -> Scenario:
+    """A parking search past a kerb-side row and a row of bays, at 2.5 m/s (see module doc)."""
+    objs: list[WorldObject] = [
+        _strip("kerb_south", (-10.0, -4.075), (80.0, -4.075), 0.15, "kerb", low=True),
+        _strip("wall_south", (-10.0, -6.15), (80.0, -6.15), 0.3, "wall"),
+        _strip("wall_north", (-10.0, 12.9), (80.0, 12.9), 0.3, "wall"),
+        _strip("wall_west", (-10.15, -6.3), (-10.15, 13.05), 0.3, "wall"),
+        _strip("wall_east", (80.15, -6.3), (80.15, 13.05), 0.3, "wall"),
+    ]
+    # parallel row, 0.1 m from the kerb: 1 m between bumpers, gaps of 7.0, 4.0 and 6.0 m
+    parallel = [5.0, 10.5, 16.0, 27.5, 33.0, 41.5, 47.0, 57.5, 63.0]
+    objs.extend(_car(f"car_parallel_{i}", x, -3.0, 0.0) for i, x in enumerate(parallel))
+    # perpendicular bays 2.5 m wide from x = 5 to 65, cars' fronts at y = 8 towards the aisle
+    empty, dark = {5, 14, 15}, {9}
+    objs.extend(
+        _car(f"car_bay_{i}", 5.0 + 2.5 * i + 1.25, 10.25, -QUARTER_TURN, dark=i in dark)
+        for i in range(24)
+        if i not in empty
+    )
+    path = Path(SE2(0.0, 0.0, 0.0), (line(70.0), arc(3.0, HALF_TURN), line(70.0), arc(3.0, HALF_TURN)))
+    rows = (
+        ParkingRow("parallel", ParkingKind.PARALLEL, (-10.0, -4.0), (80.0, -4.0), 1.9, "kerb_south"),
+        ParkingRow("bays", ParkingKind.PERPENDICULAR, (65.0, 12.75), (5.0, 12.75), 4.75, "wall_north"),
+    )
+    return Scenario(
+        "parking",
+        "parking search past parallel-parked cars (gaps 7.0 / 4.0 / 6.0 m) and perpendicular bays",
+        World("parking", tuple(objs)),
+        path,
+        2.5,
+        vehicle_rig(lidar_beams=lidar_beams),
+        default_duration_s=64.0,
+        parking_rows=rows,
+    )
+
+
+SCENARIOS: dict[str, Callable[..., Scenario]] = {
+    "car_park": car_park,
+    "indoor": indoor,
+    "parking": parking,
+    "street": street,
+}
 """Scenario factories by name."""
 
 

@@ -25,7 +25,7 @@ from shapely.geometry.polygon import orient
 
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.transforms import SE2
-from fencesctl.core.truth import GroundTruth, PolygonSet
+from fencesctl.core.truth import Corridor, GroundTruth, ParkingGaps, PolygonSet
 
 
 @dataclass(frozen=True)
@@ -162,24 +162,33 @@ def ground_truth(
     frame_id: str,
     stamp_ns: int,
     extra: dict[str, str] | None = None,
+    observable_low: Any = None,
+    parking_gaps: ParkingGaps | None = None,
+    corridor: Corridor | None = None,
 ) -> GroundTruth:
     """The :class:`GroundTruth` of ``world`` with the observable region ``observable``.
 
-    Per-object attributes that the core type has no column for travel in ``extra`` as
-    comma-separated lists, one entry per obstacle polygon: ``materials``, ``lidar_returns``
-    and ``low`` (``1``/``0``).
+    Args:
+        world: the objects (their names, materials and flags become the obstacle columns).
+        observable: the observable free space, a shapely (multi)polygon.
+        frame_id: frame of the coordinates.
+        stamp_ns: stamp of the truth.
+        extra: free-form key/value pairs.
+        observable_low: where low objects could be observed (shapely), ``None``: not computed.
+        parking_gaps: the scene's parking gaps (default: none).
+        corridor: the corridor along the driven path (default: none).
     """
-    info = {
-        "materials": ",".join(o.material for o in world.objects),
-        "lidar_returns": ",".join("1" if o.lidar_returns else "0" for o in world.objects),
-        "low": ",".join("1" if o.low else "0" for o in world.objects),
-    }
-    info.update(extra or {})
     return GroundTruth(
         frame_id=frame_id,
         obstacles=world.obstacles(),
         observable=polygon_set(polygons_of(observable)),
         world=world.name,
         stamp_ns=stamp_ns,
-        extra=info,
+        extra=dict(extra or {}),
+        materials=tuple(o.material for o in world.objects),
+        lidar_returns=world.lidar_returns,
+        low=world.low,
+        observable_low=None if observable_low is None else polygon_set(polygons_of(observable_low)),
+        parking_gaps=parking_gaps if parking_gaps is not None else ParkingGaps(),
+        corridor=corridor if corridor is not None else Corridor(),
     )

@@ -250,5 +250,5 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: fencesctl_msgs/msg/GroundTruth
       type_description_hash: 
-        RIHS01_962643af1791b059de2b60f49ec37f769844991ed1cc442d3184e47f8f5840fe
+        RIHS01_22f25cd9a4621b1b8f05b8c2884c915e17dab2f36d3ed7264ba13084cd0ded80
   version: 8

@@ -69,6 +69,64 @@ def test_no_drift_odometry_is_the_true_trajectory(tmp_path: Path) -> None:
     assert traj.x_m[-1] == pytest.approx(9.0, abs=1e-9)  # 3 s at 3 m/s along the first straight
 
 
+def _topics_and_frames(path: Path) -> tuple[dict[str, int], set[str]]:
+    with open_log(path) as log:
+        topics = {t.name: t.count for t in log.topics}
+        (static,) = [m.msg for m in log.messages(["/tf_static"])]
+    return topics, {t.child_frame_id for t in static.transforms}
+
+
+def _echoes(path: Path) -> list[tuple[int, list[float]]]:
+    with open_log(path) as log:
+        return [(m.log_time_ns, m.msg.ranges.tolist()) for m in log.messages(["/ultrasonic/right_front/echoes"])]
+
+
+def test_sensors_option_makes_single_kind_logs(tmp_path: Path) -> None:
+    paths = {k: tmp_path / f"{k.replace(',', '_')}.mcap" for k in ("lidar,ultrasonic", "ultrasonic", "lidar")}
+    for kinds, path in paths.items():
+        code, _, stderr = simulate("parking", "-o", str(path), "--duration", "2", "--sensors", kinds)
+        assert code == 0, stderr
+    both, both_frames = _topics_and_frames(paths["lidar,ultrasonic"])
+    us, us_frames = _topics_and_frames(paths["ultrasonic"])
+    lidar, lidar_frames = _topics_and_frames(paths["lidar"])
+    assert "/lidar_front/scan" in both
+    assert "/lidar_front/scan" in lidar
+    assert "/lidar_front/scan" not in us
+    assert not any(t.startswith("/ultrasonic/") for t in lidar)
+    assert {t for t in both if t.startswith("/ultrasonic/")} == {t for t in us if t.startswith("/ultrasonic/")}
+    assert "lidar_front" not in us_frames
+    assert len(us_frames) == 12
+    assert lidar_frames == {"lidar_front"}
+    assert both_frames == us_frames | lidar_frames
+    # a kind's readings do not depend on which other kinds are simulated
+    assert _echoes(paths["ultrasonic"]) == _echoes(paths["lidar,ultrasonic"])
+    t_both, t_us, t_lidar = (read_ground_truth(paths[k]) for k in ("lidar,ultrasonic", "ultrasonic", "lidar"))
+    assert t_lidar.observable_low is not None
+    assert t_lidar.observable_low.n_polygons == 0
+    assert t_us.observable_low is not None
+    assert t_us.observable_low.n_polygons >= 1
+    assert (t_both.extra["sensors"], t_us.extra["sensors"], t_lidar.extra["sensors"]) == (
+        "lidar,ultrasonic",
+        "ultrasonic",
+        "lidar",
+    )
+
+
+def test_parking_scene_truth_names_the_gaps_and_the_corridor(tmp_path: Path) -> None:
+    out = tmp_path / "p.mcap"
+    code, stdout, stderr = simulate("parking", "-o", str(out), "--duration", "10", "--sensors", "ultrasonic", "--json")
+    assert code == 0, stderr
+    assert json.loads(stdout)["sensors"] == ["ultrasonic"]
+    truth = read_ground_truth(out)
+    gaps = truth.parking_gaps
+    seven = [i for i, n in enumerate(gaps.names) if abs(gaps.length_m[i] - 7.0) < 1e-9]
+    assert len(seven) == 1
+    # 10 s at 2.5 m/s: the vehicle passed the 7 m gap (x 18.25 .. 25.25) with its right side sensors
+    assert gaps.observed_fraction[seven[0]] > 0.9
+    assert truth.corridor.s_m[-1] == pytest.approx(25.0)
+    np.testing.assert_allclose(np.nanmin(truth.corridor.right_m), 2.1)  # flanks of the parked cars
+
+
 def test_text_summary_lists_topics(tmp_path: Path) -> None:
     code, stdout, stderr = simulate(
         "street", "-o", str(tmp_path / "x.mcap"), "--duration", "0.5", "--lidar-beams", "11"
@@ -81,10 +139,12 @@ def test_text_summary_lists_topics(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "needle"),
     [
-        (["moon", "-o", "x.mcap"], "known scenarios: car_park, indoor, street"),
+        (["moon", "-o", "x.mcap"], "known scenarios: car_park, indoor, parking, street"),
         (["street", "-o", "x.mcap", "--duration", "0"], "duration"),
         (["street", "-o", "x.mcap", "--lidar-beams", "1"], "lidar beams"),
         (["street", "-o", "x.mcap", "--format", "zip"], "unknown format 'zip'"),
+        (["street", "-o", "x.mcap", "--sensors", "radar"], "sensors must be a non-empty list of lidar, ultrasonic"),
+        (["street", "-o", "x.mcap", "--sensors", ","], "sensors must be a non-empty list"),
     ],
 )
 def test_bad_arguments_give_one_error_line(tmp_path: Path, args: list[str], needle: str) -> None:

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import shapely
 
-from fencesctl.core.errors import LogReadError
-from fencesctl.core.truth import GroundTruth
+from fencesctl.core.errors import LogReadError, SchemaError
+from fencesctl.core.truth import Corridor, GroundTruth, ParkingGaps, ParkingKind
 from fencesctl.io.ground_truth import (
     TRUTH_TOPIC,
     TrueTrajectory,
@@ -36,7 +36,38 @@ def make_truth() -> tuple[GroundTruth, TrueTrajectory]:
         ),
     )
     seen = shapely.box(0.5, 0.5, 9, 9).difference(shapely.box(4.5, 4.5, 7.5, 6.5))
-    truth = ground_truth(world, seen, frame_id="odom", stamp_ns=1_700_000_000_123_456_789, extra={"seed": "3"})
+    gaps = ParkingGaps(
+        names=("row_gap_0", "row_gap_1"),
+        kinds=(ParkingKind.PARALLEL, ParkingKind.PERPENDICULAR),
+        centre_x_m=np.array([3.0, 8.0]),
+        centre_y_m=np.array([1.0, 2.5]),
+        yaw_rad=np.array([0.0, np.pi]),
+        length_m=np.array([6.0, 3.2]),
+        depth_m=np.array([1.9, 5.0]),
+        start_object=("car_a", ""),
+        end_object=("car_b", "car_c"),
+        back_object=("kerb", ""),
+        observed_fraction=np.array([1.0, 0.25]),
+    )
+    lane = Corridor(
+        s_m=np.array([0.0, 0.5, 1.0]),
+        x_m=np.array([1.0, 1.5, 2.0]),
+        y_m=np.array([1.0, 1.0, 1.0]),
+        yaw_rad=np.array([0.0, 0.0, 0.0]),
+        left_m=np.array([2.0, np.nan, 2.5]),
+        right_m=np.array([0.5, 0.5, 0.5]),
+        max_m=20.0,
+    )
+    truth = ground_truth(
+        world,
+        seen,
+        frame_id="odom",
+        stamp_ns=1_700_000_000_123_456_789,
+        extra={"seed": "3"},
+        observable_low=shapely.box(1, 1, 4, 4),
+        parking_gaps=gaps,
+        corridor=lane,
+    )
     traj = TrueTrajectory(
         np.array([1, 2, 3], dtype=np.int64),
         np.array([0.0, 1.0, 2.0]),
@@ -55,6 +86,27 @@ def assert_truth_equal(a: GroundTruth, b: GroundTruth) -> None:
         np.testing.assert_array_equal(pa.ring_polygon, pb.ring_polygon)
         np.testing.assert_array_equal(pa.ring_is_hole, pb.ring_is_hole)
         assert pa.names == pb.names
+    assert a.materials == b.materials
+    np.testing.assert_array_equal(a.low, b.low)
+    np.testing.assert_array_equal(a.lidar_returns, b.lidar_returns)
+    assert (a.observable_low is None) == (b.observable_low is None)
+    if a.observable_low is not None and b.observable_low is not None:
+        np.testing.assert_array_equal(a.observable_low.coords, b.observable_low.coords)
+        np.testing.assert_array_equal(a.observable_low.offsets, b.observable_low.offsets)
+    ga, gb = a.parking_gaps, b.parking_gaps
+    assert (ga.names, ga.kinds, ga.start_object, ga.end_object, ga.back_object) == (
+        gb.names,
+        gb.kinds,
+        gb.start_object,
+        gb.end_object,
+        gb.back_object,
+    )
+    for name in ("centre_x_m", "centre_y_m", "yaw_rad", "length_m", "depth_m", "observed_fraction"):
+        np.testing.assert_array_equal(getattr(ga, name), getattr(gb, name))
+    ca, cb = a.corridor, b.corridor
+    assert ca.max_m == cb.max_m
+    for name in ("s_m", "x_m", "y_m", "yaw_rad", "left_m", "right_m"):
+        np.testing.assert_array_equal(getattr(ca, name), getattr(cb, name))
 
 
 def test_message_round_trip_through_cdr() -> None:
@@ -63,9 +115,12 @@ def test_message_round_trip_through_cdr() -> None:
     data = store.serialize_cdr(ground_truth_to_message(truth, traj), GROUND_TRUTH_MSGTYPE)
     back = ground_truth_from_message(store.deserialize_cdr(data, GROUND_TRUTH_MSGTYPE))
     assert_truth_equal(truth, back)
-    assert back.extra["materials"] == "wall,kerb,dark_car"
-    assert back.extra["low"] == "0,1,0"
-    assert back.extra["lidar_returns"] == "1,1,0"
+    assert back.extra == {"seed": "3"}
+    assert back.materials == ("wall", "kerb", "dark_car")
+    assert back.low.tolist() == [False, True, False]
+    assert back.lidar_returns.tolist() == [True, True, False]
+    assert back.parking_gaps.kinds == (ParkingKind.PARALLEL, ParkingKind.PERPENDICULAR)
+    assert np.isnan(back.corridor.left_m[1])
     assert back.obstacles.ring_is_hole.tolist() == [False, True, False, False]
     assert back.observable.ring_is_hole.tolist() == [False, True]
 
@@ -83,6 +138,31 @@ def test_round_trip_through_a_log(tmp_path: Path, fmt: str, name: str) -> None:
     np.testing.assert_array_equal(back.yaw_rad, traj.yaw_rad)
 
 
+def test_a_truth_without_the_optional_parts_round_trips() -> None:
+    truth, _ = make_truth()
+    bare = GroundTruth(truth.frame_id, truth.obstacles, truth.observable, truth.world, truth.stamp_ns)
+    store = typestore()
+    back = ground_truth_from_message(
+        store.deserialize_cdr(
+            store.serialize_cdr(ground_truth_to_message(bare), GROUND_TRUTH_MSGTYPE), GROUND_TRUTH_MSGTYPE
+        )
+    )
+    assert back.observable_low is None  # not given stays not given (not "nothing low is observable")
+    assert len(back.parking_gaps) == 0
+    assert len(back.corridor) == 0
+    assert back.materials == ()
+    assert back.low_mask().tolist() == [False, False, False]
+    assert back.lidar_returns_mask().tolist() == [True, True, True]
+
+
+def test_inconsistent_gap_arrays_are_a_schema_error() -> None:
+    truth, traj = make_truth()
+    msg = ground_truth_to_message(truth, traj)
+    msg.gap_length_m = np.array([6.0])  # two gaps, one length
+    with pytest.raises(SchemaError, match="length_m has 1 values, expected 2"):
+        ground_truth_from_message(msg)
+
+
 def test_a_log_without_truth_is_an_error(tmp_path: Path) -> None:
     path = tmp_path / "empty.mcap"
     with open_log_writer(path, "mcap") as log:
@@ -92,7 +172,7 @@ def test_a_log_without_truth_is_an_error(tmp_path: Path) -> None:
         read_ground_truth(path)
 
 
-@pytest.mark.parametrize("name", ["street.mcap", "car_park.bag", "indoor"])
+@pytest.mark.parametrize("name", ["street.mcap", "car_park.bag", "indoor", "parking.mcap"])
 def test_shipped_sample_logs_carry_ground_truth(name: str) -> None:
     path = SAMPLES / name
     assert path.exists(), f"{path} missing: run python sample_logs/make_samples.py"
@@ -111,5 +191,10 @@ def test_shipped_sample_logs_carry_ground_truth(name: str) -> None:
         ]
     )
     assert seen.area > 50.0
+    assert truth.observable_low is not None
+    assert truth.materials
+    assert truth.low.any()
+    assert len(truth.corridor) > 10
+    assert Path(name).stem == "indoor" or len(truth.parking_gaps) > 0
     size = sum(p.stat().st_size for p in path.rglob("*")) if path.is_dir() else path.stat().st_size
     assert size <= 2_000_000

@@ -53,5 +53,5 @@ def test_in_odom_puts_the_start_at_the_origin() -> None:
 
 
 def test_unknown_scenario_lists_the_known_ones() -> None:
-    with pytest.raises(FencesValidationError, match="car_park, indoor, street"):
+    with pytest.raises(FencesValidationError, match="car_park, indoor, parking, street"):
         scenario("moon")

@@ -63,7 +63,9 @@ def test_observable_region_is_union_minus_obstacles() -> None:
     assert seen.area == pytest.approx(24.0 - 1.0)
     gt = ground_truth(World("w", (kerb,)), seen, frame_id="odom", stamp_ns=5)
     assert gt.observable.ring_is_hole.tolist() == [False, True]
-    assert gt.extra["materials"] == "box"
-    assert gt.extra["low"] == "1"
-    assert gt.extra["lidar_returns"] == "1"
+    assert gt.materials == ("box",)
+    assert gt.low.tolist() == [True]
+    assert gt.lidar_returns.tolist() == [True]
+    assert gt.extra == {}
+    assert gt.observable_low is None
     assert gt.obstacles.names == ("kerb",)

@@ -40,6 +40,44 @@ float64[] trajectory_x_m
 float64[] trajectory_y_m
 float64[] trajectory_yaw_rad
 
+# where LOW obstacles (kerbs, wheel stops: under the LiDAR plane) could be observed: the part of
+# the observable free space covered by sensors that see them (the ultrasonic main lobes), same
+# layout; observable_low_given = false (older logs): not computed, low obstacles then count as
+# observed wherever the observable region reaches them
+bool observable_low_given
+float64[] observable_low_x_m
+float64[] observable_low_y_m
+int64[] observable_low_ring_offsets
+int64[] observable_low_ring_polygon
+bool[] observable_low_ring_is_hole
+
+# free parking gaps (G entries each): rectangle with centre, yaw (along the row; +y of the gap
+# points to the aisle), length along the row and depth from the back line (kerb/wall face) to the
+# aisle-side line of the parked cars; kind "parallel" | "perpendicular"; the objects at its start
+# (-x) and end (+x) ("" = end of the row) and along its back; share of its area observed
+string[] gap_names
+string[] gap_kinds
+float64[] gap_centre_x_m
+float64[] gap_centre_y_m
+float64[] gap_yaw_rad
+float64[] gap_length_m
+float64[] gap_depth_m
+string[] gap_start_object
+string[] gap_end_object
+string[] gap_back_object
+float64[] gap_observed_fraction
+
+# drivable corridor along the true path (M samples by arc length s, one lap at most): distance
+# along the left / right normal of the heading to the first obstacle (low ones included), NaN
+# where none within corridor_max_m
+float64 corridor_max_m
+float64[] corridor_s_m
+float64[] corridor_x_m
+float64[] corridor_y_m
+float64[] corridor_yaw_rad
+float64[] corridor_left_m
+float64[] corridor_right_m
+
 # free-form key/value pairs (seed, map_from_odom, simulator parameters)
 string[] extra_keys
 string[] extra_values
