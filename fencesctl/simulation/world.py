@@ -130,8 +130,43 @@ def polygons_of(geometry: Any) -> list[Any]:
     return [g for g in parts if isinstance(g, Polygon) and not g.is_empty and g.area > 0]
 
 
+class ObservedRegion:
+    """The union of field-of-view polygons, accumulated batch by batch (memory: the union, not the fans).
+
+    Each batch is simplified per fan (plain Douglas-Peucker at half the tolerance, which makes
+    the union an order of magnitude faster; the rare fan that this or a degenerate beam makes
+    invalid is repaired), united, and merged into the running union. :meth:`result` subtracts
+    the obstacles and simplifies at the tolerance, as :func:`observable_region` does at once.
+
+    Args:
+        tolerance_m: Douglas-Peucker tolerance of the result, metres.
+    """
+
+    def __init__(self, *, tolerance_m: float = 0.02) -> None:
+        self.tolerance_m = tolerance_m
+        self._seen: Any = shapely.Polygon()
+
+    def add(self, fans: Any) -> None:
+        """Unite the shapely polygons ``fans`` (array or list, world frame) into the region."""
+        parts = np.asarray(fans, dtype=object).reshape(-1)
+        if parts.size == 0:
+            return
+        parts = shapely.simplify(parts, 0.5 * self.tolerance_m, preserve_topology=False)
+        bad = ~shapely.is_valid(parts)
+        if bad.any():
+            parts[bad] = shapely.make_valid(parts[bad])
+        self._seen = shapely.union(self._seen, shapely.union_all(parts))
+
+    def result(self, world: World) -> Any:
+        """The region minus the obstacles of ``world``, simplified (a shapely (multi)polygon)."""
+        seen = self._seen
+        if world.objects:
+            seen = shapely.difference(seen, world.union())
+        return shapely.simplify(seen, self.tolerance_m, preserve_topology=True)
+
+
 def observable_region(fans: Any, world: World, *, tolerance_m: float = 0.02) -> Any:
-    """Union of field-of-view polygons, minus the obstacles, simplified.
+    """Union of field-of-view polygons, minus the obstacles, simplified (see :class:`ObservedRegion`).
 
     Args:
         fans: array/list of shapely polygons (one per reading and lobe), in the world frame.
@@ -142,17 +177,9 @@ def observable_region(fans: Any, world: World, *, tolerance_m: float = 0.02) -> 
     Returns:
         A shapely (multi)polygon.
     """
-    parts = np.asarray(fans, dtype=object)
-    # simplifying each fan first (plain Douglas-Peucker, half the tolerance) makes the union an
-    # order of magnitude faster; the rare fan that this (or a degenerate beam) makes invalid is repaired
-    parts = shapely.simplify(parts, 0.5 * tolerance_m, preserve_topology=False)
-    bad = ~shapely.is_valid(parts)
-    if bad.any():
-        parts[bad] = shapely.make_valid(parts[bad])
-    seen = shapely.union_all(parts)
-    if world.objects:
-        seen = shapely.difference(seen, world.union())
-    return shapely.simplify(seen, tolerance_m, preserve_topology=True)
+    region = ObservedRegion(tolerance_m=tolerance_m)
+    region.add(fans)
+    return region.result(world)
 
 
 def ground_truth(
