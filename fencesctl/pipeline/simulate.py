@@ -307,10 +307,12 @@ class TruthAccumulator:
         """Unite the exact fields of view of ``window``'s readings into the observed regions."""
         if self.plan.with_lidar and window.lidar_index.size:
             self._lidar.add(lidar_fans(self.plan.scenario.rig.lidar, window.lidar))
+        lobes: list[Any] = []  # one union per window for all sensors: the running union is the costly operand
         for spec, readings in zip(self.plan.ultrasonic_specs, window.ultrasonic, strict=True):
             if readings.sensor_poses.shape[0]:
                 for lobe in ultrasonic_fans(spec, readings):
-                    self._ultrasonic.add(lobe)
+                    lobes.extend(lobe)
+        self._ultrasonic.add(lobes)
 
     def result(self) -> tuple[GroundTruth, TrueTrajectory]:
         """The ground truth and the true trajectory of everything added."""
