@@ -71,6 +71,25 @@ class PolygonSet:
         """Number of polygons P."""
         return int(self.ring_polygon.max()) + 1 if self.ring_polygon.size else 0
 
+    def select(self, keep: ArrayLike) -> PolygonSet:
+        """The polygons where the ``(P,)`` boolean mask ``keep`` is True (renumbered, names kept)."""
+        k = np.asarray(keep, dtype=bool).reshape(-1)
+        if k.size != self.n_polygons:
+            msg = f"PolygonSet.select: mask has {k.size} entries for {self.n_polygons} polygons"
+            raise FencesValidationError(msg)
+        rings = np.flatnonzero(k[self.ring_polygon]) if self.ring_polygon.size else np.zeros(0, dtype=np.int64)
+        counts = np.diff(self.offsets)[rings]
+        starts = self.offsets[rings]
+        vertex = np.repeat(starts - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts) + np.arange(counts.sum())
+        renumber = np.cumsum(k) - 1
+        return PolygonSet(
+            coords=self.coords[vertex],
+            offsets=np.concatenate([[0], np.cumsum(counts)]),
+            ring_polygon=renumber[self.ring_polygon[rings]],
+            ring_is_hole=self.ring_is_hole[rings],
+            names=tuple(n for n, kept in zip(self.names, k, strict=True) if kept) if self.names else (),
+        )
+
     @classmethod
     def from_rings(cls, polygons: Sequence[Sequence[ArrayLike]], names: Sequence[str] | None = None) -> PolygonSet:
         """Build from ``[[outer, hole, ...], ...]`` lists of ``(n, 2)`` rings."""

@@ -20,6 +20,12 @@ Definitions (all areas in m², lengths in metres, everything in the truth's fram
   obstacle outlines within a small margin of the observable region (the margin absorbs the
   round-off between ``V``'s edge and the outline it was cut at; keep it below the thickness
   of the thinnest obstacle so that unseen back faces stay out).
+* **low obstacles** (``truth.low``: kerbs, wheel stops, under the LiDAR plane) count as observed
+  only within ``V_low = truth.observable_low`` (the ultrasonic lobes), not wherever ``V``
+  reaches them: the LiDAR plane passes over them, so a LiDAR fan over a kerb saw no kerb.
+  Their share of *observed occupied* is ``O_low ∩ grow(V_low, tolerance_m)`` and their part of
+  ``B`` (the outline pieces within 1 µm of a low obstacle) is cut by ``grow(V_low,
+  observed_margin_m)``. Without ``observable_low`` (older truths) or low flags, ``V`` is used.
 * **extracted obstacle paths** ``E``: all contours of class obstacle, sampled with
   :func:`fencesctl.core.interpolation.resample` (``sigma_m`` interpolated linearly).
 
@@ -169,7 +175,15 @@ def truth_metrics(
     overlap_m2 = float(shapely.area(shapely.intersection(free, truly_free)))
     union_m2 = extracted_free_m2 + truly_free_m2 - overlap_m2
     false_free_m2 = float(shapely.area(shapely.intersection(free, obstacles)))
+    low = truth.low_mask()
+    low_seen = None if truth.observable_low is None or not low.any() else polygon_set_geometry(truth.observable_low)
+    low_obstacles = None if low_seen is None else polygon_set_geometry(truth.obstacles.select(low))
     observed_occupied = shapely.intersection(obstacles, shapely.buffer(observable, tolerance_m))
+    if low_seen is not None:
+        observed_occupied = shapely.union(
+            shapely.difference(observed_occupied, low_obstacles),
+            shapely.intersection(low_obstacles, shapely.buffer(low_seen, tolerance_m)),
+        )
     observed_occupied_m2 = float(shapely.area(observed_occupied))
     if false_free_m2 <= 0.0:
         false_free_ratio = 0.0
@@ -179,7 +193,15 @@ def truth_metrics(
         false_free_ratio = false_free_m2 / observed_occupied_m2
 
     seen_region = shapely.buffer(observable, observed_margin_m) if observed_margin_m > 0 else observable
-    boundary = line_samples(shapely.intersection(shapely.boundary(obstacles), seen_region), sample_step_m)
+    outline = shapely.intersection(shapely.boundary(obstacles), seen_region)
+    if low_seen is not None:
+        low_skin = shapely.buffer(low_obstacles, 1e-6)
+        low_region = shapely.buffer(low_seen, observed_margin_m) if observed_margin_m > 0 else low_seen
+        outline = shapely.union(
+            shapely.difference(outline, low_skin),
+            shapely.intersection(shapely.boundary(obstacles), shapely.intersection(low_skin, low_region)),
+        )
+    boundary = line_samples(outline, sample_step_m)
     extracted = obstacle_samples(fences, sample_step_m)
 
     chamfer_m = hausdorff_m = completeness = within_1 = within_2 = _NAN
