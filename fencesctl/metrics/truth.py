@@ -20,12 +20,13 @@ Definitions (all areas in m², lengths in metres, everything in the truth's fram
   obstacle outlines within a small margin of the observable region (the margin absorbs the
   round-off between ``V``'s edge and the outline it was cut at; keep it below the thickness
   of the thinnest obstacle so that unseen back faces stay out).
-* **low obstacles** (``truth.low``: kerbs, wheel stops, under the LiDAR plane) count as observed
-  only within ``V_low = truth.observable_low`` (the ultrasonic lobes), not wherever ``V``
-  reaches them: the LiDAR plane passes over them, so a LiDAR fan over a kerb saw no kerb.
-  Their share of *observed occupied* is ``O_low ∩ grow(V_low, tolerance_m)`` and their part of
-  ``B`` (the outline pieces within 1 µm of a low obstacle) is cut by ``grow(V_low,
-  observed_margin_m)``. Without ``observable_low`` (older truths) or low flags, ``V`` is used.
+* **low obstacles** (``truth.low``: kerbs, wheel stops, under the LiDAR plane) belong to the
+  observed true boundary only within ``V_low = truth.observable_low`` (the ultrasonic lobes),
+  not wherever ``V`` reaches them: the LiDAR plane passes over them, so a LiDAR fan over a kerb
+  saw no kerb and ``completeness`` must not be charged for it. Their part of ``B`` (the outline
+  pieces within 1 µm of a low obstacle) is cut by ``grow(V_low, observed_margin_m)``. Without
+  ``observable_low`` (older truths) or low flags, ``V`` is used. False free space and observed
+  occupied are unchanged: free space claimed over a kerb is false wherever it lies.
 * **extracted obstacle paths** ``E``: all contours of class obstacle, sampled with
   :func:`fencesctl.core.interpolation.resample` (``sigma_m`` interpolated linearly).
 
@@ -179,11 +180,6 @@ def truth_metrics(
     low_seen = None if truth.observable_low is None or not low.any() else polygon_set_geometry(truth.observable_low)
     low_obstacles = None if low_seen is None else polygon_set_geometry(truth.obstacles.select(low))
     observed_occupied = shapely.intersection(obstacles, shapely.buffer(observable, tolerance_m))
-    if low_seen is not None:
-        observed_occupied = shapely.union(
-            shapely.difference(observed_occupied, low_obstacles),
-            shapely.intersection(low_obstacles, shapely.buffer(low_seen, tolerance_m)),
-        )
     observed_occupied_m2 = float(shapely.area(observed_occupied))
     if false_free_m2 <= 0.0:
         false_free_ratio = 0.0

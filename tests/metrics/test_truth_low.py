@@ -56,12 +56,16 @@ def test_a_kerb_counts_only_where_the_ultrasonic_lobes_reached() -> None:
     assert truth_metrics(WALL_AND_SEEN_KERB, truth(low_region=LOBES)).completeness == pytest.approx(1.0, abs=1e-3)
 
 
-def test_observed_occupied_loses_the_kerb_strip_outside_the_lobes() -> None:
-    # kerb within 0.2 m of V: ends rounded at x = 0 and x = 10; of V_low: at x = 0 and x = 4.
-    # The rounded ends are congruent, so the difference is the kerb's 0.15 m x 6 m strip.
-    before = truth_metrics(WALL_ONLY, truth(low_region=None)).observed_occupied_m2
-    after = truth_metrics(WALL_ONLY, truth(low_region=LOBES)).observed_occupied_m2
-    assert before - after == pytest.approx(0.15 * 6.0, abs=1e-6)
+def test_observed_occupied_and_false_free_space_ignore_the_lobes() -> None:
+    # free space over the whole kerb: false free wherever it lies, against the same observed skin
+    over_kerb = Fences.from_contours(
+        [Contour(box(0.0, -1.15, 10.0, -1.0), ContourKind.POLYGON, ContourClass.FREE_SPACE)], frame_id="odom"
+    )
+    before = truth_metrics(over_kerb, truth(low_region=None))
+    after = truth_metrics(over_kerb, truth(low_region=LOBES))
+    assert after.false_free_m2 == pytest.approx(1.5)
+    assert after.observed_occupied_m2 == pytest.approx(before.observed_occupied_m2)
+    assert after.false_free_ratio == pytest.approx(before.false_free_ratio)
 
 
 def test_no_low_flags_or_no_lobes_region_keeps_the_old_definition() -> None:
