@@ -138,3 +138,13 @@ def test_street_gaps_match_its_layout() -> None:
     south = inner.select(np.array([n.startswith("south") for n in inner.names]))
     np.testing.assert_allclose(np.sort(south.centre_x_m), [39.5, 61.5])  # x 36.25..42.75 and 58.25..64.75
     np.testing.assert_allclose(south.centre_y_m, -6.05)  # kerb face -7.0 to the cars' flanks -5.1
+
+
+def test_gaps_in_odom_move_with_the_start_pose() -> None:
+    sc = scenario("street")  # starts at (5, -3) heading +x: odom = map shifted by (-5, +3)
+    in_map = parking_gaps(sc.parking_rows, sc.world)
+    in_odom = sc.parking_gaps_in_odom()
+    np.testing.assert_allclose(in_odom.centre_x_m, in_map.centre_x_m - 5.0)
+    np.testing.assert_allclose(in_odom.centre_y_m, in_map.centre_y_m + 3.0)
+    np.testing.assert_allclose(in_odom.length_m, in_map.length_m)
+    assert in_odom.names == in_map.names
