@@ -88,6 +88,7 @@ def simulate(
 def _print_summary(s: SimulationSummary) -> None:
     stdout.print(f"wrote {s.path} ({s.format}, {s.bytes / 1e6:.2f} MB): scenario {s.scenario}, seed {s.seed}")
     stdout.print(f"{s.messages} messages over {s.duration_s:.1f} s")
+    stdout.print(f"sensors: {', '.join(s.sensors)}; ground truth names {s.parking_gaps} parking gaps", highlight=False)
     width = max(len(t) for t in s.topics)
     for topic, count in s.topics.items():
         stdout.print(f"  {topic:<{width}}  {count:>6}", highlight=False)

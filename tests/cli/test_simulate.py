@@ -134,6 +134,7 @@ def test_text_summary_lists_topics(tmp_path: Path) -> None:
     assert code == 0, stderr
     assert "/lidar_front/scan" in stdout
     assert "messages over 0.5 s" in stdout
+    assert "sensors: lidar, ultrasonic; ground truth names 8 parking gaps" in stdout
 
 
 @pytest.mark.parametrize(
