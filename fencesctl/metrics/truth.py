@@ -40,7 +40,11 @@ length each sample stands for:
 * ``completeness`` = share of the length of ``B`` within ``tolerance_m`` of ``E``;
 * ``sigma_within_1`` / ``sigma_within_2`` = share of the length of ``E`` whose distance to ``B``
   is at most 1 / 2 times the interpolated ``sigma_m`` (for a well calibrated Gaussian
-  perpendicular error about 68 % / 95 %).
+  perpendicular error about 68 % / 95 %);
+* ``low_completeness`` = ``completeness`` of the low obstacles' part of ``B`` alone (the kerbs:
+  found only if ultrasonic evidence survives the LiDAR's free space); NaN without low obstacles;
+* ``dark_false_free_m2`` = the part of ``false_free_m2`` inside obstacles that return no laser
+  light (``truth.lidar_returns`` False: the paper's dark objects, cleared by no-return beams).
 
 Distances are exact (to the piecewise-linear sampled paths); means and shares are trapezoid
 sums over the samples, so a share is accurate to about half a sample piece per place where
@@ -111,6 +115,8 @@ class TruthMetrics:
     fences_bytes: int
     grid_bytes: int | None = None
     size_ratio: float | None = None
+    dark_false_free_m2: float = 0.0
+    low_completeness: float = _NAN
 
     def as_dict(self) -> dict[str, float]:
         """Plain ``{key: value}`` (JSON/Parquet ready); ``None`` entries are left out."""
@@ -211,6 +217,21 @@ def truth_metrics(
         within_2 = weighted_mean((e_to_b <= 2.0 * extracted.sigma_m).astype(np.float64), extracted.weights)
     elif boundary.size:
         completeness = 0.0
+    dark = ~truth.lidar_returns_mask()
+    dark_false_free_m2 = (
+        float(shapely.area(shapely.intersection(free, polygon_set_geometry(truth.obstacles.select(dark)))))
+        if dark.any()
+        else 0.0
+    )
+    low_completeness = _NAN
+    if low_seen is not None:
+        low_outline = shapely.intersection(shapely.boundary(obstacles), shapely.intersection(low_skin, low_region))
+        low_boundary = line_samples(low_outline, sample_step_m)
+        if low_boundary.size and extracted.size:
+            low_to_e, _ = path_distance(low_boundary.points, extracted)
+            low_completeness = weighted_mean((low_to_e <= tolerance_m).astype(np.float64), low_boundary.weights)
+        elif low_boundary.size:
+            low_completeness = 0.0
 
     is_free_polygon = (fences.kind == ContourKind.POLYGON) & (fences.contour_class == ContourClass.FREE_SPACE)
     is_outer = fences.parent_id < 0
@@ -238,4 +259,6 @@ def truth_metrics(
         fences_bytes=fences_bytes,
         grid_bytes=grid_bytes,
         size_ratio=None if not grid_bytes else fences_bytes / grid_bytes,
+        dark_false_free_m2=dark_false_free_m2,
+        low_completeness=float(low_completeness),
     )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -294,4 +295,32 @@ def test_translating_truth_and_fences_leaves_metrics_unchanged(tx: float, ty: fl
     slacks = {"chamfer_m": 0.05**2}
     for key, value in here.items():
         slack = 2 * 0.05 / shares[key] if key in shares else slacks.get(key, 1e-6)
+        if isinstance(value, float) and math.isnan(value):
+            assert math.isnan(there[key]), key
+            continue
         assert there[key] == pytest.approx(value, rel=1e-6, abs=slack), key
+
+
+def test_dark_false_free_and_low_completeness_by_hand() -> None:
+    # two obstacles: a dark car [1.5,3]x[0.5,1] (no laser return) and a low kerb [0,4]x[3,3.1]
+    dark, kerb = box(1.5, 0.5, 3.0, 1.0), box(0.0, 3.0, 4.0, 3.1)
+    truth = dataclasses.replace(
+        world([dark, kerb], [[box(-5.0, -5.0, 5.0, 5.0), dark, kerb]]),
+        lidar_returns=np.array([False, True]),
+        low=np.array([False, True]),
+        observable_low=PolygonSet.from_rings([[box(0.0, 2.0, 2.0, 4.0)]]),  # the lobes saw x in [0, 2]
+    )
+    # free [0,2]x[0,2] reaches 0.5 x 0.5 into the dark car; one wall found along the kerb's
+    # lower edge from x = 0 to 1. The kerb's boundary seen by ultrasound (the lobes grown by the
+    # 0.05 m margin: x in [0, 2.05] on both long edges, plus the 0.1 m end at x = 0) is 4.2 m;
+    # within 0.05 m of the wall lie the lower edge up to x = 1.05 and 0.05 m of the end: 1.1 m
+    fences = Fences.from_contours([free(box(0.0, 0.0, 2.0, 2.0)), wall([[0.0, 3.0], [1.0, 3.0]])], frame_id="odom")
+    m = truth_metrics(fences, truth, tolerance_m=0.05)
+    assert m.dark_false_free_m2 == pytest.approx(0.25)
+    assert m.false_free_m2 == pytest.approx(0.25)
+    # shares are accurate to half a 0.05 m sample piece per change of the condition (two here)
+    assert m.low_completeness == pytest.approx(1.1 / 4.2, abs=0.05 / 4.2)
+    # without low obstacles the share is undefined; without dark ones the area is 0
+    plain = truth_metrics(fences, world([dark], [[box(-5.0, -5.0, 5.0, 5.0), dark]]))
+    assert math.isnan(plain.low_completeness)
+    assert plain.dark_false_free_m2 == 0.0
