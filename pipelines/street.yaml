@@ -9,15 +9,21 @@ sensors:
     lidar:
       min_object_width_m: 0.2    # free certainty vanishes where a post could hide between beams
       min_no_return_beams: 3     # shorter no-return runs between hits are dropouts
+      no_return_range_m: 5.0     # a beam that returned nothing clears 5 m, with half the certainty
     ultrasonic:
       free_certainty: 0.7        # paper section IV-A
       obstacle_certainty: 0.5
-      normalisation: db
+      normalisation: db          # dB between the threshold and the level at a quarter of the range
+  visibility:                    # what each sensor sees: the LiDAR plane passes over kerbs
+    lidar: {sees: [tall]}
+    ultrasonic: {sees: [low, tall]}
 grid:
   resolution_m: 0.1
 fusion:
   clamp_min_p: 0.12
   clamp_max_p: 0.97
+  hit_p: 0.7                     # OctoMap's sensor model: a free observation is weaker than a hit
+  miss_p: 0.4
 extraction:
   method: refined
   p_free: 0.3

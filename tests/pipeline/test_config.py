@@ -85,3 +85,24 @@ def test_cli_show_and_validate(tmp_path: Path) -> None:
     good = runner.invoke(app, ["pipeline", "validate", str(PIPELINES_DIR / "default.yaml"), "--json"])
     assert good.exit_code == 0
     assert '"valid": true' in good.stdout
+
+
+def test_visibility_defaults_and_overrides() -> None:
+    from fencesctl.pipeline.config import VisibilityConfig
+
+    cfg = parse_config(
+        {
+            "sensors": {
+                "visibility": {"ultrasonic": {"clears": False}},
+                "topics": {"/front": {"visibility": {"sees": ["tall", "glass"], "marks": False}}},
+            }
+        }
+    )
+    assert cfg.visibility("/scan", "lidar") == VisibilityConfig(("tall",), True, True)
+    assert cfg.visibility("/us", "ultrasonic") == VisibilityConfig(("low", "tall"), False, True)
+    assert cfg.visibility("/front", "lidar") == VisibilityConfig(("tall", "glass"), True, False)
+    assert cfg.visibility("/radar", "radar").sees is None  # an unknown model sees every layer
+    with pytest.raises(PipelineConfigError, match=r"sensors\.visibility\.lidar\.see"):
+        parse_config({"sensors": {"visibility": {"lidar": {"see": ["tall"]}}}})
+    with pytest.raises(PipelineConfigError, match="sees"):
+        parse_config({"sensors": {"visibility": {"lidar": {"sees": []}}}})

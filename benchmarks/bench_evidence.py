@@ -1,0 +1,188 @@
+"""Trustworthy fusion, measured: the bounds of the evidence model on simulated and real logs.
+
+Not a test: it simulates logs, runs the whole pipeline on each and prints the figures with the
+bound each must meet (and whether it does). Run it from the repository root:
+
+    python benchmarks/bench_evidence.py                 # simulated scenes, both methods
+    python benchmarks/bench_evidence.py --fr079 PATH    # also the real Freiburg 079 log
+
+Cases:
+* street, car_park, indoor simulated ``--no-drift``: false_free_ratio <= 0.01,
+  completeness >= 0.90, kerbs found (low_completeness) where the scene has kerbs;
+* the same with drift (reported, not gated);
+* parking, ultrasonic only, ``--no-drift``: >= 80 % of each parking gap's area is fused free
+  space, free_recall >= 0.6, false_free_ratio <= 0.01, the parked cars' flanks are obstacles
+  (share of the flanks facing the road within 0.2 m of a fused obstacle);
+* the dark car of the street scene: free area claimed inside it (dark_false_free_m2);
+* FR079 (if given): hits_in_free <= 0.005, hit_coverage >= 0.95.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+
+from fencesctl.io.ground_truth import read_ground_truth
+from fencesctl.metrics.geometry import free_space_geometry
+from fencesctl.metrics.hits import obstacle_geometry
+from fencesctl.pipeline import metrics_stage, stages
+from fencesctl.pipeline.config import PIPELINES_DIR, PipelineConfig, load_config
+from fencesctl.pipeline.simulate import SimulationConfig, simulate_log
+
+SCENES = {"street": "street", "car_park": "car_park", "indoor": "indoor"}
+SEED = 1
+
+
+def config_for(pipeline: str | None, method: str) -> PipelineConfig:
+    base = load_config(PIPELINES_DIR / f"{pipeline}.yaml") if pipeline else PipelineConfig()
+    outputs = dataclasses.replace(base.outputs, sensor_fences=False, foxglove=False, parquet=False, png=True)
+    return dataclasses.replace(base, extraction=dataclasses.replace(base.extraction, method=method), outputs=outputs)  # type: ignore[arg-type]
+
+
+def simulate(root: Path, scenario: str, *, drift: bool, sensors: tuple[str, ...] = ("lidar", "ultrasonic")) -> Path:
+    name = f"{scenario}_{'drift' if drift else 'nodrift'}_{'_'.join(sensors)}.mcap"
+    path = root / name
+    if not path.exists():
+        simulate_log(SimulationConfig(scenario=scenario, seed=SEED, drift=drift, sensors=sensors), path)
+    return path
+
+
+def run_truth(log: Path, out: Path, config: PipelineConfig) -> dict[str, Any]:
+    start = time.perf_counter()
+    stages.run(log, out, config)
+    report = metrics_stage.truth_report(out, log)
+    report["seconds"] = time.perf_counter() - start
+    return report
+
+
+def mark(ok: bool) -> str:
+    return "ok " if ok else "MISS"
+
+
+def scenes(root: Path, methods: list[str]) -> list[str]:
+    lines = []
+    for drift in (False, True):
+        for scenario, pipeline in SCENES.items():
+            log = simulate(root, scenario, drift=drift)
+            for method in methods:
+                r = run_truth(log, root / f"out_{scenario}_{drift}_{method}", config_for(pipeline, method))
+                ffr, comp, low = r["false_free_ratio"], r["completeness"], r.get("low_completeness", math.nan)
+                gate = (
+                    ""
+                    if drift
+                    else (
+                        f"  [{mark(ffr <= 0.01)} ffr<=0.01] [{mark(comp >= 0.90)} completeness>=0.90]"
+                        + ("" if math.isnan(low) else f" [{mark(low >= 0.90)} kerbs>=0.90]")
+                    )
+                )
+                lines.append(
+                    f"{scenario:9s} {'drift' if drift else 'no drift':8s} {method:8s} "
+                    f"false_free_ratio {ffr:.4f}  completeness {comp:.3f}  low_completeness {low:.3f}  "
+                    f"free_iou {r['free_iou']:.3f}  free_recall {r['free_recall']:.3f}  "
+                    f"dark_false_free_m2 {r.get('dark_false_free_m2', 0.0):.2f}  ({r['seconds']:.0f} s){gate}"
+                )
+                print(lines[-1], flush=True)
+    return lines
+
+
+def flank_share(truth: Any, fused: Any, tol_m: float = 0.2) -> float:
+    """Share of the parked cars' sides that face the driven path lying within ``tol_m`` of a fused obstacle."""
+    gaps = truth.parking_gaps
+    names = truth.obstacles.names
+    cars = {n for n in (*gaps.start_object, *gaps.end_object) if n}
+    keep = np.array([n in cars for n in names], dtype=bool)
+    if not keep.any():
+        return math.nan
+    from fencesctl.metrics.geometry import polygon_set_geometry
+
+    car_geom = polygon_set_geometry(truth.obstacles.select(keep))
+    seen = polygon_set_geometry(truth.observable_low or truth.observable)
+    flanks = shapely.intersection(shapely.boundary(car_geom), shapely.buffer(seen, 0.05))
+    if flanks.length == 0:
+        return math.nan
+    near = shapely.buffer(obstacle_geometry(fused), tol_m)
+    return float(shapely.intersection(flanks, near).length / flanks.length)
+
+
+def parking_ultrasonic(root: Path, methods: list[str]) -> list[str]:
+    lines = []
+    for drift in (False, True):
+        log = simulate(root, "parking", drift=drift, sensors=("ultrasonic",))
+        truth = read_ground_truth(log)
+        rects = shapely.polygons(truth.parking_gaps.corners_m()) if len(truth.parking_gaps) else None
+        for method in methods:
+            out = root / f"out_parking_us_{drift}_{method}"
+            r = run_truth(log, out, config_for("street", method))
+            fused = metrics_stage.latest_fused(out)
+            free = free_space_geometry(fused)
+            shares = []
+            if rects is not None:
+                for rect in rects:
+                    shares.append(float(shapely.area(shapely.intersection(free, rect)) / shapely.area(rect)))
+            worst = min(shares) if shares else math.nan
+            flank = flank_share(truth, fused)
+            gate = (
+                ""
+                if drift
+                else (
+                    f"  [{mark(worst >= 0.8)} gap>=0.8] [{mark(r['free_recall'] >= 0.6)} recall>=0.6] "
+                    f"[{mark(r['false_free_ratio'] <= 0.01)} ffr<=0.01] [{mark(flank >= 0.8)} flanks>=0.8]"
+                )
+            )
+            lines.append(
+                f"parking ultrasonic-only {'drift' if drift else 'no drift':8s} {method:8s} "
+                f"gap free share {[round(s, 3) for s in shares]}  free_recall {r['free_recall']:.3f}  "
+                f"false_free_ratio {r['false_free_ratio']:.4f}  flanks {flank:.3f}  ({r['seconds']:.0f} s){gate}"
+            )
+            print(lines[-1], flush=True)
+    return lines
+
+
+def fr079(path: Path, root: Path, methods: list[str]) -> list[str]:
+    lines = []
+    for method in methods:
+        out = root / f"out_fr079_{method}"
+        start = time.perf_counter()
+        stages.run(path, out, config_for(None, method))
+        r = metrics_stage.hits_report(out, path, PipelineConfig())
+        lines.append(
+            f"FR079 {method:8s} hits_in_free {r['hits_in_free']:.4f} [{mark(r['hits_in_free'] <= 0.005)} <=0.005]  "
+            f"hit_coverage {r['hit_coverage']:.4f} [{mark(r['hit_coverage'] >= 0.95)} >=0.95]  "
+            f"({time.perf_counter() - start:.0f} s)"
+        )
+        print(lines[-1], flush=True)
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--fr079", type=Path, default=None, help="path of freiburg079.mcap")
+    parser.add_argument("--methods", default="refined,paper")
+    parser.add_argument("--work", type=Path, default=None, help="folder for logs and outputs (default: a temp folder)")
+    parser.add_argument("--only", default="scenes,parking,fr079")
+    args = parser.parse_args()
+    methods = args.methods.split(",")
+    only = set(args.only.split(","))
+    with tempfile.TemporaryDirectory() as tmp:
+        root = args.work or Path(tmp)
+        root.mkdir(parents=True, exist_ok=True)
+        lines: list[str] = []
+        if "scenes" in only:
+            lines += scenes(root, methods)
+        if "parking" in only:
+            lines += parking_ultrasonic(root, methods)
+        if args.fr079 is not None and "fr079" in only:
+            lines += fr079(args.fr079, root, methods)
+    print("\n".join(["", "summary:", *lines]))
+
+
+if __name__ == "__main__":
+    main()
