@@ -84,7 +84,9 @@ def _echoes(path: Path) -> list[tuple[int, list[float]]]:
 def test_sensors_option_makes_single_kind_logs(tmp_path: Path) -> None:
     paths = {k: tmp_path / f"{k.replace(',', '_')}.mcap" for k in ("lidar,ultrasonic", "ultrasonic", "lidar")}
     for kinds, path in paths.items():
-        code, _, stderr = simulate("parking", "-o", str(path), "--duration", "2", "--sensors", kinds)
+        code, _, stderr = simulate(
+            "parking", "-o", str(path), "--duration", "2", "--lidar-beams", "41", "--sensors", kinds
+        )
         assert code == 0, stderr
     both, both_frames = _topics_and_frames(paths["lidar,ultrasonic"])
     us, us_frames = _topics_and_frames(paths["ultrasonic"])
