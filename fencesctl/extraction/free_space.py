@@ -11,7 +11,16 @@ and corners; ``U`` lattice point ``(t, s)`` is the continuous cell coordinate
 ``(col, row) = (s / 2 - 0.5, t / 2 - 0.5)`` of :meth:`GridSpec.to_cell_coords`. An edge or
 corner belongs to the free set when a cell touching it is free; concave corners, which the
 8-connected tracer cuts diagonally, are put back so that vertices lie on cell edges/corners.
-Where two free cells touch only at a corner the ring passes that corner twice (a pinch).
+
+Validity (OGC, as ``shapely.is_valid`` checks it) by construction: where two free cells touch
+only at a corner (a 2 x 2 checkerboard of free and non-free cells) a crack ring would pass that
+corner twice, a ring self-intersection or a hole touching its shell (a disconnected interior).
+Before tracing, the less certain of the two diagonal free cells of every checkerboard is made
+non-free (:func:`remove_pinches`, repeated until none is left): free space only shrinks, the
+safe direction, by at most the cells of the pinches. The traced rings are then simple and
+holes lie strictly inside their shell. Douglas-Peucker simplifies each ring on its own and may
+make rings cross; every polygon (shell with its holes) is checked after simplification, and
+one that is not valid keeps its traced rings, which are.
 
 Attributes of each vertex (paper section V): ``sigma_m = 0``; ``existence`` = the smallest
 ``(0.5 - P) / 0.5`` (clipped to ``[0, 1]``) over the free cells touching the vertex;
@@ -23,6 +32,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
@@ -85,6 +95,77 @@ def trace_free_rings(
     return pts, offsets, parent
 
 
+def remove_pinches(free: NDArray[np.bool_], prob: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """``free`` without corner-only contacts: no 2 x 2 window is a checkerboard afterwards.
+
+    In each checkerboard the diagonal free cell with the larger ``prob`` (the less certain
+    free one; the lower-right / lower-left one on a tie) becomes non-free; this repeats until
+    no checkerboard is left (each round only removes free cells, so it ends).
+
+    Args:
+        free: ``(rows, cols)`` free mask.
+        prob: ``(rows, cols)`` occupancy probability, deciding which cell goes.
+
+    Returns:
+        A new mask, a subset of ``free``.
+    """
+    free = free.copy()
+    while True:
+        a, b = free[:-1, :-1], free[:-1, 1:]
+        c, d = free[1:, :-1], free[1:, 1:]
+        main = a & d & ~b & ~c  # free cells on the main diagonal only
+        anti = b & c & ~a & ~d
+        if not (main.any() or anti.any()):
+            return free
+        drop = np.zeros_like(free)
+        drop_a = main & (prob[:-1, :-1] > prob[1:, 1:])
+        drop[:-1, :-1] |= drop_a
+        drop[1:, 1:] |= main & ~drop_a
+        drop_b = anti & (prob[:-1, 1:] > prob[1:, :-1])
+        drop[:-1, 1:] |= drop_b
+        drop[1:, :-1] |= anti & ~drop_b
+        free &= ~drop
+
+
+def _polygons(
+    coords: NDArray[np.float64], offsets: NDArray[np.int64], parent: NDArray[np.int64]
+) -> NDArray[np.object_]:
+    """Shapely polygon of every outer ring with its holes (``None`` at the holes' positions)."""
+    counts = np.diff(offsets)
+    rings = shapely.linearrings(coords, indices=np.repeat(np.arange(counts.size), counts))
+    target = np.where(parent < 0, np.arange(parent.size), parent)
+    order = np.lexsort((np.arange(parent.size), parent >= 0, target))  # shell first, then its holes
+    out = np.full(parent.size, None, dtype=object)
+    outer = np.flatnonzero(parent < 0)
+    out[outer] = shapely.polygons(rings[order], indices=np.searchsorted(outer, target[order]))
+    return out
+
+
+def _simplify_valid(
+    lattice_pts: NDArray[np.int64], offsets: NDArray[np.int64], parent: NDArray[np.int64], tol_lattice: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Simplified rings (kept indices + offsets) whose polygons are valid; invalid ones stay as traced."""
+    index, new_offsets = simplify_ragged(
+        lattice_pts.astype(np.float64), offsets, np.ones(parent.size, dtype=bool), tol_lattice
+    )
+    polygons = _polygons(lattice_pts[index].astype(np.float64), new_offsets, parent)
+    outer = parent < 0
+    bad_outer = np.zeros(parent.size, dtype=bool)
+    bad_outer[outer] = ~shapely.is_valid(polygons[outer])
+    bad = bad_outer | (~outer & bad_outer[np.maximum(parent, 0)])
+    if not bad.any():
+        return index, new_offsets
+    traced_counts, simple_counts = np.diff(offsets), np.diff(new_offsets)
+    from_traced = np.flatnonzero(np.repeat(bad, traced_counts))
+    from_simple = index[np.repeat(~bad, simple_counts)]
+    ring = np.concatenate(
+        [np.repeat(np.flatnonzero(bad), traced_counts[bad]), np.repeat(np.flatnonzero(~bad), simple_counts[~bad])]
+    )
+    merged = np.concatenate([from_traced, from_simple])[np.argsort(ring, kind="stable")]
+    counts = np.where(bad, traced_counts, simple_counts)
+    return merged.astype(np.int64), np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+
+
 def _vertex_attributes(
     lattice_pts: NDArray[np.int64],
     prob: NDArray[np.float64],
@@ -140,10 +221,11 @@ def extract_free_space(
 
     Returns:
         A ``fused`` Fences set of free-space polygons; holes have ``parent_id`` set to the id of
-        their outer polygon. Vertices lie on cell edges (module docstring) before
-        simplification and within the tolerance of them after it.
+        their outer polygon. Every polygon with its holes is valid (module docstring).
+        Vertices lie on cell edges before simplification and within the tolerance of them
+        after it.
     """
-    free = prob < params.p_free
+    free = remove_pinches(prob < params.p_free, prob)
     occupied = prob > params.p_occupied
     k = params.obstacle_contact_cells
     near = cv2.dilate(occupied.astype(np.uint8), np.ones((2 * k + 1, 2 * k + 1), np.uint8)).astype(bool)
@@ -151,9 +233,7 @@ def extract_free_space(
     if parent.size == 0:
         return Fences.empty(stamp_ns=stamp_ns, frame_id=spec.frame_id, source="fused")
     tol_lattice = 2.0 * params.tolerance_m(spec.resolution_m) / spec.resolution_m
-    index, offsets = simplify_ragged(
-        lattice_pts.astype(np.float64), offsets, np.ones(parent.size, dtype=bool), tol_lattice
-    )
+    index, offsets = _simplify_valid(lattice_pts, offsets, parent, tol_lattice)
     lattice_pts = lattice_pts[index]
     existence, label = _vertex_attributes(lattice_pts, prob, free, near)
     coords = spec.from_cell_coords(lattice_pts * 0.5 - 0.5)

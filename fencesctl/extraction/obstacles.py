@@ -350,6 +350,53 @@ def _lengths(points: NDArray[np.float64], offsets: NDArray[np.int64]) -> NDArray
     return np.bincount(contour[1:][same], weights=seg[same], minlength=counts.size).astype(np.float64)
 
 
+def _widen_points(
+    coords: NDArray[np.float64],
+    offsets: NDArray[np.int64],
+    sigma_m: NDArray[np.float64],
+    existence: NDArray[np.float64],
+    min_length_m: float,
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    """Replace every polyline shorter than ``min_length_m`` by a segment of that length.
+
+    A point obstacle (one occupied blob) traces to coincident vertices: a zero-length line that
+    GIS tools reject and functions cannot orient. Such a polyline becomes the two-vertex segment
+    of length ``min_length_m`` centred on its vertices' mean, along its own end-to-end direction
+    (x when the ends coincide), with the largest ``sigma_m`` and existence of its vertices, so
+    the obstacle is neither lost nor made less certain. Vectorised over polylines.
+    """
+    lengths = _lengths(coords, offsets)
+    short = lengths < min_length_m
+    if not short.any():
+        return coords, offsets, sigma_m, existence
+    counts = np.diff(offsets)
+    contour = np.repeat(np.arange(counts.size), counts)
+    starts = offsets[:-1]
+    centre = np.column_stack(
+        [np.bincount(contour, weights=coords[:, i], minlength=counts.size) / np.maximum(counts, 1) for i in (0, 1)]
+    )
+    direction = coords[offsets[1:] - 1] - coords[starts]
+    norm = np.hypot(direction[:, 0], direction[:, 1])
+    unit = np.where((norm > 1e-12)[:, None], direction / np.where(norm > 1e-12, norm, 1.0)[:, None], [1.0, 0.0])
+    half = 0.5 * min_length_m * unit
+    sigma_max = np.maximum.reduceat(sigma_m, starts)
+    existence_max = np.maximum.reduceat(existence, starts)
+    new_counts = np.where(short, 2, counts)
+    new_offsets = np.concatenate([[0], np.cumsum(new_counts)]).astype(np.int64)
+    long_v = np.repeat(~short, counts)
+    long_pos = np.flatnonzero(np.repeat(~short, new_counts))
+    out_xy = np.empty((int(new_offsets[-1]), 2))
+    out_sigma = np.empty(int(new_offsets[-1]))
+    out_exist = np.empty(int(new_offsets[-1]))
+    out_xy[long_pos], out_sigma[long_pos], out_exist[long_pos] = coords[long_v], sigma_m[long_v], existence[long_v]
+    first = new_offsets[:-1][short]
+    for pos, sign in ((first, -1.0), (first + 1, 1.0)):
+        out_xy[pos] = centre[short] + sign * half[short]
+        out_sigma[pos] = sigma_max[short]
+        out_exist[pos] = existence_max[short]
+    return out_xy, new_offsets, out_sigma, out_exist
+
+
 def extract_obstacles(
     prob: NDArray[np.float64],
     spec: GridSpec,
@@ -370,7 +417,9 @@ def extract_obstacles(
 
     Returns:
         A ``fused`` Fences set of obstacle polylines (label ``obstacle``, no parent). Closed
-        outlines are polylines whose first and last vertex coincide.
+        outlines are polylines whose first and last vertex coincide. No polyline is shorter
+        than the simplification tolerance (at least half a cell): point obstacles become
+        short segments (:func:`_widen_points`).
     """
     band = prob > params.p_occupied
     if not np.any(band):
@@ -397,6 +446,9 @@ def extract_obstacles(
     coords = spec.from_cell_coords(points[index])
     sigma_m = sigma_cells[index] * res
     existence = existence[index]
+    coords, offsets, sigma_m, existence = _widen_points(
+        coords, offsets, sigma_m, existence, max(params.tolerance_m(res), 0.5 * res)
+    )
     keep = _lengths(coords, offsets) >= params.min_obstacle_length_m
     counts = np.diff(offsets)
     vmask = np.repeat(keep, counts)

@@ -41,7 +41,8 @@ class ExtractionParams:
             dropped hole would turn an obstacle into free space.
         min_obstacle_length_m: obstacle polylines shorter than this (after simplification) are
             dropped. Default ``0``: every obstacle is kept, including point obstacles (a pole
-            seen as one occupied blob becomes a polyline of two coincident vertices).
+            seen as one occupied blob becomes a segment as long as the simplification
+            tolerance, at least half a cell, centred on the blob).
         obstacle_contact_cells: a free-space vertex is labelled ``obstacle`` when an occupied
             cell (``P > p_occupied``) lies within this Chebyshev distance, in cells, of a cell
             touching the vertex; ``field_of_view`` otherwise. Default 1 (occupied cell within

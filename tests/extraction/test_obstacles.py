@@ -144,16 +144,19 @@ def test_pillar_outline_is_a_closed_polyline() -> None:
         assert fences.n_vertices >= 8
 
 
-def test_single_occupied_cell_is_a_point_obstacle_unless_too_short() -> None:
+def test_single_occupied_cell_is_a_short_segment_unless_too_short() -> None:
     prob = np.full((10, 10), 0.5)
     prob[4, 6] = 0.9
     spec = GridSpec(0.0, 0.0, 1.0, 10, 10)
     fences = extract_obstacles(prob, spec, ExtractionParams())
     assert fences.n_contours == 1
-    assert np.array_equal(fences.coords, [[6.5, 4.5], [6.5, 4.5]])
+    # the blob's centre (6.5, 4.5), widened along x to the default tolerance (half a cell)
+    assert np.array_equal(fences.coords, [[6.25, 4.5], [6.75, 4.5]])
     assert np.allclose(fences.sigma_m, 0.5)  # half a cell: the band is one cell wide
     assert np.allclose(fences.existence, 0.8)
-    assert extract_obstacles(prob, spec, ExtractionParams(min_obstacle_length_m=0.5)).n_contours == 0
+    wide = extract_obstacles(prob, spec, ExtractionParams(simplify_tolerance_m=2.0))
+    assert np.array_equal(wide.coords, [[5.5, 4.5], [7.5, 4.5]])
+    assert extract_obstacles(prob, spec, ExtractionParams(min_obstacle_length_m=0.6)).n_contours == 0
 
 
 def test_threshold_above_the_grid_gives_no_obstacles_and_ids_follow_first_id() -> None:
