@@ -22,7 +22,7 @@ from fencesctl.core.errors import LogReadError, OutputError
 from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.readings import StampedPose
-from fencesctl.io.fences_mcap import FencesMcapWriter, foxglove_views_path, read_fences_mcap
+from fencesctl.io.fences_mcap import FUSED_SOURCE, FencesMcapWriter, foxglove_views_path, read_fences_mcap
 from fencesctl.io.fences_parquet import CONTOURS_FILE, VERTICES_FILE, FencesParquetWriter, read_fences_parquet
 
 __all__ = ["CONTOURS_FILE", "FOXGLOVE_FILE", "MCAP_FILE", "VERTICES_FILE", "FencesOutputs", "read_fences"]
@@ -80,6 +80,14 @@ class FencesOutputs:
         parquet: write ``vertices.parquet`` and ``contours.parquet``.
         foxglove: write the Foxglove views ``fences.foxglove.mcap`` (only with ``mcap``).
         row_group_rows: Parquet rows per row group.
+        sensor_geometry: also write the WKB ``geometry`` of sensor sets in ``contours.parquet``
+            (fused sets always have it; without it sensor rows have a null geometry and their
+            vertices only in ``vertices.parquet``).
+        table_sources: write only sets of these sources into the Parquet tables (e.g.
+            ``{"fused"}``; the MCAP file still gets every set); ``None``: all sets.
+
+    Every set gets one ``set_id`` (``0, 1, 2, ...`` in write order) that the MCAP message and
+    both tables carry alike.
 
     Raises:
         OutputError: if no output is selected.
@@ -93,6 +101,8 @@ class FencesOutputs:
         parquet: bool = True,
         foxglove: bool = True,
         row_group_rows: int | None = None,
+        sensor_geometry: bool = True,
+        table_sources: Collection[str] | None = None,
     ) -> None:
         if not (mcap or parquet):
             msg = f"{outdir}: no output selected (mcap and parquet are both off)"
@@ -102,7 +112,9 @@ class FencesOutputs:
             FencesMcapWriter(self.outdir / MCAP_FILE, foxglove=foxglove) if mcap else None
         )
         kwargs: dict[str, Any] = {} if row_group_rows is None else {"row_group_rows": row_group_rows}
+        kwargs["geometry_sources"] = None if sensor_geometry else {FUSED_SOURCE}
         self.parquet: FencesParquetWriter | None = FencesParquetWriter(self.outdir, **kwargs) if parquet else None
+        self.table_sources = None if table_sources is None else frozenset(table_sources)
         self._stack: contextlib.ExitStack | None = None
         self.sets_written = 0
 
@@ -146,9 +158,9 @@ class FencesOutputs:
         """Append one set to every selected output (``view=False``: no Foxglove view of it)."""
         self._require()
         if self.mcap is not None:
-            self.mcap.write(fences, view=view)
-        if self.parquet is not None:
-            self.parquet.write(fences)
+            self.mcap.write(fences, view=view, set_id=self.sets_written)
+        if self.parquet is not None and (self.table_sources is None or fences.source in self.table_sources):
+            self.parquet.write(fences, set_id=self.sets_written)
         self.sets_written += 1
 
     def write_many(self, sets: Iterable[Fences]) -> int:

@@ -1,8 +1,8 @@
 """Fences in MCAP: the ``fencesctl_msgs/msg/Fences`` channels, optional Foxglove views, a grid channel.
 
-Layout of the files written by :class:`FencesMcapWriter` (profile ``ros2``). The ROS 2
+Layout of the files written by :class:`FencesMcapWriter`. The ROS 2
 channels go to the main file (``fences.mcap``); the Foxglove JSON views go to a companion
-file (``fences.foxglove.mcap``), because rosbags refuses to open a file that holds
+file (``fences.foxglove.mcap``, no MCAP profile since none of its channels is ROS), because rosbags refuses to open a file that holds
 ``jsonschema`` channels and the main file must stay readable by every ROS tool:
 
 =====  =========================  ================================  ==============  =====
@@ -64,6 +64,10 @@ GRID_TOPIC = "/fences/grid"
 FOXGLOVE_GRID_TOPIC = "/fences/grid/foxglove"
 TF_TOPIC = "/fences/tf"
 OCCUPANCY_GRID_MSGTYPE = "nav_msgs/msg/OccupancyGrid"
+ROS2_PROFILE = "ros2"
+"""MCAP profile of ``fences.mcap``: every channel is a ROS 2 message (``ros2msg`` schema, CDR)."""
+VIEWS_PROFILE = ""
+"""MCAP profile of the Foxglove views: none of the spec's well-known profiles fits their channels."""
 _NS = 1_000_000_000
 _TOPIC_UNSAFE = re.compile(r"[^A-Za-z0-9_]")
 _READ_ERRORS = (McapError, struct.error, EOFError, ValueError, KeyError, IndexError, AssertionError)
@@ -125,7 +129,7 @@ def _ros_time(stamp_ns: int, what: str) -> Any:
     return typestore().types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
 
 
-def _to_message(fences: Fences) -> Any:
+def _to_message(fences: Fences, set_id: int) -> Any:
     types = typestore().types
     header = types["std_msgs/msg/Header"](
         stamp=_ros_time(fences.stamp_ns, f"Fences (source {fences.source!r})"), frame_id=fences.frame_id
@@ -133,6 +137,7 @@ def _to_message(fences: Fences) -> Any:
     return types[FENCES_MSGTYPE](
         header=header,
         source=fences.source,
+        set_id=set_id,
         x_m=np.ascontiguousarray(fences.coords[:, 0]),
         y_m=np.ascontiguousarray(fences.coords[:, 1]),
         sigma_m=fences.sigma_m,
@@ -167,9 +172,9 @@ def _from_message(msg: Any) -> Fences:
 class _McapFile:
     """One MCAP file being written: schemas and channels registered on first use."""
 
-    def __init__(self, stream: IO[bytes], chunk_size: int) -> None:
+    def __init__(self, stream: IO[bytes], chunk_size: int, profile: str) -> None:
         self.writer = Writer(stream, chunk_size=chunk_size)
-        self.writer.start(profile="ros2", library="fencesctl")
+        self.writer.start(profile=profile, library="fencesctl")
         self._schemas: dict[tuple[str, str], int] = {}
         self._channels: dict[str, int] = {}
         self.messages = 0
@@ -239,6 +244,7 @@ class FencesMcapWriter:
         self._stack: contextlib.ExitStack | None = None
         self._main: _McapFile | None = None
         self._views: _McapFile | None = None
+        self.sets_written = 0
 
     @property
     def messages_written(self) -> int:
@@ -247,14 +253,14 @@ class FencesMcapWriter:
 
     # -- lifecycle --------------------------------------------------------------------------
 
-    def _open(self, stack: contextlib.ExitStack, path: Path) -> _McapFile:
+    def _open(self, stack: contextlib.ExitStack, path: Path, profile: str) -> _McapFile:
         try:
             tmp = stack.enter_context(atomic_path(path))
             stream = stack.enter_context(tmp.open("wb"))
         except OSError as err:
             msg = f"{path}: cannot create MCAP output: {err}"
             raise OutputError(msg) from err
-        return _McapFile(stream, self._chunk_size)
+        return _McapFile(stream, self._chunk_size, profile)
 
     def __enter__(self) -> FencesMcapWriter:
         if self.foxglove and self.foxglove_path.resolve() == self.path.resolve():
@@ -262,8 +268,9 @@ class FencesMcapWriter:
             raise OutputError(msg)
         stack = contextlib.ExitStack()
         try:
-            self._main = self._open(stack, self.path)
-            self._views = self._open(stack, self.foxglove_path) if self.foxglove else None
+            self._main = self._open(stack, self.path, ROS2_PROFILE)
+            # the views hold no ROS 2 channel, so they declare no profile (the MCAP spec's "")
+            self._views = self._open(stack, self.foxglove_path, VIEWS_PROFILE) if self.foxglove else None
         except BaseException:
             stack.close()
             self._main = self._views = None
@@ -296,8 +303,12 @@ class FencesMcapWriter:
 
     # -- messages -----------------------------------------------------------------------------
 
-    def write(self, fences: Fences, *, view: bool = True) -> None:
+    def write(self, fences: Fences, *, view: bool = True, set_id: int | None = None) -> None:
         """Append one set on its source's channel (and its SceneUpdate view if ``foxglove`` and ``view``).
+
+        ``set_id`` goes into the message's ``set_id`` field; by default the writer numbers
+        the sets it is given ``0, 1, 2, ...`` (pass it to keep the MCAP and Parquet outputs
+        of a run in agreement).
 
         Raises:
             OutputError: outside the ``with`` block, for an empty source or a stamp that is
@@ -305,7 +316,9 @@ class FencesMcapWriter:
         """
         main = self._require()
         topic = fences_topic(fences.source)
-        data = typestore().serialize_cdr(_to_message(fences), FENCES_MSGTYPE)
+        number = self.sets_written if set_id is None else int(set_id)
+        data = typestore().serialize_cdr(_to_message(fences, number), FENCES_MSGTYPE)
+        self.sets_written += 1
         main.add(main.channel(topic, FENCES_MSGTYPE, "ros2msg"), fences.stamp_ns, bytes(data))
         if self._views is not None and view:
             channel = self._views.channel(scene_topic(fences.source), foxglove.SCENE_UPDATE, "jsonschema")

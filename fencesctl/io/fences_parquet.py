@@ -4,27 +4,42 @@ The column lists, types, nullability and docs come from ``schemas/tables/*.json`
 :func:`fencesctl.io.schemas.table_definition`); nothing here repeats them. Each file stores
 ``fencesctl.schema_version`` and ``fencesctl.table`` in its key-value metadata; the contours
 file is also GeoParquet 1.1.0: ``geo`` metadata with primary column ``geometry``, encoding
-WKB, geometry types ``["Polygon", "LineString"]`` and ``crs: null`` (GeoParquet's "undefined
-CRS"): Fences coordinates live in local frames (``base_link``, ``odom``, ``map``) named by
-the ``frame_id`` column, not in a geodetic CRS.
+WKB, geometry types ``["Polygon", "LineString"]``, a ``bbox`` covering column and ``crs:
+null`` (GeoParquet's "undefined CRS"): Fences coordinates live in the log's local frames
+(``base_link``, ``odom``, ``map``) named by the ``frame_id`` column, not in a geodetic CRS.
 
-Geometry per contour row: a polyline is a ``LineString``; a polygon is a ``Polygon`` whose
-shell is its own ring (closed by repeating the first vertex) and whose interior rings are
-the rings of the polygons naming it as ``parent_id``. A hole therefore appears twice: as an
-interior ring of its parent, and in its own row as a ``Polygon`` of its ring with
-``parent_id`` set. ``length_m`` is the ring perimeter / polyline length and ``area_m2`` the
-ring's area with holes not subtracted.
+Sets: every set written gets a ``set_id`` (``0, 1, 2, ...`` in write order, or the number the
+caller passes, e.g. :class:`fencesctl.io.fences_files.FencesOutputs` so that the MCAP message
+carries the same number). Both tables carry it, so ``(set_id, contour_id)`` is a unique key
+of a contour and ``(set_id, contour_id, vertex_index)`` of a vertex, and the reader splits
+sets where ``set_id`` changes, never by guessing from ``(stamp_ns, source, frame_id)``.
+
+Holes: a hole row has ``class = hole`` (when its class is its parent's, which is always the
+case for the free-space holes extraction produces), ``parent_id`` = its outer polygon and its
+own ring as geometry; the outer polygon's geometry carries its holes as interior rings and its
+``area_m2`` is net of them. (An island inside a hole, nesting depth 2, is ``free_space`` again,
+and the hole's geometry has it as an interior ring.) So the obvious query is right: the union of the geometries of the
+``class == 'free_space'`` rows is the free area, and ``sum(area_m2)`` over those rows is its
+size when the polygons do not overlap. Reading gives a hole back its parent's class.
+
+Geometry per contour row: a polyline is a ``LineString``; a polygon is a ``Polygon`` (shell
+closed by repeating the first vertex). ``length_m`` is the own ring's perimeter / the
+polyline's length; ``area_m2`` the polygon's area net of its holes (a hole row: the hole's
+area; polylines: 0). ``geometry`` may be null when the writer is asked to keep it only for
+fused sets (``geometry_sources``): the vertex table holds every coordinate anyway, and the
+WKB repeats all of them (it was 97 % of the contour file); ``bbox`` is always written.
 
 pandas reads the tables as-is (``pandas.read_parquet``): int64/int32/float64 columns keep their
 dtype, strings become ``str``/``object``, ``geometry`` is ``bytes``; nullable integer
 columns (``parent_id``) come back as pandas' nullable ``Int64`` (``<NA>`` for "no parent")
 thanks to a small ``pandas`` entry in the key-value metadata derived from the JSON.
 
-Order: rows are written set by set in the order the sets arrive, contours in set order,
-vertices in contour order, so the reader regroups consecutive rows with the same
-``(stamp_ns, source, frame_id)`` into one set. A set without contours has no rows and is not
-represented (the MCAP output keeps it). Writing streams: rows are buffered and written as
-row groups of ``row_group_rows`` rows, so memory stays bounded whatever the log length.
+Storage: float columns use the ``BYTE_STREAM_SPLIT`` encoding (their bytes compress about
+twice as well under zstd) and strings are dictionary encoded. Order: rows are written set by
+set in write order, contours in set order, vertices in contour order. A set without contours
+has no rows (its ``set_id`` is simply absent; the MCAP output keeps it). Writing streams: rows
+are buffered and written as row groups of ``row_group_rows`` rows, so memory stays bounded
+whatever the log length.
 """
 
 from __future__ import annotations
@@ -32,7 +47,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import json
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -62,7 +77,10 @@ __all__ = [
 
 VERTICES_FILE = "vertices.parquet"
 CONTOURS_FILE = "contours.parquet"
-DEFAULT_ROW_GROUP_ROWS = 65_536
+DEFAULT_ROW_GROUP_ROWS = 262_144
+HOLE_CLASS = "hole"
+"""Table value of ``class`` for a hole (a polygon with ``parent_id`` of its own class)."""
+BBOX_FIELDS = ("xmin", "ymin", "xmax", "ymax")
 SCHEMA_VERSION_KEY = b"fencesctl.schema_version"
 TABLE_KEY = b"fencesctl.table"
 
@@ -72,6 +90,7 @@ _ARROW_TYPES: dict[str, pa.DataType] = {
     "float64": pa.float64(),
     "string": pa.string(),
     "binary": pa.binary(),
+    "bbox": pa.struct([pa.field(name, pa.float64(), nullable=False) for name in BBOX_FIELDS]),
 }
 
 
@@ -86,6 +105,7 @@ def geo_metadata() -> dict[str, Any]:
                 "geometry_types": ["Polygon", "LineString"],
                 "crs": None,
                 "edges": "planar",
+                "covering": {"bbox": {name: ["bbox", name] for name in BBOX_FIELDS}},
             }
         },
     }
@@ -169,9 +189,10 @@ def contour_geometry(
             for contours that are not holes.
 
     Returns:
-        ``(K,)`` geometries (``Polygon`` with holes as interior rings, or ``LineString``),
-        ``(K,)`` ``length_m`` (own ring perimeter / polyline length) and ``(K,)`` ``area_m2``
-        (own ring area, holes not subtracted; 0 for polylines).
+        ``(K,)`` geometries (``Polygon`` with holes as interior rings, or ``LineString``; a hole
+        is the ``Polygon`` of its own ring), ``(K,)`` ``length_m`` (own ring perimeter /
+        polyline length) and ``(K,)`` ``area_m2`` (area of the geometry: an outer polygon's net
+        of its holes, a hole's own; 0 for polylines).
     """
     k = kind.size
     geometry = np.empty(k, dtype=object)
@@ -199,7 +220,7 @@ def contour_geometry(
         order = np.lexsort((ring, is_hole, target))  # shell first, then holes in contour order
         geometry[polygons] = shapely.polygons(rings[ring[order]], indices=target[order])
         length_m[polygons] = shapely.length(rings)
-        area_m2[polygons] = shapely.area(shapely.polygons(rings))
+        area_m2[polygons] = shapely.area(geometry[polygons])
     lines = np.flatnonzero(~is_polygon)
     if lines.size:
         on_line = ~is_polygon[vertex_contour]
@@ -220,6 +241,28 @@ def _parent_index(fences: Fences) -> NDArray[np.int64]:
     return out
 
 
+def _depth(parent_index: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Nesting depth of every contour: 0 outer, 1 hole, 2 island in a hole, ... (cycles stop at K)."""
+    depth = np.zeros(parent_index.size, dtype=np.int64)
+    up = parent_index.copy()
+    for _ in range(parent_index.size):
+        inside = up >= 0
+        if not inside.any():
+            break
+        depth += inside
+        up = np.where(inside, parent_index[np.maximum(up, 0)], -1)
+    return depth
+
+
+def _bbox(coords: NDArray[np.float64], offsets: NDArray[np.int64]) -> pa.StructArray:
+    """GeoParquet ``bbox`` covering struct of every contour (each has >= 2 vertices)."""
+    starts = offsets[:-1]
+    lo = np.minimum.reduceat(coords, starts, axis=0) if starts.size else np.zeros((0, 2))
+    hi = np.maximum.reduceat(coords, starts, axis=0) if starts.size else np.zeros((0, 2))
+    arrays = [pa.array(lo[:, 0]), pa.array(lo[:, 1]), pa.array(hi[:, 0]), pa.array(hi[:, 1])]
+    return pa.StructArray.from_arrays(arrays, fields=list(_ARROW_TYPES["bbox"]))
+
+
 def _repeat_text(values: list[str], counts: NDArray[np.int64]) -> pa.Array:
     """One string per set repeated ``counts`` times, as a dictionary take (no per-row Python)."""
     return pc.take(pa.array(values, type=pa.string()), pa.array(np.repeat(np.arange(len(values)), counts)))
@@ -231,7 +274,17 @@ class _TableFile:
     def __init__(self, path: Path, schema: pa.Schema, rows: int, compression: str) -> None:
         self.schema = schema
         self.rows = rows
-        self.writer = pq.ParquetWriter(path, schema, compression=compression)
+        floats = [f.name for f in schema if f.type == pa.float64()]
+        self.writer = pq.ParquetWriter(
+            path,
+            schema,
+            compression=compression,
+            use_byte_stream_split=floats or False,
+            # a bbox struct's leaves are float too, but min/max statistics serve them better
+            # than a column encoding; strings stay dictionary encoded
+            use_dictionary=[f.name for f in schema if f.type == pa.string()],
+            write_statistics=True,
+        )
         self.pending: list[pa.Table] = []
         self.pending_rows = 0
         self.rows_written = 0
@@ -271,6 +324,9 @@ class FencesParquetWriter:
         row_group_rows: rows per row group; sets are buffered until this many rows are
             pending, so memory is bounded by about one row group per table.
         compression: Parquet compression codec.
+        geometry_sources: write WKB ``geometry`` only for sets of these sources (e.g.
+            ``{"fused"}``; the others get a null geometry, their vertices stay in the vertex
+            table); ``None`` writes it for every set.
     """
 
     def __init__(
@@ -279,6 +335,7 @@ class FencesParquetWriter:
         *,
         row_group_rows: int = DEFAULT_ROW_GROUP_ROWS,
         compression: str = "zstd",
+        geometry_sources: Collection[str] | None = None,
     ) -> None:
         if isinstance(dir_or_paths, tuple):
             self.vertices_path, self.contours_path = Path(dir_or_paths[0]), Path(dir_or_paths[1])
@@ -290,12 +347,14 @@ class FencesParquetWriter:
             raise OutputError(msg)
         self.row_group_rows = row_group_rows
         self.compression = compression
+        self.geometry_sources = None if geometry_sources is None else frozenset(geometry_sources)
         self._stack: contextlib.ExitStack | None = None
         self._vertices: _TableFile | None = None
         self._contours: _TableFile | None = None
-        self._buffer: list[Fences] = []
+        self._buffer: list[tuple[Fences, int]] = []
         self._buffer_rows = 0
         self.sets_written = 0
+        self._last_set_id = -1
 
     def __enter__(self) -> FencesParquetWriter:
         stack = contextlib.ExitStack()
@@ -335,28 +394,41 @@ class FencesParquetWriter:
         stack.__exit__(exc_type, exc, tb)
         self._vertices = self._contours = None
 
-    def write(self, fences: Fences) -> None:
+    def write(self, fences: Fences, *, set_id: int | None = None) -> None:
         """Buffer one set; full row groups are written as the buffer fills.
 
+        Args:
+            fences: the set.
+            set_id: its ``set_id`` (default: the number of sets written before it). Ids must
+                be unique within the file; a repeated one is an error.
+
         Raises:
-            OutputError: outside the ``with`` block.
+            OutputError: outside the ``with`` block, or for a ``set_id`` not larger than the
+                previous one (ids increase, which keeps them unique and the reader streaming).
         """
         if self._stack is None:
             msg = f"{self.vertices_path.parent}: FencesParquetWriter used outside its 'with' block"
             raise OutputError(msg)
+        number = self.sets_written if set_id is None else int(set_id)
+        if number <= self._last_set_id:
+            msg = f"{self.contours_path}: set_id {number} does not increase (previous {self._last_set_id})"
+            raise OutputError(msg)
+        self._last_set_id = number
         self.sets_written += 1
         if fences.n_contours == 0:
             return
-        self._buffer.append(fences)
+        self._buffer.append((fences, number))
         self._buffer_rows += fences.n_vertices
         if self._buffer_rows >= self.row_group_rows:  # vertices outnumber contours
             self._convert()
 
     def _convert(self) -> None:
         """Turn the buffered sets into one Arrow table per file (all sets at once)."""
-        sets, self._buffer, self._buffer_rows = self._buffer, [], 0
-        if not sets or self._vertices is None or self._contours is None:
+        buffered, self._buffer, self._buffer_rows = self._buffer, [], 0
+        if not buffered or self._vertices is None or self._contours is None:
             return
+        sets = [fences for fences, _ in buffered]
+        set_ids = np.array([number for _, number in buffered], dtype=np.int64)
         n_v = np.array([s.n_vertices for s in sets], dtype=np.int64)
         n_c = np.array([s.n_contours for s in sets], dtype=np.int64)
         stamps = np.array([s.stamp_ns for s in sets], dtype=np.int64)
@@ -368,12 +440,14 @@ class FencesParquetWriter:
         contour_id = np.concatenate([s.contour_id for s in sets])
         parent_id = np.concatenate([s.parent_id for s in sets])
         kind = np.concatenate([s.kind for s in sets])
+        contour_class = np.concatenate([s.contour_class for s in sets])
         base = np.repeat(np.cumsum(n_c) - n_c, n_c)
         local_parent = np.concatenate([_parent_index(s) for s in sets])
         parent_index = np.where(local_parent >= 0, local_parent + base, -1)
         vertex_contour = np.repeat(np.arange(counts.size), counts)
 
         columns_v = {
+            "set_id": pa.array(np.repeat(set_ids, n_v)),
             "stamp_ns": pa.array(np.repeat(stamps, n_v)),
             "source": _repeat_text(sources, n_v),
             "frame_id": _repeat_text(frames, n_v),
@@ -387,19 +461,33 @@ class FencesParquetWriter:
         }
         self._vertices.append(self._table(self._vertices.schema, columns_v))
 
+        with_geometry = np.repeat(
+            np.array([self.geometry_sources is None or s.source in self.geometry_sources for s in sets]), n_c
+        )
         geometry, length_m, area_m2 = contour_geometry(coords, offsets, kind, parent_index)
+        wkb = np.full(kind.size, None, dtype=object)
+        if np.any(with_geometry):
+            wkb[with_geometry] = shapely.to_wkb(geometry[with_geometry], output_dimension=2, byte_order=1)
+        # a hole (odd nesting depth: a hole, not an island inside a hole) of its parent's class
+        # is tagged 'hole', so that class == 'free_space' selects the polygons whose geometry
+        # (holes as interior rings) is the free area
+        is_hole = (_depth(parent_index) % 2 == 1) & (parent_index >= 0)
+        same_class = is_hole & (contour_class == contour_class[np.maximum(parent_index, 0)])
+        class_text = pc.if_else(pa.array(same_class), HOLE_CLASS, _codes_to_text(contour_class, ContourClass))
         columns_c = {
+            "set_id": pa.array(np.repeat(set_ids, n_c)),
             "stamp_ns": pa.array(np.repeat(stamps, n_c)),
             "source": _repeat_text(sources, n_c),
             "frame_id": _repeat_text(frames, n_c),
             "contour_id": pa.array(contour_id),
             "kind": _codes_to_text(kind, ContourKind),
-            "class": _codes_to_text(np.concatenate([s.contour_class for s in sets]), ContourClass),
+            "class": class_text,
             "parent_id": pa.array(parent_id, mask=parent_id == NO_PARENT),
             "n_vertices": pa.array(counts.astype(np.int32)),
             "length_m": pa.array(length_m),
             "area_m2": pa.array(area_m2),
-            "geometry": pa.array(shapely.to_wkb(geometry, output_dimension=2, byte_order=1), type=pa.binary()),
+            "bbox": _bbox(coords, offsets),
+            "geometry": pa.array(wkb, type=pa.binary()),
         }
         self._contours.append(self._table(self._contours.schema, columns_c))
 
@@ -443,7 +531,7 @@ def _open_table(path: Path, table: str) -> pq.ParquetFile:
 class _VertexStream:
     """Hands out exactly ``n`` vertex rows at a time from the batches of ``vertices.parquet``."""
 
-    _COLUMNS = ("contour_id", "vertex_index", "x_m", "y_m", "sigma_m", "existence", "label")
+    _COLUMNS = ("set_id", "contour_id", "vertex_index", "x_m", "y_m", "sigma_m", "existence", "label")
 
     def __init__(self, file: pq.ParquetFile, path: Path, batch_rows: int) -> None:
         self._batches = file.iter_batches(batch_size=batch_rows, columns=list(self._COLUMNS))
@@ -480,21 +568,32 @@ class _VertexStream:
         return self._available == 0 and not self._pull()
 
 
+def _class_codes(column: pa.ChunkedArray | pa.Array, where: str) -> tuple[NDArray[np.int8], NDArray[np.bool_]]:
+    """``contour_class`` codes of a ``class`` column and where it says ``hole`` (code -1 there)."""
+    hole = pc.equal(column, HOLE_CLASS).to_numpy(zero_copy_only=False)
+    named = pc.if_else(pc.equal(column, HOLE_CLASS), ContourClass.FREE_SPACE.text, column)
+    codes = _text_to_codes(named, ContourClass, where)
+    codes[hole] = -1
+    return codes, hole
+
+
 def _contour_columns(batch: pa.RecordBatch, path: Path) -> dict[str, NDArray[Any]]:
     out: dict[str, NDArray[Any]] = {
         name: batch.column(name).to_numpy(zero_copy_only=False)
-        for name in ("stamp_ns", "source", "frame_id", "contour_id", "n_vertices")
+        for name in ("set_id", "stamp_ns", "source", "frame_id", "contour_id", "n_vertices")
     }
     out["parent_id"] = pc.fill_null(batch.column("parent_id"), NO_PARENT).to_numpy(zero_copy_only=False)
     out["kind"] = _text_to_codes(batch.column("kind"), ContourKind, f"{path}, column 'kind'")
-    out["class"] = _text_to_codes(batch.column("class"), ContourClass, f"{path}, column 'class'")
-    # a new set starts where (stamp_ns, source, frame_id) changes from the previous row
+    out["class"], hole = _class_codes(batch.column("class"), f"{path}, column 'class'")
+    bad = hole & (out["parent_id"] == NO_PARENT)
+    if np.any(bad):
+        msg = f"{path}: row {int(np.flatnonzero(bad)[0])} of a batch has class 'hole' but no parent_id"
+        raise LogReadError(msg)
+    # a new set starts where set_id changes from the previous row
     n = batch.num_rows
     change = np.zeros(n, dtype=bool)
     if n > 1:
-        for name in ("stamp_ns", "source", "frame_id"):
-            col = batch.column(name)
-            change[1:] |= pc.not_equal(col.slice(1), col.slice(0, n - 1)).to_numpy(zero_copy_only=False)
+        change[1:] = out["set_id"][1:] != out["set_id"][:-1]
     out["change"] = change
     return out
 
@@ -502,8 +601,9 @@ def _contour_columns(batch: pa.RecordBatch, path: Path) -> dict[str, NDArray[Any
 def read_fences_parquet(directory: Path | str, *, batch_rows: int = DEFAULT_ROW_GROUP_ROWS) -> Iterator[Fences]:
     """Stream the Fences sets stored in ``vertices.parquet`` + ``contours.parquet`` of a folder.
 
-    Consecutive contour rows with the same ``(stamp_ns, source, frame_id)`` form one set, in
-    file order; their vertices are the next ``sum(n_vertices)`` vertex rows. Reading is by
+    Consecutive contour rows with the same ``set_id`` form one set, in file order; their
+    vertices are the next ``sum(n_vertices)`` vertex rows (checked: same ``set_id``,
+    ``contour_id`` and ``vertex_index``). A ``hole`` row gets its parent's class back. Reading is by
     batches, so memory is bounded by a batch plus the largest set.
 
     Args:
@@ -529,8 +629,7 @@ def read_fences_parquet(directory: Path | str, *, batch_rows: int = DEFAULT_ROW_
             cols = _contour_columns(batch, c_path)
             if carry is not None:
                 if batch.num_rows:
-                    first_changes = any(carry[name][-1] != cols[name][0] for name in ("stamp_ns", "source", "frame_id"))
-                    cols["change"][0] = first_changes
+                    cols["change"][0] = carry["set_id"][-1] != cols["set_id"][0]
                 cols = {name: np.concatenate([carry[name], cols[name]]) for name in cols}
             starts = np.flatnonzero(cols["change"])
             starts = np.concatenate([[0], starts[starts > 0]])
@@ -565,11 +664,26 @@ def _assemble(
     offsets = np.concatenate([[0], np.cumsum(counts)])
     owner = np.repeat(np.arange(counts.size), counts)
     expected_index = np.arange(offsets[-1]) - offsets[owner]
-    bad = (v["contour_id"] != contour_id[owner]) | (v["vertex_index"] != expected_index)
+    set_id = int(cols["set_id"][lo])
+    bad = (v["set_id"] != set_id) | (v["contour_id"] != contour_id[owner]) | (v["vertex_index"] != expected_index)
     if np.any(bad):
         row = first_vertex_row + int(np.flatnonzero(bad)[0])
-        msg = f"vertices.parquet row {row} does not match contours.parquet (contour rows from {contour_row}): contour_id/vertex_index out of order"
+        msg = f"vertices.parquet row {row} does not match contours.parquet (contour rows from {contour_row}): set_id/contour_id/vertex_index out of order"
         raise LogReadError(msg)
+    parent_id = cols["parent_id"][lo:hi].astype(np.int64)
+    contour_class = cols["class"][lo:hi].copy()
+    holes = np.flatnonzero(contour_class < 0)
+    if holes.size:  # a 'hole' row has its parent's class
+        order = np.argsort(contour_id, kind="stable")
+        found = np.searchsorted(contour_id[order], parent_id[holes]).clip(0, contour_id.size - 1)
+        parent = order[found]
+        if np.any(contour_id[parent] != parent_id[holes]):
+            msg = f"{c_path}: set_id {set_id}: a 'hole' row names a parent_id that is not in its set"
+            raise LogReadError(msg)
+        contour_class[holes] = contour_class[parent]
+        if np.any(contour_class[holes] < 0):
+            msg = f"{c_path}: set_id {set_id}: a 'hole' row's parent is itself a hole"
+            raise LogReadError(msg)
     source = str(cols["source"][lo])
     try:
         return Fences(
@@ -579,9 +693,9 @@ def _assemble(
             existence=v["existence"],
             label=v["label"],
             kind=cols["kind"][lo:hi],
-            contour_class=cols["class"][lo:hi],
+            contour_class=contour_class,
             contour_id=contour_id,
-            parent_id=cols["parent_id"][lo:hi].astype(np.int64),
+            parent_id=parent_id,
             stamp_ns=int(cols["stamp_ns"][lo]),
             frame_id=str(cols["frame_id"][lo]),
             source=source,

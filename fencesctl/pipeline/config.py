@@ -8,6 +8,7 @@ configuration with every default filled in. Any unknown key or bad value is one
 
 from __future__ import annotations
 
+import importlib.resources
 import math
 import re
 from collections.abc import Mapping
@@ -25,7 +26,8 @@ from fencesctl.io.pose_source import PoseConfig
 from fencesctl.sensors import registry
 
 CONFIG_VERSION = 1
-PIPELINES_DIR = Path(__file__).resolve().parent.parent.parent / "pipelines"
+PIPELINES_DIR = Path(str(importlib.resources.files("fencesctl") / "pipelines"))
+"""The ready-made pipelines (``<name>.yaml``), package data of ``fencesctl`` so that a wheel ships them."""
 
 
 @dataclass(frozen=True)
@@ -112,6 +114,14 @@ class OutputsConfig:
             cost about 8x the rest of the writing, so on a 10 Hz scanner the default 0.5 s keeps
             one scan in five; 0 keeps all.
         png: write pictures.
+        sensor_tables: ``run`` also writes the sensor sets into the Parquet tables. Off by
+            default: they are in ``fences.mcap`` (``fencesctl.io.fences_files.read_fences``
+            reads them from there) and repeating them in Parquet doubled the outputs; the
+            tables then hold the fused sets. ``convert``, and ``run`` without ``mcap``, always
+            write them to the tables.
+        sensor_geometry: also write WKB geometry for sensor sets in ``contours.parquet`` (fused
+            sets always have it). Off by default: the WKB repeats every vertex of
+            ``vertices.parquet`` and was most of the bytes of the tables.
     """
 
     sensor_fences: bool = True
@@ -120,6 +130,8 @@ class OutputsConfig:
     foxglove: bool = True
     foxglove_sensor_period_s: float = 0.5
     png: bool = True
+    sensor_tables: bool = False
+    sensor_geometry: bool = False
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.foxglove_sensor_period_s) and self.foxglove_sensor_period_s >= 0):

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from fencesctl import __version__
 from fencesctl.core.config import to_mapping
 from fencesctl.core.errors import FencesError, LogReadError
-from fencesctl.core.fences import Fences
+from fencesctl.core.fences import NO_PARENT, ContourClass, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.extraction.extractor import extract_fences
 from fencesctl.fusion.logodds import expit
@@ -54,9 +54,17 @@ def _noop(_: int) -> None:
     return None
 
 
-def _outputs(outdir: Path, config: PipelineConfig) -> FencesOutputs:
+def _outputs(outdir: Path, config: PipelineConfig, *, sensor_tables: bool = True) -> FencesOutputs:
     o = config.outputs
-    return FencesOutputs(outdir, mcap=o.mcap, parquet=o.parquet, foxglove=o.foxglove and o.mcap)
+    tables = None if sensor_tables or not o.mcap else {FUSED_SOURCE}  # sensor sets stay in fences.mcap
+    return FencesOutputs(
+        outdir,
+        mcap=o.mcap,
+        parquet=o.parquet,
+        foxglove=o.foxglove and o.mcap,
+        sensor_geometry=o.sensor_geometry,
+        table_sources=tables,
+    )
 
 
 def _grid_from(config: PipelineConfig, frame_id: str = "") -> TiledGrid:
@@ -201,10 +209,18 @@ def _grid_summary(grid: TiledGrid, state: FusedState) -> dict[str, Any]:
 
 
 def _extract_and_write(
-    state: FusedState, config: PipelineConfig, stamp_ns: int, out: FencesOutputs, outdir: Path, *, picture: bool
+    state: FusedState,
+    config: PipelineConfig,
+    stamp_ns: int,
+    out: FencesOutputs,
+    outdir: Path,
+    *,
+    picture: bool,
+    write: bool = True,
 ) -> Fences:
     fused = extract_fences(state.probability, state.spec, config.extraction, observed=state.observed, stamp_ns=stamp_ns)
-    out.write(fused)
+    if write:
+        out.write(fused)
     if picture and config.outputs.png:
         image = render_grid(state.probability, state.spec, fused, observed=state.observed)
         write_png(outdir / FENCES_PNG, image)
@@ -212,11 +228,13 @@ def _extract_and_write(
 
 
 def _fused_summary(fused: Fences) -> dict[str, Any]:
-    free = int(np.count_nonzero(fused.contour_class == 0))
+    free = int(np.count_nonzero((fused.contour_class == ContourClass.FREE_SPACE) & (fused.parent_id == NO_PARENT)))
+    holes = int(np.count_nonzero(fused.parent_id != NO_PARENT))
     return {
         "contours": fused.n_contours,
         "free_polygons": free,
-        "obstacle_polylines": fused.n_contours - free,
+        "free_polygon_holes": holes,
+        "obstacle_polylines": int(np.count_nonzero(fused.contour_class == ContourClass.OBSTACLE)),
         "vertices": fused.n_vertices,
         "fences_bytes": fences_nbytes(fused),
     }
@@ -257,8 +275,9 @@ def run(
         stage = SensorStage(log, config)
         total(stage.expected_readings)
         grid = _grid_from(config, stage.frame_id or "")
-        with _outputs(outdir, config) as out:
+        with _outputs(outdir, config, sensor_tables=config.outputs.sensor_tables) as out:
             next_extract: int | None = None
+            extracted_at: tuple[int, int] | None = None  # (stamp, sets fused) of the last periodic set
             views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
             for fences in stage:
                 t = time.perf_counter()
@@ -278,6 +297,7 @@ def run(
                     next_extract = fences.stamp_ns + every_ns if next_extract is None else next_extract
                     if fences.stamp_ns >= next_extract:
                         _extract_and_write(_snapshot(grid), config, fences.stamp_ns, out, outdir, picture=False)
+                        extracted_at = (fences.stamp_ns, n_sets)
                         extractions += 1
                         next_extract += every_ns * max(1, math.ceil((fences.stamp_ns - next_extract + 1) / every_ns))
                         clock.add("extract", t)
@@ -288,8 +308,11 @@ def run(
             t = time.perf_counter()
             state = _snapshot(grid)
             last = stage.last_stamp_ns or 0
-            fused = _extract_and_write(state, config, last, out, outdir, picture=True)
-            extractions += 1
+            # when the period divides the log's end the periodic set is already the final one:
+            # the same grid at the same stamp, so it is not written a second time
+            repeat = extracted_at == (last, n_sets)
+            fused = _extract_and_write(state, config, last, out, outdir, picture=True, write=not repeat)
+            extractions += 0 if repeat else 1
             t = clock.add("extract", t)
             if config.outputs.mcap:
                 out.write_grid(state.probability, state.spec, stamp_ns=last, observed=state.observed)

@@ -213,7 +213,7 @@ def test_reader_skips_foreign_channels(tmp_path: Path) -> None:
         log.add_topic("/fences/fused", FENCES_MSGTYPE)
         from fencesctl.io.fences_mcap import _to_message
 
-        log.write("/fences/fused", 5, _to_message(a))
+        log.write("/fences/fused", 5, _to_message(a, 0))
     (back,) = read_fences_mcap(path)
     assert_fences_equal(back, a)
 
@@ -252,6 +252,7 @@ def test_invalid_fences_message_is_named(tmp_path: Path) -> None:
     types = store.types
     bad = types[FENCES_MSGTYPE](
         header=types["std_msgs/msg/Header"](stamp=types["builtin_interfaces/msg/Time"](sec=1, nanosec=0), frame_id="m"),
+        set_id=0,
         source="lidar",
         x_m=np.zeros(2),
         y_m=np.zeros(2),
@@ -296,3 +297,51 @@ def _equal(a: Fences, b: Fences) -> bool:
     except AssertionError:
         return False
     return True
+
+
+def test_profiles_match_the_channels(tmp_path: Path) -> None:
+    path = tmp_path / "fences.mcap"
+    with FencesMcapWriter(path) as out:
+        out.write(sample_fences())
+    for file, profile in ((path, "ros2"), (foxglove_views_path(path), "")):
+        with file.open("rb") as stream:
+            reader = make_reader(stream)
+            assert reader.get_header().profile == profile, file.name
+            encodings = {s.encoding for s in reader.get_summary().schemas.values()}
+        assert encodings == ({"ros2msg"} if profile == "ros2" else {"jsonschema"})
+
+
+def test_set_id_numbers_the_messages(tmp_path: Path) -> None:
+    path = tmp_path / "fences.mcap"
+    fences = sample_fences(stamp_ns=7, source="fused")
+    with FencesMcapWriter(path, foxglove=False) as out:
+        out.write(fences)
+        out.write(fences)  # identical messages stay two sets, told apart by set_id
+        out.write(fences, set_id=41)
+    store = typestore()
+    with path.open("rb") as stream:
+        ids = [store.deserialize_cdr(m.data, FENCES_MSGTYPE).set_id for _, _, m in make_reader(stream).iter_messages()]
+    assert ids == [0, 1, 41]
+    assert len(list(read_fences_mcap(path))) == 3
+
+
+def test_outputs_give_a_set_the_same_id_everywhere(tmp_path: Path) -> None:
+    from fencesctl.io.fences_files import FencesOutputs
+
+    with FencesOutputs(tmp_path, foxglove=False, table_sources={"fused"}) as out:
+        out.write(sample_fences(source="lidar"))
+        out.write(sample_fences(source="fused"))
+    store = typestore()
+    with (tmp_path / "fences.mcap").open("rb") as stream:
+        by_source = {
+            msg.source: msg.set_id
+            for msg in (
+                store.deserialize_cdr(m.data, FENCES_MSGTYPE) for _, _, m in make_reader(stream).iter_messages()
+            )
+        }
+    assert by_source == {"lidar": 0, "fused": 1}
+    import pandas as pd
+
+    c = pd.read_parquet(tmp_path / "contours.parquet")
+    assert set(c["source"]) == {"fused"}
+    assert set(c["set_id"]) == {1}

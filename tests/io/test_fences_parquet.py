@@ -14,7 +14,17 @@ import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fencesctl.core import NO_PARENT, Contour, ContourClass, ContourKind, Fences, Label, LogReadError, SchemaError
+from fencesctl.core import (
+    NO_PARENT,
+    Contour,
+    ContourClass,
+    ContourKind,
+    Fences,
+    Label,
+    LogReadError,
+    OutputError,
+    SchemaError,
+)
 from fencesctl.io.fences_files import FencesOutputs, read_fences
 from fencesctl.io.fences_parquet import (
     CONTOURS_FILE,
@@ -43,7 +53,8 @@ def test_schema_follows_json() -> None:
             field = schema.field(column["name"])
             assert field.nullable == column["nullable"]
             want = {"int64": pa.int64(), "int32": pa.int32(), "float64": pa.float64(), "string": pa.string()}
-            assert field.type == {**want, "binary": pa.binary()}[column["type"]]
+            bbox = pa.struct([pa.field(n, pa.float64(), nullable=False) for n in ("xmin", "ymin", "xmax", "ymax")])
+            assert field.type == {**want, "binary": pa.binary(), "bbox": bbox}[column["type"]]
         assert schema.metadata[b"fencesctl.schema_version"] == str(definition["schema_version"]).encode()
 
 
@@ -84,10 +95,10 @@ def test_pandas_dtypes_and_values(tmp_path: Path) -> None:
     assert c["parent_id"].isna().tolist() == [True, False, True]
     assert int(c["parent_id"][1]) == 0
     assert c["kind"].tolist() == ["polygon", "polygon", "polyline"]
-    assert c["class"].tolist() == ["free_space", "free_space", "obstacle"]
-    # outer 4 x 4 square, hole 1 x 1, polyline (0, 1) + (0.2, 1)
+    assert c["class"].tolist() == ["free_space", "hole", "obstacle"]
+    # outer 4 x 4 square, hole 1 x 1, polyline (0, 1) + (0.2, 1); the outer's area is net of its hole
     np.testing.assert_allclose(c["length_m"], [16.0, 4.0, 1.0 + np.hypot(0.2, 1.0)])
-    np.testing.assert_allclose(c["area_m2"], [16.0, 1.0, 0.0])
+    np.testing.assert_allclose(c["area_m2"], [15.0, 1.0, 0.0])
 
 
 def test_geoparquet_metadata_and_wkb(tmp_path: Path) -> None:
@@ -136,7 +147,8 @@ def test_contour_geometry_two_holes_and_island() -> None:
     assert geoms[0].geom_type == "LineString"
     assert [len(g.interiors) for g in geoms[1:]] == [0, 2, 1, 0]
     assert geoms[2].area == pytest.approx(100.0 - 16.0 - 0.5)
-    np.testing.assert_allclose(area_m2, [0.0, 0.5, 100.0, 16.0, 1.0])
+    # areas of the geometries: the outer net of both holes, the hole net of its island
+    np.testing.assert_allclose(area_m2, [0.0, 0.5, 100.0 - 16.0 - 0.5, 16.0 - 1.0, 1.0])
     np.testing.assert_allclose(length_m[2:], [40.0, 16.0, 4.0])
 
 
@@ -245,3 +257,107 @@ def test_hypothesis_round_trip(tmp_path: Path, sets: list[Fences], rows: int) ->
     geoms = shapely.from_wkb(pq.read_table(directory / CONTOURS_FILE).column("geometry").to_pylist()) if stored else []
     kinds = np.concatenate([s.kind for s in stored]) if stored else np.zeros(0)
     assert [g.geom_type for g in geoms] == ["Polygon" if k == ContourKind.POLYGON else "LineString" for k in kinds]
+
+
+def test_identical_consecutive_sets_stay_apart(tmp_path: Path) -> None:
+    # the same set written twice (same stamp, source and frame): before set_id the reader merged
+    # them into one set with every contour twice
+    fences = sample_fences(stamp_ns=5, source="fused")
+    write_sets(tmp_path, [fences, fences, sample_fences(stamp_ns=5, source="lidar")])
+    back = list(read_fences_parquet(tmp_path, batch_rows=4))
+    assert len(back) == 3
+    for got in back[:2]:
+        assert_fences_equal(got, fences)
+    c = pd.read_parquet(tmp_path / CONTOURS_FILE)
+    v = pd.read_parquet(tmp_path / VERTICES_FILE)
+    assert c["set_id"].tolist() == [0] * 3 + [1] * 3 + [2] * 3
+    assert not c.duplicated(["set_id", "contour_id"]).any()
+    assert not v.duplicated(["set_id", "contour_id", "vertex_index"]).any()
+    assert str(c["set_id"].dtype) == "int64"
+
+
+def test_set_ids_given_by_the_caller_must_increase(tmp_path: Path) -> None:
+    with FencesParquetWriter(tmp_path) as out:
+        out.write(sample_fences(), set_id=4)
+        out.write(Fences.empty(), set_id=7)  # no rows, but the id is used
+        out.write(sample_fences(), set_id=9)
+        with pytest.raises(OutputError, match="set_id 9 does not increase"):
+            out.write(sample_fences(), set_id=9)
+    assert sorted(set(pd.read_parquet(tmp_path / CONTOURS_FILE)["set_id"])) == [4, 9]
+
+
+def test_free_space_rows_union_to_the_free_area(tmp_path: Path) -> None:
+    # outer 4 x 4 with a 1 x 1 hole: the free area is 15 m^2
+    write_sets(tmp_path, [sample_fences(source="fused")])
+    c = pd.read_parquet(tmp_path / CONTOURS_FILE)
+    free = c[c["class"] == "free_space"]
+    union = shapely.union_all(shapely.from_wkb(free["geometry"].to_numpy()))
+    assert union.area == pytest.approx(15.0)
+    assert free["area_m2"].sum() == pytest.approx(15.0)
+    hole = c[c["class"] == "hole"]
+    assert hole["parent_id"].tolist() == [0]
+    assert shapely.from_wkb(hole["geometry"].iloc[0]).area == pytest.approx(1.0)
+    # read back, the hole is a free-space polygon with its parent again
+    (back,) = read_fences_parquet(tmp_path)
+    assert back.contour_class.tolist() == [ContourClass.FREE_SPACE, ContourClass.FREE_SPACE, ContourClass.OBSTACLE]
+    assert back.parent_id.tolist() == [NO_PARENT, 0, NO_PARENT]
+
+
+def test_island_in_a_hole_is_free_space_again(tmp_path: Path) -> None:
+    outer, hole = free_space_with_hole(size_m=10.0, hole_m=4.0)
+    island = Contour(
+        coords=[(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)],
+        kind=ContourKind.POLYGON,
+        contour_class=ContourClass.FREE_SPACE,
+        contour_id=9,
+        parent_id=hole.contour_id,
+    )
+    fences = Fences.from_contours([outer, hole, island], source="fused")
+    write_sets(tmp_path, [fences])
+    c = pd.read_parquet(tmp_path / CONTOURS_FILE)
+    assert c["class"].tolist() == ["free_space", "hole", "free_space"]
+    free = shapely.union_all(shapely.from_wkb(c.loc[c["class"] == "free_space", "geometry"].to_numpy()))
+    assert free.area == pytest.approx(100.0 - 16.0 + 1.0)
+    assert_fences_equal(next(read_fences_parquet(tmp_path)), fences)
+
+
+def test_hole_row_without_parent_is_an_error(tmp_path: Path) -> None:
+    write_sets(tmp_path, [sample_fences()])
+    table = pq.read_table(tmp_path / CONTOURS_FILE)
+    broken = table.set_column(table.schema.get_field_index("parent_id"), "parent_id", pa.nulls(3, pa.int64()))
+    pq.write_table(broken, tmp_path / CONTOURS_FILE)
+    with pytest.raises(LogReadError, match="class 'hole' but no parent_id"):
+        list(read_fences_parquet(tmp_path))
+
+
+def test_geometry_only_for_chosen_sources_and_bbox_always(tmp_path: Path) -> None:
+    with FencesParquetWriter(tmp_path, geometry_sources={"fused"}) as out:
+        out.write(sample_fences(source="lidar"))
+        out.write(sample_fences(source="fused"))
+    c = pd.read_parquet(tmp_path / CONTOURS_FILE)
+    assert c.loc[c["source"] == "lidar", "geometry"].isna().all()
+    assert c.loc[c["source"] == "fused", "geometry"].notna().all()
+    # the outer square spans -2..2, the polyline (3, -1) (3, 0) (3.2, 1)
+    assert c["bbox"].iloc[0] == {"xmin": -2.0, "ymin": -2.0, "xmax": 2.0, "ymax": 2.0}
+    assert c["bbox"].iloc[2] == {"xmin": 3.0, "ymin": -1.0, "xmax": 3.2, "ymax": 1.0}
+    # lengths and areas do not need the geometry
+    np.testing.assert_allclose(c["area_m2"].iloc[:3], [15.0, 1.0, 0.0])
+    back = list(read_fences_parquet(tmp_path))
+    assert_fences_equal(back[0], sample_fences(source="lidar"))
+
+
+def test_geoparquet_covering_and_float_encoding(tmp_path: Path) -> None:
+    write_sets(tmp_path, [sample_fences()])
+    geo = json.loads(pq.read_schema(tmp_path / CONTOURS_FILE).metadata[b"geo"])
+    covering = geo["columns"]["geometry"]["covering"]["bbox"]
+    assert covering == {
+        "xmin": ["bbox", "xmin"],
+        "ymin": ["bbox", "ymin"],
+        "xmax": ["bbox", "xmax"],
+        "ymax": ["bbox", "ymax"],
+    }
+    meta = pq.ParquetFile(tmp_path / VERTICES_FILE).metadata.row_group(0)
+    encodings = {meta.column(i).path_in_schema: meta.column(i).encodings for i in range(meta.num_columns)}
+    for name in ("x_m", "y_m", "sigma_m", "existence"):
+        assert "BYTE_STREAM_SPLIT" in encodings[name], name
+    assert any("DICT" in e for e in encodings["source"])

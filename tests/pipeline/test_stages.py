@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 import shapely
 from numpy.typing import NDArray
@@ -14,6 +15,7 @@ from typer.testing import CliRunner
 from fencesctl.cli.app import app
 from fencesctl.core import ContourClass
 from fencesctl.io.fences_files import read_fences
+from fencesctl.io.fences_parquet import read_fences_parquet
 from fencesctl.io.grid_files import read_grid
 from fencesctl.pipeline import stages
 from fencesctl.pipeline.config import PipelineConfig, parse_config
@@ -215,4 +217,45 @@ def test_read_only_the_fused_sets(run_out: Path, tmp_path: Path) -> None:
     from_parquet = list(read_fences(tmp_path, ["fused"]))
     assert [f.source for f in from_parquet] == ["fused"]
     np.testing.assert_array_equal(from_parquet[0].coords, from_mcap[0].coords)
-    assert len(list(read_fences(tmp_path, ["scan"]))) == 20
+    assert len(list(read_fences(tmp_path, ["scan"]))) == 0  # run keeps sensor sets in fences.mcap only
+    assert len(list(read_fences(run_out, ["scan"]))) == 20
+
+
+def test_last_periodic_set_is_not_written_twice(room: Path, tmp_path: Path) -> None:
+    # scans at 0.0 .. 1.9 s: a 0.95 s period extracts at 1.0 s and at 1.9 s, the log's last scan
+    cfg = parse_config({"run": {"extract_every_s": 0.95}, "outputs": {"sensor_fences": False}})
+    summary = stages.run(room, tmp_path, cfg)
+    fused = list(read_fences(tmp_path / "fences.mcap"))
+    stamps = [s.stamp_ns for s in fused]
+    assert stamps == [2_000_000_000, 2_900_000_000]
+    assert summary["extractions"] == 2
+    assert (tmp_path / "fences.png").is_file()
+    contours = pq.read_table(tmp_path / "contours.parquet").to_pandas()
+    assert sorted(contours["set_id"].unique().tolist()) == [0, 1]
+    assert not contours.duplicated(["set_id", "contour_id"]).any()
+    assert not contours.duplicated(["stamp_ns", "source", "contour_id"]).any()
+    assert [s.stamp_ns for s in read_fences_parquet(tmp_path)] == stamps
+
+
+def test_run_keeps_sensor_sets_in_mcap_and_fused_in_tables(run_out: Path, room: Path, tmp_path: Path) -> None:
+    contours = pq.read_table(run_out / "contours.parquet").to_pandas()
+    assert set(contours["source"]) == {"fused"}
+    assert contours["geometry"].notna().all()
+    assert len(list(read_fences(run_out / "fences.mcap"))) == 21  # every sensor set stays in the MCAP
+    stages.run(room, tmp_path, parse_config({"outputs": {"sensor_tables": True}}))
+    both = pq.read_table(tmp_path / "contours.parquet").to_pandas()
+    sensor = both[both["source"] != "fused"]
+    assert sensor["set_id"].nunique() == 20
+    assert sensor["geometry"].isna().all()  # sensor_geometry is off by default
+    assert both.loc[both["source"] == "fused", "geometry"].notna().all()
+    # set ids agree between the MCAP message and the tables
+    assert both["set_id"].max() == 20
+
+
+def test_summary_counts_holes_apart_from_free_polygons(run_out: Path) -> None:
+    summary = json.loads((run_out / "summary.json").read_text())
+    fused = next(s for s in read_fences(run_out) if s.source == "fused")
+    outer = (fused.contour_class == ContourClass.FREE_SPACE) & (fused.parent_id < 0)
+    assert summary["fused"]["free_polygons"] == int(outer.sum())
+    assert summary["fused"]["free_polygon_holes"] == int((fused.parent_id >= 0).sum())
+    assert summary["fused"]["obstacle_polylines"] == int((fused.contour_class == ContourClass.OBSTACLE).sum())

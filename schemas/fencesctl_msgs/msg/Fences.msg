@@ -18,6 +18,9 @@ int64 NO_PARENT=-1
 std_msgs/Header header
 # sensor name, or "fused" for sets extracted from a grid
 string source
+# number of the set in its file, unique per set (the writer counts 0, 1, 2, ...); the Parquet
+# tables carry the same value in their set_id column, so a set is joined across files by it
+int64 set_id
 
 # per vertex (N entries each)
 float64[] x_m
