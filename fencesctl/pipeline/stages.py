@@ -209,18 +209,10 @@ def _grid_summary(grid: TiledGrid, state: FusedState) -> dict[str, Any]:
 
 
 def _extract_and_write(
-    state: FusedState,
-    config: PipelineConfig,
-    stamp_ns: int,
-    out: FencesOutputs,
-    outdir: Path,
-    *,
-    picture: bool,
-    write: bool = True,
+    state: FusedState, config: PipelineConfig, stamp_ns: int, out: FencesOutputs, outdir: Path, *, picture: bool
 ) -> Fences:
     fused = extract_fences(state.probability, state.spec, config.extraction, observed=state.observed, stamp_ns=stamp_ns)
-    if write:
-        out.write(fused)
+    out.write(fused)
     if picture and config.outputs.png:
         image = render_grid(state.probability, state.spec, fused, observed=state.observed)
         write_png(outdir / FENCES_PNG, image)
@@ -277,9 +269,17 @@ def run(
         grid = _grid_from(config, stage.frame_id or "")
         with _outputs(outdir, config, sensor_tables=config.outputs.sensor_tables) as out:
             next_extract: int | None = None
-            extracted_at: tuple[int, int] | None = None  # (stamp, sets fused) of the last periodic set
+            # a periodic set is extracted once every reading of its stamp is fused (several sensors
+            # share a stamp): when a later reading arrives, or as the final set at the log's end
+            due: int | None = None
             views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
             for fences in stage:
+                if due is not None and fences.stamp_ns > due:
+                    t = time.perf_counter()
+                    _extract_and_write(_snapshot(grid), config, due, out, outdir, picture=False)
+                    extractions += 1
+                    due = None
+                    clock.add("extract", t)
                 t = time.perf_counter()
                 if config.outputs.sensor_fences:
                     out.write(fences, view=views(fences))
@@ -296,11 +296,8 @@ def run(
                 if every_ns is not None:
                     next_extract = fences.stamp_ns + every_ns if next_extract is None else next_extract
                     if fences.stamp_ns >= next_extract:
-                        _extract_and_write(_snapshot(grid), config, fences.stamp_ns, out, outdir, picture=False)
-                        extracted_at = (fences.stamp_ns, n_sets)
-                        extractions += 1
+                        due = fences.stamp_ns
                         next_extract += every_ns * max(1, math.ceil((fences.stamp_ns - next_extract + 1) / every_ns))
-                        clock.add("extract", t)
                 progress(1)
             if n_sets == 0:
                 msg = f"{log_path}: no reading could be converted (see 'fencesctl info {log_path}')"
@@ -308,11 +305,10 @@ def run(
             t = time.perf_counter()
             state = _snapshot(grid)
             last = stage.last_stamp_ns or 0
-            # when the period divides the log's end the periodic set is already the final one:
-            # the same grid at the same stamp, so it is not written a second time
-            repeat = extracted_at == (last, n_sets)
-            fused = _extract_and_write(state, config, last, out, outdir, picture=True, write=not repeat)
-            extractions += 0 if repeat else 1
+            # a periodic set still due is at the last stamp (due <= last, and nothing came later):
+            # the final set is that set, written once
+            fused = _extract_and_write(state, config, last, out, outdir, picture=True)
+            extractions += 1
             t = clock.add("extract", t)
             if config.outputs.mcap:
                 out.write_grid(state.probability, state.spec, stamp_ns=last, observed=state.observed)

@@ -237,6 +237,30 @@ def test_last_periodic_set_is_not_written_twice(room: Path, tmp_path: Path) -> N
     assert [s.stamp_ns for s in read_fences_parquet(tmp_path)] == stamps
 
 
+def test_periodic_set_waits_for_every_reading_of_its_stamp(tmp_path: Path) -> None:
+    # two scanners sharing every stamp (the street sample's case): the set at the last stamp
+    # used to be written before the second scanner's reading, then again as the final set
+    from fencesctl.testing_logs import LASER_SCAN, TF_MESSAGE, laser_scan, tf_message, write_log
+
+    entries = [("/tf_static", TF_MESSAGE, 0, tf_message([(0, "base_link", "laser", 0.0, 0.0, 0.0)]))]
+    ranges = np.full(90, 3.0)
+    for i in range(5):
+        t = 1_000_000_000 + i * 100_000_000
+        entries.append(("/tf", TF_MESSAGE, t - 1, tf_message([(t - 1, "odom", "base_link", 0.1 * i, 0.0, 0.0)])))
+        for topic in ("/scan_a", "/scan_b"):
+            scan = laser_scan(t, ranges, angle_min_rad=-0.8, angle_increment_rad=0.02, range_max_m=10.0)
+            entries.append((topic, LASER_SCAN, t, scan))
+    entries.append(
+        ("/tf", TF_MESSAGE, 1_500_000_000, tf_message([(1_500_000_000, "odom", "base_link", 0.5, 0.0, 0.0)]))
+    )
+    log = write_log(tmp_path / "two.mcap", "mcap", entries)
+    cfg = parse_config({"run": {"extract_every_s": 0.2}, "outputs": {"sensor_fences": False}})
+    summary = stages.run(log, tmp_path / "o", cfg)
+    stamps = [s.stamp_ns for s in read_fences(tmp_path / "o" / "fences.mcap")]
+    assert stamps == [1_200_000_000, 1_400_000_000]
+    assert summary["extractions"] == 2
+
+
 def test_run_keeps_sensor_sets_in_mcap_and_fused_in_tables(run_out: Path, room: Path, tmp_path: Path) -> None:
     contours = pq.read_table(run_out / "contours.parquet").to_pandas()
     assert set(contours["source"]) == {"fused"}
