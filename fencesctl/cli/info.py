@@ -5,6 +5,7 @@ from __future__ import annotations
 import datetime as dt
 from array import array
 from collections import defaultdict
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -13,11 +14,14 @@ from rich.table import Table
 
 from fencesctl.cli.app import app
 from fencesctl.cli.common import handle_errors, print_json, stdout
+from fencesctl.cli.stages import load_pipeline
 from fencesctl.core.errors import FencesError
 from fencesctl.core.poses import status_counts
-from fencesctl.io.decode import ULTRASOUND, DecodeStats, iter_readings, role_of
+from fencesctl.io.decode import DecodeStats, iter_readings, role_of
 from fencesctl.io.pose_source import PoseConfig, PoseData, read_pose_data, resolver_from_data
 from fencesctl.io.reader import LogSource, open_log
+from fencesctl.pipeline.config import PipelineConfig
+from fencesctl.pipeline.sensor_stage import plan_topics
 
 
 def _iso(stamp_ns: int | None) -> str | None:
@@ -27,20 +31,13 @@ def _iso(stamp_ns: int | None) -> str | None:
     return t.replace(microsecond=(stamp_ns % 1_000_000_000) // 1000).isoformat()
 
 
-def _range_role(log: LogSource, topic: str) -> str | None:
-    """``ultrasonic`` if the first message of a Range topic is ULTRASOUND, else ``None``."""
-    for m in log.messages([topic]):
-        return "ultrasonic" if int(m.msg.radiation_type) == ULTRASOUND else None
-    return "ultrasonic"  # an empty topic: nothing to contradict the type
-
-
-def _roles(log: LogSource) -> dict[str, str | None]:
+def _roles(log: LogSource, pipeline: PipelineConfig, ignored: dict[str, str]) -> dict[str, str | None]:
+    """Role of every topic: the sensor model ``run`` would use (:func:`plan_topics` decides), or pose / tf."""
+    models = {p.topic: p.model for p in plan_topics(log, pipeline, ignored)}
     out: dict[str, str | None] = {}
     for t in log.topics:
         role: str | None = role_of(t.msgtype) if t.decodable else None
-        if role == "ultrasonic" and t.msgtype.endswith("/Range") and t.count:
-            role = _range_role(log, t.name)
-        out[t.name] = role
+        out[t.name] = models.get(t.name) if t.name in models or role in ("lidar", "ultrasonic") else role
     return out
 
 
@@ -64,8 +61,11 @@ def _coverage(log: LogSource, resolver: Any) -> dict[str, Any]:
     return out
 
 
-def _summary(log: LogSource, data: PoseData, config: PoseConfig, *, coverage: bool) -> dict[str, Any]:
-    roles = _roles(log)
+def _summary(
+    log: LogSource, data: PoseData, config: PoseConfig, pipeline: PipelineConfig, *, coverage: bool
+) -> dict[str, Any]:
+    ignored: dict[str, str] = {}
+    roles = _roles(log, pipeline, ignored)
     usable: dict[str, list[str]] = {"lidar": [], "ultrasonic": [], "pose": [], "tf": []}
     for name, role in roles.items():
         if role is not None:
@@ -87,10 +87,12 @@ def _summary(log: LogSource, data: PoseData, config: PoseConfig, *, coverage: bo
                 "encoding": t.encoding,
                 "decodable": t.decodable,
                 "role": roles[t.name],
+                **({"ignored": ignored[t.name]} if t.name in ignored else {}),
             }
             for t in log.topics
         ],
         "usable": usable,
+        "ignored_topics": ignored,
         "tf": {
             "frames": data.tree.frames,
             "edges": [{"parent": e.parent, "child": e.child, "static": e.static, "count": e.count} for e in data.edges],
@@ -122,6 +124,8 @@ def _print(summary: dict[str, Any]) -> None:
         topics.add_column(col, justify="right" if col == "count" else "left")
     for t in s["topics"]:
         use = t["role"] or ("[dim]not decodable[/dim]" if not t["decodable"] else "[dim]-[/dim]")
+        if "ignored" in t:
+            use = f"[dim]ignored: {t['ignored']}[/dim]"
         topics.add_row(t["name"], t["msgtype"] or "?", str(t["count"]), t["encoding"], use)
     stdout.print(topics)
     if s["tf"]["edges"]:
@@ -163,6 +167,9 @@ def info(
         False, "--coverage", help="Also decode every reading and count how many get a pose (reads the whole log)."
     ),
     recover: bool = typer.Option(False, "--recover", help="Read a truncated MCAP file up to the cut."),
+    pipeline: Path | None = typer.Option(
+        None, "--pipeline", "-p", help="Pipeline YAML (or a shipped name): show the topics run would use with it."
+    ),
     pose_source: str = typer.Option("auto", "--pose-source", help="auto | tf | odom | pose."),
     fixed_frame: str | None = typer.Option(None, "--fixed-frame", help="World frame for poses."),
     base_frame: str | None = typer.Option(None, "--base-frame", help="Vehicle base frame."),
@@ -178,9 +185,10 @@ def info(
             topic=pose_topic,
             max_gap_s=max_gap_s,
         )
+        topics_config = load_pipeline(pipeline)
         with open_log(log_path, recover=recover) as log:
             data = read_pose_data(log, config)
-            summary = _summary(log, data, config, coverage=coverage)
+            summary = _summary(log, data, config, topics_config, coverage=coverage)
         if as_json:
             print_json(summary)
         else:

@@ -22,7 +22,7 @@ from fencesctl.core.fences import Fences
 from fencesctl.core.poses import PoseStatus
 from fencesctl.core.readings import StampedPose
 from fencesctl.core.transforms import SE2
-from fencesctl.io.decode import DecodeStats, iter_readings, role_of
+from fencesctl.io.decode import ULTRASOUND, DecodeStats, iter_readings, role_of
 from fencesctl.io.pose_source import PoseResolver, load_pose_resolver
 from fencesctl.io.reader import LogSource
 from fencesctl.pipeline.config import PipelineConfig
@@ -61,8 +61,11 @@ class StageClock:
 def plan_topics(log: LogSource, config: PipelineConfig, ignored: dict[str, str] | None = None) -> list[TopicPlan]:
     """Decide the model of every reading topic of ``log`` (zero configuration on standard logs).
 
-    A ``sensor_msgs/Range`` topic whose sensor also publishes a MultiEchoRange topic is left
-    out (and, if given, recorded in ``ignored`` as ``{topic: reason}``).
+    The one place that decides which topics are used: ``run``, ``convert``, ``render`` and
+    ``info`` all call it. Of the topics chosen automatically (not named in the config), a
+    ``sensor_msgs/Range`` topic whose first message is not ULTRASOUND, and one whose sensor
+    also publishes a MultiEchoRange topic (same frame), are left out and, if given, recorded in
+    ``ignored`` as ``{topic: reason}``.
 
     Raises:
         PipelineConfigError: a configured topic is not in the log, or has no model.
@@ -87,46 +90,65 @@ def plan_topics(log: LogSource, config: PipelineConfig, ignored: dict[str, str] 
                 raise PipelineConfigError(msg)
             continue
         plans.append(TopicPlan(info.name, info.msgtype, model, config.source_name(info.name), info.count))
-    return _drop_duplicate_ranges(log, config, plans, {} if ignored is None else ignored)
+    ignored = {} if ignored is None else ignored
+    ranges = [p.topic for p in plans if p.model == "ultrasonic" and p.msgtype.endswith("/Range")]
+    multi = [p.topic for p in plans if p.model == "ultrasonic" and p.msgtype.endswith("MultiEchoRange")]
+    first = _first_messages(log, ranges + multi) if ranges else {}
+    # an empty topic has nothing to contradict its type; a topic named in the config is always used
+    other = {
+        t: int(first[t].radiation_type)
+        for t in ranges
+        if t in first and t not in config.sensors.topics and int(first[t].radiation_type) != ULTRASOUND
+    }
+    ignored.update(
+        {t: f"sensor_msgs/Range with radiation_type {r}, not ULTRASOUND ({ULTRASOUND})" for t, r in other.items()}
+    )
+    plans = [p for p in plans if p.topic not in other]
+    return _drop_duplicate_ranges(config, plans, first, ignored)
 
 
-def _first_frames(log: LogSource, topics: list[str]) -> dict[str, str | None]:
-    """``frame_id`` of the first message of each topic, in one pass that stops when all are seen."""
-    frames: dict[str, str | None] = {}
+def _first_messages(log: LogSource, topics: list[str]) -> dict[str, Any]:
+    """The first decoded message of each topic, in one pass that stops when all are seen."""
+    found: dict[str, Any] = {}
     for message in log.messages(topics):
-        if message.topic not in frames:
-            header = getattr(message.msg, "header", None)
-            frames[message.topic] = str(getattr(header, "frame_id", "")).lstrip("/") or None
-            if len(frames) == len(topics):
+        if message.topic not in found:
+            found[message.topic] = message.msg
+            if len(found) == len(topics):
                 break
-    return frames
+    return found
 
 
-def duplicate_range_topics(log: LogSource, plans: list[TopicPlan]) -> dict[str, str]:
+def _frame_of(msg: Any) -> str | None:
+    header = getattr(msg, "header", None)
+    return str(getattr(header, "frame_id", "")).lstrip("/") or None
+
+
+def duplicate_range_topics(plans: list[TopicPlan], first: dict[str, Any]) -> dict[str, str]:
     """``{Range topic: MultiEchoRange topic}`` where both come from one sensor (same frame).
 
     A sensor that publishes all its echoes (MultiEchoRange) and its first echo
-    (``sensor_msgs/Range``) would otherwise be fused twice.
+    (``sensor_msgs/Range``) would otherwise be fused twice. ``first`` holds the first message
+    of the ultrasonic topics (:func:`_first_messages`).
     """
     multi = [p.topic for p in plans if p.model == "ultrasonic" and p.msgtype.endswith("MultiEchoRange")]
     ranges = [p.topic for p in plans if p.model == "ultrasonic" and p.msgtype.endswith("/Range")]
     if not multi or not ranges:
         return {}
-    first = _first_frames(log, multi + ranges)
-    multi_frames = {first.get(t): t for t in multi}
+    frames = {t: _frame_of(first[t]) for t in multi + ranges if t in first}
+    multi_frames = {frames.get(t): t for t in multi}
     out: dict[str, str] = {}
     for topic in ranges:
-        frame = first.get(topic)
+        frame = frames.get(topic)
         if frame is not None and frame in multi_frames:
             out[topic] = multi_frames[frame]
     return out
 
 
 def _drop_duplicate_ranges(
-    log: LogSource, config: PipelineConfig, plans: list[TopicPlan], ignored: dict[str, str]
+    config: PipelineConfig, plans: list[TopicPlan], first: dict[str, Any], ignored: dict[str, str]
 ) -> list[TopicPlan]:
     # Only automatic choices are dropped: a topic named in the config is always used.
-    dupes = {t: m for t, m in duplicate_range_topics(log, plans).items() if t not in config.sensors.topics}
+    dupes = {t: m for t, m in duplicate_range_topics(plans, first).items() if t not in config.sensors.topics}
     ignored.update({t: f"first echo of {m}, which is used instead" for t, m in dupes.items()})
     return [p for p in plans if p.topic not in dupes]
 

@@ -144,3 +144,38 @@ def test_recover_reads_a_truncated_mcap(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.stderr
     doc = json.loads(result.stdout)
     assert doc["problems"]
+
+
+def test_info_and_run_use_the_same_topics(tmp_path: Path) -> None:
+    # a sensor publishing all echoes (MultiEchoRange) and its first echo (Range), a lone
+    # ultrasonic Range, an infrared Range: info used to list the first-echo topic as usable
+    from fencesctl.io.schemas import MULTI_ECHO_MSGTYPE
+    from fencesctl.testing_logs import multi_echo_range
+
+    mounts = [(T0, "base_link", frame, 0.5, 0.0, 0.0) for frame in ("us_a", "us_b", "ir")]
+    entries: list[Entry] = [("/tf_static", TF_MESSAGE, T0, tf_message(mounts))]
+    for i in range(3):
+        t = T0 + i * 100_000_000
+        entries.append(("/odom", ODOMETRY, t, odometry(t, 0.1 * i, 0.0, 0.0)))
+        entries.append(("/us/a/echoes", MULTI_ECHO_MSGTYPE, t, multi_echo_range(t, [1.0, 2.0], frame_id="us_a")))
+        entries.append(("/us/a/range", RANGE, t, range_msg(t, 1.0, frame_id="us_a")))
+        entries.append(("/us/b/range", RANGE, t, range_msg(t, 1.5, frame_id="us_b")))
+        entries.append(("/ir", RANGE, t, range_msg(t, 1.0, frame_id="ir", radiation_type=1)))
+    log = write_log(tmp_path / "us.mcap", "mcap", entries)
+    res = runner.invoke(app, ["info", str(log), "--json"])
+    assert res.exit_code == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["usable"]["ultrasonic"] == ["/us/a/echoes", "/us/b/range"]
+    assert set(doc["ignored_topics"]) == {"/us/a/range", "/ir"}
+    assert "first echo of /us/a/echoes" in doc["ignored_topics"]["/us/a/range"]
+    res = runner.invoke(app, ["run", str(log), "-o", str(tmp_path / "o"), "--json"])
+    assert res.exit_code == 0, res.stderr
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    converted = sorted(t for t, entry in summary["topics"].items() if entry.get("converted"))
+    assert converted == sorted(doc["usable"]["ultrasonic"] + doc["usable"]["lidar"])
+    assert summary["ignored_topics"] == doc["ignored_topics"]
+    # a pipeline naming the first-echo topic makes both commands use it
+    pipeline = tmp_path / "p.yaml"
+    pipeline.write_text("sensors:\n  topics:\n    /us/a/range: {model: ultrasonic}\n")
+    res = runner.invoke(app, ["info", str(log), "--json", "--pipeline", str(pipeline)])
+    assert "/us/a/range" in json.loads(res.stdout)["usable"]["ultrasonic"]
