@@ -8,11 +8,12 @@ import typer
 
 from fencesctl.cli.app import app
 from fencesctl.cli.common import handle_errors, print_json
+from fencesctl.core.errors import PipelineConfigError
 from fencesctl.pipeline.config import PIPELINES_DIR, dump_config, load_config
 
 pipeline_app = typer.Typer(
     no_args_is_help=True,
-    help="Inspect and check pipeline configs (YAML). Ready-made ones live in pipelines/.",
+    help="Inspect and check pipeline configs (YAML); 'pipeline list' shows the ready-made ones fencesctl ships.",
 )
 app.add_typer(pipeline_app, name="pipeline")
 
@@ -58,8 +59,12 @@ def validate(
 
 @pipeline_app.command("list")
 def list_pipelines() -> None:
-    """List the ready-made pipeline configs shipped in pipelines/."""
+    """List the ready-made pipeline configs shipped with fencesctl (use them by name: --pipeline street)."""
     with handle_errors("pipeline list"):
-        for path in sorted(PIPELINES_DIR.glob("*.yaml")):
+        shipped = sorted(PIPELINES_DIR.glob("*.yaml"))
+        if not shipped:  # a broken install: say so instead of printing nothing
+            msg = f"no pipeline files in {PIPELINES_DIR}"
+            raise PipelineConfigError(msg)
+        for path in shipped:
             first = next((ln for ln in path.read_text(encoding="utf-8").splitlines() if ln.startswith("#")), "#")
             typer.echo(f"{path.stem:16s} {first.lstrip('# ').strip()}")
