@@ -17,8 +17,8 @@ BUILTIN = {
 def _used_packages(text: str) -> set[str]:
     """Packages of the non-builtin field types of a ``.msg`` text."""
     out = set()
-    for line in text.splitlines():
-        line = line.split("#", 1)[0].strip()
+    for raw in text.splitlines():
+        line = raw.split("#", 1)[0].strip()
         if not line or "=" in line:  # a constant has a builtin type
             continue
         base = re.sub(r"\[.*\]$", "", line.split()[0]).split("<=")[0]
@@ -62,8 +62,8 @@ def test_every_msg_file_is_registered() -> None:
 
 def test_field_names_follow_the_rosidl_rules() -> None:
     for name, text in message_definitions().items():
-        for line in text.splitlines():
-            line = line.split("#", 1)[0].strip()
+        for raw in text.splitlines():
+            line = raw.split("#", 1)[0].strip()
             if not line or "=" in line:
                 continue
             field = line.split()[1]
