@@ -21,6 +21,7 @@ def convert(
     pipeline: Path | None = typer.Option(None, "--pipeline", "-p", help="Pipeline YAML (or a name in pipelines/)."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+    recover: bool = typer.Option(False, "--recover", help="Read a truncated MCAP file up to the cut."),
 ) -> None:
     """Convert every LiDAR and ultrasonic reading of LOG into sensor Fences (paper Fig. 3).
 
@@ -32,7 +33,7 @@ def convert(
     with handle_errors("convert"):
         config = load_pipeline(pipeline)
         with progress_bar("convert", None, quiet=quiet or json_out) as bar:
-            summary = stages.convert(log, out, config, bar.advance, bar.set_total)
+            summary = stages.convert(log, out, config, bar.advance, bar.set_total, recover=recover)
         if json_out:
             print_json(summary)
         else:

@@ -25,6 +25,7 @@ def run(
     ),
     json_out: bool = typer.Option(False, "--json", help="Print summary.json to stdout as well."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+    recover: bool = typer.Option(False, "--recover", help="Read a truncated MCAP file up to the cut."),
 ) -> None:
     """Run the whole chain on LOG in one streaming pass: sensors -> Fences -> grid -> Fences.
 
@@ -40,7 +41,7 @@ def run(
             data = {**to_mapping(config.extraction), "method": method}
             config = replace(config, extraction=from_mapping(ExtractionParams, data, "extraction"))
         with progress_bar("run", None, quiet=quiet or json_out) as bar:
-            summary = stages.run(log, out, config, bar.advance, bar.set_total)
+            summary = stages.run(log, out, config, bar.advance, bar.set_total, recover=recover)
         if json_out:
             print_json(summary)
             return

@@ -131,14 +131,23 @@ def _write_vehicle_pose(stage: SensorStage, stamp_ns: int, out: FencesOutputs, c
 
 
 def convert(
-    log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop, total: Total = _noop
+    log_path: Path,
+    outdir: Path,
+    config: PipelineConfig,
+    progress: Progress = _noop,
+    total: Total = _noop,
+    *,
+    recover: bool = False,
 ) -> dict[str, Any]:
-    """Every reading of ``log_path`` -> sensor Fences in ``outdir``; returns the summary."""
+    """Every reading of ``log_path`` -> sensor Fences in ``outdir``; returns the summary.
+
+    ``recover``: read a truncated MCAP file up to the cut (see :func:`open_log`).
+    """
     start = time.perf_counter()
     clock = StageClock()
     n_sets = 0
     nbytes = 0
-    with open_log(log_path) as log:
+    with open_log(log_path, recover=recover) as log:
         stage = SensorStage(log, config)
         total(stage.expected_readings)
         with _outputs(outdir, config) as out:
@@ -254,16 +263,25 @@ def extract(grid_path: Path, outdir: Path, config: PipelineConfig) -> dict[str, 
 
 
 def run(
-    log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop, total: Total = _noop
+    log_path: Path,
+    outdir: Path,
+    config: PipelineConfig,
+    progress: Progress = _noop,
+    total: Total = _noop,
+    *,
+    recover: bool = False,
 ) -> dict[str, Any]:
-    """Convert -> fuse -> extract in one streaming pass; writes everything and ``summary.json``."""
+    """Convert -> fuse -> extract in one streaming pass; writes everything and ``summary.json``.
+
+    ``recover``: read a truncated MCAP file up to the cut (see :func:`open_log`).
+    """
     start = time.perf_counter()
     clock = StageClock()
     every_ns = None if config.run.extract_every_s is None else round(config.run.extract_every_s * 1e9)
     sensor_bytes = 0
     n_sets = 0
     extractions = 0
-    with open_log(log_path) as log:
+    with open_log(log_path, recover=recover) as log:
         stage = SensorStage(log, config)
         total(stage.expected_readings)
         grid = _grid_from(config, stage.frame_id or "")

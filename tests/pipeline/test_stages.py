@@ -283,3 +283,24 @@ def test_summary_counts_holes_apart_from_free_polygons(run_out: Path) -> None:
     assert summary["fused"]["free_polygons"] == int(outer.sum())
     assert summary["fused"]["free_polygon_holes"] == int((fused.parent_id >= 0).sum())
     assert summary["fused"]["obstacle_polylines"] == int((fused.contour_class == ContourClass.OBSTACLE).sum())
+
+
+@pytest.mark.parametrize("command", ["run", "convert"])
+def test_recover_a_truncated_log(command: str, tmp_path: Path) -> None:
+    from tests.pipeline.conftest import write_room_log
+
+    whole = write_room_log(tmp_path / "room.mcap", n_scans=20)
+    data = whole.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    # the cut falls after the log's only chunk: every message survives, the summary and footer do not
+    cut.write_bytes(data[: int(len(data) * 0.7)])
+    runner = CliRunner()
+    res = runner.invoke(app, [command, str(cut), "-o", str(tmp_path / "a"), "-q"])
+    assert res.exit_code == 1
+    assert "cut.mcap" in res.stderr
+    assert "--recover" in res.stderr
+    assert not (tmp_path / "a" / "fences.mcap").exists()
+    res = runner.invoke(app, [command, str(cut), "-o", str(tmp_path / "b"), "-q", "--recover"])
+    assert res.exit_code == 0, res.stderr
+    sets = list(read_fences(tmp_path / "b" / "fences.mcap"))
+    assert sum(s.source != "fused" for s in sets) == 20
