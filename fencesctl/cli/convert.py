@@ -18,7 +18,9 @@ def convert(
     out: Path = typer.Option(
         ..., "-o", "--out", help="Output folder for fences.mcap, vertices.parquet, contours.parquet."
     ),
-    pipeline: Path | None = typer.Option(None, "--pipeline", "-p", help="Pipeline YAML (or a name in pipelines/)."),
+    pipeline: Path | None = typer.Option(
+        None, "--pipeline", "-p", help="Pipeline YAML, or a shipped name (fencesctl pipeline list)."
+    ),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
     recover: bool = typer.Option(False, "--recover", help="Read a truncated MCAP file up to the cut."),

@@ -29,7 +29,7 @@ def _resolve(file: Path | None) -> Path | None:
 @pipeline_app.command("show")
 def show(
     file: Path | None = typer.Argument(
-        None, help="Pipeline YAML (or the name of one in pipelines/); default: built-in defaults."
+        None, help="Pipeline YAML, or a shipped name (fencesctl pipeline list); default: built-in defaults."
     ),
     json_out: bool = typer.Option(False, "--json", help="Print JSON instead of YAML."),
 ) -> None:

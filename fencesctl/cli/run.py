@@ -19,7 +19,9 @@ from fencesctl.pipeline import stages
 def run(
     log: Path = typer.Argument(..., help="MCAP file, ROS 1 .bag file or ROS 2 bag folder."),
     out: Path = typer.Option(..., "-o", "--out", help="Output folder."),
-    pipeline: Path | None = typer.Option(None, "--pipeline", "-p", help="Pipeline YAML (or a name in pipelines/)."),
+    pipeline: Path | None = typer.Option(
+        None, "--pipeline", "-p", help="Pipeline YAML, or a shipped name (fencesctl pipeline list)."
+    ),
     method: str | None = typer.Option(
         None, "--method", help="Extraction method paper | refined (overrides the pipeline)."
     ),
