@@ -30,7 +30,7 @@ def _checkerboards(mask: NDArray[np.bool_]) -> int:
 def free_polygons(fences: Fences) -> list[shapely.Polygon]:
     """Each outer free-space polygon with its holes, as shapely builds it from the rings."""
     free = (fences.kind == ContourKind.POLYGON) & (fences.contour_class == ContourClass.FREE_SPACE)
-    rings = {int(fences.contour_id[i]): fences.coords[fences.contour_slice(i)] for i in np.flatnonzero(free)}
+    rings = {int(fences.contour_id[i]): fences.coords[fences.contour_slice(int(i))] for i in np.flatnonzero(free)}
     holes: dict[int, list[NDArray[np.float64]]] = {}
     for i in np.flatnonzero(free & (fences.parent_id != NO_PARENT)):
         holes.setdefault(int(fences.parent_id[i]), []).append(rings[int(fences.contour_id[i])])
@@ -46,9 +46,9 @@ def grids(draw: st.DrawFn) -> NDArray[np.float64]:
     if draw(st.booleans()):
         field = gaussian_filter(rng.normal(size=(rows, cols)), draw(st.floats(0.5, 3.0)))
         field /= max(float(np.abs(field).max()), 1e-12)
-        return np.clip(0.5 + 0.5 * field * draw(st.floats(0.5, 1.0)), 0.0, 1.0)
+        return np.asarray(np.clip(0.5 + 0.5 * field * draw(st.floats(0.5, 1.0)), 0.0, 1.0), dtype=np.float64)
     p = rng.choice([0.1, 0.5, 0.9], size=(rows, cols), p=draw(st.sampled_from([(0.5, 0.1, 0.4), (0.7, 0.0, 0.3)])))
-    return p.astype(np.float64)
+    return np.asarray(p, dtype=np.float64)
 
 
 @settings(max_examples=150, deadline=None)
@@ -58,7 +58,7 @@ def grids(draw: st.DrawFn) -> NDArray[np.float64]:
     method=st.sampled_from(["refined", "paper"]),
 )
 def test_fused_geometry_is_valid(prob: NDArray[np.float64], tolerance_m: float | None, method: str) -> None:
-    spec = GridSpec(-1.0, 2.0, RES, *prob.shape, frame_id="map")
+    spec = GridSpec(-1.0, 2.0, RES, prob.shape[0], prob.shape[1], frame_id="map")
     params = ExtractionParams(simplify_tolerance_m=tolerance_m, method=method)  # type: ignore[arg-type]
     fences = extract_fences(prob, spec, params)
     for polygon in free_polygons(fences):
@@ -67,7 +67,7 @@ def test_fused_geometry_is_valid(prob: NDArray[np.float64], tolerance_m: float |
     lines = np.flatnonzero(fences.kind == ContourKind.POLYLINE)
     min_length = max(params.tolerance_m(RES), 0.5 * RES)
     for i in lines:
-        line = shapely.LineString(fences.coords[fences.contour_slice(i)])
+        line = shapely.LineString(fences.coords[fences.contour_slice(int(i))])
         assert line.length >= min_length - 1e-9
 
 

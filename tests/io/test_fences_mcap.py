@@ -307,8 +307,16 @@ def test_profiles_match_the_channels(tmp_path: Path) -> None:
         with file.open("rb") as stream:
             reader = make_reader(stream)
             assert reader.get_header().profile == profile, file.name
-            encodings = {s.encoding for s in reader.get_summary().schemas.values()}
+            summary = reader.get_summary()
+            assert summary is not None
+            encodings = {s.encoding for s in summary.schemas.values()}
         assert encodings == ({"ros2msg"} if profile == "ros2" else {"jsonschema"})
+
+
+def _fences_messages(path: Path) -> list[Any]:
+    store = typestore()
+    with path.open("rb") as stream:
+        return [store.deserialize_cdr(m.data, FENCES_MSGTYPE) for _, _, m in make_reader(stream).iter_messages()]
 
 
 def test_set_id_numbers_the_messages(tmp_path: Path) -> None:
@@ -318,10 +326,7 @@ def test_set_id_numbers_the_messages(tmp_path: Path) -> None:
         out.write(fences)
         out.write(fences)  # identical messages stay two sets, told apart by set_id
         out.write(fences, set_id=41)
-    store = typestore()
-    with path.open("rb") as stream:
-        ids = [store.deserialize_cdr(m.data, FENCES_MSGTYPE).set_id for _, _, m in make_reader(stream).iter_messages()]
-    assert ids == [0, 1, 41]
+    assert [msg.set_id for msg in _fences_messages(path)] == [0, 1, 41]
     assert len(list(read_fences_mcap(path))) == 3
 
 
@@ -331,14 +336,7 @@ def test_outputs_give_a_set_the_same_id_everywhere(tmp_path: Path) -> None:
     with FencesOutputs(tmp_path, foxglove=False, table_sources={"fused"}) as out:
         out.write(sample_fences(source="lidar"))
         out.write(sample_fences(source="fused"))
-    store = typestore()
-    with (tmp_path / "fences.mcap").open("rb") as stream:
-        by_source = {
-            msg.source: msg.set_id
-            for msg in (
-                store.deserialize_cdr(m.data, FENCES_MSGTYPE) for _, _, m in make_reader(stream).iter_messages()
-            )
-        }
+    by_source = {msg.source: msg.set_id for msg in _fences_messages(tmp_path / "fences.mcap")}
     assert by_source == {"lidar": 0, "fused": 1}
     import pandas as pd
 

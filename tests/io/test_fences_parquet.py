@@ -305,6 +305,7 @@ def test_free_space_rows_union_to_the_free_area(tmp_path: Path) -> None:
 
 def test_island_in_a_hole_is_free_space_again(tmp_path: Path) -> None:
     outer, hole = free_space_with_hole(size_m=10.0, hole_m=4.0)
+    assert hole.contour_id is not None
     island = Contour(
         coords=[(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)],
         kind=ContourKind.POLYGON,
