@@ -34,8 +34,11 @@ dtype, strings become ``str``/``object``, ``geometry`` is ``bytes``; nullable in
 columns (``parent_id``) come back as pandas' nullable ``Int64`` (``<NA>`` for "no parent")
 thanks to a small ``pandas`` entry in the key-value metadata derived from the JSON.
 
-Storage: float columns use the ``BYTE_STREAM_SPLIT`` encoding (their bytes compress about
-twice as well under zstd) and strings are dictionary encoded. Order: rows are written set by
+Storage: columns whose JSON definition says ``"encoding": "byte_stream_split"`` (the vertex
+positions ``x_m``, ``y_m``) use that Parquet encoding: their exponent and high mantissa bytes
+then compress under zstd (measured 15 % fewer bytes than PLAIN on the street sample, 5 % on
+FR079), while ``sigma_m`` / ``existence``, which take few distinct values along a scan, compress
+better PLAIN. Strings are dictionary encoded, nothing else is. Order: rows are written set by
 set in write order, contours in set order, vertices in contour order. A set without contours
 has no rows (its ``set_id`` is simply absent; the MCAP output keeps it). Writing streams: rows
 are buffered and written as row groups of ``row_group_rows`` rows, so memory stays bounded
@@ -125,8 +128,10 @@ def arrow_schema(table: str) -> pa.Schema:
         except KeyError as err:
             msg = f"schemas/tables/{table}.json: column {column.get('name')!r} has unsupported type {column.get('type')!r}"
             raise SchemaError(msg) from err
-        doc = str(column.get("doc", ""))
-        fields.append(pa.field(column["name"], arrow_type, nullable=bool(column["nullable"]), metadata={"doc": doc}))
+        meta = {"doc": str(column.get("doc", ""))}
+        if "encoding" in column:
+            meta["encoding"] = str(column["encoding"])
+        fields.append(pa.field(column["name"], arrow_type, nullable=bool(column["nullable"]), metadata=meta))
     metadata = {SCHEMA_VERSION_KEY: str(definition["schema_version"]).encode(), TABLE_KEY: table.encode()}
     nullable_ints = [
         {
@@ -274,14 +279,14 @@ class _TableFile:
     def __init__(self, path: Path, schema: pa.Schema, rows: int, compression: str) -> None:
         self.schema = schema
         self.rows = rows
-        floats = [f.name for f in schema if f.type == pa.float64()]
+        split = [f.name for f in schema if (f.metadata or {}).get(b"encoding") == b"byte_stream_split"]
         self.writer = pq.ParquetWriter(
             path,
             schema,
             compression=compression,
-            use_byte_stream_split=floats or False,
-            # a bbox struct's leaves are float too, but min/max statistics serve them better
-            # than a column encoding; strings stay dictionary encoded
+            use_byte_stream_split=split or False,
+            # only strings are dictionary encoded: a float dictionary overflows and falls back
+            # to PLAIN after costing more than PLAIN would (measured: street x_m 3.31 vs 2.66 MB)
             use_dictionary=[f.name for f in schema if f.type == pa.string()],
             write_statistics=True,
         )

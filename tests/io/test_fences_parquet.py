@@ -359,6 +359,9 @@ def test_geoparquet_covering_and_float_encoding(tmp_path: Path) -> None:
     }
     meta = pq.ParquetFile(tmp_path / VERTICES_FILE).metadata.row_group(0)
     encodings = {meta.column(i).path_in_schema: meta.column(i).encodings for i in range(meta.num_columns)}
-    for name in ("x_m", "y_m", "sigma_m", "existence"):
+    for name in ("x_m", "y_m"):
         assert "BYTE_STREAM_SPLIT" in encodings[name], name
+    for name in ("sigma_m", "existence"):
+        assert "BYTE_STREAM_SPLIT" not in encodings[name], name
+        assert not any("DICT" in e for e in encodings[name]), name
     assert any("DICT" in e for e in encodings["source"])
