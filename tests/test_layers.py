@@ -11,7 +11,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "fencesctl"
 ALGORITHMS = ["core", "sensors", "fusion", "extraction", "metrics", "simulation"]
-IO_LIBRARIES = {"mcap", "mcap_ros2", "rosbags", "pyarrow", "typer", "rich"}
+IO_LIBRARIES = {"mcap", "mcap_ros2", "rosbags", "pyarrow", "typer", "rich", "foxglove"}
 HIGHER = {"core": {"io", "pipeline", "cli", "sensors", "fusion", "extraction", "metrics", "simulation", "render"}}
 
 

@@ -1,9 +1,13 @@
 """Fences in MCAP: the ``fencesctl_msgs/msg/Fences`` channels, optional Foxglove views, a grid channel.
 
-Layout of the files written by :class:`FencesMcapWriter`. The ROS 2
-channels go to the main file (``fences.mcap``); the Foxglove JSON views go to a companion
-file (``fences.foxglove.mcap``, no MCAP profile since none of its channels is ROS), because rosbags refuses to open a file that holds
-``jsonschema`` channels and the main file must stay readable by every ROS tool:
+Layout of the files written by :class:`FencesMcapWriter`. The ROS 2 channels go to the main
+file (``fences.mcap``, profile ``ros2``); the Foxglove views (protobuf, built with the
+``foxglove-sdk`` message types, see :mod:`fencesctl.io.foxglove`) go to a companion file
+(``fences.foxglove.mcap``, no profile since none of its channels is ROS). They stay apart
+because the main file must stay readable by every ROS tool: rosbags 0.11 fails to open an
+MCAP file holding a protobuf schema (it decodes every schema as text: ``UnicodeDecodeError``),
+as it did for JSON-schema channels, and ``mcap``'s ``iter_decoded_messages`` with only the
+ROS 2 decoder stops at the first protobuf message (``DecoderNotFoundError``):
 
 =====  =========================  ================================  ==============  =====
 file   topic                      schema                            schema enc.     enc.
@@ -11,9 +15,9 @@ file   topic                      schema                            schema enc. 
 main   ``/fences/sensor/<src>``   ``fencesctl_msgs/msg/Fences``     ``ros2msg``     cdr
 main   ``/fences/fused``          ``fencesctl_msgs/msg/Fences``     ``ros2msg``     cdr
 main   ``/fences/grid``           ``nav_msgs/msg/OccupancyGrid``    ``ros2msg``     cdr
-views  ``<fences topic>/scene``   ``foxglove.SceneUpdate``          ``jsonschema``  json
-views  ``/fences/grid/foxglove``  ``foxglove.Grid``                 ``jsonschema``  json
-views  ``/fences/tf``             ``foxglove.FrameTransforms``      ``jsonschema``  json
+views  ``<fences topic>/scene``   ``foxglove.SceneUpdate``          ``protobuf``    protobuf
+views  ``/fences/grid/foxglove``  ``foxglove.Grid``                 ``protobuf``    protobuf
+views  ``/fences/tf``             ``foxglove.FrameTransforms``      ``protobuf``    protobuf
 =====  =========================  ================================  ==============  =====
 
 Log time and publish time of every message are its stamp (``Fences.stamp_ns``). Each file
@@ -187,9 +191,9 @@ class _McapFile:
                     text, _ = typestore().generate_msgdef(schema, ros_version=2)
                     data = text.encode()
                 else:
-                    data = foxglove.json_schema(schema)
+                    encoding, data = foxglove.schema(schema)
                 self._schemas[key] = self.writer.register_schema(name=schema, encoding=encoding, data=data)
-            message_encoding = "cdr" if encoding == "ros2msg" else "json"
+            message_encoding = "cdr" if encoding == "ros2msg" else foxglove.ENCODING
             self._channels[topic] = self.writer.register_channel(
                 topic=topic, message_encoding=message_encoding, schema_id=self._schemas[key]
             )
@@ -213,7 +217,7 @@ class FencesMcapWriter:
 
     The main file holds only ROS 2 channels (``ros2msg`` schemas, CDR), so ROS tools, rosbags'
     ``AnyReader`` and the ``mcap_ros2`` decoder read all of it. The Foxglove views
-    (JSON/``jsonschema`` channels, which rosbags refuses to open) go to a companion file,
+    (protobuf channels, which rosbags cannot open) go to a companion file,
     :func:`foxglove_views_path` by default; open both files together in Foxglove. Use as a
     context manager; the files appear only when the block ends without error::
 
@@ -321,8 +325,8 @@ class FencesMcapWriter:
         self.sets_written += 1
         main.add(main.channel(topic, FENCES_MSGTYPE, "ros2msg"), fences.stamp_ns, bytes(data))
         if self._views is not None and view:
-            channel = self._views.channel(scene_topic(fences.source), foxglove.SCENE_UPDATE, "jsonschema")
-            self._views.add(channel, fences.stamp_ns, foxglove.encode(foxglove.scene_update(fences)))
+            channel = self._views.channel(scene_topic(fences.source), foxglove.SCENE_UPDATE, foxglove.ENCODING)
+            self._views.add(channel, fences.stamp_ns, foxglove.scene_update(fences))
 
     def write_grid(
         self,
@@ -376,8 +380,8 @@ class FencesMcapWriter:
             shown = np.asarray(p, dtype=np.float32).copy()
             if observed is not None:
                 shown[~np.asarray(observed, dtype=bool)] = np.nan
-            channel = self._views.channel(FOXGLOVE_GRID_TOPIC, foxglove.GRID, "jsonschema")
-            self._views.add(channel, stamp_ns, foxglove.encode(foxglove.grid_message(shown, spec, stamp_ns=stamp_ns)))
+            channel = self._views.channel(FOXGLOVE_GRID_TOPIC, foxglove.GRID, foxglove.ENCODING)
+            self._views.add(channel, stamp_ns, foxglove.grid_message(shown, spec, stamp_ns=stamp_ns))
 
     def write_poses(self, poses: Iterable[StampedPose]) -> None:
         """Append each pose as a one-transform ``foxglove.FrameTransforms`` on :data:`TF_TOPIC` (views file).
@@ -390,10 +394,10 @@ class FencesMcapWriter:
         self._require()
         if self._views is None:
             return
-        channel = self._views.channel(TF_TOPIC, foxglove.FRAME_TRANSFORMS, "jsonschema")
+        channel = self._views.channel(TF_TOPIC, foxglove.FRAME_TRANSFORMS, foxglove.ENCODING)
         for pose in poses:
             _ros_time(pose.stamp_ns, f"{self.foxglove_path}: pose of {pose.child_frame_id!r}")
-            self._views.add(channel, pose.stamp_ns, foxglove.encode(foxglove.frame_transforms([pose])))
+            self._views.add(channel, pose.stamp_ns, foxglove.frame_transforms([pose]))
 
 
 def read_fences_mcap(path: Path | str, sources: Collection[str] | None = None) -> Iterator[Fences]:

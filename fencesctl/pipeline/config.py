@@ -110,9 +110,9 @@ class OutputsConfig:
         parquet: write ``vertices.parquet`` and ``contours.parquet``.
         foxglove: add Foxglove visualisation channels.
         foxglove_sensor_period_s: at most one Foxglove view of each sensor per this much log
-            time (fused sets always get one; the CDR channels keep every set). The JSON views
-            cost about 8x the rest of the writing, so on a 10 Hz scanner the default 0.5 s keeps
-            one scan in five; 0 keeps all.
+            time (fused sets always get one; the CDR channels keep every set). The views are
+            the largest part of the writing, so on a 10 Hz scanner the default 0.5 s keeps one
+            scan in five; 0 keeps all.
         png: write pictures.
         sensor_tables: ``run`` also writes the sensor sets into the Parquet tables. Off by
             default: they are in ``fences.mcap`` (``fencesctl.io.fences_files.read_fences``

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import base64
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -128,6 +126,15 @@ def test_occupancy_values() -> None:
     assert occupancy_values(p, mask).tolist() == [[0, -1, 1, -1, 50, 100, -1]]
 
 
+def _views(path: Path) -> dict[str, tuple[Any, Any, Any]]:
+    """Every message of a views file decoded by mcap's protobuf decoder from the file's own schemas."""
+    from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
+
+    with path.open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[ProtobufDecoderFactory()])
+        return {c.topic: (s, c, decoded) for s, c, _, decoded in reader.iter_decoded_messages()}
+
+
 def test_foxglove_views(tmp_path: Path) -> None:
     path = tmp_path / "fences.mcap"
     a = sample_fences(stamp_ns=7, source="lidar")
@@ -139,66 +146,58 @@ def test_foxglove_views(tmp_path: Path) -> None:
         out.write_poses([StampedPose(9, "map", "base_link", 1.0, 2.0, math.pi / 2)])
     views = foxglove_views_path(path)
     assert views.name == "fences.foxglove.mcap"
-    with views.open("rb") as stream:
-        reader = make_reader(stream)
-        messages = {c.topic: (s, c, json.loads(m.data)) for s, c, m in reader.iter_messages()}
+    messages = _views(views)
     assert set(messages) == {scene_topic("lidar"), FOXGLOVE_GRID_TOPIC, TF_TOPIC}
     for schema, channel, _ in messages.values():
-        assert schema is not None
-        assert (schema.encoding, channel.message_encoding) == ("jsonschema", "json")
-        assert json.loads(schema.data)["type"] == "object"
+        assert (schema.encoding, channel.message_encoding) == ("protobuf", "protobuf")
     schema, _, scene = messages[scene_topic("lidar")]
-    assert schema is not None
     assert schema.name == foxglove.SCENE_UPDATE
-    (entity,) = scene["entities"]
-    assert (entity["id"], entity["frame_id"], entity["timestamp"]) == ("lidar", "base_link", {"sec": 0, "nsec": 7})
-    outer, hole, line = entity["lines"]
-    assert (outer["type"], hole["type"], line["type"]) == (foxglove.LINE_LOOP, foxglove.LINE_LOOP, foxglove.LINE_STRIP)
-    assert [(q["x"], q["y"], q["z"]) for q in outer["points"]] == [(-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0)]
-    assert [[q["x"], q["y"]] for q in line["points"]] == a.coords[8:].tolist()
+    (entity,) = scene.entities
+    assert (entity.id, entity.frame_id) == ("lidar", "base_link")
+    assert (entity.timestamp.seconds, entity.timestamp.nanos) == (0, 7)
+    outer, hole, line = entity.lines
+    loop, strip = 1, 0  # foxglove.LinePrimitive.Type
+    assert (outer.type, hole.type, line.type) == (loop, loop, strip)
+    assert [(q.x, q.y, q.z) for q in outer.points] == [(-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0)]
+    assert [[q.x, q.y] for q in line.points] == a.coords[8:].tolist()  # exact: no rounding any more
     # free space cyan, field-of-view vertices lighter; obstacles red; alpha = existence
-    assert outer["colors"][0] == {"r": 0.5, "g": 1.0, "b": 1.0, "a": 0.7}
-    assert hole["colors"][0] == {"r": 0.0, "g": 1.0, "b": 1.0, "a": 0.7}
-    assert line["colors"][0] == {"r": 1.0, "g": 0.0, "b": 0.0, "a": 0.5}
-    assert len(line["colors"]) == len(line["points"]) == 3
-    assert line["thickness"] == pytest.approx(0.1)  # 2 * sigma_m of 0.05
+    rgba = [(c.r, c.g, c.b, c.a) for c in (outer.colors[0], hole.colors[0], line.colors[0])]
+    assert rgba == [(0.5, 1.0, 1.0, 0.7), (0.0, 1.0, 1.0, 0.7), (1.0, 0.0, 0.0, 0.5)]
+    assert len(line.colors) == len(line.points) == 3
+    assert line.thickness == pytest.approx(0.1)  # 2 * sigma_m of 0.05
     schema, _, grid = messages[FOXGLOVE_GRID_TOPIC]
-    assert schema is not None
     assert schema.name == foxglove.GRID
-    assert (grid["column_count"], grid["row_stride"], grid["cell_stride"]) == (2, 8, 4)
-    cells = np.frombuffer(base64.b64decode(grid["data"]), dtype="<f4").reshape(2, 2)
+    assert (grid.column_count, grid.row_stride, grid.cell_stride) == (2, 8, 4)
+    assert [(f.name, f.offset, f.type) for f in grid.fields] == [("probability", 0, 7)]  # 7 = FLOAT32
+    cells = np.frombuffer(grid.data, dtype="<f4").reshape(2, 2)
     np.testing.assert_array_equal(cells[0], np.array([0.1, 0.5], dtype=np.float32))
     assert cells[1, 0] == np.float32(0.9)
     assert np.isnan(cells[1, 1])
     schema, _, tf = messages[TF_TOPIC]
-    assert schema is not None
     assert schema.name == foxglove.FRAME_TRANSFORMS
-    (transform,) = tf["transforms"]
-    assert (transform["parent_frame_id"], transform["child_frame_id"]) == ("map", "base_link")
-    assert transform["rotation"]["z"] == pytest.approx(math.sqrt(0.5))
-    assert transform["rotation"]["w"] == pytest.approx(math.sqrt(0.5))
+    (transform,) = tf.transforms
+    assert (transform.parent_frame_id, transform.child_frame_id) == ("map", "base_link")
+    assert transform.rotation.z == pytest.approx(math.sqrt(0.5))
+    assert transform.rotation.w == pytest.approx(math.sqrt(0.5))
     # the views are not Fences channels
     assert list(read_fences_mcap(views)) == []
 
 
 @settings(max_examples=50, deadline=None)
 @given(fences=fences_sets(max_contours=5, coord_limit_m=1e7))
-def test_foxglove_json_splicing_matches_json_module(fences: Fences) -> None:
-    points = foxglove.points_json(fences.coords, fences.offsets)
+def test_scene_update_carries_every_vertex_exactly(fences: Fences, tmp_path_factory: pytest.TempPathFactory) -> None:
+    path = tmp_path_factory.mktemp("views") / "f.mcap"
+    with FencesMcapWriter(path) as out:
+        out.write(fences)
+    ((_, _, scene),) = _views(foxglove_views_path(path)).values()
+    lines = scene.entities[0].lines
+    assert len(lines) == fences.n_contours
     code, alpha = foxglove.vertex_colors(fences)
-    colors = foxglove.colors_json(code, alpha, fences.offsets)
-    assert len(points) == len(colors) == fences.n_contours
-    rounded = np.round(fences.coords, 4)
-    for k in range(fences.n_contours):
+    for k, line in enumerate(lines):
         sl = fences.contour_slice(k)
-        assert json.loads(points[k]) == [{"x": x, "y": y, "z": 0} for x, y in rounded[sl].tolist()]
-        want = [
-            dict(zip("rgb", foxglove.PALETTE[c], strict=True)) | {"a": a}
-            for c, a in zip(code[sl].tolist(), np.round(alpha[sl], 3).tolist(), strict=True)
-        ]
-        assert json.loads(colors[k]) == want
-    scene = json.loads(foxglove.scene_update(fences))
-    assert len(scene["entities"][0]["lines"]) == fences.n_contours
+        assert [(q.x, q.y) for q in line.points] == [tuple(xy) for xy in fences.coords[sl].tolist()]
+        want = [(*foxglove.PALETTE[c], a) for c, a in zip(code[sl].tolist(), alpha[sl].tolist(), strict=True)]
+        assert [(c.r, c.g, c.b, c.a) for c in line.colors] == want
 
 
 def test_reader_skips_foreign_channels(tmp_path: Path) -> None:
@@ -310,7 +309,7 @@ def test_profiles_match_the_channels(tmp_path: Path) -> None:
             summary = reader.get_summary()
             assert summary is not None
             encodings = {s.encoding for s in summary.schemas.values()}
-        assert encodings == ({"ros2msg"} if profile == "ros2" else {"jsonschema"})
+        assert encodings == ({"ros2msg"} if profile == "ros2" else {"protobuf"})
 
 
 def _fences_messages(path: Path) -> list[Any]:

@@ -137,14 +137,15 @@ def test_range_topic_of_a_multi_echo_sensor_is_not_fused_twice(tmp_path: Path) -
 
 def test_foxglove_views_follow_the_vehicle(run_out: Path) -> None:
     from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
 
     with (run_out / "fences.foxglove.mcap").open("rb") as stream:
-        reader = make_reader(stream)
-        tf = [json.loads(m.data) for _, ch, m in reader.iter_messages() if ch.topic == "/fences/tf"]
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        tf = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/fences/tf"])]
     assert len(tf) == 20  # one per scan stamp
-    first = tf[0]["transforms"][0]
-    assert (first["parent_frame_id"], first["child_frame_id"]) == ("odom", "base_link")
-    xs = [t["transforms"][0]["translation"]["x"] for t in tf]
+    first = tf[0].transforms[0]
+    assert (first.parent_frame_id, first.child_frame_id) == ("odom", "base_link")
+    xs = [t.transforms[0].translation.x for t in tf]
     assert xs[0] == pytest.approx(-2.0, abs=1e-6)
     assert xs == sorted(xs)  # the robot drives along +x
 
