@@ -39,7 +39,9 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.writer import Writer
+from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 from numpy.typing import NDArray
+from rosbags.serde import SerdeError
 
 from fencesctl.core.errors import FencesValidationError, LogReadError, OutputError
 from fencesctl.core.fences import Fences
@@ -74,7 +76,7 @@ VIEWS_PROFILE = ""
 """MCAP profile of the Foxglove views: none of the spec's well-known profiles fits their channels."""
 _NS = 1_000_000_000
 _TOPIC_UNSAFE = re.compile(r"[^A-Za-z0-9_]")
-_READ_ERRORS = (McapError, struct.error, EOFError, ValueError, KeyError, IndexError, AssertionError)
+_READ_ERRORS = (McapError, SerdeError, struct.error, EOFError, ValueError, KeyError, IndexError, AssertionError)
 
 
 def fences_topic(source: str) -> str:
@@ -155,6 +157,13 @@ def _to_message(fences: Fences, set_id: int) -> Any:
     )
 
 
+def _codes(values: Any) -> NDArray[np.int8]:
+    """A ``uint8[]`` field as int8 codes (rosbags gives an array, mcap_ros2 ``bytes``)."""
+    if isinstance(values, bytes | bytearray):
+        return np.frombuffer(values, dtype=np.uint8).astype(np.int8)
+    return np.asarray(values).astype(np.int8)
+
+
 def _from_message(msg: Any) -> Fences:
     stamp = msg.header.stamp
     return Fences(
@@ -162,9 +171,9 @@ def _from_message(msg: Any) -> Fences:
         offsets=msg.contour_offsets,
         sigma_m=msg.sigma_m,
         existence=msg.existence,
-        label=msg.label.astype(np.int8),
-        kind=msg.kind.astype(np.int8),
-        contour_class=msg.contour_class.astype(np.int8),
+        label=_codes(msg.label),
+        kind=_codes(msg.kind),
+        contour_class=_codes(msg.contour_class),
         contour_id=msg.contour_id,
         parent_id=msg.parent_id,
         stamp_ns=int(stamp.sec) * _NS + int(stamp.nanosec),
@@ -404,7 +413,9 @@ def read_fences_mcap(path: Path | str, sources: Collection[str] | None = None) -
     """Stream the Fences sets of an MCAP file in log-time order.
 
     Channels whose schema is not ``fencesctl_msgs/msg/Fences`` are skipped, so files from
-    other tools (or the Foxglove views) are fine.
+    other tools (or the Foxglove views) are fine. A Fences channel whose definition differs from
+    this version's (an older file, e.g. without ``set_id``) is decoded by the definition the
+    file carries (``mcap_ros2``), so older outputs stay readable.
 
     Args:
         path: an ``.mcap`` file.
@@ -419,6 +430,8 @@ def read_fences_mcap(path: Path | str, sources: Collection[str] | None = None) -
     """
     path = Path(path)
     store = typestore()
+    current = typestore().generate_msgdef(FENCES_MSGTYPE, ros_version=2)[0].encode()
+    older: dict[int, Any] = {}  # schema id -> decoder of a Fences definition other than ours
     wanted = None if sources is None else set(sources)
     topics = None if wanted is None else sorted({fences_topic(s) for s in wanted if s})
     try:
@@ -436,7 +449,13 @@ def read_fences_mcap(path: Path | str, sources: Collection[str] | None = None) -
                 topic = channel.topic
                 if schema is None or schema.name != FENCES_MSGTYPE or channel.message_encoding != "cdr":
                     continue
-                decoded: Any = store.deserialize_cdr(message.data, FENCES_MSGTYPE)
+                decoded: Any
+                if schema.data == current:
+                    decoded = store.deserialize_cdr(message.data, FENCES_MSGTYPE)
+                else:  # a file of another fencesctl version: decode it by the definition it carries
+                    if schema.id not in older:
+                        older[schema.id] = Ros2DecoderFactory().decoder_for("cdr", schema)
+                    decoded = older[schema.id](message.data)
                 if wanted is not None and decoded.source not in wanted:
                     continue
                 yield _from_message(decoded)

@@ -342,3 +342,32 @@ def test_outputs_give_a_set_the_same_id_everywhere(tmp_path: Path) -> None:
     c = pd.read_parquet(tmp_path / "contours.parquet")
     assert set(c["source"]) == {"fused"}
     assert set(c["set_id"]) == {1}
+
+
+def test_files_of_an_older_definition_stay_readable(tmp_path: Path) -> None:
+    # the schema before set_id: decoded by the definition the file carries, not by ours
+    from mcap.writer import Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    from fencesctl.io.fences_mcap import _to_message
+    from fencesctl.io.schemas import message_definitions
+
+    old_text = "\n".join(line for line in message_definitions()[FENCES_MSGTYPE].splitlines() if "set_id" not in line)
+    old = get_typestore(Stores.ROS2_HUMBLE)
+    old.register(get_types_from_msg(old_text, FENCES_MSGTYPE))
+    fences = sample_fences(stamp_ns=3, source="fused")
+    new = _to_message(fences, 0)
+    fields = {name: getattr(new, name) for name, _ in old.fielddefs[FENCES_MSGTYPE][1]}
+    message = old.types[FENCES_MSGTYPE](**fields)
+    path = tmp_path / "old.mcap"
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2", library="old fencesctl")
+        schema_id = writer.register_schema(
+            name=FENCES_MSGTYPE, encoding="ros2msg", data=old.generate_msgdef(FENCES_MSGTYPE, ros_version=2)[0].encode()
+        )
+        channel = writer.register_channel(topic="/fences/fused", message_encoding="cdr", schema_id=schema_id)
+        writer.add_message(channel, log_time=3, publish_time=3, data=bytes(old.serialize_cdr(message, FENCES_MSGTYPE)))
+        writer.finish()  # type: ignore[no-untyped-call]
+    (back,) = read_fences_mcap(path)
+    assert_fences_equal(back, fences)
