@@ -16,7 +16,10 @@ field-of-view ends of free space stand out from obstacle-bounded edges. Line thi
 :data:`FREE_SPACE_THICKNESS_M` for free space and ``2 * mean(sigma_m)`` clamped to
 ``[MIN_THICKNESS_M, MAX_THICKNESS_M]`` for obstacles (the 1-sigma band). The SDK's types take
 one ``Point3`` / ``Color`` object per vertex (measured: about 3x faster than the hand-built
-JSON they replace, and 25 % fewer bytes).
+JSON they replace). Coordinates are rounded to multiples of :data:`VIEW_GRID_M` and alphas to
+multiples of ``1 / ALPHA_STEPS``: dyadic steps leave the low mantissa bytes of the protobuf
+doubles zero, which zstd then removes (measured on street sensor sets: 2.6x fewer compressed
+bytes than exact doubles). The Fences channel keeps the exact values.
 """
 
 from __future__ import annotations
@@ -61,6 +64,10 @@ MIN_ALPHA = 0.15
 FREE_SPACE_THICKNESS_M = 0.03
 MIN_THICKNESS_M = 0.03
 MAX_THICKNESS_M = 0.5
+VIEW_GRID_M = 1.0 / 4096.0
+"""Coordinates of the views are rounded to multiples of this (0.24 mm; visualisation only)."""
+ALPHA_STEPS = 256
+"""Vertex alphas are rounded to multiples of ``1 / ALPHA_STEPS``."""
 
 _TYPES: dict[str, Any] = {SCENE_UPDATE: fm.SceneUpdate, FRAME_TRANSFORMS: fm.FrameTransforms, GRID: fm.Grid}
 
@@ -124,10 +131,11 @@ def scene_update(fences: Fences) -> bytes:
         fences: the set; its ``frame_id`` becomes the entity frame, ``stamp_ns`` its timestamp.
     """
     code, alpha = vertex_colors(fences)
+    alpha = np.round(alpha * ALPHA_STEPS) / ALPHA_STEPS
     thickness = contour_thickness_m(fences).tolist()
     counts = np.diff(fences.offsets)
     mean_alpha = (np.add.reduceat(alpha, fences.offsets[:-1]) / counts).tolist() if fences.n_contours else []
-    xy = fences.coords.tolist()
+    xy = (np.round(fences.coords / VIEW_GRID_M) * VIEW_GRID_M).tolist()
     rgba = np.column_stack([np.asarray(PALETTE)[code], alpha]).tolist() if fences.n_vertices else []
     points = [fm.Point3(x=x, y=y, z=0.0) for x, y in xy]
     colors = [fm.Color(r=r, g=g, b=b, a=a) for r, g, b, a in rgba]

@@ -159,10 +159,11 @@ def test_foxglove_views(tmp_path: Path) -> None:
     loop, strip = 1, 0  # foxglove.LinePrimitive.Type
     assert (outer.type, hole.type, line.type) == (loop, loop, strip)
     assert [(q.x, q.y, q.z) for q in outer.points] == [(-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0)]
-    assert [[q.x, q.y] for q in line.points] == a.coords[8:].tolist()  # exact: no rounding any more
+    np.testing.assert_allclose([[q.x, q.y] for q in line.points], a.coords[8:], atol=0.5 / 4096)  # view grid
     # free space cyan, field-of-view vertices lighter; obstacles red; alpha = existence
     rgba = [(c.r, c.g, c.b, c.a) for c in (outer.colors[0], hole.colors[0], line.colors[0])]
-    assert rgba == [(0.5, 1.0, 1.0, 0.7), (0.0, 1.0, 1.0, 0.7), (1.0, 0.0, 0.0, 0.5)]
+    alpha = round(0.7 * 256) / 256  # to 1/256
+    assert rgba == [(0.5, 1.0, 1.0, alpha), (0.0, 1.0, 1.0, alpha), (1.0, 0.0, 0.0, 0.5)]
     assert len(line.colors) == len(line.points) == 3
     assert line.thickness == pytest.approx(0.1)  # 2 * sigma_m of 0.05
     schema, _, grid = messages[FOXGLOVE_GRID_TOPIC]
@@ -185,7 +186,9 @@ def test_foxglove_views(tmp_path: Path) -> None:
 
 @settings(max_examples=50, deadline=None)
 @given(fences=fences_sets(max_contours=5, coord_limit_m=1e7))
-def test_scene_update_carries_every_vertex_exactly(fences: Fences, tmp_path_factory: pytest.TempPathFactory) -> None:
+def test_scene_update_carries_every_vertex_on_the_view_grid(
+    fences: Fences, tmp_path_factory: pytest.TempPathFactory
+) -> None:
     path = tmp_path_factory.mktemp("views") / "f.mcap"
     with FencesMcapWriter(path) as out:
         out.write(fences)
@@ -195,8 +198,13 @@ def test_scene_update_carries_every_vertex_exactly(fences: Fences, tmp_path_fact
     code, alpha = foxglove.vertex_colors(fences)
     for k, line in enumerate(lines):
         sl = fences.contour_slice(k)
-        assert [(q.x, q.y) for q in line.points] == [tuple(xy) for xy in fences.coords[sl].tolist()]
-        want = [(*foxglove.PALETTE[c], a) for c, a in zip(code[sl].tolist(), alpha[sl].tolist(), strict=True)]
+        got = np.array([(q.x, q.y) for q in line.points])
+        assert np.all(np.abs(got - fences.coords[sl]) <= 0.5 * foxglove.VIEW_GRID_M)
+        assert np.array_equal(got / foxglove.VIEW_GRID_M, np.round(got / foxglove.VIEW_GRID_M))
+        want = [
+            (*foxglove.PALETTE[c], round(a * 256) / 256)
+            for c, a in zip(code[sl].tolist(), alpha[sl].tolist(), strict=True)
+        ]
         assert [(c.r, c.g, c.b, c.a) for c in line.colors] == want
 
 
