@@ -32,9 +32,10 @@ def run(
     """Run the whole chain on LOG in one streaming pass: sensors -> Fences -> grid -> Fences.
 
     Writes into OUT: fences.mcap (sensor and fused Fences, the grid channel; Foxglove views in
-    fences.foxglove.mcap), vertices.parquet and contours.parquet (source 'fused' marks the
-    fused sets), grid.npz / grid.mcap / grid.png, fences.png (grid with fused Fences, like the
-    paper's Fig. 9) and summary.json (counts, time per stage, bytes of Fences vs grid).
+    fences.foxglove.mcap), vertices.parquet and contours.parquet (the fused sets; the sensor
+    sets too with outputs.sensor_tables), grid.npz / grid.mcap / grid.png, fences.png (grid
+    with fused Fences, like the paper's Fig. 9) and summary.json (counts, time per stage,
+    bytes of Fences vs grid).
     Zero configuration on a standard ROS log.
     """
     with handle_errors("run"):
