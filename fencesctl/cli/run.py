@@ -20,20 +20,24 @@ from fencesctl.pipeline import stages
 def run(
     log: Path = typer.Argument(..., help="MCAP file, ROS 1 .bag file or ROS 2 bag folder."),
     out: Path = typer.Option(..., "-o", "--out", help="Output folder."),
-    pipeline: Path | None = typer.Option(None, "--pipeline", "-p", help="Pipeline YAML (or a name in pipelines/)."),
+    pipeline: Path | None = typer.Option(
+        None, "--pipeline", "-p", help="Pipeline YAML, or a shipped name (fencesctl pipeline list)."
+    ),
     method: str | None = typer.Option(
         None, "--method", help="Extraction method paper | refined (overrides the pipeline)."
     ),
     json_out: bool = typer.Option(False, "--json", help="Print summary.json to stdout as well."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
     strict: bool = typer.Option(False, "--strict", help=STRICT_HELP),
+    recover: bool = typer.Option(False, "--recover", help="Read a truncated MCAP file up to the cut."),
 ) -> None:
     """Run the whole chain on LOG in one streaming pass: sensors -> Fences -> grid -> Fences.
 
     Writes into OUT: fences.mcap (sensor and fused Fences, the grid channel; Foxglove views in
-    fences.foxglove.mcap), vertices.parquet and contours.parquet (source 'fused' marks the
-    fused sets), grid.npz / grid.mcap / grid.png, fences.png (grid with fused Fences, like the
-    paper's Fig. 9) and summary.json (counts, time per stage, bytes of Fences vs grid).
+    fences.foxglove.mcap), vertices.parquet and contours.parquet (the fused sets; the sensor
+    sets too with outputs.sensor_tables), grid.npz / grid.mcap / grid.png, fences.png (grid
+    with fused Fences, like the paper's Fig. 9) and summary.json (counts, time per stage,
+    bytes of Fences vs grid).
     Zero configuration on a standard ROS log.
     """
     with handle_errors("run"):
@@ -42,7 +46,7 @@ def run(
             data = {**to_mapping(config.extraction), "method": method}
             config = replace(config, extraction=from_mapping(ExtractionParams, data, "extraction"))
         with progress_bar("run", None, quiet=quiet or json_out) as bar:
-            summary = stages.run(log, out, config, bar.advance, bar.set_total)
+            summary = stages.run(log, out, config, bar.advance, bar.set_total, recover=recover)
         if json_out:
             print_json(summary)
             exit_if_strict("run", summary["warnings"], strict=strict)

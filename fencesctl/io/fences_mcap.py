@@ -1,9 +1,13 @@
 """Fences in MCAP: the ``fencesctl_msgs/msg/Fences`` channels, optional Foxglove views, a grid channel.
 
-Layout of the files written by :class:`FencesMcapWriter` (profile ``ros2``). The ROS 2
-channels go to the main file (``fences.mcap``); the Foxglove JSON views go to a companion
-file (``fences.foxglove.mcap``), because rosbags refuses to open a file that holds
-``jsonschema`` channels and the main file must stay readable by every ROS tool:
+Layout of the files written by :class:`FencesMcapWriter`. The ROS 2 channels go to the main
+file (``fences.mcap``, profile ``ros2``); the Foxglove views (protobuf, built with the
+``foxglove-sdk`` message types, see :mod:`fencesctl.io.foxglove`) go to a companion file
+(``fences.foxglove.mcap``, no profile since none of its channels is ROS). They stay apart
+because the main file must stay readable by every ROS tool: rosbags 0.11 fails to open an
+MCAP file holding a protobuf schema (it decodes every schema as text: ``UnicodeDecodeError``),
+as it did for JSON-schema channels, and ``mcap``'s ``iter_decoded_messages`` with only the
+ROS 2 decoder stops at the first protobuf message (``DecoderNotFoundError``):
 
 =====  =========================  ================================  ==============  =====
 file   topic                      schema                            schema enc.     enc.
@@ -11,9 +15,9 @@ file   topic                      schema                            schema enc. 
 main   ``/fences/sensor/<src>``   ``fencesctl_msgs/msg/Fences``     ``ros2msg``     cdr
 main   ``/fences/fused``          ``fencesctl_msgs/msg/Fences``     ``ros2msg``     cdr
 main   ``/fences/grid``           ``nav_msgs/msg/OccupancyGrid``    ``ros2msg``     cdr
-views  ``<fences topic>/scene``   ``foxglove.SceneUpdate``          ``jsonschema``  json
-views  ``/fences/grid/foxglove``  ``foxglove.Grid``                 ``jsonschema``  json
-views  ``/fences/tf``             ``foxglove.FrameTransforms``      ``jsonschema``  json
+views  ``<fences topic>/scene``   ``foxglove.SceneUpdate``          ``protobuf``    protobuf
+views  ``/fences/grid/foxglove``  ``foxglove.Grid``                 ``protobuf``    protobuf
+views  ``/fences/tf``             ``foxglove.FrameTransforms``      ``protobuf``    protobuf
 =====  =========================  ================================  ==============  =====
 
 Log time and publish time of every message are its stamp (``Fences.stamp_ns``). Each file
@@ -35,7 +39,9 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.writer import Writer
+from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 from numpy.typing import NDArray
+from rosbags.serde import SerdeError
 
 from fencesctl.core.errors import FencesValidationError, LogReadError, OutputError
 from fencesctl.core.fences import Fences
@@ -64,9 +70,13 @@ GRID_TOPIC = "/fences/grid"
 FOXGLOVE_GRID_TOPIC = "/fences/grid/foxglove"
 TF_TOPIC = "/fences/tf"
 OCCUPANCY_GRID_MSGTYPE = "nav_msgs/msg/OccupancyGrid"
+ROS2_PROFILE = "ros2"
+"""MCAP profile of ``fences.mcap``: every channel is a ROS 2 message (``ros2msg`` schema, CDR)."""
+VIEWS_PROFILE = ""
+"""MCAP profile of the Foxglove views: none of the spec's well-known profiles fits their channels."""
 _NS = 1_000_000_000
 _TOPIC_UNSAFE = re.compile(r"[^A-Za-z0-9_]")
-_READ_ERRORS = (McapError, struct.error, EOFError, ValueError, KeyError, IndexError, AssertionError)
+_READ_ERRORS = (McapError, SerdeError, struct.error, EOFError, ValueError, KeyError, IndexError, AssertionError)
 
 
 def fences_topic(source: str) -> str:
@@ -125,7 +135,7 @@ def _ros_time(stamp_ns: int, what: str) -> Any:
     return typestore().types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
 
 
-def _to_message(fences: Fences) -> Any:
+def _to_message(fences: Fences, set_id: int) -> Any:
     types = typestore().types
     header = types["std_msgs/msg/Header"](
         stamp=_ros_time(fences.stamp_ns, f"Fences (source {fences.source!r})"), frame_id=fences.frame_id
@@ -134,6 +144,7 @@ def _to_message(fences: Fences) -> Any:
         header=header,
         source=fences.source,
         viewpoint=np.asarray(fences.viewpoint if fences.viewpoint is not None else [], dtype=np.float64),
+        set_id=set_id,
         x_m=np.ascontiguousarray(fences.coords[:, 0]),
         y_m=np.ascontiguousarray(fences.coords[:, 1]),
         sigma_m=fences.sigma_m,
@@ -147,6 +158,13 @@ def _to_message(fences: Fences) -> Any:
     )
 
 
+def _codes(values: Any) -> NDArray[np.int8]:
+    """A ``uint8[]`` field as int8 codes (rosbags gives an array, mcap_ros2 ``bytes``)."""
+    if isinstance(values, bytes | bytearray):
+        return np.frombuffer(values, dtype=np.uint8).astype(np.int8)
+    return np.asarray(values).astype(np.int8)
+
+
 def _from_message(msg: Any) -> Fences:
     stamp = msg.header.stamp
     return Fences(
@@ -154,9 +172,9 @@ def _from_message(msg: Any) -> Fences:
         offsets=msg.contour_offsets,
         sigma_m=msg.sigma_m,
         existence=msg.existence,
-        label=msg.label.astype(np.int8),
-        kind=msg.kind.astype(np.int8),
-        contour_class=msg.contour_class.astype(np.int8),
+        label=_codes(msg.label),
+        kind=_codes(msg.kind),
+        contour_class=_codes(msg.contour_class),
         contour_id=msg.contour_id,
         parent_id=msg.parent_id,
         stamp_ns=int(stamp.sec) * _NS + int(stamp.nanosec),
@@ -176,9 +194,9 @@ def _viewpoint(msg: Any) -> tuple[float, float, float] | None:
 class _McapFile:
     """One MCAP file being written: schemas and channels registered on first use."""
 
-    def __init__(self, stream: IO[bytes], chunk_size: int) -> None:
+    def __init__(self, stream: IO[bytes], chunk_size: int, profile: str) -> None:
         self.writer = Writer(stream, chunk_size=chunk_size)
-        self.writer.start(profile="ros2", library="fencesctl")
+        self.writer.start(profile=profile, library="fencesctl")
         self._schemas: dict[tuple[str, str], int] = {}
         self._channels: dict[str, int] = {}
         self.messages = 0
@@ -191,9 +209,9 @@ class _McapFile:
                     text, _ = typestore().generate_msgdef(schema, ros_version=2)
                     data = text.encode()
                 else:
-                    data = foxglove.json_schema(schema)
+                    encoding, data = foxglove.schema(schema)
                 self._schemas[key] = self.writer.register_schema(name=schema, encoding=encoding, data=data)
-            message_encoding = "cdr" if encoding == "ros2msg" else "json"
+            message_encoding = "cdr" if encoding == "ros2msg" else foxglove.ENCODING
             self._channels[topic] = self.writer.register_channel(
                 topic=topic, message_encoding=message_encoding, schema_id=self._schemas[key]
             )
@@ -217,7 +235,7 @@ class FencesMcapWriter:
 
     The main file holds only ROS 2 channels (``ros2msg`` schemas, CDR), so ROS tools, rosbags'
     ``AnyReader`` and the ``mcap_ros2`` decoder read all of it. The Foxglove views
-    (JSON/``jsonschema`` channels, which rosbags refuses to open) go to a companion file,
+    (protobuf channels, which rosbags cannot open) go to a companion file,
     :func:`foxglove_views_path` by default; open both files together in Foxglove. Use as a
     context manager; the files appear only when the block ends without error::
 
@@ -248,6 +266,7 @@ class FencesMcapWriter:
         self._stack: contextlib.ExitStack | None = None
         self._main: _McapFile | None = None
         self._views: _McapFile | None = None
+        self.sets_written = 0
 
     @property
     def messages_written(self) -> int:
@@ -256,14 +275,14 @@ class FencesMcapWriter:
 
     # -- lifecycle --------------------------------------------------------------------------
 
-    def _open(self, stack: contextlib.ExitStack, path: Path) -> _McapFile:
+    def _open(self, stack: contextlib.ExitStack, path: Path, profile: str) -> _McapFile:
         try:
             tmp = stack.enter_context(atomic_path(path))
             stream = stack.enter_context(tmp.open("wb"))
         except OSError as err:
             msg = f"{path}: cannot create MCAP output: {err}"
             raise OutputError(msg) from err
-        return _McapFile(stream, self._chunk_size)
+        return _McapFile(stream, self._chunk_size, profile)
 
     def __enter__(self) -> FencesMcapWriter:
         if self.foxglove and self.foxglove_path.resolve() == self.path.resolve():
@@ -271,8 +290,9 @@ class FencesMcapWriter:
             raise OutputError(msg)
         stack = contextlib.ExitStack()
         try:
-            self._main = self._open(stack, self.path)
-            self._views = self._open(stack, self.foxglove_path) if self.foxglove else None
+            self._main = self._open(stack, self.path, ROS2_PROFILE)
+            # the views hold no ROS 2 channel, so they declare no profile (the MCAP spec's "")
+            self._views = self._open(stack, self.foxglove_path, VIEWS_PROFILE) if self.foxglove else None
         except BaseException:
             stack.close()
             self._main = self._views = None
@@ -305,8 +325,12 @@ class FencesMcapWriter:
 
     # -- messages -----------------------------------------------------------------------------
 
-    def write(self, fences: Fences, *, view: bool = True) -> None:
+    def write(self, fences: Fences, *, view: bool = True, set_id: int | None = None) -> None:
         """Append one set on its source's channel (and its SceneUpdate view if ``foxglove`` and ``view``).
+
+        ``set_id`` goes into the message's ``set_id`` field; by default the writer numbers
+        the sets it is given ``0, 1, 2, ...`` (pass it to keep the MCAP and Parquet outputs
+        of a run in agreement).
 
         Raises:
             OutputError: outside the ``with`` block, for an empty source or a stamp that is
@@ -314,11 +338,13 @@ class FencesMcapWriter:
         """
         main = self._require()
         topic = fences_topic(fences.source)
-        data = typestore().serialize_cdr(_to_message(fences), FENCES_MSGTYPE)
+        number = self.sets_written if set_id is None else int(set_id)
+        data = typestore().serialize_cdr(_to_message(fences, number), FENCES_MSGTYPE)
+        self.sets_written += 1
         main.add(main.channel(topic, FENCES_MSGTYPE, "ros2msg"), fences.stamp_ns, bytes(data))
         if self._views is not None and view:
-            channel = self._views.channel(scene_topic(fences.source), foxglove.SCENE_UPDATE, "jsonschema")
-            self._views.add(channel, fences.stamp_ns, foxglove.encode(foxglove.scene_update(fences)))
+            channel = self._views.channel(scene_topic(fences.source), foxglove.SCENE_UPDATE, foxglove.ENCODING)
+            self._views.add(channel, fences.stamp_ns, foxglove.scene_update(fences))
 
     def write_grid(
         self,
@@ -372,8 +398,8 @@ class FencesMcapWriter:
             shown = np.asarray(p, dtype=np.float32).copy()
             if observed is not None:
                 shown[~np.asarray(observed, dtype=bool)] = np.nan
-            channel = self._views.channel(FOXGLOVE_GRID_TOPIC, foxglove.GRID, "jsonschema")
-            self._views.add(channel, stamp_ns, foxglove.encode(foxglove.grid_message(shown, spec, stamp_ns=stamp_ns)))
+            channel = self._views.channel(FOXGLOVE_GRID_TOPIC, foxglove.GRID, foxglove.ENCODING)
+            self._views.add(channel, stamp_ns, foxglove.grid_message(shown, spec, stamp_ns=stamp_ns))
 
     def write_poses(self, poses: Iterable[StampedPose]) -> None:
         """Append each pose as a one-transform ``foxglove.FrameTransforms`` on :data:`TF_TOPIC` (views file).
@@ -386,17 +412,19 @@ class FencesMcapWriter:
         self._require()
         if self._views is None:
             return
-        channel = self._views.channel(TF_TOPIC, foxglove.FRAME_TRANSFORMS, "jsonschema")
+        channel = self._views.channel(TF_TOPIC, foxglove.FRAME_TRANSFORMS, foxglove.ENCODING)
         for pose in poses:
             _ros_time(pose.stamp_ns, f"{self.foxglove_path}: pose of {pose.child_frame_id!r}")
-            self._views.add(channel, pose.stamp_ns, foxglove.encode(foxglove.frame_transforms([pose])))
+            self._views.add(channel, pose.stamp_ns, foxglove.frame_transforms([pose]))
 
 
 def read_fences_mcap(path: Path | str, sources: Collection[str] | None = None) -> Iterator[Fences]:
     """Stream the Fences sets of an MCAP file in log-time order.
 
     Channels whose schema is not ``fencesctl_msgs/msg/Fences`` are skipped, so files from
-    other tools (or the Foxglove views) are fine.
+    other tools (or the Foxglove views) are fine. A Fences channel whose definition differs from
+    this version's (an older file, e.g. without ``set_id``) is decoded by the definition the
+    file carries (``mcap_ros2``), so older outputs stay readable.
 
     Args:
         path: an ``.mcap`` file.
@@ -411,6 +439,8 @@ def read_fences_mcap(path: Path | str, sources: Collection[str] | None = None) -
     """
     path = Path(path)
     store = typestore()
+    current = typestore().generate_msgdef(FENCES_MSGTYPE, ros_version=2)[0].encode()
+    older: dict[int, Any] = {}  # schema id -> decoder of a Fences definition other than ours
     wanted = None if sources is None else set(sources)
     topics = None if wanted is None else sorted({fences_topic(s) for s in wanted if s})
     try:
@@ -428,7 +458,13 @@ def read_fences_mcap(path: Path | str, sources: Collection[str] | None = None) -
                 topic = channel.topic
                 if schema is None or schema.name != FENCES_MSGTYPE or channel.message_encoding != "cdr":
                     continue
-                decoded: Any = store.deserialize_cdr(message.data, FENCES_MSGTYPE)
+                decoded: Any
+                if schema.data == current:
+                    decoded = store.deserialize_cdr(message.data, FENCES_MSGTYPE)
+                else:  # a file of another fencesctl version: decode it by the definition it carries
+                    if schema.id not in older:
+                        older[schema.id] = Ros2DecoderFactory().decoder_for("cdr", schema)
+                    decoded = older[schema.id](message.data)
                 if wanted is not None and decoded.source not in wanted:
                     continue
                 yield _from_message(decoded)

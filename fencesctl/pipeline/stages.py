@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from fencesctl import __version__
 from fencesctl.core.config import to_mapping
 from fencesctl.core.errors import FencesError, LogReadError
-from fencesctl.core.fences import Fences
+from fencesctl.core.fences import NO_PARENT, ContourClass, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.extraction.extractor import extract_fences
 from fencesctl.fusion.logodds import expit
@@ -54,9 +54,17 @@ def _noop(_: int) -> None:
     return None
 
 
-def _outputs(outdir: Path, config: PipelineConfig) -> FencesOutputs:
+def _outputs(outdir: Path, config: PipelineConfig, *, sensor_tables: bool = True) -> FencesOutputs:
     o = config.outputs
-    return FencesOutputs(outdir, mcap=o.mcap, parquet=o.parquet, foxglove=o.foxglove and o.mcap)
+    tables = None if sensor_tables or not o.mcap else {FUSED_SOURCE}  # sensor sets stay in fences.mcap
+    return FencesOutputs(
+        outdir,
+        mcap=o.mcap,
+        parquet=o.parquet,
+        foxglove=o.foxglove and o.mcap,
+        sensor_geometry=o.sensor_geometry,
+        table_sources=tables,
+    )
 
 
 @dataclass(frozen=True)
@@ -173,14 +181,23 @@ def _write_vehicle_pose(stage: SensorStage, stamp_ns: int, out: FencesOutputs, c
 
 
 def convert(
-    log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop, total: Total = _noop
+    log_path: Path,
+    outdir: Path,
+    config: PipelineConfig,
+    progress: Progress = _noop,
+    total: Total = _noop,
+    *,
+    recover: bool = False,
 ) -> dict[str, Any]:
-    """Every reading of ``log_path`` -> sensor Fences in ``outdir``; returns the summary."""
+    """Every reading of ``log_path`` -> sensor Fences in ``outdir``; returns the summary.
+
+    ``recover``: read a truncated MCAP file up to the cut (see :func:`open_log`).
+    """
     start = time.perf_counter()
     clock = StageClock()
     n_sets = 0
     nbytes = 0
-    with open_log(log_path) as log:
+    with open_log(log_path, recover=recover) as log:
         stage = SensorStage(log, config)
         total(stage.expected_readings)
         with _outputs(outdir, config) as out:
@@ -266,11 +283,13 @@ def _extract_and_write(
 
 
 def _fused_summary(fused: Fences) -> dict[str, Any]:
-    free = int(np.count_nonzero(fused.contour_class == 0))
+    free = int(np.count_nonzero((fused.contour_class == ContourClass.FREE_SPACE) & (fused.parent_id == NO_PARENT)))
+    holes = int(np.count_nonzero(fused.parent_id != NO_PARENT))
     return {
         "contours": fused.n_contours,
         "free_polygons": free,
-        "obstacle_polylines": fused.n_contours - free,
+        "free_polygon_holes": holes,
+        "obstacle_polylines": int(np.count_nonzero(fused.contour_class == ContourClass.OBSTACLE)),
         "vertices": fused.n_vertices,
         "fences_bytes": fences_nbytes(fused),
     }
@@ -298,24 +317,42 @@ def extract(grid_path: Path, outdir: Path, config: PipelineConfig) -> dict[str, 
 
 
 def run(
-    log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop, total: Total = _noop
+    log_path: Path,
+    outdir: Path,
+    config: PipelineConfig,
+    progress: Progress = _noop,
+    total: Total = _noop,
+    *,
+    recover: bool = False,
 ) -> dict[str, Any]:
-    """Convert -> fuse -> extract in one streaming pass; writes everything and ``summary.json``."""
+    """Convert -> fuse -> extract in one streaming pass; writes everything and ``summary.json``.
+
+    ``recover``: read a truncated MCAP file up to the cut (see :func:`open_log`).
+    """
     start = time.perf_counter()
     clock = StageClock()
     every_ns = None if config.run.extract_every_s is None else round(config.run.extract_every_s * 1e9)
     sensor_bytes = 0
     n_sets = 0
     extractions = 0
-    with open_log(log_path) as log:
+    with open_log(log_path, recover=recover) as log:
         stage = SensorStage(log, config)
         total(stage.expected_readings)
         plan = _plan_from_stage(stage, config)
         grid = _grid_from(config, stage.frame_id or "", plan.layers)
-        with _outputs(outdir, config) as out:
+        with _outputs(outdir, config, sensor_tables=config.outputs.sensor_tables) as out:
             next_extract: int | None = None
+            # a periodic set is extracted once every reading of its stamp is fused (several sensors
+            # share a stamp): when a later reading arrives, or as the final set at the log's end
+            due: int | None = None
             views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
             for fences in stage:
+                if due is not None and fences.stamp_ns > due:
+                    t = time.perf_counter()
+                    _extract_and_write(_snapshot(grid), config, due, out, outdir, picture=False)
+                    extractions += 1
+                    due = None
+                    clock.add("extract", t)
                 t = time.perf_counter()
                 if config.outputs.sensor_fences:
                     out.write(fences, view=views(fences))
@@ -332,10 +369,8 @@ def run(
                 if every_ns is not None:
                     next_extract = fences.stamp_ns + every_ns if next_extract is None else next_extract
                     if fences.stamp_ns >= next_extract:
-                        _extract_and_write(_snapshot(grid), config, fences.stamp_ns, out, outdir, picture=False)
-                        extractions += 1
+                        due = fences.stamp_ns
                         next_extract += every_ns * max(1, math.ceil((fences.stamp_ns - next_extract + 1) / every_ns))
-                        clock.add("extract", t)
                 progress(1)
             if n_sets == 0:
                 msg = f"{log_path}: no reading could be converted (see 'fencesctl info {log_path}')"
@@ -343,6 +378,8 @@ def run(
             t = time.perf_counter()
             state = _snapshot(grid)
             last = stage.last_stamp_ns or 0
+            # a periodic set still due is at the last stamp (due <= last, and nothing came later):
+            # the final set is that set, written once
             fused = _extract_and_write(state, config, last, out, outdir, picture=True)
             extractions += 1
             t = clock.add("extract", t)

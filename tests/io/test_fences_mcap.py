@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import base64
 import dataclasses
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -129,6 +127,15 @@ def test_occupancy_values() -> None:
     assert occupancy_values(p, mask).tolist() == [[0, -1, 1, -1, 50, 100, -1]]
 
 
+def _views(path: Path) -> dict[str, tuple[Any, Any, Any]]:
+    """Every message of a views file decoded by mcap's protobuf decoder from the file's own schemas."""
+    from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
+
+    with path.open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[ProtobufDecoderFactory()])
+        return {c.topic: (s, c, decoded) for s, c, _, decoded in reader.iter_decoded_messages()}
+
+
 def test_foxglove_views(tmp_path: Path) -> None:
     path = tmp_path / "fences.mcap"
     a = sample_fences(stamp_ns=7, source="lidar")
@@ -140,66 +147,66 @@ def test_foxglove_views(tmp_path: Path) -> None:
         out.write_poses([StampedPose(9, "map", "base_link", 1.0, 2.0, math.pi / 2)])
     views = foxglove_views_path(path)
     assert views.name == "fences.foxglove.mcap"
-    with views.open("rb") as stream:
-        reader = make_reader(stream)
-        messages = {c.topic: (s, c, json.loads(m.data)) for s, c, m in reader.iter_messages()}
+    messages = _views(views)
     assert set(messages) == {scene_topic("lidar"), FOXGLOVE_GRID_TOPIC, TF_TOPIC}
     for schema, channel, _ in messages.values():
-        assert schema is not None
-        assert (schema.encoding, channel.message_encoding) == ("jsonschema", "json")
-        assert json.loads(schema.data)["type"] == "object"
+        assert (schema.encoding, channel.message_encoding) == ("protobuf", "protobuf")
     schema, _, scene = messages[scene_topic("lidar")]
-    assert schema is not None
     assert schema.name == foxglove.SCENE_UPDATE
-    (entity,) = scene["entities"]
-    assert (entity["id"], entity["frame_id"], entity["timestamp"]) == ("lidar", "base_link", {"sec": 0, "nsec": 7})
-    outer, hole, line = entity["lines"]
-    assert (outer["type"], hole["type"], line["type"]) == (foxglove.LINE_LOOP, foxglove.LINE_LOOP, foxglove.LINE_STRIP)
-    assert [(q["x"], q["y"], q["z"]) for q in outer["points"]] == [(-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0)]
-    assert [[q["x"], q["y"]] for q in line["points"]] == a.coords[8:].tolist()
+    (entity,) = scene.entities
+    assert (entity.id, entity.frame_id) == ("lidar", "base_link")
+    assert (entity.timestamp.seconds, entity.timestamp.nanos) == (0, 7)
+    outer, hole, line = entity.lines
+    loop, strip = 1, 0  # foxglove.LinePrimitive.Type
+    assert (outer.type, hole.type, line.type) == (loop, loop, strip)
+    assert [(q.x, q.y, q.z) for q in outer.points] == [(-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0)]
+    np.testing.assert_allclose([[q.x, q.y] for q in line.points], a.coords[8:], atol=0.5 / 4096)  # view grid
     # free space cyan, field-of-view vertices lighter; obstacles red; alpha = existence
-    assert outer["colors"][0] == {"r": 0.5, "g": 1.0, "b": 1.0, "a": 0.7}
-    assert hole["colors"][0] == {"r": 0.0, "g": 1.0, "b": 1.0, "a": 0.7}
-    assert line["colors"][0] == {"r": 1.0, "g": 0.0, "b": 0.0, "a": 0.5}
-    assert len(line["colors"]) == len(line["points"]) == 3
-    assert line["thickness"] == pytest.approx(0.1)  # 2 * sigma_m of 0.05
+    rgba = [(c.r, c.g, c.b, c.a) for c in (outer.colors[0], hole.colors[0], line.colors[0])]
+    alpha = round(0.7 * 256) / 256  # to 1/256
+    assert rgba == [(0.5, 1.0, 1.0, alpha), (0.0, 1.0, 1.0, alpha), (1.0, 0.0, 0.0, 0.5)]
+    assert len(line.colors) == len(line.points) == 3
+    assert line.thickness == pytest.approx(0.1)  # 2 * sigma_m of 0.05
     schema, _, grid = messages[FOXGLOVE_GRID_TOPIC]
-    assert schema is not None
     assert schema.name == foxglove.GRID
-    assert (grid["column_count"], grid["row_stride"], grid["cell_stride"]) == (2, 8, 4)
-    cells = np.frombuffer(base64.b64decode(grid["data"]), dtype="<f4").reshape(2, 2)
+    assert (grid.column_count, grid.row_stride, grid.cell_stride) == (2, 8, 4)
+    assert [(f.name, f.offset, f.type) for f in grid.fields] == [("probability", 0, 7)]  # 7 = FLOAT32
+    cells = np.frombuffer(grid.data, dtype="<f4").reshape(2, 2)
     np.testing.assert_array_equal(cells[0], np.array([0.1, 0.5], dtype=np.float32))
     assert cells[1, 0] == np.float32(0.9)
     assert np.isnan(cells[1, 1])
     schema, _, tf = messages[TF_TOPIC]
-    assert schema is not None
     assert schema.name == foxglove.FRAME_TRANSFORMS
-    (transform,) = tf["transforms"]
-    assert (transform["parent_frame_id"], transform["child_frame_id"]) == ("map", "base_link")
-    assert transform["rotation"]["z"] == pytest.approx(math.sqrt(0.5))
-    assert transform["rotation"]["w"] == pytest.approx(math.sqrt(0.5))
+    (transform,) = tf.transforms
+    assert (transform.parent_frame_id, transform.child_frame_id) == ("map", "base_link")
+    assert transform.rotation.z == pytest.approx(math.sqrt(0.5))
+    assert transform.rotation.w == pytest.approx(math.sqrt(0.5))
     # the views are not Fences channels
     assert list(read_fences_mcap(views)) == []
 
 
 @settings(max_examples=50, deadline=None)
 @given(fences=fences_sets(max_contours=5, coord_limit_m=1e7))
-def test_foxglove_json_splicing_matches_json_module(fences: Fences) -> None:
-    points = foxglove.points_json(fences.coords, fences.offsets)
+def test_scene_update_carries_every_vertex_on_the_view_grid(
+    fences: Fences, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    path = tmp_path_factory.mktemp("views") / "f.mcap"
+    with FencesMcapWriter(path) as out:
+        out.write(fences)
+    ((_, _, scene),) = _views(foxglove_views_path(path)).values()
+    lines = scene.entities[0].lines
+    assert len(lines) == fences.n_contours
     code, alpha = foxglove.vertex_colors(fences)
-    colors = foxglove.colors_json(code, alpha, fences.offsets)
-    assert len(points) == len(colors) == fences.n_contours
-    rounded = np.round(fences.coords, 4)
-    for k in range(fences.n_contours):
+    for k, line in enumerate(lines):
         sl = fences.contour_slice(k)
-        assert json.loads(points[k]) == [{"x": x, "y": y, "z": 0} for x, y in rounded[sl].tolist()]
+        got = np.array([(q.x, q.y) for q in line.points])
+        assert np.all(np.abs(got - fences.coords[sl]) <= 0.5 * foxglove.VIEW_GRID_M)
+        assert np.array_equal(got / foxglove.VIEW_GRID_M, np.round(got / foxglove.VIEW_GRID_M))
         want = [
-            dict(zip("rgb", foxglove.PALETTE[c], strict=True)) | {"a": a}
-            for c, a in zip(code[sl].tolist(), np.round(alpha[sl], 3).tolist(), strict=True)
+            (*foxglove.PALETTE[c], round(a * 256) / 256)
+            for c, a in zip(code[sl].tolist(), alpha[sl].tolist(), strict=True)
         ]
-        assert json.loads(colors[k]) == want
-    scene = json.loads(foxglove.scene_update(fences))
-    assert len(scene["entities"][0]["lines"]) == fences.n_contours
+        assert [(c.r, c.g, c.b, c.a) for c in line.colors] == want
 
 
 def test_reader_skips_foreign_channels(tmp_path: Path) -> None:
@@ -214,7 +221,7 @@ def test_reader_skips_foreign_channels(tmp_path: Path) -> None:
         log.add_topic("/fences/fused", FENCES_MSGTYPE)
         from fencesctl.io.fences_mcap import _to_message
 
-        log.write("/fences/fused", 5, _to_message(a))
+        log.write("/fences/fused", 5, _to_message(a, 0))
     (back,) = read_fences_mcap(path)
     assert_fences_equal(back, a)
 
@@ -253,6 +260,7 @@ def test_invalid_fences_message_is_named(tmp_path: Path) -> None:
     types = store.types
     bad = types[FENCES_MSGTYPE](
         header=types["std_msgs/msg/Header"](stamp=types["builtin_interfaces/msg/Time"](sec=1, nanosec=0), frame_id="m"),
+        set_id=0,
         source="lidar",
         viewpoint=np.zeros(0),
         x_m=np.zeros(2),
@@ -298,3 +306,78 @@ def _equal(a: Fences, b: Fences) -> bool:
     except AssertionError:
         return False
     return True
+
+
+def test_profiles_match_the_channels(tmp_path: Path) -> None:
+    path = tmp_path / "fences.mcap"
+    with FencesMcapWriter(path) as out:
+        out.write(sample_fences())
+    for file, profile in ((path, "ros2"), (foxglove_views_path(path), "")):
+        with file.open("rb") as stream:
+            reader = make_reader(stream)
+            assert reader.get_header().profile == profile, file.name
+            summary = reader.get_summary()
+            assert summary is not None
+            encodings = {s.encoding for s in summary.schemas.values()}
+        assert encodings == ({"ros2msg"} if profile == "ros2" else {"protobuf"})
+
+
+def _fences_messages(path: Path) -> list[Any]:
+    store = typestore()
+    with path.open("rb") as stream:
+        return [store.deserialize_cdr(m.data, FENCES_MSGTYPE) for _, _, m in make_reader(stream).iter_messages()]
+
+
+def test_set_id_numbers_the_messages(tmp_path: Path) -> None:
+    path = tmp_path / "fences.mcap"
+    fences = sample_fences(stamp_ns=7, source="fused")
+    with FencesMcapWriter(path, foxglove=False) as out:
+        out.write(fences)
+        out.write(fences)  # identical messages stay two sets, told apart by set_id
+        out.write(fences, set_id=41)
+    assert [msg.set_id for msg in _fences_messages(path)] == [0, 1, 41]
+    assert len(list(read_fences_mcap(path))) == 3
+
+
+def test_outputs_give_a_set_the_same_id_everywhere(tmp_path: Path) -> None:
+    from fencesctl.io.fences_files import FencesOutputs
+
+    with FencesOutputs(tmp_path, foxglove=False, table_sources={"fused"}) as out:
+        out.write(sample_fences(source="lidar"))
+        out.write(sample_fences(source="fused"))
+    by_source = {msg.source: msg.set_id for msg in _fences_messages(tmp_path / "fences.mcap")}
+    assert by_source == {"lidar": 0, "fused": 1}
+    import pandas as pd
+
+    c = pd.read_parquet(tmp_path / "contours.parquet")
+    assert set(c["source"]) == {"fused"}
+    assert set(c["set_id"]) == {1}
+
+
+def test_files_of_an_older_definition_stay_readable(tmp_path: Path) -> None:
+    # the schema before set_id: decoded by the definition the file carries, not by ours
+    from mcap.writer import Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    from fencesctl.io.fences_mcap import _to_message
+    from fencesctl.io.schemas import message_definitions
+
+    old_text = "\n".join(line for line in message_definitions()[FENCES_MSGTYPE].splitlines() if "set_id" not in line)
+    old = get_typestore(Stores.ROS2_HUMBLE)
+    old.register(get_types_from_msg(old_text, FENCES_MSGTYPE))
+    fences = sample_fences(stamp_ns=3, source="fused")
+    new = _to_message(fences, 0)
+    fields = {name: getattr(new, name) for name, _ in old.fielddefs[FENCES_MSGTYPE][1]}
+    message = old.types[FENCES_MSGTYPE](**fields)
+    path = tmp_path / "old.mcap"
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2", library="old fencesctl")
+        schema_id = writer.register_schema(
+            name=FENCES_MSGTYPE, encoding="ros2msg", data=old.generate_msgdef(FENCES_MSGTYPE, ros_version=2)[0].encode()
+        )
+        channel = writer.register_channel(topic="/fences/fused", message_encoding="cdr", schema_id=schema_id)
+        writer.add_message(channel, log_time=3, publish_time=3, data=bytes(old.serialize_cdr(message, FENCES_MSGTYPE)))
+        writer.finish()  # type: ignore[no-untyped-call]
+    (back,) = read_fences_mcap(path)
+    assert_fences_equal(back, fences)

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 import shapely
 from numpy.typing import NDArray
@@ -15,6 +16,7 @@ from typer.testing import CliRunner
 from fencesctl.cli.app import app
 from fencesctl.core import ContourClass
 from fencesctl.io.fences_files import read_fences
+from fencesctl.io.fences_parquet import read_fences_parquet
 from fencesctl.io.grid_files import read_grid
 from fencesctl.pipeline import stages
 from fencesctl.pipeline.config import PipelineConfig, parse_config
@@ -157,14 +159,15 @@ def test_range_topic_of_a_multi_echo_sensor_is_not_fused_twice(tmp_path: Path) -
 
 def test_foxglove_views_follow_the_vehicle(run_out: Path) -> None:
     from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
 
     with (run_out / "fences.foxglove.mcap").open("rb") as stream:
-        reader = make_reader(stream)
-        tf = [json.loads(m.data) for _, ch, m in reader.iter_messages() if ch.topic == "/fences/tf"]
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        tf = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/fences/tf"])]
     assert len(tf) == 20  # one per scan stamp
-    first = tf[0]["transforms"][0]
-    assert (first["parent_frame_id"], first["child_frame_id"]) == ("odom", "base_link")
-    xs = [t["transforms"][0]["translation"]["x"] for t in tf]
+    first = tf[0].transforms[0]
+    assert (first.parent_frame_id, first.child_frame_id) == ("odom", "base_link")
+    xs = [t.transforms[0].translation.x for t in tf]
     assert xs[0] == pytest.approx(-2.0, abs=1e-6)
     assert xs == sorted(xs)  # the robot drives along +x
 
@@ -237,4 +240,90 @@ def test_read_only_the_fused_sets(run_out: Path, tmp_path: Path) -> None:
     from_parquet = list(read_fences(tmp_path, ["fused"]))
     assert [f.source for f in from_parquet] == ["fused"]
     np.testing.assert_array_equal(from_parquet[0].coords, from_mcap[0].coords)
-    assert len(list(read_fences(tmp_path, ["scan"]))) == 20
+    assert len(list(read_fences(tmp_path, ["scan"]))) == 0  # run keeps sensor sets in fences.mcap only
+    assert len(list(read_fences(run_out, ["scan"]))) == 20
+
+
+def test_last_periodic_set_is_not_written_twice(room: Path, tmp_path: Path) -> None:
+    # scans at 0.0 .. 1.9 s: a 0.95 s period extracts at 1.0 s and at 1.9 s, the log's last scan
+    cfg = parse_config({"run": {"extract_every_s": 0.95}, "outputs": {"sensor_fences": False}})
+    summary = stages.run(room, tmp_path, cfg)
+    fused = list(read_fences(tmp_path / "fences.mcap"))
+    stamps = [s.stamp_ns for s in fused]
+    assert stamps == [2_000_000_000, 2_900_000_000]
+    assert summary["extractions"] == 2
+    assert (tmp_path / "fences.png").is_file()
+    contours = pq.read_table(tmp_path / "contours.parquet").to_pandas()
+    assert sorted(contours["set_id"].unique().tolist()) == [0, 1]
+    assert not contours.duplicated(["set_id", "contour_id"]).any()
+    assert not contours.duplicated(["stamp_ns", "source", "contour_id"]).any()
+    assert [s.stamp_ns for s in read_fences_parquet(tmp_path)] == stamps
+
+
+def test_periodic_set_waits_for_every_reading_of_its_stamp(tmp_path: Path) -> None:
+    # two scanners sharing every stamp (the street sample's case): the set at the last stamp
+    # used to be written before the second scanner's reading, then again as the final set
+    from fencesctl.testing_logs import LASER_SCAN, TF_MESSAGE, laser_scan, tf_message, write_log
+
+    entries = [("/tf_static", TF_MESSAGE, 0, tf_message([(0, "base_link", "laser", 0.0, 0.0, 0.0)]))]
+    ranges = np.full(90, 3.0)
+    for i in range(5):
+        t = 1_000_000_000 + i * 100_000_000
+        entries.append(("/tf", TF_MESSAGE, t - 1, tf_message([(t - 1, "odom", "base_link", 0.1 * i, 0.0, 0.0)])))
+        for topic in ("/scan_a", "/scan_b"):
+            scan = laser_scan(t, ranges, angle_min_rad=-0.8, angle_increment_rad=0.02, range_max_m=10.0)
+            entries.append((topic, LASER_SCAN, t, scan))
+    entries.append(
+        ("/tf", TF_MESSAGE, 1_500_000_000, tf_message([(1_500_000_000, "odom", "base_link", 0.5, 0.0, 0.0)]))
+    )
+    log = write_log(tmp_path / "two.mcap", "mcap", entries)
+    cfg = parse_config({"run": {"extract_every_s": 0.2}, "outputs": {"sensor_fences": False}})
+    summary = stages.run(log, tmp_path / "o", cfg)
+    stamps = [s.stamp_ns for s in read_fences(tmp_path / "o" / "fences.mcap")]
+    assert stamps == [1_200_000_000, 1_400_000_000]
+    assert summary["extractions"] == 2
+
+
+def test_run_keeps_sensor_sets_in_mcap_and_fused_in_tables(run_out: Path, room: Path, tmp_path: Path) -> None:
+    contours = pq.read_table(run_out / "contours.parquet").to_pandas()
+    assert set(contours["source"]) == {"fused"}
+    assert contours["geometry"].notna().all()
+    assert len(list(read_fences(run_out / "fences.mcap"))) == 21  # every sensor set stays in the MCAP
+    stages.run(room, tmp_path, parse_config({"outputs": {"sensor_tables": True}}))
+    both = pq.read_table(tmp_path / "contours.parquet").to_pandas()
+    sensor = both[both["source"] != "fused"]
+    assert sensor["set_id"].nunique() == 20
+    assert sensor["geometry"].isna().all()  # sensor_geometry is off by default
+    assert both.loc[both["source"] == "fused", "geometry"].notna().all()
+    # set ids agree between the MCAP message and the tables
+    assert both["set_id"].max() == 20
+
+
+def test_summary_counts_holes_apart_from_free_polygons(run_out: Path) -> None:
+    summary = json.loads((run_out / "summary.json").read_text())
+    fused = next(s for s in read_fences(run_out) if s.source == "fused")
+    outer = (fused.contour_class == ContourClass.FREE_SPACE) & (fused.parent_id < 0)
+    assert summary["fused"]["free_polygons"] == int(outer.sum())
+    assert summary["fused"]["free_polygon_holes"] == int((fused.parent_id >= 0).sum())
+    assert summary["fused"]["obstacle_polylines"] == int((fused.contour_class == ContourClass.OBSTACLE).sum())
+
+
+@pytest.mark.parametrize("command", ["run", "convert"])
+def test_recover_a_truncated_log(command: str, tmp_path: Path) -> None:
+    from tests.pipeline.conftest import write_room_log
+
+    whole = write_room_log(tmp_path / "room.mcap", n_scans=20)
+    data = whole.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    # the cut falls after the log's only chunk: every message survives, the summary and footer do not
+    cut.write_bytes(data[: int(len(data) * 0.7)])
+    runner = CliRunner()
+    res = runner.invoke(app, [command, str(cut), "-o", str(tmp_path / "a"), "-q"])
+    assert res.exit_code == 1
+    assert "cut.mcap" in res.stderr
+    assert "--recover" in res.stderr
+    assert not (tmp_path / "a" / "fences.mcap").exists()
+    res = runner.invoke(app, [command, str(cut), "-o", str(tmp_path / "b"), "-q", "--recover"])
+    assert res.exit_code == 0, res.stderr
+    sets = list(read_fences(tmp_path / "b" / "fences.mcap"))
+    assert sum(s.source != "fused" for s in sets) == 20

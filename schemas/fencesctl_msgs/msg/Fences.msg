@@ -21,6 +21,9 @@ string source
 # pose of the sensor in frame_id when the set is one reading: [x_m, y_m, yaw_rad];
 # empty when the set has no single viewpoint (fused sets)
 float64[] viewpoint
+# number of the set in its file, unique per set (the writer counts 0, 1, 2, ...); the Parquet
+# tables carry the same value in their set_id column, so a set is joined across files by it
+int64 set_id
 
 # per vertex (N entries each)
 float64[] x_m
