@@ -44,6 +44,9 @@ class FusionParams:
             last fused set of the same source, and turned less than ``repeat_view_angle_deg``,
             repeats that view and is not fused (counted per source). 0.05 m; 0 fuses every set.
         repeat_view_angle_deg: see ``repeat_view_distance_m`` (1 degree).
+        free_needs_every_class: with several visibility layers (sensors that see different
+            obstacle classes), a cell is free only where every class was seen free (default);
+            ``false``: where any sensor saw it free and no class holds obstacle evidence.
 
     Raises:
         PipelineConfigError: naming the ``fusion.<field>`` and the bad value.
@@ -61,6 +64,7 @@ class FusionParams:
     polygon_shift_bits: int = 8
     repeat_view_distance_m: float = 0.05
     repeat_view_angle_deg: float = 1.0
+    free_needs_every_class: bool = True
 
     def __post_init__(self) -> None:
         def fail(name: str, value: object, want: str) -> None:

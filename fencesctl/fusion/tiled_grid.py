@@ -16,10 +16,14 @@ is read.
 grid keeps one log-odds layer per obstacle class (e.g. ``low``: kerbs below a LiDAR's plane,
 ``tall``: everything a LiDAR plane meets). A reading updates only the layers of the classes
 its sensor sees (``sees``), its free space only if the sensor clears and its obstacles only
-if it marks. The fused value of a cell is the largest layer value when some layer holds
-obstacle evidence (``> 0``), else the smallest: free space from a sensor that cannot see a
-class never erases that class's obstacle evidence, and a cell is free once the layers that
-saw it agree. With one layer (every sensor sees the same classes) this is the plain grid.
+if it marks. The fused value of a cell is the largest layer value: obstacle evidence of any
+class wins, so free space from a sensor that cannot see a class never erases that class's
+obstacle evidence, and a cell is free only where every class was seen free (a LiDAR's free
+space over a kerb that no ultrasonic lobe covered stays unknown, not free). With
+``fusion.free_needs_every_class: false`` a cell without obstacle evidence takes the smallest
+(most free) layer instead: the LiDAR's free space then reaches beyond the ultrasonic lobes,
+over kerbs nobody could see. With one layer (every sensor sees the same classes) both rules are
+the plain grid.
 
 **Repeated views.** Readings of one source from (almost) the same viewpoint repeat the same
 geometry; fusing them all would treat thousands of copies of one observation as independent
@@ -347,7 +351,9 @@ class TiledGrid:
                 c_hi = min(col0 + spec.cols, (tile_col + 1) * t)
                 dst = (slice(r_lo - row0, r_hi - row0), slice(c_lo - col0, c_hi - col0))
                 src = (slice(r_lo - tile_row * t, r_hi - tile_row * t), slice(c_lo - tile_col * t, c_hi - tile_col * t))
-                logodds[dst] = combine_layers(tile.logodds[(slice(None), *src)])
+                logodds[dst] = combine_layers(
+                    tile.logodds[(slice(None), *src)], every_class=self.params.free_needs_every_class
+                )
                 observed[dst] = tile.observed[src]
                 if last is not None and tile.last_seen_ns is not None:
                     last[dst] = tile.last_seen_ns[src]
@@ -386,13 +392,16 @@ class TiledGrid:
         return row0, col0
 
 
-def combine_layers(layers: NDArray[np.float32]) -> NDArray[np.float32]:
-    """Fused log-odds of ``(layers, ...)`` planes: the largest where any is ``> 0``, else the smallest.
+def combine_layers(layers: NDArray[np.float32], *, every_class: bool = True) -> NDArray[np.float32]:
+    """Fused log-odds of ``(layers, ...)`` planes (see the module doc).
 
-    Obstacle evidence of any class wins (a kerb seen by ultrasound stays occupied under a
-    LiDAR's free space); otherwise the best-supported free evidence counts.
+    ``every_class``: the largest layer (free only where every class is free); otherwise the
+    largest where any layer is ``> 0`` and the smallest elsewhere. Obstacle evidence of any
+    class wins either way (a kerb seen by ultrasound stays occupied under a LiDAR's free space).
     """
     if layers.shape[0] == 1:
         return np.array(layers[0], dtype=np.float32)
     high = layers.max(axis=0)
+    if every_class:
+        return np.asarray(high, dtype=np.float32)
     return np.asarray(np.where(high > 0, high, layers.min(axis=0)), dtype=np.float32)

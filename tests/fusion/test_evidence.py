@@ -111,9 +111,19 @@ def test_a_lidar_plane_over_a_kerb_does_not_erase_what_the_ultrasound_reported()
         grid.fuse(lidar_free, sees=("tall",))
     # the tall layer is cleared to the clamp, the low layer keeps the kerb: the kerb wins
     assert logodds_at(grid, 1.55, 1.05) == pytest.approx(kerb_l, abs=1e-4)
-    # the LiDAR's free space still counts where the ultrasound saw nothing
+    # where no ultrasound looked the LiDAR alone cannot rule out a kerb: not free (low layer 0) ...
+    beyond = Fences.from_contours([box(0.02, 2.52, 3.02, 3.52, 0.7)], frame_id="map", source="lidar")
+    for _ in range(10):
+        grid.fuse(beyond, sees=("tall",))
+    assert logodds_at(grid, 1.55, 3.05) == 0.0
+    # ... unless the permissive rule is chosen
+    permissive = TiledGrid(
+        RES, tile_cells=32, layers=("low", "tall"), params=FusionParams(free_needs_every_class=False)
+    )
+    for _ in range(10):
+        permissive.fuse(beyond, sees=("tall",))
     low = clamp_bounds(grid.params)[0]
-    assert logodds_at(grid, 1.55, 0.35) == pytest.approx(low, abs=1e-5)
+    assert logodds_at(permissive, 1.55, 3.05) == pytest.approx(low, abs=1e-5)
     # without layers (one grid for all sensors) the LiDAR erases the kerb
     flat = TiledGrid(RES, tile_cells=32)
     for _ in range(4):
@@ -141,8 +151,11 @@ def test_marking_only_and_clearing_only_sensors() -> None:
 
 
 def test_layers_combine_by_obstacle_evidence_first() -> None:
-    planes = np.array([[[-1.0, 0.5, -0.2, 0.0]], [[-2.0, -1.0, 0.3, 0.0]]], dtype=np.float32)
-    np.testing.assert_array_equal(combine_layers(planes), np.array([[-2.0, 0.5, 0.3, 0.0]], dtype=np.float32))
+    planes = np.array([[[-1.0, 0.5, -0.2, 0.0, -1.0]], [[-2.0, -1.0, 0.3, 0.0, 0.0]]], dtype=np.float32)
+    # free only where every class is free: the last cell was never seen by the second layer's sensors
+    np.testing.assert_array_equal(combine_layers(planes), np.array([[-1.0, 0.5, 0.3, 0.0, 0.0]], dtype=np.float32))
+    permissive = combine_layers(planes, every_class=False)
+    np.testing.assert_array_equal(permissive, np.array([[-2.0, 0.5, 0.3, 0.0, -1.0]], dtype=np.float32))
     np.testing.assert_array_equal(combine_layers(planes[:1]), planes[0])
     with pytest.raises(Exception, match="layers"):
         TiledGrid(RES, layers=("a", "a"))
