@@ -1,0 +1,160 @@
+"""Parameters of the functions on Fences (parking-space finder, driving corridor).
+
+Frozen dataclasses validated at construction; every default is documented here and is what
+``fencesctl functions ... --help`` prints. Lengths are metres, angles radians unless the
+field name says ``_deg``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+from fencesctl.core.errors import PipelineConfigError
+
+
+class SpaceKind(StrEnum):
+    """Kind of parking space: along the driving direction (parallel) or across it."""
+
+    PARALLEL = "parallel"
+    PERPENDICULAR = "perpendicular"
+
+
+def _positive(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value > 0):
+        msg = f"{name}: expected a number > 0, got {value!r}"
+        raise PipelineConfigError(msg)
+
+
+def _non_negative(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value >= 0):
+        msg = f"{name}: expected a number >= 0, got {value!r}"
+        raise PipelineConfigError(msg)
+
+
+@dataclass(frozen=True)
+class SpaceSize:
+    """Minimum size of one kind of space.
+
+    Args:
+        along_m: extent along the road (the driving direction), metres.
+        depth_m: extent across the road, from the lane towards the kerb, metres.
+    """
+
+    along_m: float
+    depth_m: float
+
+    def __post_init__(self) -> None:
+        _positive("along_m", self.along_m)
+        _positive("depth_m", self.depth_m)
+
+
+DEFAULT_SIZES = {
+    SpaceKind.PARALLEL: SpaceSize(along_m=5.5, depth_m=2.2),
+    SpaceKind.PERPENDICULAR: SpaceSize(along_m=2.5, depth_m=5.0),
+}
+"""Parallel 5.5 m x 2.2 m, perpendicular 2.5 m wide x 5.0 m deep (issue #15)."""
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """The vehicle the functions plan for.
+
+    Args:
+        width_m: vehicle width, metres; free space narrower than this does not connect a
+            space to the path, and the corridor reports where it narrows below it.
+    """
+
+    width_m: float = 1.9
+
+    def __post_init__(self) -> None:
+        _positive("vehicle.width_m", self.width_m)
+
+
+@dataclass(frozen=True)
+class ParkingParams:
+    """Parameters of :func:`~fencesctl.functions.parking.find_parking_spaces`.
+
+    Args:
+        kinds: kinds of space to look for.
+        sizes: minimum size per kind (defaults :data:`DEFAULT_SIZES`).
+        vehicle: the vehicle (its width decides reachability).
+        min_existence: every point of a space must lie in free space whose existential
+            certainty is at least this (default 0.3).
+        sigma_factor: obstacles are grown by ``sigma_factor * sigma_m`` plus ``clearance_m``
+            before a space may touch them (default 1 sigma + 0.1 m).
+        clearance_m: see ``sigma_factor``.
+        station_step_m: spacing of the trajectory stations from which spaces are sought (0.5 m).
+        lateral_step_m: step of the sideways search and of the length growth (0.1 m).
+        min_lateral_m: nearest offset of a space's near side from the path, beyond the
+            vehicle's half width (0.2 m): a space on the driven lane is no space.
+        max_lateral_m: farthest offset of a space's near side from the path (6 m).
+        max_extension_m: how far a space may grow beyond its minimum length at each end
+            while looking for the largest rectangle (4 m).
+        align_max_deg: a space is turned to the nearest obstacle boundary if that boundary is
+            within this angle of the driving direction (20 deg), else it follows the path.
+        bound_probe_m: a side counts as bounded by what lies within this distance beyond it (0.3 m).
+        nms_iou: spaces of one kind overlapping a larger one by more than this IoU are merged (0.2).
+    """
+
+    kinds: tuple[SpaceKind, ...] = (SpaceKind.PARALLEL, SpaceKind.PERPENDICULAR)
+    sizes: dict[SpaceKind, SpaceSize] = field(default_factory=lambda: dict(DEFAULT_SIZES))
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    min_existence: float = 0.3
+    sigma_factor: float = 1.0
+    clearance_m: float = 0.1
+    station_step_m: float = 0.5
+    lateral_step_m: float = 0.1
+    min_lateral_m: float = 0.2
+    max_lateral_m: float = 6.0
+    max_extension_m: float = 4.0
+    align_max_deg: float = 20.0
+    bound_probe_m: float = 0.3
+    nms_iou: float = 0.2
+
+    def __post_init__(self) -> None:
+        if not self.kinds:
+            msg = "kinds: at least one kind of space is needed"
+            raise PipelineConfigError(msg)
+        for kind in self.kinds:
+            if kind not in self.sizes:
+                msg = f"sizes: no size for kind {kind.value!r}"
+                raise PipelineConfigError(msg)
+        if not (0.0 <= self.min_existence <= 1.0):
+            msg = f"min_existence: expected a number in [0, 1], got {self.min_existence!r}"
+            raise PipelineConfigError(msg)
+        for name in ("station_step_m", "lateral_step_m", "max_lateral_m", "bound_probe_m"):
+            _positive(name, getattr(self, name))
+        for name in ("sigma_factor", "clearance_m", "min_lateral_m", "max_extension_m", "align_max_deg"):
+            _non_negative(name, getattr(self, name))
+        if not (0.0 < self.nms_iou < 1.0):
+            msg = f"nms_iou: expected a number in (0, 1), got {self.nms_iou!r}"
+            raise PipelineConfigError(msg)
+
+
+@dataclass(frozen=True)
+class CorridorParams:
+    """Parameters of :func:`~fencesctl.functions.corridor.driving_corridor`.
+
+    Args:
+        vehicle: the vehicle (the corridor reports where it is narrower than its width).
+        station_step_m: spacing of the stations along the path (1 m: the per-metre table).
+        max_lateral_m: how far to each side a boundary is looked for (15 m); beyond it the
+            side is open.
+        sigma_factor: the usable width keeps ``sigma_factor * sigma_m`` off each obstacle (1).
+        obstacle_tolerance_m: a free-space edge within this distance of an obstacle polyline
+            counts as bounded by that obstacle (0.3 m).
+    """
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    station_step_m: float = 1.0
+    max_lateral_m: float = 15.0
+    sigma_factor: float = 1.0
+    obstacle_tolerance_m: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name in ("station_step_m", "max_lateral_m"):
+            _positive(name, getattr(self, name))
+        for name in ("sigma_factor", "obstacle_tolerance_m"):
+            _non_negative(name, getattr(self, name))

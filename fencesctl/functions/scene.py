@@ -1,0 +1,241 @@
+"""A Fences set seen as the geometry a function needs: free space, obstacles, labels, existence.
+
+Functions read Fences only (never a grid). :class:`FencesScene` turns one set (fused, or a
+window of sensor sets joined into one) into shapely 2 geometry once:
+
+* ``free`` - the union of the free-space polygons (holes subtracted; overlapping sensor
+  polygons united);
+* ``obstacles`` - every obstacle contour as a line (polylines as they are, obstacle polygons by
+  their ring), and ``obstacle_zone`` - each grown by ``sigma_factor * max(sigma_m) +
+  clearance_m`` of its own vertices (the largest sigma of a contour, so the zone covers the
+  band of every vertex and of every point between them, where sigma is interpolated linearly);
+* ``safe`` = ``free - obstacle_zone``: where a rectangle may lie;
+* :meth:`existence_at` - the existential certainty of free space at points, interpolated
+  *exactly as fusion rasterises it* (:mod:`fencesctl.fusion.rasterise`): along the x-row through
+  a point, linearly between the nearest ring crossings to its left and right, each carrying
+  the value interpolated along its edge. Where several free polygons overlap the largest
+  value counts (a point is as free as its most certain observation); outside every polygon 0;
+* :meth:`boundary_label` - what bounds free space near points: the label of the nearest
+  free-space edge (the paper's obstacle / field of view, from its vertices: an edge between two
+  obstacle vertices is an obstacle edge, any other edge ends at the field of view), or
+  ``obstacle`` where an obstacle line or its grown zone is within reach.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
+from fencesctl.core.interpolation import segments
+from fencesctl.metrics.geometry import free_space_polygons
+
+BOUND_OPEN = "open"
+"""A side with nothing beyond it within reach (free space goes on)."""
+BOUND_OBSTACLE = Label.OBSTACLE.text
+BOUND_FIELD_OF_VIEW = Label.FIELD_OF_VIEW.text
+BOUND_CODES = (BOUND_OBSTACLE, BOUND_FIELD_OF_VIEW, BOUND_OPEN)
+"""Code ``i`` of a bound is ``BOUND_CODES[i]``: 0 obstacle, 1 field of view, 2 open."""
+
+_LABEL_STEP_M = 0.1
+"""Spacing of the free-boundary samples that carry vertex labels."""
+
+
+@dataclass(frozen=True, eq=False)
+class _Rings:
+    """The free-space rings as edges, grouped by the polygon (outer ring + holes) they belong to."""
+
+    x0: NDArray[np.float64]
+    y0: NDArray[np.float64]
+    x1: NDArray[np.float64]
+    y1: NDArray[np.float64]
+    e0: NDArray[np.float64]
+    e1: NDArray[np.float64]
+    group: NDArray[np.int64]
+    n_groups: int
+
+
+def _free_rings(fences: Fences) -> _Rings:
+    free_mask = (fences.kind == ContourKind.POLYGON) & (fences.contour_class == ContourClass.FREE_SPACE)
+    free = fences.select(free_mask)
+    start, end, contour = segments(free)
+    ids = free.contour_id
+    group_of_contour = np.arange(free.n_contours, dtype=np.int64)
+    holes = np.flatnonzero(free.parent_id != NO_PARENT)
+    if holes.size:
+        sorter = np.argsort(ids)
+        parent_pos = sorter[np.searchsorted(ids, free.parent_id[holes], sorter=sorter)]
+        group_of_contour[holes] = parent_pos
+    c = free.coords
+    return _Rings(
+        c[start, 0], c[start, 1], c[end, 0], c[end, 1],
+        free.existence[start], free.existence[end],
+        group_of_contour[contour], free.n_contours,
+    )  # fmt: skip
+
+
+class FencesScene:
+    """Geometry of one Fences set for the functions (see the module docstring).
+
+    Args:
+        fences: the set (fused, or several sensor sets of a window joined into one).
+        sigma_factor: obstacles are grown by ``sigma_factor * sigma_m`` ...
+        clearance_m: ... plus this, metres.
+    """
+
+    def __init__(self, fences: Fences, *, sigma_factor: float = 1.0, clearance_m: float = 0.0) -> None:
+        self.fences = fences
+        polygons = free_space_polygons(fences)
+        self.free: shapely.Geometry = shapely.union_all(polygons) if polygons.size else shapely.Polygon()
+        obstacle = fences.contour_class == ContourClass.OBSTACLE
+        idx = np.flatnonzero(obstacle)
+        lines = np.empty(idx.size, dtype=object)
+        grow = np.zeros(idx.size)
+        self.obstacle_sigma_m = np.zeros(idx.size)
+        for j, k in enumerate(idx):  # one shapely object per contour, not per vertex
+            sl = fences.contour_slice(int(k))
+            xy = fences.coords[sl]
+            if fences.kind[k] == ContourKind.POLYGON:
+                xy = np.vstack([xy, xy[:1]])
+            lines[j] = shapely.linestrings(xy)
+            self.obstacle_sigma_m[j] = float(fences.sigma_m[sl].max())
+            grow[j] = sigma_factor * self.obstacle_sigma_m[j] + clearance_m
+        self.obstacle_lines: NDArray[np.object_] = lines
+        self.obstacles: shapely.Geometry = shapely.union_all(lines) if idx.size else shapely.LineString()
+        zones = shapely.buffer(lines, np.maximum(grow, 1e-6), quad_segs=4) if idx.size else lines
+        self.obstacle_zone: shapely.Geometry = shapely.union_all(zones) if idx.size else shapely.Polygon()
+        self.safe: shapely.Geometry = shapely.difference(self.free, self.obstacle_zone)
+        shapely.prepare(self.safe)
+        shapely.prepare(self.free)
+        shapely.prepare(self.obstacle_zone)
+        self._rings = _free_rings(fences)
+        self._label_tree, self._label_values = self._boundary_samples(fences)
+        self._obstacle_tree, self._obstacle_sigma, self._obstacle_dir = self._obstacle_samples(fences)
+
+    # -- existence -------------------------------------------------------------------------
+
+    def existence_at(self, points_m: ArrayLike) -> NDArray[np.float64]:
+        """``(P,)`` existential certainty of free space at ``(P, 2)`` points (0 outside free space)."""
+        pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
+        r = self._rings
+        out = np.zeros(pts.shape[0])
+        if r.x0.size == 0 or pts.shape[0] == 0:
+            return out
+        # crossing pairs (edge, point): the half-open rule y0 <= y < y1 (or reversed) counts a
+        # vertex on the row once, as scanline fill does
+        order = np.argsort(pts[:, 1], kind="stable")
+        ys = pts[order, 1]
+        lo_y = np.minimum(r.y0, r.y1)
+        hi_y = np.maximum(r.y0, r.y1)
+        first = np.searchsorted(ys, lo_y, side="left")
+        last = np.searchsorted(ys, hi_y, side="left")
+        counts = last - first
+        edge = np.repeat(np.arange(r.x0.size), counts)
+        if edge.size == 0:
+            return out
+        offs = np.arange(edge.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        point = order[first[edge] + offs]
+        py = pts[point, 1]
+        t = (py - r.y0[edge]) / (r.y1[edge] - r.y0[edge])
+        x_cross = r.x0[edge] + t * (r.x1[edge] - r.x0[edge])
+        value = r.e0[edge] + t * (r.e1[edge] - r.e0[edge])
+        key = point * r.n_groups + r.group[edge]
+        srt = np.lexsort((x_cross, key))
+        key, x_cross, value = key[srt], x_cross[srt], value[srt]
+        # per (point, polygon): crossings left of the point; an odd count means inside
+        px = pts[key // r.n_groups, 0]
+        left_of = x_cross <= px
+        starts = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]]))
+        n_left = np.add.reduceat(left_of.astype(np.int64), starts)
+        inside = (n_left % 2) == 1
+        li = starts + n_left - 1  # last crossing left of the point
+        ri = li + 1  # first crossing right of it (same group: an odd count leaves one)
+        ok = inside
+        li, ri = li[ok], ri[ok]
+        gpx = px[li]
+        span = x_cross[ri] - x_cross[li]
+        w = np.where(span > 0, (gpx - x_cross[li]) / np.where(span > 0, span, 1.0), 0.0)
+        v = value[li] + w * (value[ri] - value[li])
+        np.maximum.at(out, key[li] // r.n_groups, v)
+        return out
+
+    # -- labels ----------------------------------------------------------------------------
+
+    @staticmethod
+    def _boundary_samples(fences: Fences) -> tuple[cKDTree | None, NDArray[np.int8]]:
+        free_mask = (fences.kind == ContourKind.POLYGON) & (fences.contour_class == ContourClass.FREE_SPACE)
+        free = fences.select(free_mask)
+        start, end, _ = segments(free)
+        if start.size == 0:
+            return None, np.zeros(0, dtype=np.int8)
+        p0, p1 = free.coords[start], free.coords[end]
+        n = np.maximum(1, np.ceil(np.hypot(*(p1 - p0).T) / _LABEL_STEP_M)).astype(np.int64)
+        seg = np.repeat(np.arange(start.size), n)
+        t = (np.arange(seg.size) - np.repeat(np.cumsum(n) - n, n)) / n[seg]
+        pts = p0[seg] + (p1[seg] - p0[seg]) * t[:, None]
+        # an edge is obstacle-bounded only between two obstacle vertices; an edge that leaves
+        # an obstacle vertex towards a field-of-view vertex bounds what was not seen
+        both = (free.label[start] == Label.OBSTACLE) & (free.label[end] == Label.OBSTACLE)
+        labels = np.where(both, Label.OBSTACLE, Label.FIELD_OF_VIEW).astype(np.int8)[seg]
+        return cKDTree(pts), labels
+
+    @staticmethod
+    def _obstacle_samples(fences: Fences) -> tuple[cKDTree | None, NDArray[np.float64], NDArray[np.float64]]:
+        obstacle = fences.select(fences.contour_class == ContourClass.OBSTACLE)
+        start, end, _ = segments(obstacle)
+        if start.size == 0:
+            return None, np.zeros(0), np.zeros(0)
+        p0, p1 = obstacle.coords[start], obstacle.coords[end]
+        n = np.maximum(1, np.ceil(np.hypot(*(p1 - p0).T) / _LABEL_STEP_M)).astype(np.int64)
+        seg = np.repeat(np.arange(start.size), n)
+        t = (np.arange(seg.size) - np.repeat(np.cumsum(n) - n, n)) / n[seg]
+        pts = np.vstack([p0[seg] + (p1[seg] - p0[seg]) * t[:, None], p1])
+        sig = np.concatenate([
+            obstacle.sigma_m[start][seg] + t * (obstacle.sigma_m[end][seg] - obstacle.sigma_m[start][seg]),
+            obstacle.sigma_m[end],
+        ])  # fmt: skip
+        direction = np.arctan2(p1[:, 1] - p0[:, 1], p1[:, 0] - p0[:, 0])
+        return cKDTree(pts), sig, np.concatenate([direction[seg], direction])
+
+    def nearest_obstacle(self, points_m: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Distance (to the nearest obstacle sample, 0.1 m apart) and its sigma at ``(P, 2)`` points.
+
+        ``inf`` / 0 where the set has no obstacle.
+        """
+        pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
+        if self._obstacle_tree is None or pts.shape[0] == 0:
+            return np.full(pts.shape[0], np.inf), np.zeros(pts.shape[0])
+        d, i = self._obstacle_tree.query(pts)
+        return np.asarray(d, dtype=np.float64), self._obstacle_sigma[i]
+
+    def obstacle_direction(self, points_m: ArrayLike, reach_m: float) -> NDArray[np.float64]:
+        """Direction (radians, modulo pi) of the nearest obstacle segment within ``reach_m``; NaN if none."""
+        pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
+        out = np.full(pts.shape[0], np.nan)
+        if self._obstacle_tree is None or pts.shape[0] == 0:
+            return out
+        d, i = self._obstacle_tree.query(pts, distance_upper_bound=reach_m)
+        hit = np.isfinite(d)
+        out[hit] = self._obstacle_dir[i[hit]]
+        return out
+
+    def boundary_label(self, points_m: ArrayLike, reach_m: float) -> NDArray[np.int8]:
+        """What bounds free space at ``(P, 2)`` points: a :data:`BOUND_CODES` code per point.
+
+        ``obstacle`` where an obstacle line is within ``reach_m`` (plus its zone), else the
+        label of the nearest free-space boundary within ``reach_m``, else ``open``.
+        """
+        pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)
+        out = np.full(pts.shape[0], 2, dtype=np.int8)
+        if self._label_tree is not None and pts.shape[0]:
+            d, i = self._label_tree.query(pts, distance_upper_bound=reach_m)
+            hit = np.isfinite(d)
+            out[hit] = self._label_values[i[hit]]
+        near_obstacle = shapely.intersects_xy(self.obstacle_zone, pts[:, 0], pts[:, 1])
+        dist, _ = self.nearest_obstacle(pts)
+        out[near_obstacle | (dist <= reach_m)] = 0
+        return out
