@@ -24,8 +24,11 @@ Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
    vehicle width meets the component of the safe free space shrunk by half the vehicle width
    that the trajectory runs through (free space wide enough for the vehicle).
 5. **Bounds** from the vertex labels: each side probes ``bound_probe_m`` beyond it; an
-   obstacle (line or grown zone) or the nearest free-space vertex's label decides
-   ``obstacle`` / ``field_of_view``; nothing within reach is ``open``.
+   obstacle (line or grown zone) or the label of the nearest free-space edge decides
+   ``obstacle`` / ``field_of_view``; nothing within reach is ``open``. A space lies in a
+   *gap*: its far side and at least one end are bounded. Free ground that goes on at both
+   ends (the lane in front of a row of parked cars, or a kerb with no car and no end in
+   sight) is not reported.
 6. Overlapping candidates of one kind from neighbouring stations are merged: the larger space
    wins, others overlapping it by IoU > ``nms_iou`` are dropped.
 
@@ -52,6 +55,7 @@ SIDES = ("left", "right")
 EDGES = ("near", "far", "front", "back")
 """The four sides of a space: towards the lane, away from it, ahead (driving direction), behind."""
 _EXISTENCE_STEP_M = 0.25
+_OPEN = BOUND_CODES.index("open")
 
 
 @dataclass(frozen=True, eq=False)
@@ -370,6 +374,11 @@ def _candidates(
     core = shapely.buffer(polygons, -(half_w - 1e-3), quad_segs=1, join_style="mitre")
     reachable = ~shapely.is_empty(core) & shapely.intersects(region, core)
     keep = (min_ex >= params.min_existence) & reachable
+    bounds = np.full((final.shape[0], 4), _OPEN, dtype=np.int8)
+    bounds[keep] = _bounds(scene, final[keep], params.bound_probe_m)
+    # a space lies in a gap: free ground going on at both ends is the lane, not a space
+    keep &= (bounds[:, EDGES.index("front")] != _OPEN) | (bounds[:, EDGES.index("back")] != _OPEN)
+    keep &= bounds[:, EDGES.index("far")] != _OPEN
     if not np.any(keep):
         return ParkingSpaces.empty(frame_id)
     idx = np.flatnonzero(keep)
@@ -384,7 +393,7 @@ def _candidates(
         depth_m=np.full(kept.size, size.depth_m),
         width_available_m=width_available[kept],
         min_existence=min_ex[kept],
-        bounds=_bounds(scene, chosen, params.bound_probe_m),
+        bounds=bounds[kept],
         station_s_m=st.s_m[rows[kept] // 2],
         first_complete_ns=np.full(kept.size, stamp_ns, dtype=np.int64),
         frame_id=frame_id,

@@ -23,13 +23,16 @@ def build(
     free_existence: float = 0.9,
     obstacle_existence: float = 0.8,
     label_reach_m: float = 0.05,
+    vertex_step_m: float = 0.2,
     stamp_ns: int = 0,
 ) -> Fences:
     """Fences with the polygons of ``free`` (holes as children) and ``obstacles`` as polylines.
 
-    A free-space vertex is labelled obstacle where an obstacle polyline is within
+    The free boundary gets a vertex every ``vertex_step_m`` (as dense as a sensor's beams);
+    a free-space vertex is labelled obstacle where an obstacle polyline is within
     ``label_reach_m`` of it, field of view elsewhere (as the sensor models label them).
     """
+    free = shapely.segmentize(free, vertex_step_m)
     lines = [shapely.linestrings(np.asarray(o, dtype=float)) for o in obstacles]
     walls = shapely.union_all(lines) if lines else shapely.LineString()
     contours: list[Contour] = []

@@ -1,0 +1,181 @@
+"""find_parking_spaces on hand-built Fences: the cases of issue #15 and a Hypothesis property."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+import shapely
+import shapely.affinity
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fencesctl.core.errors import PipelineConfigError
+from fencesctl.core.transforms import SE2
+from fencesctl.functions import (
+    EDGES,
+    ParkingParams,
+    SpaceKind,
+    Trajectory,
+    find_parking_spaces,
+    first_complete,
+)
+from fencesctl.functions.scene import BOUND_CODES
+from tests.functions.scenes import box, build, outline, street
+
+PARALLEL = ParkingParams(kinds=(SpaceKind.PARALLEL,))
+
+
+def straight(length_m: float = 40.0, y_m: float = 0.0) -> Trajectory:
+    x = np.linspace(0.0, length_m, int(length_m * 2) + 1)
+    return Trajectory.from_points(np.column_stack([x, np.full_like(x, y_m)]))
+
+
+def right_side(spaces):  # the cars are on the right of a drive along +x
+    return spaces.take(np.flatnonzero(spaces.side == 1))
+
+
+def test_gap_between_two_boxes_is_found_with_its_largest_length():
+    # cars x 4..10 and 16.5..22 against a kerb at y = -5: a 6.5 m gap, 2 m deep up to the car fronts
+    free, obstacles = street([(4.0, 10.0), (16.5, 22.0)], length_m=26.0)
+    fences = build(free, obstacles, sigma_m=0.05)
+    spaces = right_side(find_parking_spaces(fences, straight(26.0), PARALLEL))
+    assert spaces.size == 1
+    grow = 0.05 + 0.1  # 1 sigma + clearance off each car
+    assert spaces.length_m[0] == pytest.approx(6.5 - 2 * grow, abs=0.1 + 1e-9)
+    x = spaces.corners[0, :, 0]
+    y = spaces.corners[0, :, 1]
+    assert x.min() == pytest.approx(10.0 + grow, abs=0.1 + 1e-9)
+    assert x.max() == pytest.approx(16.5 - grow, abs=0.1 + 1e-9)
+    # pushed against the kerb zone, the kind's depth
+    assert y.min() == pytest.approx(-5.0 + grow, abs=0.1 + 1e-9)
+    assert y.max() - y.min() == pytest.approx(2.2)
+    bounds = dict(zip(EDGES, spaces.bounds[0].tolist(), strict=True))
+    assert BOUND_CODES[bounds["far"]] == "obstacle"
+    assert BOUND_CODES[bounds["front"]] == "obstacle"
+    assert BOUND_CODES[bounds["back"]] == "obstacle"
+    assert BOUND_CODES[bounds["near"]] == "open"
+    assert spaces.min_existence[0] == pytest.approx(0.9)
+    # free from the kerb zone up to the lane clearance (half the vehicle width + 0.2 m)
+    assert spaces.width_available_m[0] == pytest.approx(5.0 - grow - (0.95 + 0.2), abs=0.1 + 1e-9)
+
+
+def test_gap_too_short_is_not_found():
+    free, obstacles = street([(4.0, 10.0), (15.0, 22.0)], length_m=26.0)  # 5.0 m < 5.5 m + margins
+    spaces = right_side(find_parking_spaces(build(free, obstacles), straight(26.0), PARALLEL))
+    assert spaces.size == 0
+
+
+def test_gap_cut_off_from_the_path_is_not_found():
+    # the same 6.5 m gap, but a wall at y = -2.25 separates it from the lane
+    gap = box(10.0, -5.0, 16.5, -2.5)
+    lane = box(0.0, -2.0, 26.0, 5.0)
+    wall = [(0.0, -2.25), (26.0, -2.25)]
+    fences = build(shapely.union(gap, lane), [wall, [(0.0, -5.0), (26.0, -5.0)]])
+    spaces = right_side(find_parking_spaces(fences, straight(26.0), PARALLEL))
+    assert spaces.size == 0
+    # the control: without the wall the gap is reachable and found
+    open_gap = shapely.union(box(10.0, -5.0, 16.5, -2.0), lane)
+    found = right_side(find_parking_spaces(build(open_gap, [[(0.0, -5.0), (26.0, -5.0)]]), straight(26.0), PARALLEL))
+    assert found.size == 1
+
+
+def test_gap_bounded_by_the_field_of_view_says_so():
+    # no kerb seen: free space between the cars ends at y = -4.6 where the sensors stopped seeing
+    cars = [box(4.0, -5.0, 10.0, -3.0), box(16.5, -5.0, 22.0, -3.0)]
+    free = shapely.difference(box(0.0, -4.6, 26.0, 5.0), shapely.union_all(cars))
+    spaces = right_side(find_parking_spaces(build(free, [outline(c) for c in cars]), straight(26.0), PARALLEL))
+    assert spaces.size == 1
+    far = EDGES.index("far")
+    assert BOUND_CODES[spaces.bounds[0, far]] == "field_of_view"
+    assert BOUND_CODES[spaces.bounds[0, EDGES.index("front")]] == "obstacle"
+    assert spaces.corners[0, :, 1].min() == pytest.approx(-4.6, abs=0.1 + 1e-9)
+
+
+def test_low_existence_free_space_holds_no_space():
+    free, obstacles = street([(4.0, 10.0), (16.5, 22.0)], length_m=26.0)
+    fences = build(free, obstacles, free_existence=0.2)
+    assert find_parking_spaces(fences, straight(26.0), PARALLEL).size == 0
+    relaxed = ParkingParams(kinds=(SpaceKind.PARALLEL,), min_existence=0.1)
+    assert right_side(find_parking_spaces(fences, straight(26.0), relaxed)).size == 1
+
+
+def test_perpendicular_bay_between_cars_parked_across_the_road():
+    # cars 2 m wide, 4.8 m deep, parked across; a 3 m bay between them at x 8..11
+    cars = [box(6.0, -7.0, 8.0, -2.2), box(11.0, -7.0, 13.0, -2.2)]
+    free = shapely.difference(box(0.0, -7.0, 20.0, 4.0), shapely.union_all(cars))
+    obstacles = [outline(c) for c in cars] + [[(0.0, -7.0), (20.0, -7.0)]]
+    params = ParkingParams(kinds=(SpaceKind.PERPENDICULAR,))
+    spaces = right_side(find_parking_spaces(build(free, obstacles), straight(20.0), params))
+    # the bay, and the open ground beyond the outer cars (x < 6 and x > 13)
+    in_bay = [i for i in range(spaces.size) if shapely.covered_by(spaces.polygons[i], box(8.0, -7.0, 11.0, 0.0))]
+    assert len(in_bay) == 1
+    assert spaces.size == 3
+    i = in_bay[0]
+    assert spaces.kind[i] == SpaceKind.PERPENDICULAR
+    assert spaces.length_m[i] == pytest.approx(3.0 - 0.3, abs=0.1 + 1e-9)
+    assert spaces.depth_m[i] == pytest.approx(5.0)
+
+
+def test_space_is_turned_onto_a_slanted_kerb():
+    angle = np.radians(8.0)
+    free, obstacles = street([(4.0, 10.0), (16.5, 22.0)], length_m=26.0)
+    fences = build(free, obstacles)
+    rotated = fences.transformed(SE2(0.0, 0.0, angle), "odom")
+    spaces = right_side(find_parking_spaces(rotated, straight(26.0, y_m=2.0), PARALLEL))
+    gap = shapely.affinity.rotate(box(10.0, -5.0, 16.5, -2.0), angle, origin=(0, 0), use_radians=True)
+    in_gap = [i for i in range(spaces.size) if shapely.covered_by(spaces.polygons[i], gap)]
+    assert len(in_gap) == 1
+    edge = spaces.corners[in_gap[0], 1] - spaces.corners[in_gap[0], 0]
+    assert np.arctan2(edge[1], edge[0]) == pytest.approx(angle, abs=1e-6)
+
+
+def test_first_complete_takes_the_earliest_set_that_held_the_space():
+    free, obstacles = street([(4.0, 10.0), (16.5, 22.0)], length_m=26.0)
+    early = find_parking_spaces(build(free, obstacles, stamp_ns=5), straight(26.0), PARALLEL)
+    late = find_parking_spaces(build(free, obstacles, stamp_ns=9), straight(26.0), PARALLEL)
+    empty = find_parking_spaces(build(box(0.0, -1.0, 26.0, 1.0), [], stamp_ns=1), straight(26.0), PARALLEL)
+    merged = first_complete(late, [empty, early])
+    assert merged.size == late.size
+    assert set(merged.first_complete_ns.tolist()) == {5}
+
+
+def test_params_are_validated():
+    with pytest.raises(PipelineConfigError, match="min_existence"):
+        ParkingParams(min_existence=1.5)
+    with pytest.raises(PipelineConfigError, match="kinds"):
+        ParkingParams(kinds=())
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    gaps=st.lists(st.floats(3.0, 9.0), min_size=2, max_size=3),
+    cars=st.lists(st.floats(3.5, 6.0), min_size=3, max_size=3),
+    sigma=st.floats(0.0, 0.4),
+    depth=st.floats(1.5, 2.5),
+    lane_y=st.floats(-0.5, 1.0),
+)
+def test_found_space_never_meets_an_obstacle_grown_by_its_sigma(gaps, cars, sigma, depth, lane_y):
+    x = 1.0
+    spans = []
+    for car, gap in zip(cars, [*gaps, 0.0], strict=False):
+        spans.append((x, x + car))
+        x += car + gap
+    free, obstacles = street(spans, car_depth_m=depth, length_m=x + 2.0)
+    fences = build(free, obstacles, sigma_m=sigma)
+    params = ParkingParams(kinds=(SpaceKind.PARALLEL,), station_step_m=1.0)
+    spaces = find_parking_spaces(fences, straight(x + 2.0, y_m=lane_y), params)
+    lines = np.array([shapely.linestrings(np.asarray(o)) for o in obstacles], dtype=object)
+    zones = shapely.buffer(lines, sigma)
+    for polygon in spaces.polygons:
+        assert not np.any(shapely.intersects(lines, polygon))
+        assert not np.any(shapely.intersects(zones, polygon))
+        assert shapely.covered_by(polygon, free)
+    # every gap long enough for the minimum space plus margins is found on the right
+    right = right_side(spaces)
+    for (_, end), (start, _) in itertools.pairwise(spans):
+        gap_box = box(end, -5.0, start, -5.0 + depth)
+        if start - end >= 5.5 + 2 * (sigma + 0.1) + 0.2 and depth >= 2.2 - 0.5:
+            hit = [shapely.intersection(p, gap_box).area > 0 for p in right.polygons]
+            assert any(hit), (spans, sigma, depth)

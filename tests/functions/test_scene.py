@@ -1,0 +1,69 @@
+"""FencesScene: existence inside free space as fusion rasterises it, and boundary labels."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fencesctl.core.fences import NO_PARENT, Contour, ContourClass, ContourKind, Fences, Label
+from fencesctl.functions.scene import BOUND_CODES, FencesScene
+
+SQUARE = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
+HOLE = np.array([[4.0, 4.0], [6.0, 4.0], [6.0, 6.0], [4.0, 6.0]])
+
+
+def affine(xy, a, b, c):
+    return a + b * xy[:, 0] + c * xy[:, 1]
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    a=st.floats(0.3, 0.5),
+    b=st.floats(-0.02, 0.02),
+    c=st.floats(-0.02, 0.02),
+    pts=st.lists(st.tuples(st.floats(0.01, 9.99), st.floats(0.01, 9.99)), min_size=1, max_size=20),
+)
+def test_affine_existence_is_reproduced_exactly_and_holes_are_not_free(a, b, c, pts):
+    # scanline interpolation reproduces any affine field (fusion/rasterise.py's promise)
+    contours = [
+        Contour(
+            SQUARE, ContourKind.POLYGON, ContourClass.FREE_SPACE, 0.0, affine(SQUARE, a, b, c), Label.FIELD_OF_VIEW, 0
+        ),
+        Contour(HOLE, ContourKind.POLYGON, ContourClass.FREE_SPACE, 0.0, affine(HOLE, a, b, c), Label.OBSTACLE, 1, 0),
+    ]
+    scene = FencesScene(Fences.from_contours(contours))
+    xy = np.asarray(pts)
+    got = scene.existence_at(xy)
+    in_hole = (np.abs(xy - 5.0) < 1.0).all(axis=1)
+    on_hole_edge = (np.abs(np.abs(xy - 5.0) - 1.0) < 1e-6).any(axis=1)
+    ok = ~on_hole_edge
+    expect = np.where(in_hole, 0.0, affine(xy, a, b, c))
+    np.testing.assert_allclose(got[ok], expect[ok], atol=1e-9)
+
+
+def test_overlapping_polygons_take_the_most_certain_and_outside_is_zero():
+    left = SQUARE.copy()
+    right = SQUARE + np.array([5.0, 0.0])
+    contours = [
+        Contour(left, ContourKind.POLYGON, ContourClass.FREE_SPACE, 0.0, 0.4, Label.FIELD_OF_VIEW, 0, NO_PARENT),
+        Contour(right, ContourKind.POLYGON, ContourClass.FREE_SPACE, 0.0, 0.7, Label.FIELD_OF_VIEW, 1, NO_PARENT),
+    ]
+    scene = FencesScene(Fences.from_contours(contours))
+    got = scene.existence_at([[2.0, 5.0], [7.0, 5.0], [12.0, 5.0], [20.0, 5.0]])
+    np.testing.assert_allclose(got, [0.4, 0.7, 0.7, 0.0])
+
+
+def test_boundary_label_follows_the_vertex_labels_and_obstacle_lines():
+    labels = np.array([Label.OBSTACLE, Label.OBSTACLE, Label.FIELD_OF_VIEW, Label.FIELD_OF_VIEW])
+    contours = [
+        Contour(SQUARE, ContourKind.POLYGON, ContourClass.FREE_SPACE, 0.0, 0.9, labels, 0),
+        Contour([[-1.0, 12.0], [11.0, 12.0]], ContourKind.POLYLINE, ContourClass.OBSTACLE, 0.1, 0.8, Label.OBSTACLE, 1),
+    ]
+    scene = FencesScene(Fences.from_contours(contours), sigma_factor=1.0, clearance_m=0.0)
+    # bottom edge: two obstacle vertices; right edge: obstacle -> fov, so field of view;
+    # top edge: fov, but a wall runs 2 m above it (out of reach 0.3) ; far away: open
+    codes = scene.boundary_label([[5.0, -0.1], [10.1, 5.0], [5.0, 10.1], [5.0, 11.9], [50.0, 50.0]], 0.3)
+    assert [BOUND_CODES[c] for c in codes] == ["obstacle", "field_of_view", "field_of_view", "obstacle", "open"]
+    assert scene.safe.area == pytest.approx(100.0)
