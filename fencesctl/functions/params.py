@@ -86,6 +86,9 @@ class ParkingParams:
             before a space may touch them (default 1 sigma + 0.1 m).
         clearance_m: see ``sigma_factor``.
         station_step_m: spacing of the trajectory stations from which spaces are sought (0.5 m).
+            The minimum rectangle is centred on a station before it grows, so a gap is sure
+            to be found when it is longer than the minimum length plus both margins plus one
+            station step.
         lateral_step_m: step of the sideways search and of the length growth (0.1 m).
         min_lateral_m: nearest offset of a space's near side from the path, beyond the
             vehicle's half width (0.2 m): a space on the driven lane is no space.

@@ -176,6 +176,7 @@ def test_found_space_never_meets_an_obstacle_grown_by_its_sigma(gaps, cars, sigm
     right = right_side(spaces)
     for (_, end), (start, _) in itertools.pairwise(spans):
         gap_box = box(end, -5.0, start, -5.0 + depth)
-        if start - end >= 5.5 + 2 * (sigma + 0.1) + 0.2 and depth >= 2.2 - 0.5:
+        # found for sure when it is longer than the space + its margins + one station step
+        if start - end >= 5.5 + 2 * (sigma + 0.1) + params.station_step_m + 0.1 and depth >= 2.2 - 0.5:
             hit = [shapely.intersection(p, gap_box).area > 0 for p in right.polygons]
             assert any(hit), (spans, sigma, depth)
