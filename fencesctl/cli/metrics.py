@@ -22,8 +22,16 @@ app.add_typer(metrics_app, name="metrics")
 FAIL_IF_HELP = "Condition that fails the run (exit 3), e.g. 'false_free_ratio>0.001'; repeatable."
 
 
-def _report(data: dict[str, Any], *, json_out: bool, parquet: Path | None, fail_if: list[str], title: str) -> None:
-    thresholds = parse_fail_ifs(fail_if)
+def _report(
+    data: dict[str, Any],
+    *,
+    json_out: bool,
+    parquet: Path | None,
+    fail_if: list[str],
+    title: str,
+    known_keys: frozenset[str] | None = None,
+) -> None:
+    thresholds = parse_fail_ifs(fail_if) if known_keys is None else parse_fail_ifs(fail_if, known_keys=known_keys)
     numbers = {k: v for k, v in data.items() if isinstance(v, int | float) and not isinstance(v, bool)}
     violated = failed(numbers, thresholds)
     data = {**data, "passed": not violated, "violations": violated}
@@ -84,3 +92,26 @@ def grid(
         config = load_pipeline(pipeline)
         data = metrics_stage.grid_report(outdir, config, grid_path)
         _report(data, json_out=json_out, parquet=parquet, fail_if=fail_if, title=f"{outdir} vs its grid")
+
+
+@metrics_app.command("functions")
+def functions(
+    outdir: Path = typer.Argument(..., help="Output folder holding parking_spaces.parquet and/or corridor.parquet."),
+    truth_log: Path = typer.Option(
+        ..., "--truth", help="Simulated log with parking gaps and corridor in its ground truth."
+    ),
+    json_out: bool = typer.Option(
+        False, "--json", help="Print JSON (parking_precision, parking_recall, corridor_boundary_error_median_m, ...)."
+    ),
+    parquet: Path | None = typer.Option(None, "--parquet", help="Also write the metrics as a one-row Parquet file."),
+    fail_if: list[str] = typer.Option([], "--fail-if", help=FAIL_IF_HELP),
+) -> None:
+    """Functions vs ground truth: parking precision / recall (IoU >= 0.5 inside a true gap), corridor boundary error."""
+    from fencesctl.metrics.functions import FUNCTION_METRIC_KEYS
+    from fencesctl.pipeline.functions_stage import functions_report
+
+    with handle_errors("metrics functions"):
+        parse_fail_ifs(fail_if, known_keys=FUNCTION_METRIC_KEYS)  # a bad --fail-if fails before the work
+        data = functions_report(outdir, truth_log)
+        title = f"functions of {outdir} vs {truth_log}"
+        _report(data, json_out=json_out, parquet=parquet, fail_if=fail_if, title=title, known_keys=FUNCTION_METRIC_KEYS)

@@ -13,7 +13,14 @@ from fencesctl.functions.params import (
     SpaceSize,
     VehicleParams,
 )
-from fencesctl.functions.parking import EDGES, SIDES, ParkingSpaces, find_parking_spaces, first_complete
+from fencesctl.functions.parking import (
+    EDGES,
+    SIDES,
+    ParkingSpaces,
+    find_parking_spaces,
+    first_complete,
+    suppress_overlaps,
+)
 from fencesctl.functions.scene import BOUND_CODES, FencesScene
 from fencesctl.functions.trajectory import Stations, Trajectory
 
@@ -35,4 +42,5 @@ __all__ = [
     "driving_corridor",
     "find_parking_spaces",
     "first_complete",
+    "suppress_overlaps",
 ]

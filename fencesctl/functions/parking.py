@@ -26,9 +26,9 @@ Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
 5. **Bounds** from the vertex labels: each side probes ``bound_probe_m`` beyond it; an
    obstacle (line or grown zone) or the label of the nearest free-space edge decides
    ``obstacle`` / ``field_of_view``; nothing within reach is ``open``. A space lies in a
-   *gap*: its far side and at least one end are bounded. Free ground that goes on at both
-   ends (the lane in front of a row of parked cars, or a kerb with no car and no end in
-   sight) is not reported.
+   *gap*: its far side and both ends are bounded (a car, a wall, or the end of what the
+   sensors saw). Free ground that goes on along the path (the aisle, the lane in front of a
+   row of parked cars, a kerb with no car in sight) is not reported: it is not a gap.
 6. Overlapping candidates of one kind from neighbouring stations are merged: the larger space
    wins, others overlapping it by IoU > ``nms_iou`` are dropped.
 
@@ -376,8 +376,8 @@ def _candidates(
     keep = (min_ex >= params.min_existence) & reachable
     bounds = np.full((final.shape[0], 4), _OPEN, dtype=np.int8)
     bounds[keep] = _bounds(scene, final[keep], params.bound_probe_m)
-    # a space lies in a gap: free ground going on at both ends is the lane, not a space
-    keep &= (bounds[:, EDGES.index("front")] != _OPEN) | (bounds[:, EDGES.index("back")] != _OPEN)
+    # a space lies in a gap: bounded at both ends; free ground going on along the path is the lane
+    keep &= (bounds[:, EDGES.index("front")] != _OPEN) & (bounds[:, EDGES.index("back")] != _OPEN)
     keep &= bounds[:, EDGES.index("far")] != _OPEN
     if not np.any(keep):
         return ParkingSpaces.empty(frame_id)
@@ -449,3 +449,17 @@ def first_complete(final: ParkingSpaces, earlier: list[ParkingSpaces], *, min_io
         final.corners, final.kind, final.side, final.length_m, final.depth_m, final.width_available_m,
         final.min_existence, final.bounds, final.station_s_m, first, final.frame_id,
     )  # fmt: skip
+
+
+def suppress_overlaps(spaces: ParkingSpaces, max_iou: float) -> NDArray[np.int64]:
+    """Indices of the spaces kept when overlapping spaces of one kind are merged (largest area wins)."""
+    if spaces.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    polygons = spaces.polygons
+    area = spaces.length_m * spaces.width_available_m
+    kept: list[NDArray[np.int64]] = []
+    kinds = np.array([k.value for k in spaces.kind])
+    for kind in np.unique(kinds):
+        idx = np.flatnonzero(kinds == kind)
+        kept.append(idx[_suppress(polygons[idx], area[idx], max_iou)])
+    return np.sort(np.concatenate(kept))

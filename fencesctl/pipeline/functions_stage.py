@@ -1,0 +1,543 @@
+"""The functions on Fences wired to files: parking spaces and the corridor of a run's output folder.
+
+Inputs: an output folder of ``run`` (or ``convert`` / ``extract``): its fused sets (or, with
+``sensor_only``, its sensor sets in windows of log time) and the driven trajectory, read from
+the log the folder was made from (``summary.json`` names it; ``log=`` overrides). Outputs,
+written next to the Fences (each to a temporary name, renamed when complete):
+
+* ``parking_spaces.parquet`` - one row per space, WKB ``Polygon`` geometry with GeoParquet
+  1.1.0 metadata (``crs: null``: local frame named by ``frame_id``), as ``contours.parquet``;
+* ``corridor.parquet`` - one row per station (1 m of path by default);
+* ``parking.png`` / ``corridor.png`` - the picture of ``fences.png`` (grid + fused Fences) with
+  the spaces / the corridor drawn over it (needs ``grid.npz``);
+* ``functions.mcap`` (``fencesctl_msgs/msg/Fences`` on ``/fences/sensor/parking_spaces`` and
+  ``/fences/sensor/corridor``) and ``functions.foxglove.mcap`` (their ``foxglove.SceneUpdate``
+  views): a sibling of ``fences.mcap``, open them together in Foxglove.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import deque
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import shapely
+from numpy.typing import NDArray
+
+from fencesctl.core.errors import LogReadError, OutputError
+from fencesctl.core.fences import Contour, ContourClass, ContourKind, Fences, Label
+from fencesctl.core.grid import GridSpec
+from fencesctl.core.poses import PoseStatus
+from fencesctl.core.truth import GroundTruth
+from fencesctl.functions import (
+    BOUND_CODES,
+    EDGES,
+    SIDES,
+    Corridor,
+    CorridorParams,
+    ParkingParams,
+    ParkingSpaces,
+    SpaceKind,
+    Trajectory,
+    driving_corridor,
+    find_parking_spaces,
+    first_complete,
+    suppress_overlaps,
+)
+from fencesctl.fusion.logodds import expit
+from fencesctl.io.atomic import atomic_path
+from fencesctl.io.fences_files import read_fences
+from fencesctl.io.fences_mcap import FUSED_SOURCE, FencesMcapWriter
+from fencesctl.io.grid_files import read_grid
+from fencesctl.io.ground_truth import read_ground_truth
+from fencesctl.io.png import write_png
+from fencesctl.io.pose_source import PoseConfig, load_pose_resolver
+from fencesctl.io.reader import open_log
+from fencesctl.metrics.functions import corridor_metrics, parking_metrics
+from fencesctl.render.grid import MAX_AUTO_SIDE_PX, picture_pixels, render_grid
+
+PARKING_FILE = "parking_spaces.parquet"
+CORRIDOR_FILE = "corridor.parquet"
+PARKING_PNG = "parking.png"
+CORRIDOR_PNG = "corridor.png"
+FUNCTIONS_MCAP = "functions.mcap"
+PARKING_SOURCE = "parking_spaces"
+CORRIDOR_SOURCE = "corridor"
+TRAJECTORY_STEP_NS = 50_000_000
+"""The trajectory is read from the log every 50 ms."""
+SCHEMA_VERSION = "1"
+
+_GREEN = (40, 200, 60)
+_ORANGE = (255, 150, 0)
+_BLUE = (40, 90, 255)
+_MAGENTA = (220, 40, 220)
+_RED = (235, 30, 30)
+
+
+# -- inputs --------------------------------------------------------------------------------
+
+
+def log_of(outdir: Path, log: Path | None) -> Path:
+    """The log an output folder was made from: ``log`` if given, else ``summary.json``'s ``log``.
+
+    Raises:
+        LogReadError: if neither names a log that exists.
+    """
+    if log is not None:
+        return log
+    summary = outdir / "summary.json"
+    if summary.is_file():
+        try:
+            named = json.loads(summary.read_text(encoding="utf-8")).get("log")
+        except (OSError, ValueError) as err:
+            msg = f"{summary}: cannot read: {err}"
+            raise LogReadError(msg) from err
+        if named and Path(named).exists():
+            return Path(named)
+        msg = f"{summary}: names the log {named!r}, which is not there; pass --log LOG"
+        raise LogReadError(msg)
+    msg = f"{outdir}: no summary.json naming the log the Fences came from; pass --log LOG (for the trajectory)"
+    raise LogReadError(msg)
+
+
+def load_trajectory(log_path: Path, frame_id: str, pose: PoseConfig | None = None) -> Trajectory:
+    """The vehicle's poses in ``frame_id`` every 50 ms over the log, as the pipeline resolves them.
+
+    Raises:
+        LogReadError: if the log has no poses, or its fixed frame is not ``frame_id``.
+    """
+    with open_log(log_path) as log:
+        resolver = load_pose_resolver(log, pose)
+        start, end = log.start_ns, log.end_ns
+    if resolver is None or start is None or end is None:
+        msg = f"{log_path}: no vehicle poses (no TF, odometry or pose topic): the functions need the driven trajectory"
+        raise LogReadError(msg)
+    if frame_id and resolver.fixed_frame != frame_id:
+        msg = f"{log_path}: poses are in frame {resolver.fixed_frame!r}, the Fences in {frame_id!r}"
+        raise LogReadError(msg)
+    stamps = np.arange(start, end + 1, TRAJECTORY_STEP_NS, dtype=np.int64)
+    poses, status = resolver.base_poses(stamps)
+    ok = status == PoseStatus.OK
+    if not np.any(ok):
+        msg = f"{log_path}: no pose could be resolved between {start} and {end} ns"
+        raise LogReadError(msg)
+    return Trajectory(stamps[ok], poses[ok, 0], poses[ok, 1], poses[ok, 2])
+
+
+def fused_sets(outdir: Path) -> list[Fences]:
+    """The fused sets of ``outdir`` in time order (``run`` writes one every ``extract_every_s``).
+
+    Raises:
+        LogReadError: if there is none.
+    """
+    sets = sorted(read_fences(outdir, [FUSED_SOURCE]), key=lambda f: f.stamp_ns)
+    if not sets:
+        msg = f"{outdir}: no fused Fences (source 'fused'); run 'fencesctl run' or 'fencesctl extract' first, or use --sensor-only"
+        raise LogReadError(msg)
+    return sets
+
+
+def join_sets(sets: Sequence[Fences], *, stamp_ns: int, source: str) -> Fences:
+    """Sensor sets of one frame joined into one set; contour ids renumbered so they stay unique."""
+    if not sets:
+        return Fences.empty(stamp_ns=stamp_ns, source=source)
+    moved = []
+    base = 0
+    for f in sets:
+        shift = base - int(f.contour_id.min()) if f.n_contours else 0
+        parent = np.where(f.parent_id >= 0, f.parent_id + shift, f.parent_id)
+        moved.append(
+            Fences(
+                f.coords,
+                f.offsets,
+                f.sigma_m,
+                f.existence,
+                f.label,
+                f.kind,
+                f.contour_class,
+                f.contour_id + shift,
+                parent,
+                f.stamp_ns,
+                f.frame_id,
+                f.source,
+            )
+        )
+        base += int(f.contour_id.max() - f.contour_id.min() + 1) if f.n_contours else 0
+    return Fences.concat(moved, stamp_ns=stamp_ns, source=source)
+
+
+@dataclass(frozen=True)
+class Window:
+    """Sensor sets of ``[start_ns, end_ns]`` joined into one set."""
+
+    start_ns: int
+    end_ns: int
+    fences: Fences
+    n_sets: int
+
+
+def sensor_windows(outdir: Path, window_s: float) -> Iterator[Window]:
+    """Windows of ``window_s`` of log time over the sensor sets, every half window, streaming.
+
+    Memory holds one window of sets. The last, partial window is included.
+    """
+    width = round(window_s * 1e9)
+    step = max(1, width // 2)
+    held: deque[Fences] = deque()
+    next_end: int | None = None
+    for f in read_fences(outdir):
+        if f.source == FUSED_SOURCE or f.n_contours == 0:
+            continue
+        if next_end is None:
+            next_end = f.stamp_ns + width
+        while f.stamp_ns > next_end:
+            while held and held[0].stamp_ns < next_end - width:
+                held.popleft()
+            if held:
+                yield Window(
+                    next_end - width, next_end, join_sets(list(held), stamp_ns=next_end, source="window"), len(held)
+                )
+            next_end += step
+        held.append(f)
+    if held and next_end is not None:
+        while held and held[0].stamp_ns < next_end - width:
+            held.popleft()
+        last = held[-1].stamp_ns
+        yield Window(last - width, last, join_sets(list(held), stamp_ns=last, source="window"), len(held))
+
+
+# -- running -------------------------------------------------------------------------------
+
+
+@dataclass
+class ParkingRun:
+    """What :func:`find_in_output` found and from what."""
+
+    spaces: ParkingSpaces
+    sets_used: int
+    mode: str
+    trajectory: Trajectory
+    final: Fences
+
+
+def find_in_output(
+    outdir: Path,
+    params: ParkingParams,
+    *,
+    log: Path | None = None,
+    sensor_only: bool = False,
+    window_s: float = 4.0,
+    pose: PoseConfig | None = None,
+) -> ParkingRun:
+    """Parking spaces of an output folder: on each fused set (or sensor window) in time order.
+
+    The spaces are those of the last fused set; each carries the stamp of the first set in
+    which it was already found. With ``sensor_only`` every window of sensor sets is searched
+    with the trajectory driven in it, and the spaces of all windows are merged (the largest of
+    overlapping ones is kept, stamped with the earliest window that held it).
+    """
+    log_path = log_of(outdir, log)
+    if sensor_only:
+        results: list[ParkingSpaces] = []
+        frame = ""
+        trajectory: Trajectory | None = None
+        last: Fences | None = None
+        n = 0
+        for window in sensor_windows(outdir, window_s):
+            if trajectory is None:
+                frame = window.fences.frame_id
+                trajectory = load_trajectory(log_path, frame, pose)
+            results.append(
+                find_parking_spaces(window.fences, trajectory.between(window.start_ns, window.end_ns), params)
+            )
+            last = window.fences
+            n += 1
+        if trajectory is None or last is None:
+            msg = f"{outdir}: no sensor Fences to search (run 'fencesctl convert' or 'fencesctl run' first)"
+            raise LogReadError(msg)
+        merged = ParkingSpaces.concat(results)
+        keep = suppress_overlaps(merged, params.nms_iou)
+        spaces = first_complete(merged.take(keep), results) if keep.size else ParkingSpaces.empty(frame)
+        return ParkingRun(spaces, n, "sensor_only", trajectory, last)
+    sets = fused_sets(outdir)
+    trajectory = load_trajectory(log_path, sets[-1].frame_id, pose)
+    results = [find_parking_spaces(f, trajectory.until(f.stamp_ns), params) for f in sets]
+    spaces = first_complete(results[-1], results[:-1])
+    return ParkingRun(spaces, len(sets), "fused", trajectory, sets[-1])
+
+
+def corridor_in_output(
+    outdir: Path, params: CorridorParams, *, log: Path | None = None, pose: PoseConfig | None = None
+) -> tuple[Corridor, Trajectory, Fences]:
+    """The corridor along the whole drive in the last fused set of ``outdir``."""
+    sets = fused_sets(outdir)
+    trajectory = load_trajectory(log_of(outdir, log), sets[-1].frame_id, pose)
+    return driving_corridor(sets[-1], trajectory, params), trajectory, sets[-1]
+
+
+# -- outputs -------------------------------------------------------------------------------
+
+
+def _geo_metadata(types: list[str]) -> bytes:
+    geo = {
+        "version": "1.1.0",
+        "primary_column": "geometry",
+        "columns": {"geometry": {"encoding": "WKB", "geometry_types": types, "crs": None, "edges": "planar"}},
+    }
+    return json.dumps(geo).encode()
+
+
+def _write_table(path: Path, table: pa.Table) -> None:
+    try:
+        with atomic_path(path) as tmp:
+            pq.write_table(table, tmp)
+    except (OSError, pa.ArrowException) as err:
+        msg = f"{path}: cannot write Parquet: {err}"
+        raise OutputError(msg) from err
+
+
+def spaces_table(spaces: ParkingSpaces, *, source: str, stamp_ns: int) -> pa.Table:
+    """``parking_spaces.parquet`` rows: one per space, WKB polygon geometry (GeoParquet)."""
+    c = spaces.corners
+    centre = c.mean(axis=1) if spaces.size else np.zeros((0, 2))
+    axis = c[:, 1] - c[:, 0] if spaces.size else np.zeros((0, 2))
+    geometry = shapely.to_wkb(spaces.polygons, output_dimension=2, byte_order=1) if spaces.size else []
+    columns: dict[str, Any] = {
+        "space_id": pa.array(np.arange(spaces.size, dtype=np.int64)),
+        "kind": pa.array([k.value for k in spaces.kind], type=pa.string()),
+        "side": pa.array([SIDES[int(s)] for s in spaces.side], type=pa.string()),
+        "source": pa.array([source] * spaces.size, type=pa.string()),
+        "frame_id": pa.array([spaces.frame_id] * spaces.size, type=pa.string()),
+        "stamp_ns": pa.array(np.full(spaces.size, stamp_ns, dtype=np.int64)),
+        "first_complete_ns": pa.array(spaces.first_complete_ns),
+        "centre_x_m": pa.array(centre[:, 0]),
+        "centre_y_m": pa.array(centre[:, 1]),
+        "yaw_rad": pa.array(np.arctan2(axis[:, 1], axis[:, 0])),
+        "length_m": pa.array(spaces.length_m),
+        "depth_m": pa.array(spaces.depth_m),
+        "width_available_m": pa.array(spaces.width_available_m),
+        "min_existence": pa.array(spaces.min_existence),
+        **{f"bound_{e}": pa.array(spaces.bound_text(e), type=pa.string()) for e in EDGES},
+        "station_s_m": pa.array(spaces.station_s_m),
+        "geometry": pa.array(list(geometry), type=pa.binary()),
+    }
+    meta = {
+        b"geo": _geo_metadata(["Polygon"]),
+        b"fencesctl.table": b"parking_spaces",
+        b"fencesctl.schema_version": SCHEMA_VERSION.encode(),
+    }
+    return pa.table(columns).replace_schema_metadata(meta)
+
+
+def corridor_table(corridor: Corridor) -> pa.Table:
+    """``corridor.parquet`` rows: one per station."""
+    columns = {
+        "s_m": pa.array(corridor.s_m),
+        "stamp_ns": pa.array(corridor.stamp_ns),
+        "frame_id": pa.array([corridor.frame_id] * corridor.size, type=pa.string()),
+        "x_m": pa.array(corridor.points[:, 0]),
+        "y_m": pa.array(corridor.points[:, 1]),
+        "yaw_rad": pa.array(corridor.yaw_rad),
+        "left_m": pa.array(corridor.left_m),
+        "right_m": pa.array(corridor.right_m),
+        "left_bound": pa.array([BOUND_CODES[int(b)] for b in corridor.left_bound], type=pa.string()),
+        "right_bound": pa.array([BOUND_CODES[int(b)] for b in corridor.right_bound], type=pa.string()),
+        "left_sigma_m": pa.array(corridor.left_sigma_m),
+        "right_sigma_m": pa.array(corridor.right_sigma_m),
+        "width_m": pa.array(corridor.width_m),
+        "usable_width_m": pa.array(corridor.usable_width_m),
+        "narrow": pa.array(corridor.narrow),
+    }
+    meta = {b"fencesctl.table": b"corridor", b"fencesctl.schema_version": SCHEMA_VERSION.encode()}
+    return pa.table(columns).replace_schema_metadata(meta)
+
+
+def spaces_as_fences(spaces: ParkingSpaces, stamp_ns: int) -> Fences:
+    """The spaces as free-space polygons (existence = their minimum; far corners labelled by the far bound)."""
+    far = EDGES.index("far")
+    contours = []
+    for i in range(spaces.size):
+        far_label = (
+            Label.FIELD_OF_VIEW if BOUND_CODES[int(spaces.bounds[i, far])] == "field_of_view" else Label.OBSTACLE
+        )
+        labels = [Label.FIELD_OF_VIEW, Label.FIELD_OF_VIEW, far_label, far_label]
+        contours.append(
+            Contour(
+                spaces.corners[i],
+                ContourKind.POLYGON,
+                ContourClass.FREE_SPACE,
+                0.0,
+                float(spaces.min_existence[i]),
+                labels,
+            )
+        )
+    return Fences.from_contours(contours, stamp_ns=stamp_ns, frame_id=spaces.frame_id, source=PARKING_SOURCE)
+
+
+def corridor_as_fences(corridor: Corridor, stamp_ns: int) -> Fences:
+    """The corridor's boundary polylines as obstacle polylines (sigma of the bounding obstacle)."""
+    contours = []
+    for side in ("left", "right"):
+        pts = corridor.boundary_points(side)
+        sigma = corridor.left_sigma_m if side == "left" else corridor.right_sigma_m
+        bound = corridor.left_bound if side == "left" else corridor.right_bound
+        valid = np.isfinite(pts).all(axis=1)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(np.int8), [0]])))
+        for a, b in zip(edges[::2], edges[1::2], strict=True):
+            if b - a >= 2:
+                labels = np.where(bound[a:b] == 0, Label.OBSTACLE, Label.FIELD_OF_VIEW)
+                contours.append(Contour(pts[a:b], ContourKind.POLYLINE, ContourClass.OBSTACLE, sigma[a:b], 1.0, labels))
+    return Fences.from_contours(contours, stamp_ns=stamp_ns, frame_id=corridor.frame_id, source=CORRIDOR_SOURCE)
+
+
+def write_mcap(outdir: Path, sets: Sequence[Fences]) -> list[Path]:
+    """``functions.mcap`` + ``functions.foxglove.mcap`` holding ``sets`` (rewritten whole)."""
+    writer = FencesMcapWriter(outdir / FUNCTIONS_MCAP, foxglove=True)
+    with writer:
+        for f in sets:
+            writer.write(f)
+    return [writer.path, writer.foxglove_path]
+
+
+def _base_picture(outdir: Path, fused: Fences) -> tuple[NDArray[np.uint8], GridSpec, int] | None:
+    grid = outdir / "grid.npz"
+    if not grid.is_file():
+        return None
+    logodds, spec, observed, _ = read_grid(grid)
+    scale = max(1, MAX_AUTO_SIDE_PX // max(spec.rows, spec.cols, 1))
+    image = render_grid(expit(logodds).astype(np.float32), spec, fused, observed=observed, scale=scale)
+    return image, spec, scale
+
+
+def _poly_px(spec: GridSpec, scale: int, pts: NDArray[np.float64]) -> NDArray[np.int32]:
+    return np.rint(picture_pixels(spec, scale, pts) * 16).astype(np.int32)
+
+
+def write_parking_png(path: Path, outdir: Path, run: ParkingRun) -> bool:
+    """The fused picture with the trajectory (blue) and the spaces: green when an obstacle bounds the far side, orange for the field of view."""
+    base = _base_picture(outdir, run.final if run.mode == "fused" else fused_or_empty(outdir))
+    if base is None:
+        return False
+    image, spec, scale = base
+    _draw_path(image, spec, scale, run.trajectory)
+    far = EDGES.index("far")
+    for i in range(run.spaces.size):
+        colour = _GREEN if run.spaces.bounds[i, far] == 0 else _ORANGE
+        cv2.polylines(image, [_poly_px(spec, scale, run.spaces.corners[i])], True, colour, 2, cv2.LINE_AA, shift=4)
+    write_png(path, image)
+    return True
+
+
+def fused_or_empty(outdir: Path) -> Fences:
+    """The last fused set, or an empty set when there is none (sensor-only pictures)."""
+    sets = sorted(read_fences(outdir, [FUSED_SOURCE]), key=lambda f: f.stamp_ns)
+    return sets[-1] if sets else Fences.empty()
+
+
+def _draw_path(image: NDArray[np.uint8], spec: GridSpec, scale: int, trajectory: Trajectory) -> None:
+    if trajectory.size >= 2:
+        cv2.polylines(image, [_poly_px(spec, scale, trajectory.points)], False, _BLUE, 1, cv2.LINE_AA, shift=4)
+
+
+def write_corridor_png(path: Path, outdir: Path, corridor: Corridor, trajectory: Trajectory, fused: Fences) -> bool:
+    """The fused picture with the path (blue), the corridor boundaries (magenta) and narrow stations (red)."""
+    base = _base_picture(outdir, fused)
+    if base is None:
+        return False
+    image, spec, scale = base
+    _draw_path(image, spec, scale, trajectory)
+    for side in ("left", "right"):
+        for line in corridor.boundary_lines(side):
+            cv2.polylines(image, [_poly_px(spec, scale, line)], False, _MAGENTA, 2, cv2.LINE_AA, shift=4)
+    narrow = corridor.points[corridor.narrow]
+    if narrow.size:
+        px = np.rint(picture_pixels(spec, scale, narrow)).astype(np.int32)
+        for x, y in px.tolist():  # one marker per narrow station (a few), not per cell
+            cv2.circle(image, (x, y), 3, _RED, -1)
+    write_png(path, image)
+    return True
+
+
+# -- reading back and scoring --------------------------------------------------------------
+
+
+def read_spaces(path: Path) -> tuple[NDArray[np.object_], list[str]]:
+    """Polygons and kinds of ``parking_spaces.parquet``.
+
+    Raises:
+        LogReadError: if the file is missing or not a parking-spaces table.
+    """
+    table = _read_table(path, "parking_spaces", ("kind", "geometry"))
+    polygons = shapely.from_wkb(np.asarray(table.column("geometry").to_pylist(), dtype=object))
+    return np.asarray(polygons, dtype=object), [str(k) for k in table.column("kind").to_pylist()]
+
+
+def read_corridor_points(path: Path) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Boundary points of ``corridor.parquet`` (both sides) and whether an obstacle bounds each."""
+    table = _read_table(path, "corridor", ("x_m", "y_m", "yaw_rad", "left_m", "right_m", "left_bound", "right_bound"))
+    col = {name: np.asarray(table.column(name).to_numpy(zero_copy_only=False)) for name in table.column_names}
+    xy = np.column_stack([col["x_m"], col["y_m"]])
+    left = np.column_stack([-np.sin(col["yaw_rad"]), np.cos(col["yaw_rad"])])
+    pts = np.vstack([xy + left * col["left_m"][:, None], xy - left * col["right_m"][:, None]])
+    obstacle = np.concatenate([col["left_bound"] == "obstacle", col["right_bound"] == "obstacle"])
+    ok = np.isfinite(pts).all(axis=1)
+    return pts[ok], obstacle[ok]
+
+
+def _read_table(path: Path, table: str, columns: Sequence[str]) -> pa.Table:
+    if not path.is_file():
+        msg = f"{path}: no such file (run 'fencesctl functions {'parking' if table == 'parking_spaces' else 'corridor'}' first)"
+        raise LogReadError(msg)
+    try:
+        data = pq.read_table(path)
+    except (OSError, pa.ArrowException) as err:
+        msg = f"{path}: cannot read Parquet: {err}"
+        raise LogReadError(msg) from err
+    meta = data.schema.metadata or {}
+    if meta.get(b"fencesctl.table") != table.encode():
+        msg = f"{path}: not a {table} table (fencesctl.table is {meta.get(b'fencesctl.table')!r})"
+        raise LogReadError(msg)
+    missing = sorted(set(columns) - set(data.column_names))
+    if missing:
+        msg = f"{path}: missing columns {missing}"
+        raise LogReadError(msg)
+    return data
+
+
+def functions_report(outdir: Path, truth_log: Path, params: ParkingParams | None = None) -> dict[str, Any]:
+    """Parking precision / recall and corridor boundary error of ``outdir`` against a simulated log's truth.
+
+    Scores whichever of ``parking_spaces.parquet`` and ``corridor.parquet`` exist (at least one).
+    """
+    truth: GroundTruth = read_ground_truth(truth_log)
+    params = params or ParkingParams()
+    out: dict[str, Any] = {"outdir": str(outdir), "truth": str(truth_log), "world": truth.world}
+    parking_path, corridor_path = outdir / PARKING_FILE, outdir / CORRIDOR_FILE
+    if not parking_path.is_file() and not corridor_path.is_file():
+        msg = f"{outdir}: neither {PARKING_FILE} nor {CORRIDOR_FILE}; run 'fencesctl functions parking|corridor' first"
+        raise LogReadError(msg)
+    if parking_path.is_file():
+        polygons, kinds = read_spaces(parking_path)
+        out.update(parking_metrics(polygons, kinds, truth, {k.value: v for k, v in params.sizes.items()}).as_dict())
+    if corridor_path.is_file():
+        pts, obstacle = read_corridor_points(corridor_path)
+        out.update(corridor_metrics(pts, obstacle, truth).as_dict())
+    return out
+
+
+__all__ = [
+    "CORRIDOR_FILE",
+    "PARKING_FILE",
+    "ParkingRun",
+    "SpaceKind",
+    "corridor_in_output",
+    "find_in_output",
+    "functions_report",
+]

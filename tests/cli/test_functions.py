@@ -1,0 +1,139 @@
+"""``fencesctl functions parking|corridor`` and ``metrics functions`` on a hand-built output folder."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+import shapely
+from typer.testing import CliRunner
+
+from fencesctl.cli.app import app
+from fencesctl.core.truth import Corridor, GroundTruth, ParkingGaps, ParkingKind, PolygonSet
+from fencesctl.io.fences_files import FencesOutputs, read_fences
+from fencesctl.io.ground_truth import TRUTH_TOPIC, ground_truth_to_message
+from fencesctl.io.schemas import GROUND_TRUTH_MSGTYPE
+from fencesctl.testing_logs import ODOMETRY, odometry, write_log
+from tests.functions.scenes import build, street
+
+T0 = 1_700_000_000 * 10**9
+runner = CliRunner()
+CARS = [(4.0, 10.0), (16.5, 22.0)]  # a 6.5 m gap at x 10..16.5, kerb at y = -5, cars 2 m deep
+
+
+def _truth(length_m: float) -> GroundTruth:
+    cars = [[[(x0, -5.0), (x1, -5.0), (x1, -3.0), (x0, -3.0)]] for x0, x1 in CARS]
+    gaps = ParkingGaps(
+        names=("gap_0",),
+        kinds=(ParkingKind.PARALLEL,),
+        centre_x_m=[13.25],
+        centre_y_m=[-4.0],
+        yaw_rad=[0.0],
+        length_m=[6.5],
+        depth_m=[2.0],
+    )
+    s = np.arange(0.0, length_m + 1e-9, 0.5)
+    right = np.where((s > 4.0) & (s < 22.0) & ~((s > 10.0) & (s < 16.5)), 3.0, 5.0)
+    corridor = Corridor(s, s, np.zeros_like(s), np.zeros_like(s), np.full_like(s, np.nan), right, 20.0)
+    return GroundTruth(
+        frame_id="odom",
+        obstacles=PolygonSet.from_rings(cars, names=["car_0", "car_1"]),
+        observable=PolygonSet.from_rings([[[(0, -5), (length_m, -5), (length_m, 5), (0, 5)]]]),
+        world="hand_built",
+        parking_gaps=gaps,
+        corridor=corridor,
+    )
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    tmp = tmp_path_factory.mktemp("functions")
+    length = 26.0
+    entries = []
+    for k in range(27):  # 1 m/s along +x for 26 s, odometry at 1 Hz (the trajectory is read every 50 ms)
+        t = T0 + k * 10**9
+        entries.append(("/odom", ODOMETRY, t, odometry(t, float(k), 0.0, 0.0)))
+    entries.append((TRUTH_TOPIC, GROUND_TRUTH_MSGTYPE, T0 + 26 * 10**9, ground_truth_to_message(_truth(length))))
+    log = write_log(tmp / "drive.mcap", "mcap", entries)
+    free, obstacles = street(CARS, length_m=length)
+    out = tmp / "out"
+    with FencesOutputs(out, foxglove=False) as writer:
+        writer.write(build(free, obstacles, stamp_ns=T0 + 13 * 10**9))
+        writer.write(build(free, obstacles, stamp_ns=T0 + 26 * 10**9))
+    return out, log
+
+
+def test_parking_writes_geoparquet_png_mcap_and_json(folder: tuple[Path, Path]) -> None:
+    out, log = folder
+    result = runner.invoke(app, ["functions", "parking", str(out), "--log", str(log), "--kind", "parallel", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    right = [s for s in data["parking_spaces"] if s["side"] == "right"]
+    assert len(right) == 1
+    space = right[0]
+    assert space["bound_far"] == "obstacle"
+    assert space["length_m"] == pytest.approx(6.2, abs=0.11)
+    # found in the first fused set already (13 s), though the table holds the last one's spaces
+    assert space["first_complete_ns"] == T0 + 13 * 10**9
+    assert space["stamp_ns"] == T0 + 26 * 10**9
+    table = pq.read_table(out / "parking_spaces.parquet")
+    geo = json.loads(table.schema.metadata[b"geo"])
+    assert geo["columns"]["geometry"]["encoding"] == "WKB"
+    frame = pd.read_parquet(out / "parking_spaces.parquet")
+    polygon = shapely.from_wkb(frame.loc[frame["side"] == "right", "geometry"].iloc[0])
+    assert polygon.area == pytest.approx(space["length_m"] * 2.2, rel=1e-6)
+    assert (out / "functions.mcap").is_file()
+    assert (out / "functions.foxglove.mcap").is_file()
+    views = list(read_fences(out / "functions.mcap"))
+    assert [v.source for v in views] == ["parking_spaces"]
+    assert views[0].n_contours == len(data["parking_spaces"])
+
+
+def test_metrics_functions_scores_the_hand_built_gap(folder: tuple[Path, Path]) -> None:
+    out, log = folder
+    assert runner.invoke(app, ["functions", "parking", str(out), "--log", str(log), "-k", "parallel"]).exit_code == 0
+    assert runner.invoke(app, ["functions", "corridor", str(out), "--log", str(log)]).exit_code == 0
+    result = runner.invoke(app, ["metrics", "functions", str(out), "--truth", str(log), "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert data["parking_gaps_large_enough"] == 1
+    assert data["parking_recall"] == 1.0
+    assert data["spaces_on_obstacles"] == 0
+    # the left-side space runs along the field-of-view edge of the hand-built street: no true gap there
+    assert data["parking_precision"] < 1.0
+    assert data["corridor_boundary_error_median_m"] == pytest.approx(0.0, abs=1e-6)
+    failing = runner.invoke(
+        app, ["metrics", "functions", str(out), "--truth", str(log), "--fail-if", "parking_recall<1.1"]
+    )
+    assert failing.exit_code == 3
+
+
+def test_corridor_parquet_has_one_row_per_metre(folder: tuple[Path, Path]) -> None:
+    out, log = folder
+    result = runner.invoke(app, ["functions", "corridor", str(out), "--log", str(log), "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert data["narrow_stations"] == 0
+    frame = pd.read_parquet(out / "corridor.parquet")
+    assert len(frame) == 27
+    inner = frame[(frame.s_m > 5) & (frame.s_m < 9)]
+    np.testing.assert_allclose(inner.right_m, 3.0, atol=1e-9)
+    assert set(inner.right_bound) == {"obstacle"}
+
+
+def test_bad_inputs_are_one_line_errors(tmp_path: Path, folder: tuple[Path, Path]) -> None:
+    out, _ = folder
+    no_log = runner.invoke(app, ["functions", "parking", str(out)])
+    assert no_log.exit_code == 1
+    assert "summary.json" in no_log.stderr
+    assert "--log" in no_log.stderr
+    assert "Traceback" not in no_log.output
+    empty = runner.invoke(app, ["functions", "corridor", str(tmp_path), "--log", str(tmp_path / "x.mcap")])
+    assert empty.exit_code == 1
+    assert len(empty.stderr.strip().splitlines()) == 1
+    nothing = runner.invoke(app, ["metrics", "functions", str(tmp_path), "--truth", str(tmp_path / "x.mcap")])
+    assert nothing.exit_code == 1
