@@ -30,11 +30,11 @@ def _truth(length_m: float) -> GroundTruth:
     gaps = ParkingGaps(
         names=("gap_0",),
         kinds=(ParkingKind.PARALLEL,),
-        centre_x_m=[13.25],
-        centre_y_m=[-4.0],
-        yaw_rad=[0.0],
-        length_m=[6.5],
-        depth_m=[2.0],
+        centre_x_m=np.array([13.25]),
+        centre_y_m=np.array([-4.0]),
+        yaw_rad=np.array([0.0]),
+        length_m=np.array([6.5]),
+        depth_m=np.array([2.0]),
     )
     s = np.arange(0.0, length_m + 1e-9, 0.5)
     right = np.where((s > 4.0) & (s < 22.0) & ~((s > 10.0) & (s < 16.5)), 3.0, 5.0)

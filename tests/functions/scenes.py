@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import shapely
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from fencesctl.core.fences import NO_PARENT, Contour, ContourClass, ContourKind, Fences, Label
 
@@ -62,14 +62,14 @@ def build(
     return Fences.from_contours(contours, frame_id="odom", source="fused", stamp_ns=stamp_ns)
 
 
-def outline(poly: shapely.Polygon) -> np.ndarray:
+def outline(poly: shapely.Polygon) -> NDArray[np.float64]:
     """The closed outline of a polygon as a polyline (first vertex repeated)."""
     return np.asarray(poly.exterior.coords)
 
 
 def street(
     cars_x: Sequence[tuple[float, float]], *, kerb_y: float = -5.0, car_depth_m: float = 2.0, length_m: float = 40.0
-):
+) -> tuple[shapely.Geometry, list[ArrayLike]]:
     """A street along +x: free space y in [kerb_y, 5], cars on the right against the kerb, kerb as an obstacle."""
     cars = [box(x0, kerb_y, x1, kerb_y + car_depth_m) for x0, x1 in cars_x]
     area = box(0.0, kerb_y, length_m, 5.0)

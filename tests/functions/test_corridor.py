@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
+from numpy.typing import ArrayLike
 
 from fencesctl.functions import CorridorParams, Trajectory, VehicleParams, driving_corridor
 from fencesctl.functions.scene import BOUND_CODES
@@ -16,11 +17,11 @@ def straight(length_m: float) -> Trajectory:
     return Trajectory.from_points(np.column_stack([x, np.zeros_like(x)]))
 
 
-def test_walls_bound_the_corridor_and_a_pillar_narrows_it():
+def test_walls_bound_the_corridor_and_a_pillar_narrows_it() -> None:
     # walls at y = +3 and y = -4; a pillar 10..12 reaching up to y = -0.5 leaves 3.5 m
     pillar = box(10.0, -4.0, 12.0, -0.5)
     free = shapely.difference(box(0.0, -4.0, 30.0, 3.0), pillar)
-    walls = [[(0.0, 3.0), (30.0, 3.0)], [(0.0, -4.0), (30.0, -4.0)], outline(pillar)]
+    walls: list[ArrayLike] = [[(0.0, 3.0), (30.0, 3.0)], [(0.0, -4.0), (30.0, -4.0)], outline(pillar)]
     sigma = 0.1
     fences = build(free, walls, sigma_m=sigma)
     params = CorridorParams(vehicle=VehicleParams(width_m=4.0))
@@ -48,7 +49,7 @@ def test_walls_bound_the_corridor_and_a_pillar_narrows_it():
     np.testing.assert_allclose(left[0][:, 1], 3.0, atol=1e-9)
 
 
-def test_free_space_ending_unseen_is_field_of_view_and_beyond_reach_is_open():
+def test_free_space_ending_unseen_is_field_of_view_and_beyond_reach_is_open() -> None:
     fences = build(box(0.0, -20.0, 30.0, 2.5), [])
     corridor = driving_corridor(fences, straight(30.0), CorridorParams(max_lateral_m=15.0))
     inner = (corridor.s_m > 0) & (corridor.s_m < 30)
@@ -59,7 +60,7 @@ def test_free_space_ending_unseen_is_field_of_view_and_beyond_reach_is_open():
     assert corridor.boundary_lines("right") == []
 
 
-def test_stations_outside_free_space_are_unknown():
+def test_stations_outside_free_space_are_unknown() -> None:
     fences = build(box(10.0, -3.0, 20.0, 3.0), [])
     corridor = driving_corridor(fences, straight(30.0))
     outside = (corridor.s_m < 10) | (corridor.s_m > 20)

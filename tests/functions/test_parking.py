@@ -16,6 +16,7 @@ from fencesctl.core.transforms import SE2
 from fencesctl.functions import (
     EDGES,
     ParkingParams,
+    ParkingSpaces,
     SpaceKind,
     Trajectory,
     find_parking_spaces,
@@ -32,11 +33,11 @@ def straight(length_m: float = 40.0, y_m: float = 0.0) -> Trajectory:
     return Trajectory.from_points(np.column_stack([x, np.full_like(x, y_m)]))
 
 
-def right_side(spaces):  # the cars are on the right of a drive along +x
+def right_side(spaces: ParkingSpaces) -> ParkingSpaces:  # the cars are on the right of a drive along +x
     return spaces.take(np.flatnonzero(spaces.side == 1))
 
 
-def test_gap_between_two_boxes_is_found_with_its_largest_length():
+def test_gap_between_two_boxes_is_found_with_its_largest_length() -> None:
     # cars x 4..10 and 16.5..22 against a kerb at y = -5: a 6.5 m gap, 2 m deep up to the car fronts
     free, obstacles = street([(4.0, 10.0), (16.5, 22.0)], length_m=26.0)
     fences = build(free, obstacles, sigma_m=0.05)
@@ -61,13 +62,13 @@ def test_gap_between_two_boxes_is_found_with_its_largest_length():
     assert spaces.width_available_m[0] == pytest.approx(5.0 - grow - (0.95 + 0.2), abs=0.1 + 1e-9)
 
 
-def test_gap_too_short_is_not_found():
+def test_gap_too_short_is_not_found() -> None:
     free, obstacles = street([(4.0, 10.0), (15.0, 22.0)], length_m=26.0)  # 5.0 m < 5.5 m + margins
     spaces = right_side(find_parking_spaces(build(free, obstacles), straight(26.0), PARALLEL))
     assert spaces.size == 0
 
 
-def test_gap_cut_off_from_the_path_is_not_found():
+def test_gap_cut_off_from_the_path_is_not_found() -> None:
     # the same 6.5 m gap, but a wall at y = -2.25 separates it from the lane
     gap = box(10.0, -5.0, 16.5, -2.5)
     lane = box(0.0, -2.0, 26.0, 5.0)
@@ -81,7 +82,7 @@ def test_gap_cut_off_from_the_path_is_not_found():
     assert found.size == 1
 
 
-def test_gap_bounded_by_the_field_of_view_says_so():
+def test_gap_bounded_by_the_field_of_view_says_so() -> None:
     # no kerb seen: free space between the cars ends at y = -4.6 where the sensors stopped seeing
     cars = [box(4.0, -5.0, 10.0, -3.0), box(16.5, -5.0, 22.0, -3.0)]
     free = shapely.difference(box(0.0, -4.6, 26.0, 5.0), shapely.union_all(cars))
@@ -93,7 +94,7 @@ def test_gap_bounded_by_the_field_of_view_says_so():
     assert spaces.corners[0, :, 1].min() == pytest.approx(-4.6, abs=0.1 + 1e-9)
 
 
-def test_low_existence_free_space_holds_no_space():
+def test_low_existence_free_space_holds_no_space() -> None:
     free, obstacles = street([(4.0, 10.0), (16.5, 22.0)], length_m=26.0)
     fences = build(free, obstacles, free_existence=0.2)
     assert find_parking_spaces(fences, straight(26.0), PARALLEL).size == 0
@@ -101,7 +102,7 @@ def test_low_existence_free_space_holds_no_space():
     assert right_side(find_parking_spaces(fences, straight(26.0), relaxed)).size == 1
 
 
-def test_perpendicular_bay_between_cars_parked_across_the_road():
+def test_perpendicular_bay_between_cars_parked_across_the_road() -> None:
     # cars 2 m wide, 4.8 m deep, parked across; a 3 m bay between them at x 8..11
     cars = [box(6.0, -7.0, 8.0, -2.2), box(11.0, -7.0, 13.0, -2.2)]
     free = shapely.difference(box(0.0, -7.0, 20.0, 4.0), shapely.union_all(cars))
@@ -118,7 +119,7 @@ def test_perpendicular_bay_between_cars_parked_across_the_road():
     assert spaces.depth_m[i] == pytest.approx(5.0)
 
 
-def test_space_is_turned_onto_a_slanted_kerb():
+def test_space_is_turned_onto_a_slanted_kerb() -> None:
     angle = np.radians(8.0)
     free, obstacles = street([(4.0, 10.0), (16.5, 22.0)], length_m=26.0)
     fences = build(free, obstacles)
@@ -131,7 +132,7 @@ def test_space_is_turned_onto_a_slanted_kerb():
     assert np.arctan2(edge[1], edge[0]) == pytest.approx(angle, abs=1e-6)
 
 
-def test_first_complete_takes_the_earliest_set_that_held_the_space():
+def test_first_complete_takes_the_earliest_set_that_held_the_space() -> None:
     free, obstacles = street([(4.0, 10.0), (16.5, 22.0)], length_m=26.0)
     early = find_parking_spaces(build(free, obstacles, stamp_ns=5), straight(26.0), PARALLEL)
     late = find_parking_spaces(build(free, obstacles, stamp_ns=9), straight(26.0), PARALLEL)
@@ -141,7 +142,7 @@ def test_first_complete_takes_the_earliest_set_that_held_the_space():
     assert set(merged.first_complete_ns.tolist()) == {5}
 
 
-def test_params_are_validated():
+def test_params_are_validated() -> None:
     with pytest.raises(PipelineConfigError, match="min_existence"):
         ParkingParams(min_existence=1.5)
     with pytest.raises(PipelineConfigError, match="kinds"):
@@ -156,7 +157,9 @@ def test_params_are_validated():
     depth=st.floats(1.5, 2.5),
     lane_y=st.floats(-0.5, 1.0),
 )
-def test_found_space_never_meets_an_obstacle_grown_by_its_sigma(gaps, cars, sigma, depth, lane_y):
+def test_found_space_never_meets_an_obstacle_grown_by_its_sigma(
+    gaps: list[float], cars: list[float], sigma: float, depth: float, lane_y: float
+) -> None:
     x = 1.0
     spans = []
     for car, gap in zip(cars, [*gaps, 0.0], strict=False):

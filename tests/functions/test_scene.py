@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from numpy.typing import NDArray
 
 from fencesctl.core.fences import NO_PARENT, Contour, ContourClass, ContourKind, Fences, Label
 from fencesctl.functions.scene import BOUND_CODES, FencesScene
@@ -14,7 +15,7 @@ SQUARE = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
 HOLE = np.array([[4.0, 4.0], [6.0, 4.0], [6.0, 6.0], [4.0, 6.0]])
 
 
-def affine(xy, a, b, c):
+def affine(xy: NDArray[np.float64], a: float, b: float, c: float) -> NDArray[np.float64]:
     return a + b * xy[:, 0] + c * xy[:, 1]
 
 
@@ -25,7 +26,9 @@ def affine(xy, a, b, c):
     c=st.floats(-0.02, 0.02),
     pts=st.lists(st.tuples(st.floats(0.01, 9.99), st.floats(0.01, 9.99)), min_size=1, max_size=20),
 )
-def test_affine_existence_is_reproduced_exactly_and_holes_are_not_free(a, b, c, pts):
+def test_affine_existence_is_reproduced_exactly_and_holes_are_not_free(
+    a: float, b: float, c: float, pts: list[tuple[float, float]]
+) -> None:
     # scanline interpolation reproduces any affine field (fusion/rasterise.py's promise)
     contours = [
         Contour(
@@ -43,7 +46,7 @@ def test_affine_existence_is_reproduced_exactly_and_holes_are_not_free(a, b, c, 
     np.testing.assert_allclose(got[ok], expect[ok], atol=1e-9)
 
 
-def test_overlapping_polygons_take_the_most_certain_and_outside_is_zero():
+def test_overlapping_polygons_take_the_most_certain_and_outside_is_zero() -> None:
     left = SQUARE.copy()
     right = SQUARE + np.array([5.0, 0.0])
     contours = [
@@ -55,7 +58,7 @@ def test_overlapping_polygons_take_the_most_certain_and_outside_is_zero():
     np.testing.assert_allclose(got, [0.4, 0.7, 0.7, 0.0])
 
 
-def test_boundary_label_follows_the_vertex_labels_and_obstacle_lines():
+def test_boundary_label_follows_the_vertex_labels_and_obstacle_lines() -> None:
     labels = np.array([Label.OBSTACLE, Label.OBSTACLE, Label.FIELD_OF_VIEW, Label.FIELD_OF_VIEW])
     contours = [
         Contour(SQUARE, ContourKind.POLYGON, ContourClass.FREE_SPACE, 0.0, 0.9, labels, 0),
