@@ -200,6 +200,47 @@ def _grow(scene: FencesScene, corners_at: NDArray[np.float64], steps: int) -> ND
     return np.where(stop.any(axis=1), np.argmax(stop, axis=1), steps).astype(np.int64)
 
 
+def _extend(
+    scene: FencesScene,
+    o: NDArray[np.float64],
+    u: NDArray[np.float64],
+    n: NDArray[np.float64],
+    a0: NDArray[np.float64],
+    a1: NDArray[np.float64],
+    d0: NDArray[np.float64],
+    d1: NDArray[np.float64],
+    direction: float,
+    params: ParkingParams,
+) -> NDArray[np.float64]:
+    """How far each rectangle can grow at one end (``+1``: front, ``-1``: back) and stay in safe free space.
+
+    Coarse steps of ``5 * lateral_step_m`` first, then fine steps of ``lateral_step_m`` from the
+    last coarse step that fitted (the result is a multiple of ``lateral_step_m``, at most
+    ``max_extension_m``).
+    """
+    fine = params.lateral_step_m
+    coarse = 5 * fine
+    n_coarse = int(params.max_extension_m // coarse)
+
+    def tried(offsets: NDArray[np.float64]) -> NDArray[np.float64]:
+        lo = a0[:, None] + (offsets if direction < 0 else 0.0) * direction
+        hi = a1[:, None] + (offsets if direction > 0 else 0.0) * direction
+        return _rect_corners(o[:, None], u[:, None], n[:, None], lo, hi, d0[:, None], d1[:, None])
+
+    base = np.zeros(o.shape[0])
+    if n_coarse:
+        steps = np.arange(1, n_coarse + 1) * coarse
+        grid = np.broadcast_to(steps, (o.shape[0], n_coarse)).astype(np.float64)
+        base = np.asarray(_grow(scene, tried(grid), n_coarse) * coarse, dtype=np.float64)
+    room = np.minimum(4, np.floor((params.max_extension_m - base) / fine + 1e-9)).astype(np.int64)
+    n_fine = int(room.max(initial=0))
+    if n_fine == 0:
+        return base
+    fine_steps = np.asarray(base[:, None] + np.arange(1, n_fine + 1)[None, :] * fine, dtype=np.float64)
+    grown = _grow(scene, tried(fine_steps), n_fine)
+    return np.asarray(base + np.minimum(grown, room) * fine, dtype=np.float64)
+
+
 def _lattice(corners: NDArray[np.float64], step_m: float) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Points on a lattice of about ``step_m`` inside each rectangle, corners included, and their rectangle."""
     p0, p1, p3 = corners[:, 0], corners[:, 1], corners[:, 3]
@@ -338,52 +379,43 @@ def _candidates(
     d_far = d_near + size.depth_m
     d_free = offsets[lo[rows]]
     a0, a1 = a0[rows], a1[rows]
-    # 3. grow at the front, then at the back
-    n_ext = round(params.max_extension_m / step)
-    j = np.arange(1, n_ext + 1) * step
-    front = _grow(
-        scene,
-        _rect_corners(
-            o[:, None], uu[:, None], nn[:, None], a0[:, None], a1[:, None] + j, d_near[:, None], d_far[:, None]
-        ),
-        n_ext,
-    )
-    a1 = a1 + front * step
-    back = _grow(
-        scene,
-        _rect_corners(
-            o[:, None], uu[:, None], nn[:, None], a0[:, None] - j, a1[:, None], d_near[:, None], d_far[:, None]
-        ),
-        n_ext,
-    )
-    a0 = a0 - back * step
+    # reachable: the minimum space, shrunk by half the vehicle width, meets the driven component
+    minimum = _rect_corners(o, uu, nn, a0, a1, d_near, d_far)
+    core = shapely.buffer(shapely.polygons(minimum), -(half_w - 1e-3), quad_segs=1, join_style="mitre")
+    reachable = ~shapely.is_empty(core) & shapely.intersects(region, core)
+    sel = np.flatnonzero(reachable)
+    o, uu, nn, s_side, rows = o[sel], uu[sel], nn[sel], s_side[sel], rows[sel]
+    d_near, d_far, d_free, a0, a1, minimum = d_near[sel], d_far[sel], d_free[sel], a0[sel], a1[sel], minimum[sel]
+    # 3. grow at the front, then at the back (coarse steps, then fine ones)
+    a1 = a1 + _extend(scene, o, uu, nn, a0, a1, d_near, d_far, +1.0, params)
+    a0 = a0 - _extend(scene, o, uu, nn, a0, a1, d_near, d_far, -1.0, params)
     final = _rect_corners(o, uu, nn, a0, a1, d_near, d_far)
     # the grown rectangle must still fit (growth was tested per end) and the free depth towards the lane
     deep = _fits(scene, _rect_corners(o, uu, nn, a0, a1, d_free, d_far))
     width_available = np.where(deep, d_far - d_free, size.depth_m)
     still = _fits(scene, final)
-    minimum = _rect_corners(o, uu, nn, np.full_like(a0, -half_len), np.full_like(a1, half_len), d_near, d_far)
     final = np.where(still[:, None, None], final, minimum)
     length = np.where(still, a1 - a0, size.along_m)
-    # 4. existence and reachability
-    pts, owner = _lattice(final, _EXISTENCE_STEP_M)
-    ex = scene.existence_at(pts)
-    min_ex = np.full(final.shape[0], np.inf)
-    np.minimum.at(min_ex, owner, ex)
-    polygons = shapely.polygons(final)
-    core = shapely.buffer(polygons, -(half_w - 1e-3), quad_segs=1, join_style="mitre")
-    reachable = ~shapely.is_empty(core) & shapely.intersects(region, core)
-    keep = (min_ex >= params.min_existence) & reachable
-    bounds = np.full((final.shape[0], 4), _OPEN, dtype=np.int8)
-    bounds[keep] = _bounds(scene, final[keep], params.bound_probe_m)
-    # a space lies in a gap: bounded at both ends; free ground going on along the path is the lane
-    keep &= (bounds[:, EDGES.index("front")] != _OPEN) & (bounds[:, EDGES.index("back")] != _OPEN)
+    # 5. bounds: a space lies in a gap, bounded at its far side and at both ends; free ground
+    # going on along the path is the lane
+    bounds = _bounds(scene, final, params.bound_probe_m)
+    keep = (bounds[:, EDGES.index("front")] != _OPEN) & (bounds[:, EDGES.index("back")] != _OPEN)
     keep &= bounds[:, EDGES.index("far")] != _OPEN
+    # 4. existence, on the survivors only (the costly check)
+    min_ex = np.full(final.shape[0], -np.inf)
+    if np.any(keep):
+        pts, owner = _lattice(final[keep], _EXISTENCE_STEP_M)
+        ex = scene.existence_at(pts)
+        lowest = np.full(int(keep.sum()), np.inf)
+        np.minimum.at(lowest, owner, ex)
+        min_ex[keep] = lowest
+    keep &= min_ex >= params.min_existence
     if not np.any(keep):
         return ParkingSpaces.empty(frame_id)
     idx = np.flatnonzero(keep)
     # 6. merge neighbours: the largest space of a group wins
-    kept = idx[_suppress(polygons[idx], (length * width_available)[idx], params.nms_iou)]
+    polygons = np.asarray(shapely.polygons(final[idx]), dtype=object)
+    kept = idx[_suppress(polygons, (length * width_available)[idx], params.nms_iou)]
     chosen = final[kept]
     return ParkingSpaces(
         corners=chosen,
