@@ -148,7 +148,9 @@ def _true_boundary(truth: GroundTruth) -> shapely.Geometry:
         valid = np.isfinite(pts).all(axis=1)
         edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(np.int8), [0]])))
         lines += [pts[a:b] for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
-    return shapely.multilinestrings(lines) if lines else shapely.MultiLineString()
+    return (
+        shapely.multilinestrings([shapely.linestrings(line) for line in lines]) if lines else shapely.MultiLineString()
+    )
 
 
 def corridor_metrics(points: NDArray[np.float64], obstacle: NDArray[np.bool_], truth: GroundTruth) -> CorridorMetrics:
