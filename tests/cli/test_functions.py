@@ -62,6 +62,13 @@ def folder(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     free, obstacles = street(CARS, length_m=length)
     out = tmp / "out"
     with FencesOutputs(out, foxglove=False) as writer:
+        # two sensor sets whose contour ids clash (--sensor-only joins them), made when the car
+        # has passed the gap (spaces are sought beside the path driven in the window), then the fused sets
+        left, right = shapely.box(0.0, -5.0, 14.0, 5.0), shapely.box(12.0, -5.0, length, 5.0)
+        for k, part in enumerate((left, right)):
+            writer.write(
+                build(shapely.intersection(free, part), obstacles, stamp_ns=T0 + (14 + k) * 10**9, source="lidar")
+            )
         writer.write(build(free, obstacles, stamp_ns=T0 + 13 * 10**9))
         writer.write(build(free, obstacles, stamp_ns=T0 + 26 * 10**9))
     return out, log
@@ -137,3 +144,17 @@ def test_bad_inputs_are_one_line_errors(tmp_path: Path, folder: tuple[Path, Path
     assert len(empty.stderr.strip().splitlines()) == 1
     nothing = runner.invoke(app, ["metrics", "functions", str(tmp_path), "--truth", str(tmp_path / "x.mcap")])
     assert nothing.exit_code == 1
+
+
+def test_sensor_only_joins_the_sensor_sets_of_a_window(folder: tuple[Path, Path]) -> None:
+    out, log = folder
+    args = ["functions", "parking", str(out), "--log", str(log), "-k", "parallel", "--sensor-only", "--window-s", "30"]
+    result = runner.invoke(app, [*args, "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert data["mode"] == "sensor_only"
+    right = [s for s in data["parking_spaces"] if s["side"] == "right"]
+    # the gap x 10..16.5 is only whole in the union of the two sets (split at x 12..14)
+    assert len(right) == 1
+    assert right[0]["length_m"] == pytest.approx(6.2, abs=0.11)
+    assert right[0]["source"] == "sensor_windows"

@@ -25,6 +25,7 @@ def build(
     label_reach_m: float = 0.05,
     vertex_step_m: float = 0.2,
     stamp_ns: int = 0,
+    source: str = "fused",
 ) -> Fences:
     """Fences with the polygons of ``free`` (holes as children) and ``obstacles`` as polylines.
 
@@ -59,7 +60,7 @@ def build(
             )
         )
         next_id += 1
-    return Fences.from_contours(contours, frame_id="odom", source="fused", stamp_ns=stamp_ns)
+    return Fences.from_contours(contours, frame_id="odom", source=source, stamp_ns=stamp_ns)
 
 
 def outline(poly: shapely.Polygon) -> NDArray[np.float64]:
