@@ -57,7 +57,7 @@ def parking(
 
     Writes OUT/parking_spaces.parquet (WKB geometry, GeoParquet), OUT/parking.png (over the grid and
     fused Fences; green: an obstacle bounds the far side, orange: the field of view),
-    OUT/functions.mcap and OUT/functions.foxglove.mcap (open with fences.mcap in Foxglove).
+    OUT/parking_spaces.mcap and OUT/parking_spaces.foxglove.mcap (open with fences.mcap in Foxglove).
     """
     with handle_errors("functions parking"):
         if not (math.isfinite(window_s) and window_s > 0):
@@ -78,7 +78,9 @@ def parking(
         outputs = [str(outdir / stage.PARKING_FILE)]
         if stage.write_parking_png(outdir / stage.PARKING_PNG, outdir, run):
             outputs.append(str(outdir / stage.PARKING_PNG))
-        outputs += [str(p) for p in stage.write_mcap(outdir, [stage.spaces_as_fences(spaces, stamp)])]
+        outputs += [
+            str(p) for p in stage.write_mcap(outdir / stage.PARKING_MCAP, [stage.spaces_as_fences(spaces, stamp)])
+        ]
         rows: list[dict[str, Any]] = table.drop_columns(["geometry"]).to_pylist()
         summary = {
             "outdir": str(outdir),
@@ -140,7 +142,7 @@ def corridor(
     """The driving corridor: left and right boundaries along the path, usable width, where it narrows below the vehicle.
 
     Writes OUT/corridor.parquet (one row per station), OUT/corridor.png and the boundaries as
-    obstacle polylines in OUT/functions.mcap (+ Foxglove views).
+    obstacle polylines in OUT/corridor.mcap (+ corridor.foxglove.mcap views).
     """
     with handle_errors("functions corridor"):
         params = CorridorParams(
@@ -152,7 +154,10 @@ def corridor(
         outputs = [str(outdir / stage.CORRIDOR_FILE)]
         if stage.write_corridor_png(outdir / stage.CORRIDOR_PNG, outdir, result, trajectory, fused):
             outputs.append(str(outdir / stage.CORRIDOR_PNG))
-        outputs += [str(p) for p in stage.write_mcap(outdir, [stage.corridor_as_fences(result, fused.stamp_ns)])]
+        outputs += [
+            str(p)
+            for p in stage.write_mcap(outdir / stage.CORRIDOR_MCAP, [stage.corridor_as_fences(result, fused.stamp_ns)])
+        ]
         summary = {
             "outdir": str(outdir),
             **result.summary(),

@@ -10,9 +10,11 @@ written next to the Fences (each to a temporary name, renamed when complete):
 * ``corridor.parquet`` - one row per station (1 m of path by default);
 * ``parking.png`` / ``corridor.png`` - the picture of ``fences.png`` (grid + fused Fences) with
   the spaces / the corridor drawn over it (needs ``grid.npz``);
-* ``functions.mcap`` (``fencesctl_msgs/msg/Fences`` on ``/fences/sensor/parking_spaces`` and
-  ``/fences/sensor/corridor``) and ``functions.foxglove.mcap`` (their ``foxglove.SceneUpdate``
-  views): a sibling of ``fences.mcap``, open them together in Foxglove.
+* ``parking_spaces.mcap`` / ``corridor.mcap`` (``fencesctl_msgs/msg/Fences`` on
+  ``/fences/sensor/parking_spaces`` / ``/fences/sensor/corridor``) and their
+  ``*.foxglove.mcap`` views (``foxglove.SceneUpdate``): siblings of ``fences.mcap`` (which
+  stays as ``run`` wrote it), open them together in Foxglove. One file per function, so that
+  running one does not erase the other's.
 """
 
 from __future__ import annotations
@@ -67,7 +69,8 @@ PARKING_FILE = "parking_spaces.parquet"
 CORRIDOR_FILE = "corridor.parquet"
 PARKING_PNG = "parking.png"
 CORRIDOR_PNG = "corridor.png"
-FUNCTIONS_MCAP = "functions.mcap"
+PARKING_MCAP = "parking_spaces.mcap"
+CORRIDOR_MCAP = "corridor.mcap"
 PARKING_SOURCE = "parking_spaces"
 CORRIDOR_SOURCE = "corridor"
 TRAJECTORY_STEP_NS = 50_000_000
@@ -397,9 +400,9 @@ def corridor_as_fences(corridor: Corridor, stamp_ns: int) -> Fences:
     return Fences.from_contours(contours, stamp_ns=stamp_ns, frame_id=corridor.frame_id, source=CORRIDOR_SOURCE)
 
 
-def write_mcap(outdir: Path, sets: Sequence[Fences]) -> list[Path]:
-    """``functions.mcap`` + ``functions.foxglove.mcap`` holding ``sets`` (rewritten whole)."""
-    writer = FencesMcapWriter(outdir / FUNCTIONS_MCAP, foxglove=True)
+def write_mcap(path: Path, sets: Sequence[Fences]) -> list[Path]:
+    """``path`` + its ``.foxglove.mcap`` views holding ``sets`` (rewritten whole)."""
+    writer = FencesMcapWriter(path, foxglove=True)
     with writer:
         for f in sets:
             writer.write(f)

@@ -93,9 +93,9 @@ def test_parking_writes_geoparquet_png_mcap_and_json(folder: tuple[Path, Path]) 
     frame = pd.read_parquet(out / "parking_spaces.parquet")
     polygon = shapely.from_wkb(frame.loc[frame["side"] == "right", "geometry"].iloc[0])
     assert polygon.area == pytest.approx(space["length_m"] * 2.2, rel=1e-6)
-    assert (out / "functions.mcap").is_file()
-    assert (out / "functions.foxglove.mcap").is_file()
-    views = list(read_fences(out / "functions.mcap"))
+    assert (out / "parking_spaces.mcap").is_file()
+    assert (out / "parking_spaces.foxglove.mcap").is_file()
+    views = list(read_fences(out / "parking_spaces.mcap"))
     assert [v.source for v in views] == ["parking_spaces"]
     assert views[0].n_contours == len(data["parking_spaces"])
 
@@ -130,6 +130,9 @@ def test_corridor_parquet_has_one_row_per_metre(folder: tuple[Path, Path]) -> No
     inner = frame[(frame.s_m > 5) & (frame.s_m < 9)]
     np.testing.assert_allclose(inner.right_m, 3.0, atol=1e-9)
     assert set(inner.right_bound) == {"obstacle"}
+    lines = list(read_fences(out / "corridor.mcap"))
+    assert [f.source for f in lines] == ["corridor"]
+    assert lines[0].n_contours >= 2  # left and right boundaries (the right one broken at the gap)
 
 
 def test_bad_inputs_are_one_line_errors(tmp_path: Path, folder: tuple[Path, Path]) -> None:
