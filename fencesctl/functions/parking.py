@@ -26,9 +26,11 @@ Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
 5. **Bounds** from the vertex labels: each side probes ``bound_probe_m`` beyond it; an
    obstacle (line or grown zone) or the label of the nearest free-space edge decides
    ``obstacle`` / ``field_of_view``; nothing within reach is ``open``. A space lies in a
-   *gap*: its far side and both ends are bounded (a car, a wall, or the end of what the
-   sensors saw). Free ground that goes on along the path (the aisle, the lane in front of a
-   row of parked cars, a kerb with no car in sight) is not reported: it is not a gap.
+   *gap*: its far side and both ends are bounded, at least one end by an obstacle (a car, a
+   wall; the other may be the end of what the sensors saw). Free ground that goes on along
+   the path (the aisle, the lane in front of a row of parked cars, a kerb with no car in
+   sight) is not a gap, nor is a stretch that only the field of view delimits (a window of
+   sensor sets ends everywhere at its field of view).
 6. Overlapping candidates of one kind from neighbouring stations are merged: the larger space
    wins, others overlapping it by IoU > ``nms_iou`` are dropped.
 
@@ -56,6 +58,7 @@ EDGES = ("near", "far", "front", "back")
 """The four sides of a space: towards the lane, away from it, ahead (driving direction), behind."""
 _EXISTENCE_STEP_M = 0.25
 _OPEN = BOUND_CODES.index("open")
+_OBSTACLE = BOUND_CODES.index("obstacle")
 
 
 @dataclass(frozen=True, eq=False)
@@ -399,7 +402,8 @@ def _candidates(
     # 5. bounds: a space lies in a gap, bounded at its far side and at both ends; free ground
     # going on along the path is the lane
     bounds = _bounds(scene, final, params.bound_probe_m)
-    keep = (bounds[:, EDGES.index("front")] != _OPEN) & (bounds[:, EDGES.index("back")] != _OPEN)
+    front, back = bounds[:, EDGES.index("front")], bounds[:, EDGES.index("back")]
+    keep = (front != _OPEN) & (back != _OPEN) & ((front == _OBSTACLE) | (back == _OBSTACLE))
     keep &= bounds[:, EDGES.index("far")] != _OPEN
     # 4. existence, on the survivors only (the costly check)
     min_ex = np.full(final.shape[0], -np.inf)

@@ -10,6 +10,7 @@ import shapely
 import shapely.affinity
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from numpy.typing import ArrayLike
 
 from fencesctl.core.errors import PipelineConfigError
 from fencesctl.core.transforms import SE2
@@ -69,16 +70,17 @@ def test_gap_too_short_is_not_found() -> None:
 
 
 def test_gap_cut_off_from_the_path_is_not_found() -> None:
-    # the same 6.5 m gap, but a wall at y = -2.25 separates it from the lane
+    # the same 6.5 m gap between two car ends, but a wall at y = -2.25 separates it from the lane
+    ends: list[ArrayLike] = [[(10.0, -5.0), (10.0, -2.0)], [(16.5, -5.0), (16.5, -2.0)], [(0.0, -5.0), (26.0, -5.0)]]
     gap = box(10.0, -5.0, 16.5, -2.5)
     lane = box(0.0, -2.0, 26.0, 5.0)
     wall = [(0.0, -2.25), (26.0, -2.25)]
-    fences = build(shapely.union(gap, lane), [wall, [(0.0, -5.0), (26.0, -5.0)]])
+    fences = build(shapely.union(gap, lane), [wall, *ends])
     spaces = right_side(find_parking_spaces(fences, straight(26.0), PARALLEL))
     assert spaces.size == 0
     # the control: without the wall the gap is reachable and found
     open_gap = shapely.union(box(10.0, -5.0, 16.5, -2.0), lane)
-    found = right_side(find_parking_spaces(build(open_gap, [[(0.0, -5.0), (26.0, -5.0)]]), straight(26.0), PARALLEL))
+    found = right_side(find_parking_spaces(build(open_gap, ends), straight(26.0), PARALLEL))
     assert found.size == 1
 
 
@@ -183,3 +185,19 @@ def test_found_space_never_meets_an_obstacle_grown_by_its_sigma(
         if start - end >= 5.5 + 2 * (sigma + 0.1) + params.station_step_m + 0.1 and depth >= 2.2 - 0.5:
             hit = [shapely.intersection(p, gap_box).area > 0 for p in right.polygons]
             assert any(hit), (spans, sigma, depth)
+
+
+def test_a_stretch_only_the_field_of_view_delimits_is_no_gap() -> None:
+    # 8 m of free space against a kerb, ending unseen at both ends: no car or wall delimits it
+    fences = build(box(0.0, -5.0, 8.0, 5.0), [[(0.0, -5.0), (8.0, -5.0)]])
+    spaces = right_side(find_parking_spaces(fences, straight(8.0), PARALLEL))
+    assert spaces.size == 0
+    # with a car at one end it is a gap bounded by the field of view at the other
+    car = box(8.0, -5.0, 12.0, -3.0)
+    free = shapely.difference(box(0.0, -5.0, 12.0, 5.0), car)
+    spaces = right_side(
+        find_parking_spaces(build(free, [[(0.0, -5.0), (12.0, -5.0)], outline(car)]), straight(12.0), PARALLEL)
+    )
+    assert spaces.size == 1
+    ends = {BOUND_CODES[spaces.bounds[0, EDGES.index(e)]] for e in ("front", "back")}
+    assert ends == {"obstacle", "field_of_view"}
