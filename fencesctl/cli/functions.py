@@ -74,7 +74,7 @@ def parking(
         stamp = run.final.stamp_ns
         source = "fused" if run.mode == "fused" else "sensor_windows"
         table = stage.spaces_table(spaces, source=source, stamp_ns=stamp)
-        stage._write_table(outdir / stage.PARKING_FILE, table)
+        stage.write_table(outdir / stage.PARKING_FILE, table)
         outputs = [str(outdir / stage.PARKING_FILE)]
         if stage.write_parking_png(outdir / stage.PARKING_PNG, outdir, run):
             outputs.append(str(outdir / stage.PARKING_PNG))
@@ -150,7 +150,7 @@ def corridor(
         )
         start = time.perf_counter()
         result, trajectory, fused = stage.corridor_in_output(outdir, params, log=log)
-        stage._write_table(outdir / stage.CORRIDOR_FILE, stage.corridor_table(result))
+        stage.write_table(outdir / stage.CORRIDOR_FILE, stage.corridor_table(result))
         outputs = [str(outdir / stage.CORRIDOR_FILE)]
         if stage.write_corridor_png(outdir / stage.CORRIDOR_PNG, outdir, result, trajectory, fused):
             outputs.append(str(outdir / stage.CORRIDOR_PNG))

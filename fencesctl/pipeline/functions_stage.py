@@ -297,7 +297,12 @@ def _geo_metadata(types: list[str]) -> bytes:
     return json.dumps(geo).encode()
 
 
-def _write_table(path: Path, table: pa.Table) -> None:
+def write_table(path: Path, table: pa.Table) -> None:
+    """Write ``table`` to ``path`` atomically (temporary name, then rename).
+
+    Raises:
+        OutputError: if the file cannot be written.
+    """
     try:
         with atomic_path(path) as tmp:
             pq.write_table(table, tmp)
