@@ -110,8 +110,9 @@ def test_metrics_functions_scores_the_hand_built_gap(folder: tuple[Path, Path]) 
     assert data["parking_gaps_large_enough"] == 1
     assert data["parking_recall"] == 1.0
     assert data["spaces_on_obstacles"] == 0
-    # the left-side space runs along the field-of-view edge of the hand-built street: no true gap there
-    assert data["parking_precision"] < 1.0
+    # the field-of-view edge on the left delimits no gap (no obstacle at its ends): nothing found there
+    assert data["parking_precision"] == 1.0
+    assert data["parking_spaces_found"] == 1
     assert data["corridor_boundary_error_median_m"] == pytest.approx(0.0, abs=1e-6)
     failing = runner.invoke(
         app, ["metrics", "functions", str(out), "--truth", str(log), "--fail-if", "parking_recall<1.1"]
