@@ -22,7 +22,8 @@ Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
 4. **Checks**: every point of the space (a 0.25 m lattice and the corners) has free-space
    existence >= ``min_existence``; the space is reachable: the space shrunk by half the
    vehicle width meets the component of the safe free space shrunk by half the vehicle width
-   that the trajectory runs through (free space wide enough for the vehicle).
+   that the trajectory runs through (free space wide enough for the vehicle; the ground the
+   vehicle drove over counts as free, as body-mounted sensors do not see it).
 5. **Bounds** from the vertex labels: each side probes ``bound_probe_m`` beyond it; an
    obstacle (line or grown zone) or the label of the nearest free-space edge decides
    ``obstacle`` / ``field_of_view``; nothing within reach is ``open``. A space lies in a
@@ -262,15 +263,20 @@ def _lattice(corners: NDArray[np.float64], step_m: float) -> tuple[NDArray[np.fl
 
 
 def _reachable_region(scene: FencesScene, trajectory: Trajectory, half_width_m: float) -> shapely.Geometry:
-    """Parts of the safe free space, shrunk by half the vehicle width, that the trajectory runs through."""
+    """Parts of the safe free space, shrunk by half the vehicle width, that the trajectory runs through.
+
+    The ground the vehicle drove over counts as free (it was there): sensors mounted on the
+    body (ultrasonic sensors in the bumpers) do not see the vehicle's own footprint.
+    """
     if trajectory.size == 0 or scene.safe.is_empty:
-        return shapely.Polygon()
-    eroded = shapely.buffer(scene.safe, -half_width_m, quad_segs=4)
-    parts = shapely.get_parts(eroded)
-    if parts.size == 0:
         return shapely.Polygon()
     pts = trajectory.points
     path = shapely.linestrings(pts) if trajectory.size > 1 else shapely.points(pts[0])
+    driven = shapely.buffer(path, half_width_m + 0.05, quad_segs=4)
+    eroded = shapely.buffer(shapely.union(scene.safe, driven), -half_width_m, quad_segs=4)
+    parts = shapely.get_parts(eroded)
+    if parts.size == 0:
+        return shapely.Polygon()
     touched = shapely.intersects(parts, path)
     region = shapely.union_all(parts[touched]) if np.any(touched) else shapely.Polygon()
     shapely.prepare(region)
