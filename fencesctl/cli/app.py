@@ -42,7 +42,9 @@ COMMANDS: dict[str, LazyCommand] = {
     "run": LazyCommand(
         "fencesctl.cli.run", "Run the whole chain on LOG in one streaming pass: sensors -> Fences -> grid -> Fences."
     ),
-    "metrics": LazyCommand("fencesctl.cli.metrics", "Score fused Fences against ground truth or against their grid."),
+    "metrics": LazyCommand(
+        "fencesctl.cli.metrics", "Score fused Fences against ground truth, their grid, or the log's own returns."
+    ),
     "simulate": LazyCommand(
         "fencesctl.cli.simulate", "Simulate a drive through a scenario and write the log with its ground truth."
     ),
@@ -52,6 +54,12 @@ COMMANDS: dict[str, LazyCommand] = {
     ),
     "render": LazyCommand(
         "fencesctl.cli.render", "Draw readings the way the paper's figures 6-8 do, to check the sensor models by eye."
+    ),
+    "functions": LazyCommand(
+        "fencesctl.cli.functions",
+        "Driver-assistance functions that read Fences only (never the grid): a parking-space finder and a "
+        "driving corridor. They run on the fused sets of an output folder, or (parking --sensor-only) straight "
+        "on its sensor sets.",
     ),
 }
 """Every command: name -> module and one-line help (the module registers the command on :data:`app`)."""
