@@ -254,6 +254,7 @@ def run(
     n_sets = 0
     extractions = 0
     with open_log(log_path) as log:
+        duration_ns = log.duration_ns
         stage = SensorStage(log, config)
         total(stage.expected_readings)
         grid = _grid_from(config, stage.frame_id or "")
@@ -304,6 +305,7 @@ def run(
     summary.update(
         {
             "fencesctl": __version__,
+            "duration_s": round(duration_ns / 1e9, 6),
             "sets_converted": n_sets,
             "sensor_fences_bytes": sensor_bytes,
             "extractions": extractions,

@@ -1,0 +1,334 @@
+"""`batch` over a folder of simulated logs of all three formats, a corrupt file and a non-log file.
+
+The logs are short (1 s) and the pipeline reads only the LiDAR at 0.2 m, so that the whole
+module stays fast; the behaviour under test (one row per log, isolation of failures, atomic
+folders, resume, thresholds, the same rows from every executor) does not depend on the size.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from fencesctl.io.ground_truth import TRUTH_TOPIC
+from fencesctl.io.reader import MCAP_MAGIC, open_log
+from fencesctl.pipeline import batch, metrics_stage, stages
+from fencesctl.pipeline.batch_metrics import BATCH_METRICS
+from fencesctl.pipeline.batch_report import EXIT_FAILED, EXIT_OK, EXIT_THRESHOLD, BatchReport
+from fencesctl.pipeline.batch_task import STAMP_DIR, LogResult, config_hash, run_log_task
+from fencesctl.pipeline.config import PipelineConfig, parse_config
+from fencesctl.pipeline.simulate import SimulationConfig, simulate_log
+from fencesctl.testing_logs import write_log
+
+LIGHT = {
+    "grid": {"resolution_m": 0.2},
+    "outputs": {"foxglove": False},
+    "sensors": {"auto": False, "topics": {"/lidar_front/scan": {"model": "lidar"}}},
+}
+TIMINGS = ("seconds_",)
+
+
+def light_config() -> PipelineConfig:
+    return parse_config(LIGHT)
+
+
+def make_logs(root: Path) -> Path:
+    """street.mcap, sub/car_park.bag, sub/indoor (ROS 2), notruth.mcap, corrupt.mcap, notes.txt."""
+    root.mkdir(parents=True, exist_ok=True)
+    for scenario, path, fmt in (
+        ("street", root / "street.mcap", "mcap"),
+        ("car_park", root / "sub" / "car_park.bag", "ros1"),
+        ("indoor", root / "sub" / "indoor", "ros2"),
+    ):
+        simulate_log(SimulationConfig(scenario=scenario, duration_s=1.0, lidar_beams=61), path, fmt)
+    with open_log(root / "street.mcap") as log:  # a real log's situation: no ground truth
+        entries = [(m.topic, m.msgtype, m.log_time_ns, m.msg) for m in log.messages() if m.topic != TRUTH_TOPIC]
+    write_log(root / "notruth.mcap", "mcap", entries)
+    (root / "corrupt.mcap").write_bytes(MCAP_MAGIC + b"\x01not really an mcap record" * 40)
+    (root / "notes.txt").write_text("drives of 2026-12-15\n")
+    return root
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return make_logs(tmp_path_factory.mktemp("batch") / "logs")
+
+
+@pytest.fixture(scope="module")
+def first(logs: Path) -> tuple[batch.BatchPlan, BatchReport]:
+    """One in-process batch with both metrics, into logs/../out."""
+    plan = batch.plan_batch([str(logs)], logs.parent / "out", light_config(), metrics=["truth", "grid"])
+    report, _ = batch.run_batch(plan, workers=1)
+    return plan, report
+
+
+def by_name(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    return {str(r["name"]): r for r in rows}
+
+
+def without_timings(row: dict[str, Any], *, status: bool = True) -> dict[str, Any]:
+    return {k: v for k, v in row.items() if not k.startswith(TIMINGS) and (status or k != "status")}
+
+
+def test_one_row_per_log_and_a_corrupt_log_fails_alone(first: tuple[batch.BatchPlan, BatchReport], logs: Path) -> None:
+    _plan, report = first
+    rows = by_name(report.rows)
+    assert list(rows) == ["corrupt", "notruth", "street", "car_park", "indoor"]  # resolved-path order
+    assert {n: r["status"] for n, r in rows.items()} == {
+        "corrupt": "failed",
+        "notruth": "ok",
+        "street": "ok",
+        "car_park": "ok",
+        "indoor": "ok",
+    }
+    error = rows["corrupt"]["error"]
+    assert str(logs / "corrupt.mcap") in error
+    assert "\n" not in error
+    assert {n: r["format"] for n, r in rows.items()} == {
+        "corrupt": "mcap",
+        "notruth": "mcap",
+        "street": "mcap",
+        "car_park": "ros1",
+        "indoor": "ros2-sqlite3",
+    }
+    assert report.exit_code == EXIT_FAILED
+    totals = report.totals()
+    assert (totals["ok"], totals["failed"], totals["skipped"], totals["ignored_files"]) == (4, 1, 0, 1)
+    assert totals["ignored_examples"] == [str(logs / "notes.txt")]
+    for name in ("street", "car_park", "indoor"):
+        assert rows[name]["size_bytes"] > 0
+        assert rows[name]["duration_s"] == pytest.approx(1.0, abs=0.1)
+
+
+def test_each_folder_holds_exactly_what_run_writes(
+    first: tuple[batch.BatchPlan, BatchReport], logs: Path, tmp_path: Path
+) -> None:
+    plan, report = first
+    outroot = plan.tasks[0].outroot
+    alone = tmp_path / "alone"
+    summary = stages.run(logs / "sub" / "car_park.bag", alone, light_config())
+    expected = sorted(p.name for p in alone.iterdir())
+    for name in ("notruth", "street", "car_park", "indoor"):
+        assert sorted(p.name for p in (outroot / name).iterdir()) == expected, name
+    assert not (outroot / "corrupt").exists()
+    # Nothing else in the root: no staging folders left, the stamps hidden, the two report files.
+    assert sorted(p.name for p in outroot.iterdir()) == sorted(
+        [STAMP_DIR, "batch.json", "batch.parquet", "notruth", "street", "car_park", "indoor"]
+    )
+    row = by_name(report.rows)["car_park"]
+    mine = json.loads((outroot / "car_park" / stages.SUMMARY_FILE).read_text())
+    for key in ("sets_converted", "fused", "grid"):
+        assert mine[key] == summary[key]  # the same run, deterministic
+    assert row["readings_converted"] == summary["sets_converted"]
+    assert row["vertices"] == summary["fused"]["vertices"]
+    assert row["free_polygons"] == summary["fused"]["free_polygons"]
+    assert row["observed_cells"] == summary["grid"]["observed_cells"]
+    assert row["seconds_total"] > 0
+
+
+def test_metrics_are_those_of_the_metrics_command(first: tuple[batch.BatchPlan, BatchReport], logs: Path) -> None:
+    plan, report = first
+    outroot = plan.tasks[0].outroot
+    rows = by_name(report.rows)
+    truth = metrics_stage.truth_report(outroot / "street", logs / "street.mcap")
+    grid = metrics_stage.grid_report(outroot / "indoor", light_config())
+    for key in BATCH_METRICS["truth"].keys:
+        assert rows["street"][key] == pytest.approx(float(truth[key]), nan_ok=True), key
+    for key in BATCH_METRICS["grid"].keys:
+        assert rows["indoor"][key] == pytest.approx(float(grid[key]), nan_ok=True), key
+    assert 0 < rows["street"]["free_iou"] <= 1
+
+
+def test_a_log_without_ground_truth_has_null_truth_columns_and_a_counted_reason(
+    first: tuple[batch.BatchPlan, BatchReport],
+) -> None:
+    _, report = first
+    row = by_name(report.rows)["notruth"]
+    assert row["status"] == "ok"
+    assert row["metrics_unavailable"] == "truth"
+    assert "no ground truth" in row["metrics_note"]
+    only_truth = set(BATCH_METRICS["truth"].keys) - set(BATCH_METRICS["grid"].keys)
+    assert all(row[k] is None for k in only_truth)
+    assert row["free_iou_vs_grid"] is not None  # the grid metric does not need truth
+    totals = report.totals()
+    assert totals["metrics_unavailable"] == {"truth": 1}
+    assert list(totals["metrics_unavailable_reasons"].values()) == [1]
+    assert "no ground truth" in next(iter(totals["metrics_unavailable_reasons"]))
+
+
+def test_the_parquet_and_json_reports_agree(first: tuple[batch.BatchPlan, BatchReport]) -> None:
+    plan, _report = first
+    outroot = plan.tasks[0].outroot
+    table = pq.read_table(outroot / "batch.parquet")
+    assert table.num_rows == 5
+    assert table.schema.field("status").type == pa.string()
+    assert table.schema.field("readings").type == pa.int64()
+    assert table.schema.field("free_iou").type == pa.float64()
+    meta = table.schema.metadata
+    assert meta[b"fencesctl.config_hash"].decode() == config_hash(light_config()) == plan.config_hash
+    parquet_rows = table.to_pylist()
+    doc = json.loads((outroot / "batch.json").read_text())
+    assert doc["config_hash"] == plan.config_hash
+    assert doc["totals"]["logs"] == 5
+    assert doc["exit_code"] == EXIT_FAILED
+    assert [r["name"] for r in doc["logs"]] == [r["name"] for r in parquet_rows]
+    for pr, jr in zip(parquet_rows, doc["logs"], strict=True):
+        assert pr.keys() == jr.keys()
+        for key, value in pr.items():
+            if isinstance(value, float) and value != value:  # NaN is null in JSON
+                assert jr[key] is None
+            else:
+                assert jr[key] == value, key
+    failed_row = by_name(parquet_rows)["corrupt"]
+    assert failed_row["readings"] is None
+    assert failed_row["free_iou"] is None
+
+
+def copy_outroot(plan: batch.BatchPlan, dst: Path) -> Path:
+    shutil.copytree(plan.tasks[0].outroot, dst)
+    return dst
+
+
+def test_resume_skips_complete_folders_and_reruns_a_changed_log(
+    first: tuple[batch.BatchPlan, BatchReport], logs: Path, tmp_path: Path
+) -> None:
+    plan, report = first
+    out = copy_outroot(plan, tmp_path / "out")
+    street = logs / "street.mcap"
+    st = street.stat()
+    os.utime(street, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))  # the log "changed"
+    try:
+        again = batch.plan_batch([str(logs)], out, light_config(), metrics=["truth", "grid"])
+        report2, _ = batch.run_batch(again, workers=1)
+    finally:
+        os.utime(street, ns=(st.st_atime_ns, st.st_mtime_ns))
+    rows = by_name(report2.rows)
+    assert {n: r["status"] for n, r in rows.items()} == {
+        "corrupt": "failed",
+        "notruth": "skipped",
+        "street": "ok",
+        "car_park": "skipped",
+        "indoor": "skipped",
+    }
+    before = by_name(report.rows)
+    for name in rows:  # resumed rows carry the numbers of the run that made the folder
+        assert without_timings(rows[name], status=False) == without_timings(before[name], status=False), name
+    # Only the metrics asked for are reported, from the stamp; one the stamp lacks is computed
+    # on the finished folder (here: as if the first batch had not asked for grid).
+    stamp_path = out / STAMP_DIR / "indoor.json"
+    stamp = json.loads(stamp_path.read_text())
+    stamp["metrics_done"] = ["truth"]
+    stamp["metric_values"] = {k: v for k, v in stamp["metric_values"].items() if k not in BATCH_METRICS["grid"].keys}
+    stamp_path.write_text(json.dumps(stamp))
+    only_grid = batch.plan_batch([str(logs / "sub")], out, light_config(), metrics=["grid"])
+    report3, _ = batch.run_batch(only_grid, workers=1)
+    assert [r["status"] for r in report3.rows] == ["skipped", "skipped"]
+    assert all("free_iou" not in r for r in report3.rows)
+    indoor = by_name(report3.rows)["indoor"]
+    for key in BATCH_METRICS["grid"].keys:
+        assert indoor[key] == pytest.approx(before["indoor"][key], nan_ok=True), key
+    assert "free_iou_vs_grid" in json.loads(stamp_path.read_text())["metric_values"]
+
+
+def test_another_config_is_not_resumed(first: tuple[batch.BatchPlan, BatchReport], logs: Path, tmp_path: Path) -> None:
+    plan, _ = first
+    out = copy_outroot(plan, tmp_path / "out")
+    other = parse_config({**LIGHT, "extraction": {"method": "paper"}})
+    assert config_hash(other) != plan.config_hash
+    task = next(t for t in batch.plan_batch([str(logs / "sub" / "car_park.bag")], out, other).tasks)
+    result = run_log_task(task)
+    assert result.status == "ok"
+    stamp = json.loads((out / STAMP_DIR / "car_park.json").read_text())
+    assert stamp["config_hash"] == config_hash(other)
+    assert json.loads((out / "car_park" / stages.SUMMARY_FILE).read_text())["extraction_method"] == "paper"
+
+
+def _interrupt_after(n: int) -> Callable[[LogResult], None]:
+    seen: list[LogResult] = []
+
+    def on_result(result: LogResult) -> None:
+        seen.append(result)
+        if len(seen) >= n:
+            raise KeyboardInterrupt
+
+    return on_result
+
+
+def test_ctrl_c_inside_a_log_leaves_nothing_of_it(logs: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    real_run = stages.run
+
+    def interrupted_run(log: Path, out: Path, config: PipelineConfig, *args: Any, **kwargs: Any) -> dict[str, Any]:
+        def progress(_: int) -> None:
+            assert out.is_dir()  # run is writing into the staging folder
+            raise KeyboardInterrupt
+
+        return real_run(log, out, config, progress)
+
+    monkeypatch.setattr(stages, "run", interrupted_run)
+    plan = batch.plan_batch([str(logs / "street.mcap")], tmp_path / "out", light_config())
+    with pytest.raises(KeyboardInterrupt):
+        batch.run_batch(plan, workers=1)
+    assert list((tmp_path / "out").iterdir()) == []
+
+
+def _assert_clean(outroot: Path, names: list[str]) -> None:
+    """Every log folder present is complete and stamped; no staging folder; no report."""
+    for p in outroot.iterdir():
+        assert not p.name.endswith(".part"), p
+        assert p.name not in ("batch.parquet", "batch.json")
+    for name in names:
+        folder = outroot / name
+        if folder.exists():
+            assert (folder / stages.SUMMARY_FILE).is_file()
+
+
+def test_interrupted_pool_batch_resumes_to_the_same_rows(
+    first: tuple[batch.BatchPlan, BatchReport], logs: Path, tmp_path: Path
+) -> None:
+    _, report = first
+    out = tmp_path / "out"
+    plan = batch.plan_batch([str(logs)], out, light_config(), metrics=["truth", "grid"])
+    names = [t.name for t in plan.tasks]
+    with pytest.raises(KeyboardInterrupt):
+        batch.execute(plan.tasks, workers=2, on_result=_interrupt_after(2))
+    _assert_clean(out, names)
+    finished = [n for n in names if (out / n).exists()]
+    again, _ = batch.run_batch(batch.plan_batch([str(logs)], out, light_config(), metrics=["truth", "grid"]), workers=2)
+    rows = by_name(again.rows)
+    assert all(rows[n]["status"] == "skipped" for n in finished)
+    assert sum(r["status"] == "ok" for r in again.rows) == 4 - len(finished)
+    before = by_name(report.rows)
+    for name in names:  # a pool gives the rows the in-process executor gives
+        assert without_timings(rows[name], status=False) == without_timings(before[name], status=False), name
+
+
+def test_thresholds_fail_with_exit_3_and_name_the_logs(
+    first: tuple[batch.BatchPlan, BatchReport], logs: Path, tmp_path: Path
+) -> None:
+    plan, _ = first
+    out = copy_outroot(plan, tmp_path / "out")
+    good = [str(logs / "street.mcap"), str(logs / "notruth.mcap"), str(logs / "sub")]
+
+    def report_for(fail_if: list[str], inputs: list[str]) -> BatchReport:
+        p = batch.plan_batch(inputs, out, light_config(), metrics=["truth", "grid"], fail_if=fail_if)
+        return batch.run_batch(p, workers=1)[0]
+
+    missed = report_for(["free_iou < 2", "chamfer_m>1e6"], good)  # every free_iou is <= 1 < 2
+    assert missed.exit_code == EXIT_THRESHOLD
+    assert sorted(v.name for v in missed.violations) == ["car_park", "indoor", "street"]
+    assert all(v.line.startswith("free_iou = ") for v in missed.violations)
+    assert missed.not_evaluated == 2  # notruth: both conditions are on truth metrics
+    assert by_name(missed.rows)["notruth"]["fail_if"] is None
+    assert by_name(missed.rows)["street"]["fail_if"].startswith("free_iou = ")
+    assert report_for(["free_iou > 2", "free_iou_vs_grid<0"], good).exit_code == EXIT_OK
+    assert report_for(["free_iou < 2"], [str(logs)]).exit_code == EXIT_FAILED  # a failed log takes precedence
+    doc = json.loads((out / "batch.json").read_text())
+    assert {v["name"] for v in doc["violations"]} == {"car_park", "indoor", "street"}
