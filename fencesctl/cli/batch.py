@@ -53,7 +53,9 @@ class _Progress:
                 self.bar.console.print(result.traceback, highlight=False, markup=False)
         elif self.lines:
             secs = row.get("seconds_task")
-            stderr.print(f"[{self.finished}/{self.total}] {result.status} {row['name']} ({secs} s)", highlight=False)
+            stderr.print(
+                f"[{self.finished}/{self.total}] {result.status} {row['name']} ({secs:.1f} s)", highlight=False
+            )
 
 
 def _print_report(report: BatchReport, outroot: Path, seconds: float) -> None:

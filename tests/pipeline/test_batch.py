@@ -251,9 +251,7 @@ def test_another_config_is_not_resumed(first: tuple[batch.BatchPlan, BatchReport
     assert json.loads((out / "car_park" / stages.SUMMARY_FILE).read_text())["extraction_method"] == "paper"
 
 
-def _interrupt_after(n: int) -> Callable[[LogResult], None]:
-    seen: list[LogResult] = []
-
+def _interrupt_after(n: int, seen: list[LogResult]) -> Callable[[LogResult], None]:
     def on_result(result: LogResult) -> None:
         seen.append(result)
         if len(seen) >= n:
@@ -295,19 +293,22 @@ def test_interrupted_pool_batch_resumes_to_the_same_rows(
 ) -> None:
     _, report = first
     out = tmp_path / "out"
-    plan = batch.plan_batch([str(logs)], out, light_config(), metrics=["truth", "grid"])
+    inputs = [str(logs / "sub"), str(logs / "street.mcap")]
+    plan = batch.plan_batch(inputs, out, light_config(), metrics=["truth", "grid"])
     names = [t.name for t in plan.tasks]
-    with pytest.raises(KeyboardInterrupt):
-        batch.execute(plan.tasks, workers=2, on_result=_interrupt_after(2))
+    from_pool: list[LogResult] = []
+    with pytest.raises(KeyboardInterrupt):  # Ctrl-C after the first log; the other worker is mid-log
+        batch.execute(plan.tasks, workers=2, on_result=_interrupt_after(1, from_pool))
     _assert_clean(out, names)
     finished = [n for n in names if (out / n).exists()]
-    again, _ = batch.run_batch(batch.plan_batch([str(logs)], out, light_config(), metrics=["truth", "grid"]), workers=2)
+    assert finished == [str(from_pool[0].row["name"])]
+    again, _ = batch.run_batch(batch.plan_batch(inputs, out, light_config(), metrics=["truth", "grid"]), workers=1)
     rows = by_name(again.rows)
-    assert all(rows[n]["status"] == "skipped" for n in finished)
-    assert sum(r["status"] == "ok" for r in again.rows) == 4 - len(finished)
+    assert [rows[n]["status"] for n in names] == ["skipped" if n in finished else "ok" for n in names]
     before = by_name(report.rows)
-    for name in names:  # a pool gives the rows the in-process executor gives
+    for name in names:  # the pool and the resumed rows are the rows of the first, in-process batch
         assert without_timings(rows[name], status=False) == without_timings(before[name], status=False), name
+    assert {**without_timings(from_pool[0].row), "fail_if": None} == without_timings(before[finished[0]])
 
 
 def test_thresholds_fail_with_exit_3_and_name_the_logs(
@@ -332,3 +333,41 @@ def test_thresholds_fail_with_exit_3_and_name_the_logs(
     assert report_for(["free_iou < 2"], [str(logs)]).exit_code == EXIT_FAILED  # a failed log takes precedence
     doc = json.loads((out / "batch.json").read_text())
     assert {v["name"] for v in doc["violations"]} == {"car_park", "indoor", "street"}
+
+
+def test_a_dask_local_cluster_gives_the_rows_of_the_local_run(
+    first: tuple[batch.BatchPlan, BatchReport], logs: Path, tmp_path: Path
+) -> None:
+    import dask
+    import distributed
+
+    local_cluster: Any = distributed.LocalCluster  # untyped
+
+    _, report = first
+    out = tmp_path / "out"
+    # The ROS 1 and ROS 2 logs and the corrupt one: both outcomes, on two workers.
+    inputs = [str(logs / "sub"), str(logs / "corrupt.mcap")]
+    plan = batch.plan_batch(inputs, out, light_config(), metrics=["truth", "grid"], resume=False)
+    # Two worker processes on a loaded 2-core machine: generous timeouts, no dashboard port.
+    timeouts = {"distributed.comm.timeouts.connect": "120s", "distributed.comm.timeouts.tcp": "300s"}
+    with (
+        dask.config.set(timeouts),
+        local_cluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+        ) as cluster,
+    ):
+        on_dask, results = batch.run_batch(plan, workers=2, scheduler=cluster.scheduler_address)
+    assert len(results) == 3
+    local = by_name(report.rows)
+    rows = by_name(on_dask.rows)
+    assert list(rows) == ["corrupt", "car_park", "indoor"]
+    for name in rows:
+        assert without_timings(rows[name]) == without_timings(local[name]), name
+    for name in ("car_park", "indoor"):  # the workers wrote the folders
+        assert sorted(p.name for p in (out / name).iterdir()) == sorted(
+            p.name for p in (first[0].tasks[0].outroot / name).iterdir()
+        )
+    assert on_dask.totals()["executor"] == cluster.scheduler_address
+    parquet = pq.read_table(out / "batch.parquet").to_pylist()
+    local_parquet = by_name(pq.read_table(first[0].tasks[0].outroot / "batch.parquet").to_pylist())
+    assert [without_timings(r) for r in parquet] == [without_timings(local_parquet[n]) for n in rows]
