@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
 from pathlib import Path
@@ -56,6 +57,10 @@ class _Progress:
             stderr.print(
                 f"[{self.finished}/{self.total}] {result.status} {row['name']} ({secs:.1f} s)", highlight=False
             )
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def _print_report(report: BatchReport, outroot: Path, seconds: float) -> None:
@@ -135,6 +140,8 @@ def batch_cmd(
         n = workers if workers is not None else batch.default_workers()
         start = time.perf_counter()
         bar = _Progress(len(plan.tasks), quiet=quiet or json_out)
+        # CI runners cancel a job with SIGTERM: stop as cleanly as on Ctrl-C.
+        previous = signal.signal(signal.SIGTERM, _terminate)
         try:
             with bar.bar:
                 report, _ = batch.run_batch(
@@ -146,6 +153,8 @@ def batch_cmd(
                 "removed; no report written. Run the same command again to continue.\n"
             )
             raise typer.Exit(130) from None
+        finally:
+            signal.signal(signal.SIGTERM, previous)
         if json_out:
             print_json(report.to_dict())
         else:

@@ -301,9 +301,9 @@ def run_log_task(task: LogTask) -> LogResult:
         os.replace(task.staging, task.target)
         _write_stamp(task, size, mtime_ns, base, metrics)
     except (FencesError, OSError) as err:
-        row = {**row, "status": STATUS_FAILED, "error": _one_line(err)}
-        if isinstance(err, OSError) and str(task.log) not in row["error"]:
-            row["error"] = f"{task.log}: {row['error']}"
+        line = _one_line(err)
+        # The line names the log, whichever layer raised (a config error names only the key).
+        row = {**row, "status": STATUS_FAILED, "error": line if str(task.log) in line else f"{task.log}: {line}"}
     except Exception as err:  # a bug met by one log must not stop the batch; --debug shows it
         row = {
             **row,

@@ -371,3 +371,22 @@ def test_a_dask_local_cluster_gives_the_rows_of_the_local_run(
     parquet = pq.read_table(out / "batch.parquet").to_pylist()
     local_parquet = by_name(pq.read_table(first[0].tasks[0].outroot / "batch.parquet").to_pylist())
     assert [without_timings(r) for r in parquet] == [without_timings(local_parquet[n]) for n in rows]
+
+
+def test_without_dask_the_scheduler_option_says_how_to_install_it(
+    logs: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import importlib
+
+    real_import = importlib.import_module
+
+    def no_distributed(name: str, package: str | None = None) -> Any:
+        if name == "distributed":
+            raise ImportError(name)
+        return real_import(name, package)
+
+    monkeypatch.setattr(importlib, "import_module", no_distributed)
+    plan = batch.plan_batch([str(logs)], tmp_path / "out", light_config())
+    with pytest.raises(batch.DaskUnavailableError, match=r"pip install 'fencesctl\[dask\]'"):
+        batch.execute(plan.tasks, workers=2, scheduler="tcp://127.0.0.1:8786")
+    assert not (tmp_path / "out").exists()
