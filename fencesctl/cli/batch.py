@@ -117,7 +117,12 @@ def batch_cmd(
     ),
     metrics: list[str] = typer.Option([], "--metrics", "-m", help=_METRICS_HELP),
     fail_if: list[str] = typer.Option(
-        [], "--fail-if", help="Exit 3 if any log meets this condition, e.g. 'false_free_ratio>0.001'; repeatable."
+        [],
+        "--fail-if",
+        help=(
+            "Exit 3 if any log meets this condition, e.g. 'false_free_ratio>0.001' (a requested metric's key) "
+            "or 'readings_skipped>0' (a count column); repeatable."
+        ),
     ),
     resume: bool = typer.Option(
         True, "--resume/--no-resume", help="Skip logs whose folder is complete for the same log bytes and config."

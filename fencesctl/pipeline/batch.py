@@ -40,8 +40,8 @@ from typing import Any
 from fencesctl.core.errors import FencesError, PipelineConfigError
 from fencesctl.metrics.thresholds import Threshold, parse_fail_ifs
 from fencesctl.pipeline.batch_inputs import Discovery, discover, unique_names
-from fencesctl.pipeline.batch_metrics import check_metric_names, metric_keys
-from fencesctl.pipeline.batch_report import BatchReport, order_rows, write_report
+from fencesctl.pipeline.batch_metrics import BATCH_METRICS, check_metric_names, metric_keys
+from fencesctl.pipeline.batch_report import COUNT_KEYS, BatchReport, order_rows, write_report
 from fencesctl.pipeline.batch_task import STATUS_FAILED, LogResult, LogTask, config_hash, remove_staging, run_log_task
 from fencesctl.pipeline.config import PipelineConfig
 
@@ -95,10 +95,13 @@ def plan_batch(
         BatchInputError: a ``LOGS`` argument names nothing, or no log was found.
     """
     names = check_metric_names(metrics)
-    keys = metric_keys(names)
-    if fail_if and not names:
-        msg = f"--fail-if {fail_if[0]!r}: no metric requested; add --metrics truth and/or --metrics grid"
-        raise PipelineConfigError(msg)
+    keys = (*metric_keys(names), *COUNT_KEYS)
+    for expr in fail_if:
+        key = expr.strip().split("<")[0].split(">")[0].split("=")[0].strip()
+        owners = [m.name for m in BATCH_METRICS.values() if key in m.keys and m.name not in names]
+        if key not in keys and owners:
+            msg = f"--fail-if {expr!r}: {key} is reported by --metrics {owners[0]}, which was not requested"
+            raise PipelineConfigError(msg)
     thresholds = parse_fail_ifs(fail_if, known_keys=keys)
     outroot = outroot.resolve()
     disc = discover(list(logs), exclude=outroot)

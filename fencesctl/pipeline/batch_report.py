@@ -68,6 +68,8 @@ _COUNTS = (
     "extractions",
 )
 _TAIL_SECONDS = ("seconds_metrics", "seconds_task")
+COUNT_KEYS: tuple[str, ...] = ("duration_s", *_COUNTS)
+"""Per-log numbers ``--fail-if`` may test besides the metrics (e.g. ``readings_skipped>0``)."""
 
 
 @dataclass

@@ -61,6 +61,10 @@ def test_thresholds_give_exit_3_naming_the_log_and_exit_0_when_met(folder: Path)
     code, out, err = batch(folder, street, "--fail-if", "free_iou > 2", "--json")
     assert code == 0, err
     assert json.loads(out)["violations"] == []
+    code, out, err = batch(folder, street, "--fail-if", "readings_converted>0", "--fail-if", "readings_skipped>0")
+    assert code == 3, err
+    assert "threshold failed: street: readings_converted = 11 > 0" in err  # 1 s of 10 Hz scans
+    assert "readings_skipped" not in err
 
 
 def test_no_resume_runs_again(folder: Path) -> None:
@@ -73,8 +77,12 @@ def test_no_resume_runs_again(folder: Path) -> None:
     ("args", "message"),
     [
         (["LOGS/street.mcap", "-m", "hits"], "--metrics 'hits': unknown metric; available: grid, truth"),
-        (["LOGS/street.mcap", "--fail-if", "free_iou_vs_grid>1"], "unknown metric key 'free_iou_vs_grid'"),
+        (
+            ["LOGS/street.mcap", "--fail-if", "free_iou_vs_grid>1"],
+            "free_iou_vs_grid is reported by --metrics grid, which was not requested",
+        ),
         (["LOGS/street.mcap", "--fail-if", "free_iou>>1"], "is not a number"),
+        (["LOGS/street.mcap", "--fail-if", "speed>1"], "unknown metric key 'speed'"),
         (["LOGS/nothing.mcap"], "nothing.mcap: no such file or folder"),
         (["LOGS/street.mcap", "--workers", "0"], "--workers: got 0, expected an integer >= 1"),
         (["LOGS/*.txt"], "no logs found in"),
