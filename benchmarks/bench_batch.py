@@ -13,15 +13,18 @@ measures in this process, on the same logs and the same default pipeline:
 * ``batch`` on a ``dask.distributed`` LocalCluster of 2 single-threaded worker processes
   (started inside the timing, as ``--scheduler dask-local`` does).
 
-Printed per executor: wall seconds, speed-up (baseline / wall) and the overhead per log:
-``(wall x workers - baseline) / logs``, the worker-seconds each log costs beyond its plain run
-(start-up of the workers, pickling, the resume stamp, the rename; with 2 workers on 2 loaded
-cores also the contention). Figures depend on the machine and its load: read the ratios.
+Printed per executor: wall seconds, speed-up (baseline wall / wall), CPU seconds (this
+process and its finished child processes, so pool and Dask workers count once they exit) and
+the CPU overhead per log, ``(cpu - baseline cpu) / logs``: what each log costs beyond its plain
+run (start-up and imports of the workers, pickling, the resume stamp, the rename). CPU time
+hardly depends on the load of a shared machine; wall time does, so the baseline is run before
+and after the executors and both are printed. Read the ratios, not the times.
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import shutil
 import tempfile
 import time
@@ -47,18 +50,25 @@ def make_logs(root: Path, n: int, duration_s: float) -> list[Path]:
     return paths
 
 
-def baseline(logs: list[Path], out: Path, config: PipelineConfig) -> float:
-    start = time.perf_counter()
+def cpu_seconds() -> float:
+    """CPU time of this process plus its terminated (waited-for) children."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def baseline(logs: list[Path], out: Path, config: PipelineConfig) -> tuple[float, float]:
+    cpu, start = cpu_seconds(), time.perf_counter()
     for log in logs:
         stages.run(log, out / log.name, config)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, cpu_seconds() - cpu
 
 
 def timed_batch(
     logs: list[Path], out: Path, config: PipelineConfig, metrics: list[str], *, workers: int, mode: str
-) -> tuple[float, int]:
+) -> tuple[float, float, int]:
     plan = batch.plan_batch([str(p) for p in logs], out, config, metrics=metrics, resume=False)
-    start = time.perf_counter()
+    cpu, start = cpu_seconds(), time.perf_counter()
     results: list[LogResult] = []
     if mode == "pool":  # the pool even for one worker (execute() runs one worker in-process)
         batch._run_pool(plan.tasks, workers, lambda _: None, results.append)
@@ -66,8 +76,7 @@ def timed_batch(
         results = batch.execute(plan.tasks, workers=workers, scheduler=batch.DASK_LOCAL)
     else:
         results = batch.execute(plan.tasks, workers=1)
-    wall = time.perf_counter() - start
-    return wall, sum(r.status == "ok" for r in results)
+    return time.perf_counter() - start, cpu_seconds() - cpu, sum(r.status == "ok" for r in results)
 
 
 def main() -> None:
@@ -86,9 +95,12 @@ def main() -> None:
         print(
             f"{len(logs)} logs ({args.duration:g} s each, {size_mb:.1f} MB) simulated in {time.perf_counter() - t:.1f} s"
         )
-        base = baseline(logs, root / "baseline", config)
+        n = len(logs)
+        base_wall, base_cpu = baseline(logs, root / "baseline", config)
         shutil.rmtree(root / "baseline")
-        print(f"baseline: stages.run log by log: {base:.1f} s, {base / len(logs):.2f} s per log", flush=True)
+        print(
+            f"baseline (stages.run log by log): wall {base_wall:.1f} s, cpu {base_cpu:.1f} s ({base_cpu / n:.2f} s/log)"
+        )
         runs = [
             ("in-process (--workers 1)", 1, "inprocess"),
             ("pool, 1 worker", 1, "pool"),
@@ -96,13 +108,17 @@ def main() -> None:
         ]
         if not args.no_dask:
             runs.append(("Dask LocalCluster, 2 workers", 2, "dask"))
-        print(f"{'executor':32s} {'wall s':>8s} {'speed-up':>9s} {'overhead s/log':>15s} {'ok':>4s}")
+        print(f"{'executor':30s} {'wall s':>7s} {'speed-up':>9s} {'cpu s':>7s} {'cpu overhead s/log':>19s} {'ok':>3s}")
         for label, workers, mode in runs:
             out = root / f"out_{mode}_{workers}"
-            wall, ok = timed_batch(logs, out, config, args.metrics, workers=workers, mode=mode)
-            overhead = (wall * workers - base) / len(logs)
-            print(f"{label:32s} {wall:8.1f} {base / wall:8.2f}x {overhead:15.2f} {ok:4d}", flush=True)
+            wall, cpu, ok = timed_batch(logs, out, config, args.metrics, workers=workers, mode=mode)
+            print(
+                f"{label:30s} {wall:7.1f} {base_wall / wall:8.2f}x {cpu:7.1f} {(cpu - base_cpu) / n:19.2f} {ok:3d}",
+                flush=True,
+            )
             shutil.rmtree(out)
+        again_wall, again_cpu = baseline(logs, root / "baseline", config)
+        print(f"baseline again: wall {again_wall:.1f} s, cpu {again_cpu:.1f} s (the spread is the machine's noise)")
 
 
 if __name__ == "__main__":
