@@ -138,6 +138,8 @@ def batch_cmd(
     A bad log fails alone. Exit code: 0 all good, 1 any log failed, 3 a --fail-if threshold was
     missed (failures take precedence). A rerun skips finished logs (--no-resume redoes them);
     after Ctrl-C the finished logs stay and the running ones leave nothing.
+
+    CI: fencesctl batch drives/ -o out -p street -m truth --fail-if 'false_free_ratio>0.001'
     """
     with handle_errors("batch"):
         config = load_pipeline(pipeline)

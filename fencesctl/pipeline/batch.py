@@ -1,4 +1,4 @@
-r"""``fencesctl batch``: the same per-log task over many logs, in-process, in a process pool or on Dask.
+"""``fencesctl batch``: the same per-log task over many logs, in-process, in a process pool or on Dask.
 
 :func:`plan_batch` finds the logs (:mod:`fencesctl.pipeline.batch_inputs`) and makes one
 :class:`~fencesctl.pipeline.batch_task.LogTask` per log; :func:`execute` runs them with one of
@@ -10,8 +10,8 @@ Executors:
 
 - ``workers == 1``: in this process, one log after the other.
 - local pool (``workers > 1``): a ``ProcessPoolExecutor`` of fresh (``spawn``) processes with
-  at most ``workers`` logs in flight, so memory is bounded by ``workers`` streaming ``run``\\ s
-  and a worker that dies (out of memory, killed) fails only the logs it was running: the pool
+  at most ``workers`` logs in flight, so memory is bounded by ``workers`` streaming runs and
+  a worker that dies (out of memory, killed) fails only the logs it was running: the pool
   is replaced and the batch goes on.
 - Dask (``scheduler`` set): ``tcp://HOST:PORT`` of a running ``dask.distributed`` scheduler, or
   ``dask-local`` for a ``LocalCluster`` of ``workers`` single-threaded worker processes. The
@@ -91,7 +91,8 @@ def plan_batch(
     """Find the logs and validate the options, before anything runs.
 
     Raises:
-        PipelineConfigError: an unknown metric, or a ``--fail-if`` on a key no requested metric reports.
+        PipelineConfigError: an unknown metric, or a ``--fail-if`` on a key that is neither a
+            count column nor reported by a requested metric.
         BatchInputError: a ``LOGS`` argument names nothing, or no log was found.
     """
     names = check_metric_names(metrics)
