@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 
 from fencesctl.cli.app import app
 from fencesctl.io.reader import MCAP_MAGIC
+from fencesctl.pipeline.batch_metrics import BATCH_METRICS
 from fencesctl.pipeline.simulate import SimulationConfig, simulate_log
 
 runner = CliRunner()
@@ -76,7 +77,10 @@ def test_no_resume_runs_again(folder: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["LOGS/street.mcap", "-m", "hits"], "--metrics 'hits': unknown metric; available: grid, truth"),
+        (
+            ["LOGS/street.mcap", "-m", "speed"],
+            f"--metrics 'speed': unknown metric; available: {', '.join(sorted(BATCH_METRICS))}",
+        ),
         (
             ["LOGS/street.mcap", "--fail-if", "free_iou_vs_grid>1"],
             "free_iou_vs_grid is reported by --metrics grid, which was not requested",

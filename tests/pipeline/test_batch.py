@@ -390,3 +390,17 @@ def test_without_dask_the_scheduler_option_says_how_to_install_it(
     with pytest.raises(batch.DaskUnavailableError, match=r"pip install 'fencesctl\[dask\]'"):
         batch.execute(plan.tasks, workers=2, scheduler="tcp://127.0.0.1:8786")
     assert not (tmp_path / "out").exists()
+
+
+def test_the_metric_table_has_hits_exactly_when_metrics_hits_exists(
+    first: tuple[batch.BatchPlan, BatchReport], logs: Path
+) -> None:
+    hits_report = getattr(metrics_stage, "hits_report", None)
+    assert ("hits" in BATCH_METRICS) == (hits_report is not None)
+    assert {"truth", "grid"} <= set(BATCH_METRICS)
+    if hits_report is not None:  # once `metrics hits` is merged: the batch entry gives its numbers
+        folder = first[0].tasks[0].outroot / "notruth"
+        got = BATCH_METRICS["hits"].fn(folder, logs / "notruth.mcap", light_config())
+        want = hits_report(folder, logs / "notruth.mcap", light_config())
+        assert got == {k: pytest.approx(float(want[k]), nan_ok=True) for k in got}
+        assert set(got) == set(BATCH_METRICS["hits"].keys)
