@@ -71,7 +71,7 @@ def timed_batch(
     cpu, start = cpu_seconds(), time.perf_counter()
     results: list[LogResult] = []
     if mode == "pool":  # the pool even for one worker (execute() runs one worker in-process)
-        batch._run_pool(plan.tasks, workers, lambda _: None, results.append)
+        batch.run_pool(plan.tasks, workers, lambda _: None, results.append)
     elif mode == "dask":
         results = batch.execute(plan.tasks, workers=workers, scheduler=batch.DASK_LOCAL)
     else:

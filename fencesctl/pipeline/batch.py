@@ -152,47 +152,78 @@ def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:
         p.join(timeout=10)
 
 
-def _run_pool(tasks: Sequence[LogTask], workers: int, on_start: OnStart, on_result: OnResult) -> None:
+TaskFn = Callable[[LogTask], LogResult]
+"""What a worker runs per log: :func:`~fencesctl.pipeline.batch_task.run_log_task` (tests may pass another)."""
+
+POOL_ATTEMPTS = 3
+"""Times a log is tried when its worker process dies under it; logs sharing the broken pool are retried too."""
+
+
+def _new_pool(workers: int) -> cf.ProcessPoolExecutor:
+    context = multiprocessing.get_context("spawn")  # fresh interpreters: no forked threads or locks
+    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_pool_worker_init)
+
+
+def run_pool(
+    tasks: Sequence[LogTask],
+    workers: int,
+    on_start: OnStart,
+    on_result: OnResult,
+    task_fn: TaskFn = run_log_task,
+    max_attempts: int = POOL_ATTEMPTS,
+) -> None:
+    """Run ``tasks`` on a pool of ``workers`` processes, at most ``workers`` logs in flight.
+
+    A worker that dies (killed, out of memory) breaks the pool: the logs in flight are put back
+    (each at most ``max_attempts`` times in all, then it fails with a row saying so) and a
+    new pool goes on. On any exception or Ctrl-C the workers are ended at once and the staging
+    folders of the logs in flight removed.
+    """
     queue = list(reversed(tasks))
+    attempts: dict[str, int] = {}
     running: dict[cf.Future[LogResult], LogTask] = {}
-    context = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_pool_worker_init)
+    pool = _new_pool(workers)
     try:
         while queue or running:
             while queue and len(running) < workers:
                 task = queue.pop()
+                attempts[task.name] = attempts.get(task.name, 0) + 1
                 try:
-                    future = pool.submit(run_log_task, task)
+                    future = pool.submit(task_fn, task)
                 except cf.BrokenExecutor:
                     queue.append(task)
+                    attempts[task.name] -= 1
                     break
                 running[future] = task
                 on_start(task)
             if not running:  # the pool broke before anything could be submitted: start a new one
                 pool.shutdown(wait=False, cancel_futures=True)
-                pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_pool_worker_init)
+                pool = _new_pool(workers)
                 continue
             done, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
-            broken = False
+            broken = any(isinstance(f.exception(), cf.BrokenExecutor) for f in done)
+            if broken:  # every log in flight was in the broken pool: settle them all before a new one
+                done, _ = cf.wait(running)
             for future in done:
                 task = running.pop(future)
                 try:
                     result = future.result()
                 except cf.BrokenExecutor:
-                    broken = True
                     remove_staging(task)
-                    result = _lost(task, "the worker process died while running this log (killed, out of memory?)")
+                    if attempts[task.name] < max_attempts:
+                        queue.append(task)
+                        continue
+                    why = (
+                        f"the worker process died while running this log, {max_attempts} times (killed, out of memory?)"
+                    )
+                    result = _lost(task, why)
                 except Exception as err:  # the task could not be sent or its result not returned
                     remove_staging(task)
                     result = _lost(task, f"worker error: {type(err).__name__}: {str(err).strip()[:200]}")
                 on_result(result)
             if broken:
-                for future, task in list(running.items()):
-                    running.pop(future)
-                    remove_staging(task)
-                    on_result(_lost(task, "the worker process pool broke while running this log"))
                 pool.shutdown(wait=False, cancel_futures=True)
-                pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_pool_worker_init)
+                pool = _new_pool(workers)
     except BaseException:
         _stop_pool(pool)
         for task in running.values():
@@ -289,7 +320,7 @@ def execute(
     elif workers == 1 or len(tasks) == 1:
         _run_inprocess(tasks, start, collect)
     else:
-        _run_pool(tasks, min(workers, len(tasks)), start, collect)
+        run_pool(tasks, min(workers, len(tasks)), start, collect)
     return results
 
 

@@ -23,7 +23,7 @@ from fencesctl.io.reader import MCAP_MAGIC, open_log
 from fencesctl.pipeline import batch, metrics_stage, stages
 from fencesctl.pipeline.batch_metrics import BATCH_METRICS
 from fencesctl.pipeline.batch_report import EXIT_FAILED, EXIT_OK, EXIT_THRESHOLD, BatchReport
-from fencesctl.pipeline.batch_task import STAMP_DIR, LogResult, config_hash, run_log_task
+from fencesctl.pipeline.batch_task import STAMP_DIR, LogResult, LogTask, config_hash, run_log_task
 from fencesctl.pipeline.config import PipelineConfig, parse_config
 from fencesctl.pipeline.simulate import SimulationConfig, simulate_log
 from fencesctl.testing_logs import write_log
@@ -309,6 +309,28 @@ def test_interrupted_pool_batch_resumes_to_the_same_rows(
     for name in names:  # the pool and the resumed rows are the rows of the first, in-process batch
         assert without_timings(rows[name], status=False) == without_timings(before[name], status=False), name
     assert {**without_timings(from_pool[0].row), "fail_if": None} == without_timings(before[finished[0]])
+
+
+def crash_on_street(task: LogTask) -> LogResult:
+    """A worker function that dies on one log, as a worker killed for its memory would."""
+    if task.name == "street":
+        os._exit(3)
+    return run_log_task(task)
+
+
+def test_a_worker_that_dies_fails_only_its_log(logs: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    plan = batch.plan_batch([str(logs / "street.mcap"), str(logs / "sub" / "car_park.bag")], out, light_config())
+    assert [t.name for t in plan.tasks] == ["street", "car_park"]
+    started: list[str] = []
+    results: list[LogResult] = []
+    batch.run_pool(plan.tasks, 1, lambda t: started.append(t.name), results.append, crash_on_street, max_attempts=2)
+    assert started == ["street", "street", "car_park"]  # tried twice, then the batch goes on
+    rows = by_name([r.row for r in results])
+    assert rows["street"]["status"] == "failed"
+    assert "worker process died while running this log, 2 times" in rows["street"]["error"]
+    assert rows["car_park"]["status"] == "ok"
+    assert sorted(p.name for p in out.iterdir()) == [STAMP_DIR, "car_park"]
 
 
 def test_thresholds_fail_with_exit_3_and_name_the_logs(
