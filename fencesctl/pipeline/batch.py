@@ -195,7 +195,8 @@ def run_pool(
                     attempts[task.name] -= 1
                     break
                 running[future] = task
-                on_start(task)
+                if attempts[task.name] == 1:  # a retry is the same log, still running for the progress
+                    on_start(task)
             if not running:  # the pool broke before anything could be submitted: start a new one
                 pool.shutdown(wait=False, cancel_futures=True)
                 pool = _new_pool(workers)
@@ -213,9 +214,7 @@ def run_pool(
                     if attempts[task.name] < max_attempts:
                         queue.append(task)
                         continue
-                    why = (
-                        f"the worker process died while running this log, {max_attempts} times (killed, out of memory?)"
-                    )
+                    why = f"the worker process died while running this log, {attempts[task.name]} times (killed, out of memory?)"
                     result = _lost(task, why)
                 except Exception as err:  # the task could not be sent or its result not returned
                     remove_staging(task)

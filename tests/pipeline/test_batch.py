@@ -325,7 +325,7 @@ def test_a_worker_that_dies_fails_only_its_log(logs: Path, tmp_path: Path) -> No
     started: list[str] = []
     results: list[LogResult] = []
     batch.run_pool(plan.tasks, 1, lambda t: started.append(t.name), results.append, crash_on_street, max_attempts=2)
-    assert started == ["street", "street", "car_park"]  # tried twice, then the batch goes on
+    assert started == ["street", "car_park"]  # street tried twice (the error counts it), then the batch goes on
     rows = by_name([r.row for r in results])
     assert rows["street"]["status"] == "failed"
     assert "worker process died while running this log, 2 times" in rows["street"]["error"]
