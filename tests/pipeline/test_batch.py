@@ -8,6 +8,7 @@ folders, resume, thresholds, the same rows from every executor) does not depend 
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 from collections.abc import Callable
@@ -75,7 +76,12 @@ def by_name(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
 
 
 def without_timings(row: dict[str, Any], *, status: bool = True) -> dict[str, Any]:
-    return {k: v for k, v in row.items() if not k.startswith(TIMINGS) and (status or k != "status")}
+    """The row without timings (and status), NaN as a string so that equal rows compare equal."""
+    return {
+        k: "NaN" if isinstance(v, float) and math.isnan(v) else v
+        for k, v in row.items()
+        if not k.startswith(TIMINGS) and (status or k != "status")
+    }
 
 
 def test_one_row_per_log_and_a_corrupt_log_fails_alone(first: tuple[batch.BatchPlan, BatchReport], logs: Path) -> None:
