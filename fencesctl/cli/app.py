@@ -55,6 +55,10 @@ COMMANDS: dict[str, LazyCommand] = {
     "render": LazyCommand(
         "fencesctl.cli.render", "Draw readings the way the paper's figures 6-8 do, to check the sensor models by eye."
     ),
+    "batch": LazyCommand(
+        "fencesctl.cli.batch",
+        "Run the whole pipeline on every log and write one report: for CI and for fleets of drives.",
+    ),
     "functions": LazyCommand(
         "fencesctl.cli.functions",
         "Driver-assistance functions that read Fences only (never the grid): a parking-space finder and a "
