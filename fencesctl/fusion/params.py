@@ -1,7 +1,7 @@
 """Parameters of grid fusion: one frozen record, validated once at construction.
 
 Defaults follow common occupancy-grid practice (OctoMap and ROS costmaps clamp the fused
-probability to ``[0.12, 0.97]``; OctoMap's hit 0.7 / miss 0.4) and the mapping of DESIGN.md
+probability to ``[0.12, 0.97]``; OctoMap's miss 0.4) and the mapping of DESIGN.md
 "Grid fusion"; :mod:`fencesctl.fusion.evidence` explains the evidence model.
 """
 
@@ -24,7 +24,7 @@ class FusionParams:
             able to change its mind, Matthies & Elfes style grids with peer defaults).
         clamp_max_p: upper bound of the fused occupancy probability.
         hit_p: occupancy probability one reading gives a cell on an obstacle polyline of
-            certainty 1 (0.7, OctoMap's hit; :mod:`fencesctl.fusion.evidence` says why).
+            certainty 1 (0.9; :mod:`fencesctl.fusion.evidence` says why).
         miss_p: occupancy probability one reading gives a cell of free certainty 1 (0.4,
             OctoMap's miss): a free observation is weaker evidence than a hit.
         reading_min_p: smallest probability one reading may assign to a cell; a free-space
@@ -54,7 +54,7 @@ class FusionParams:
 
     clamp_min_p: float = 0.12
     clamp_max_p: float = 0.97
-    hit_p: float = 0.7
+    hit_p: float = 0.9
     miss_p: float = 0.4
     reading_min_p: float = 0.01
     reading_max_p: float = 0.99

@@ -8,6 +8,8 @@ sensors:
   defaults:
     lidar:
       min_object_width_m: 0.3    # cars and pillars, nothing thinner than a wheel stop matters here
+    ultrasonic:
+      obstacle_certainty: 1.0    # optimistic (paper example 0.5): wheel stops are seen by ultrasound only
 grid:
   resolution_m: 0.1
 extraction:

@@ -11,7 +11,7 @@ grid:
 fusion:
   clamp_min_p: 0.12
   clamp_max_p: 0.97
-  hit_p: 0.7                  # one reading on an obstacle of certainty 1: OctoMap's hit (+0.85 log-odds)
+  hit_p: 0.9                  # one reading on an obstacle of certainty 1 (+2.2 log-odds)
   miss_p: 0.4                 # one reading of free certainty 1: OctoMap's miss (-0.41), weaker than a hit
   repeat_view_distance_m: 0.05  # a sensor that moved less than this (and turned < 1 deg) repeats its view:
   repeat_view_angle_deg: 1.0    # the set is not fused again

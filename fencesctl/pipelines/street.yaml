@@ -12,7 +12,9 @@ sensors:
       no_return_range_m: 5.0     # a beam that returned nothing clears 5 m, with half the certainty
     ultrasonic:
       free_certainty: 0.7        # paper section IV-A
-      obstacle_certainty: 0.5
+      obstacle_certainty: 1.0    # optimistic, as the paper asks for obstacles (its example: 0.5): the
+                                 # arc's certainty already falls with the pressure across the lobe, and
+                                 # at 0.5 kerbs seen only by ultrasound stay below p_occupied
       normalisation: db          # dB between the threshold and the level at a quarter of the range
   visibility:                    # what each sensor sees: the LiDAR plane passes over kerbs
     lidar: {sees: [tall]}
@@ -22,7 +24,7 @@ grid:
 fusion:
   clamp_min_p: 0.12
   clamp_max_p: 0.97
-  hit_p: 0.7                     # OctoMap's sensor model: a free observation is weaker than a hit
+  hit_p: 0.9                     # a free observation is weaker evidence than a hit
   miss_p: 0.4
 extraction:
   method: refined

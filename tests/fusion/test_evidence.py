@@ -35,12 +35,12 @@ def logodds_at(grid: TiledGrid, x: float, y: float) -> float:
     return float(grid.to_dense(spec)[0][0, 0])
 
 
-def test_strengths_are_octomaps_hit_and_miss() -> None:
+def test_strengths_of_a_hit_and_a_miss() -> None:
     params = FusionParams()
-    assert float(logit(occupied_probability(1.0, params))) == pytest.approx(0.8473, abs=1e-4)
+    assert float(logit(occupied_probability(1.0, params))) == pytest.approx(2.1972, abs=1e-4)
     assert float(logit(free_probability(1.0, params))) == pytest.approx(-0.4055, abs=1e-4)
     # a LiDAR wall vertex (c = 0.9) against free space next to the sensor (c = 0.7)
-    assert float(occupied_probability(0.9, params)) == pytest.approx(0.68)
+    assert float(occupied_probability(0.9, params)) == pytest.approx(0.86)
     assert float(free_probability(0.7, params)) == pytest.approx(0.43)
     assert float(free_probability(0.0, params)) == 0.5
     assert float(occupied_probability(0.0, params)) == 0.5
@@ -105,7 +105,7 @@ def test_a_lidar_plane_over_a_kerb_does_not_erase_what_the_ultrasound_reported()
     lidar_free = Fences.from_contours([box(0.02, 0.02, 3.02, 2.02, 0.7)], frame_id="map", source="lidar")
     for _ in range(4):
         grid.fuse(kerb, sees=("low", "tall"))
-    kerb_l = 4 * math.log(0.6 / 0.4)  # four echoes of strength 0.5: P = 0.6 each
+    kerb_l = 4 * math.log(0.7 / 0.3)  # four echoes of strength 0.5: P = 0.5 + 0.4 * 0.5 = 0.7 each
     assert logodds_at(grid, 1.55, 1.05) == pytest.approx(kerb_l, abs=1e-4)
     for _ in range(50):
         grid.fuse(lidar_free, sees=("tall",))
@@ -133,7 +133,7 @@ def test_a_lidar_plane_over_a_kerb_does_not_erase_what_the_ultrasound_reported()
     assert logodds_at(flat, 1.55, 1.05) < 0.0
     # free space of a sensor that sees the kerb's class does clear it
     us_free = Fences.from_contours([box(0.02, 0.02, 3.02, 2.02, 0.7)], frame_id="map", source="us")
-    for _ in range(10):
+    for _ in range(15):
         grid.fuse(us_free, sees=("low", "tall"))
     assert logodds_at(grid, 1.55, 1.05) < 0.0
 
@@ -143,7 +143,7 @@ def test_marking_only_and_clearing_only_sensors() -> None:
     marking = TiledGrid(RES, tile_cells=32)
     marking.fuse(room, clears=False)
     assert logodds_at(marking, 1.55, 1.05) == 0.0
-    assert logodds_at(marking, 1.55, 2.05) == pytest.approx(math.log(0.68 / 0.32), abs=1e-5)
+    assert logodds_at(marking, 1.55, 2.05) == pytest.approx(math.log(0.86 / 0.14), abs=1e-5)
     clearing = TiledGrid(RES, tile_cells=32)
     clearing.fuse(room, marks=False)
     assert logodds_at(clearing, 1.55, 2.05) == 0.0

@@ -118,9 +118,9 @@ def test_occupied_evidence_wins_over_free_inside_one_reading() -> None:
     )
     spec = grid(rows=60, cols=70)
     p = expit(rasterise_into(fences, spec)[0])
-    # default evidence model: band P = 0.5 + (hit_p - 0.5) s with hit_p = 0.7, free P = 0.5 - 0.1 c
-    assert value_at(p, spec, 2.0, 1.55) == pytest.approx(0.5 + 0.2 * c_obs, abs=1e-6)
-    assert value_at(p, spec, 2.0, 1.55 + 2 * sigma) == pytest.approx(0.5 + 0.2 * c_obs * math.exp(-2), abs=1e-6)
+    # default evidence model: band P = 0.5 + (hit_p - 0.5) s with hit_p = 0.9, free P = 0.5 - 0.1 c
+    assert value_at(p, spec, 2.0, 1.55) == pytest.approx(0.5 + 0.4 * c_obs, abs=1e-6)
+    assert value_at(p, spec, 2.0, 1.55 + 2 * sigma) == pytest.approx(0.5 + 0.4 * c_obs * math.exp(-2), abs=1e-6)
     assert value_at(p, spec, 2.0, 1.55 + 5 * sigma) == pytest.approx(0.5 - 0.1 * c_free, abs=1e-6)
     # the paper's band (hit_p = 1, miss_p = 0) gives P = 0.5 +/- 0.5 c
     paper = expit(rasterise_into(fences, spec, FusionParams(hit_p=1.0, miss_p=0.0))[0])

@@ -64,12 +64,12 @@ def test_one_reading_gives_free_band_and_unknown() -> None:
     assert grid.n_fused == 1
     p, observed = p_at(grid, 1.55, 1.05)
     assert observed
-    # free c = 0.6: P = 0.5 - (0.5 - 0.4) 0.6 = 0.44; wall c = 0.8: P = 0.5 + (0.7 - 0.5) 0.8 = 0.66
+    # free c = 0.6: P = 0.5 - (0.5 - 0.4) 0.6 = 0.44; wall c = 0.8: P = 0.5 + (0.9 - 0.5) 0.8 = 0.82
     assert p == pytest.approx(0.44, abs=1e-6)
     p, _ = p_at(grid, 1.55, 2.05)
-    assert p == pytest.approx(0.66, abs=1e-6)
+    assert p == pytest.approx(0.82, abs=1e-6)
     p, _ = p_at(grid, 1.55, 2.05 + 0.2)
-    assert p == pytest.approx(0.5 + 0.16 * math.exp(-0.5), abs=1e-6)
+    assert p == pytest.approx(0.5 + 0.32 * math.exp(-0.5), abs=1e-6)
     for x, y in [(-2.05, 1.05), (1.55, 4.05), (7.05, 7.05)]:
         p, observed = p_at(grid, x, y)
         assert p == 0.5
