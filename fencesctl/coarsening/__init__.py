@@ -1,0 +1,25 @@
+"""Adaptive coarsening: Fences to a tolerance or a byte budget, in the safe direction (pure numpy/shapely).
+
+* :func:`coarsen` removes vertices while every removed one stays within ``tolerance_m``;
+  free space only shrinks, ``sigma_m`` grows to cover what was removed, labels survive
+  (:mod:`fencesctl.coarsening.vertex_removal`).
+* :func:`coarsen_to_budget` finds the smallest tolerance whose set fits a byte budget
+  (:mod:`fencesctl.coarsening.budget`).
+* :func:`cdr_nbytes` is the exact size of a set as the ``fencesctl_msgs/msg/Fences`` message.
+"""
+
+from fencesctl.coarsening.budget import MIN_TOLERANCE_M, BudgetResult, coarsen_to_budget
+from fencesctl.coarsening.size import cdr_nbytes, cdr_nbytes_for
+from fencesctl.coarsening.vertex_removal import CONTACT_M, Coarsening, coarsen, coarsen_detailed
+
+__all__ = [
+    "CONTACT_M",
+    "MIN_TOLERANCE_M",
+    "BudgetResult",
+    "Coarsening",
+    "cdr_nbytes",
+    "cdr_nbytes_for",
+    "coarsen",
+    "coarsen_detailed",
+    "coarsen_to_budget",
+]

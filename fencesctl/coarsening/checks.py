@@ -1,0 +1,202 @@
+"""Verify that a coarse set is a safe coarsening of a fine one (the rules of :mod:`.vertex_removal`).
+
+:func:`check_coarsening` counts violations of each rule, independently of how the coarse set
+was made: it only needs the two sets and the mask of the fine vertices the coarse set keeps,
+and first checks that the mask is right (same contours, coarse vertices = fine vertices at the
+mask). For every removed fine vertex ``u`` the coarse segment that stands for it is the one
+between the kept vertices before and after ``u`` in its contour; ``d_u`` is the distance from
+``u`` to that segment and ``t_u`` the parameter of the nearest point on it.
+
+=========================  ======================================================================
+count                      violated when
+=========================  ======================================================================
+``containment``            a coarse free-space polygon (outer ring minus holes) covers more than
+                           :data:`AREA_SLACK` of area outside its fine polygon
+``invalid``                a coarse free-space polygon is invalid while its fine one was valid
+``sigma_cover``            the coarse ``sigma_m`` interpolated at ``t_u`` is below
+                           ``sqrt(sigma_u**2 + d_u**2)``
+``label``                  a kept end of that segment has another label than ``u``
+``existence``              the coarse existence interpolated at ``t_u`` exceeds ``u``'s
+``kept_attributes``        a kept vertex's ``sigma_m`` went down or its existence up
+``tolerance``              ``d_u`` exceeds the tolerance (only when one is given)
+=========================  ======================================================================
+
+Comparisons allow :data:`VALUE_SLACK` of floating-point round-off.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import shapely
+from numpy.typing import ArrayLike, NDArray
+
+from fencesctl.core.errors import FencesValidationError
+from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
+
+__all__ = ["AREA_SLACK", "VALUE_SLACK", "Violations", "check_coarsening", "free_polygons"]
+
+AREA_SLACK = 1e-9
+"""Relative area (of the fine polygon, at least 1e-12 m²) a coarse polygon may exceed it by: GEOS overlay round-off."""
+VALUE_SLACK = 1e-9
+"""Absolute slack (metres, or units of existence) in the per-vertex comparisons."""
+
+
+@dataclass(frozen=True)
+class Violations:
+    """Violation counts of :func:`check_coarsening` (see the module docstring); all 0 for a safe coarsening."""
+
+    containment: int = 0
+    invalid: int = 0
+    sigma_cover: int = 0
+    label: int = 0
+    existence: int = 0
+    kept_attributes: int = 0
+    tolerance: int = 0
+
+    @property
+    def total(self) -> int:
+        """Sum of all counts."""
+        return sum(asdict(self).values())
+
+    def as_dict(self) -> dict[str, int]:
+        """``{rule: count}``."""
+        return asdict(self)
+
+
+def free_polygons(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.object_]]:
+    """Each outer free-space polygon with its holes, as built from the rings without repair.
+
+    Returns:
+        ``(outer contour positions (P,), shapely polygons (P,))``; holes whose parent is not
+        an outer free-space polygon are left out.
+    """
+    k = fences.n_contours
+    free = (fences.kind == ContourKind.POLYGON) & (fences.contour_class == ContourClass.FREE_SPACE)
+    is_hole = fences.parent_id != NO_PARENT
+    outer = free & ~is_hole
+    group = np.full(k, -1, dtype=np.int64)
+    group[outer] = np.flatnonzero(outer)
+    if k:
+        lookup = {int(cid): i for i, cid in enumerate(fences.contour_id.tolist()) if outer[i]}
+        for i in np.flatnonzero(free & is_hole):
+            group[i] = lookup.get(int(fences.parent_id[i]), -1)
+    members = np.flatnonzero(group >= 0)
+    if members.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=object)
+    counts = np.diff(fences.offsets)
+    vmask = np.repeat(group >= 0, counts)
+    ring_of_vertex = np.repeat(np.arange(k), counts)[vmask]
+    rings = shapely.linearrings(fences.coords[vmask], indices=np.searchsorted(members, ring_of_vertex))
+    order = np.lexsort((is_hole[members], group[members]))
+    outers, polygon_index = np.unique(group[members][order], return_inverse=True)
+    return outers.astype(np.int64), np.asarray(shapely.polygons(rings[order], indices=polygon_index), dtype=object)
+
+
+def _check_mask(fine: Fences, coarse: Fences, kept: NDArray[np.bool_]) -> None:
+    same = (
+        kept.shape == (fine.n_vertices,)
+        and coarse.n_contours == fine.n_contours
+        and np.array_equal(coarse.contour_id, fine.contour_id)
+        and np.array_equal(coarse.kind, fine.kind)
+        and np.array_equal(coarse.contour_class, fine.contour_class)
+        and np.array_equal(coarse.parent_id, fine.parent_id)
+        and np.array_equal(np.diff(coarse.offsets), np.bincount(fine.vertex_contour[kept], minlength=fine.n_contours))
+        and np.array_equal(coarse.coords, fine.coords[kept])
+        and np.array_equal(coarse.label, fine.label[kept])
+    )
+    if not same:
+        msg = "check_coarsening: the coarse set is not the fine set's contours at the kept vertices"
+        raise FencesValidationError(msg)
+
+
+def _bracketing_kept(fine: Fences, kept: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """For every fine vertex: the kept fine vertex before and after it in its contour (cyclic in rings)."""
+    n = fine.n_vertices
+    idx = np.arange(n, dtype=np.int64)
+    vc = fine.vertex_contour
+    start = fine.offsets[:-1][vc]
+    end = fine.offsets[1:][vc]  # exclusive
+    before = np.maximum.accumulate(np.where(kept, idx, -1))
+    after = np.minimum.accumulate(np.where(kept, idx, n)[::-1])[::-1]
+    counts = np.bincount(vc[kept], minlength=fine.n_contours)
+    last_kept = np.full(fine.n_contours, -1, dtype=np.int64)
+    first_kept = np.full(fine.n_contours, -1, dtype=np.int64)
+    kept_idx = np.flatnonzero(kept)
+    if kept_idx.size:
+        np.maximum.at(last_kept, vc[kept_idx], kept_idx)
+        first_pos = np.clip(np.cumsum(counts) - counts, 0, kept_idx.size - 1)
+        first_kept = np.where(counts > 0, kept_idx[first_pos], -1)
+    before = np.where(before >= start, before, last_kept[vc])
+    after = np.where(after < end, after, first_kept[vc])
+    return before, after
+
+
+def check_coarsening(fine: Fences, coarse: Fences, kept: ArrayLike, *, tolerance_m: float | None = None) -> Violations:
+    """Count violations of the safe-coarsening rules (see the module docstring).
+
+    Args:
+        fine: the set before coarsening.
+        coarse: the set after.
+        kept: ``(N,)`` bool over the fine vertices, those ``coarse`` keeps.
+        tolerance_m: if given, also count removed vertices farther than this from the coarse contour.
+
+    Raises:
+        FencesValidationError: if ``coarse`` is not ``fine`` restricted to ``kept``.
+    """
+    kept_mask = np.asarray(kept, dtype=bool)
+    _check_mask(fine, coarse, kept_mask)
+    # kept vertices: sigma only up, existence only down
+    kept_bad = int(
+        np.count_nonzero(coarse.sigma_m < fine.sigma_m[kept_mask] - VALUE_SLACK)
+        + np.count_nonzero(coarse.existence > fine.existence[kept_mask] + VALUE_SLACK)
+    )
+    # removed vertices against the coarse segment that stands for them
+    removed = np.flatnonzero(~kept_mask)
+    before, after = _bracketing_kept(fine, kept_mask)
+    a, b = before[removed], after[removed]
+    coarse_pos = np.cumsum(kept_mask) - 1  # fine index of a kept vertex -> coarse index
+    p, q = fine.coords[a], fine.coords[b]
+    u = fine.coords[removed]
+    pq = q - p
+    length2 = np.einsum("ij,ij->i", pq, pq)
+    t = np.clip(np.einsum("ij,ij->i", u - p, pq) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    d = np.hypot(*(u - (p + t[:, None] * pq)).T)
+    sa, sb = coarse.sigma_m[coarse_pos[a]], coarse.sigma_m[coarse_pos[b]]
+    ea, eb = coarse.existence[coarse_pos[a]], coarse.existence[coarse_pos[b]]
+    sigma_here = sa + (sb - sa) * t
+    exist_here = ea + (eb - ea) * t
+    sigma_bad = int(np.count_nonzero(sigma_here < np.hypot(fine.sigma_m[removed], d) - VALUE_SLACK))
+    exist_bad = int(np.count_nonzero(exist_here > fine.existence[removed] + VALUE_SLACK))
+    lab = fine.label
+    label_bad = int(np.count_nonzero((lab[a] != lab[removed]) | (lab[b] != lab[removed])))
+    tol_bad = 0 if tolerance_m is None else int(np.count_nonzero(d > tolerance_m + VALUE_SLACK))
+
+    # free space: every coarse polygon inside its fine polygon
+    fine_outer, fine_polys = free_polygons(fine)
+    coarse_outer, coarse_polys = free_polygons(coarse)
+    containment = invalid = 0
+    if fine_polys.size:
+        if not np.array_equal(fine_outer, coarse_outer):
+            msg = "check_coarsening: the coarse set has other free-space polygons than the fine set"
+            raise FencesValidationError(msg)
+        was_valid = shapely.is_valid(fine_polys)
+        now_valid = shapely.is_valid(coarse_polys)
+        invalid = int(np.count_nonzero(was_valid & ~now_valid))
+        # overlay needs valid input; a polygon left invalid was left untouched (vertex_removal)
+        both = was_valid & now_valid
+        outside = shapely.area(shapely.difference(coarse_polys[both], fine_polys[both]))
+        slack = np.maximum(AREA_SLACK * shapely.area(fine_polys[both]), 1e-12)
+        changed = ~both & ~was_valid
+        untouched = shapely.equals_exact(coarse_polys[changed], fine_polys[changed], 0.0)
+        containment = int(np.count_nonzero(outside > slack)) + int(np.count_nonzero(~untouched))
+    return Violations(
+        containment=containment,
+        invalid=invalid,
+        sigma_cover=sigma_bad,
+        label=label_bad,
+        existence=exist_bad,
+        kept_attributes=kept_bad,
+        tolerance=tol_bad,
+    )
