@@ -36,7 +36,18 @@ def _register() -> None:
     # Each command lives in its own module; importing it adds it to ``app``.
     import importlib
 
-    for name in ("info", "convert", "fuse", "extract", "run", "metrics", "simulate", "pipeline_cmd", "render"):
+    for name in (
+        "info",
+        "convert",
+        "fuse",
+        "extract",
+        "run",
+        "metrics",
+        "simulate",
+        "pipeline_cmd",
+        "render",
+        "coarsen",
+    ):
         try:
             importlib.import_module(f"fencesctl.cli.{name}")
         except ModuleNotFoundError as err:

@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from fencesctl.coarsening.size import cdr_nbytes
 from fencesctl.coarsening.vertex_removal import Coarsening, coarsen_detailed
@@ -40,6 +41,7 @@ class BudgetResult:
 
     Attributes:
         fences: the coarse set (``coarsen(fine, tolerance_m)``).
+        kept: ``(N,)`` bool over the fine vertices, those the coarse set keeps.
         tolerance_m: tolerance that produced it, metres (0 if the fine set fitted).
         nbytes: its size in bytes (:func:`cdr_nbytes`).
         fine_nbytes: size of the fine set in bytes.
@@ -50,6 +52,7 @@ class BudgetResult:
     """
 
     fences: Fences
+    kept: NDArray[np.bool_]
     tolerance_m: float
     nbytes: int
     fine_nbytes: int
@@ -90,13 +93,17 @@ def coarsen_to_budget(fences: Fences, max_bytes: int, *, relative_precision: flo
     max_bytes = int(max_bytes)
     fine_nbytes = cdr_nbytes(fences)
     if fine_nbytes <= max_bytes:
-        return BudgetResult(fences, 0.0, fine_nbytes, fine_nbytes, max_bytes, True, 0, 0)
+        return BudgetResult(
+            fences, np.ones(fences.n_vertices, dtype=bool), 0.0, fine_nbytes, fine_nbytes, max_bytes, True, 0, 0
+        )
     hi_tol = max(_diagonal(fences), MIN_TOLERANCE_M)
     runs = 1
     best: Coarsening = coarsen_detailed(fences, hi_tol)
     best_nbytes = cdr_nbytes(best.fences)
     if best_nbytes > max_bytes:
-        return BudgetResult(best.fences, hi_tol, best_nbytes, fine_nbytes, max_bytes, False, runs, best.frozen_polygons)
+        return BudgetResult(
+            best.fences, best.kept, hi_tol, best_nbytes, fine_nbytes, max_bytes, False, runs, best.frozen_polygons
+        )
     lo_tol = MIN_TOLERANCE_M
     trial = coarsen_detailed(fences, lo_tol)
     runs += 1
@@ -113,5 +120,5 @@ def coarsen_to_budget(fences: Fences, max_bytes: int, *, relative_precision: flo
             else:
                 lo_tol = mid
     return BudgetResult(
-        best.fences, best.tolerance_m, best_nbytes, fine_nbytes, max_bytes, True, runs, best.frozen_polygons
+        best.fences, best.kept, best.tolerance_m, best_nbytes, fine_nbytes, max_bytes, True, runs, best.frozen_polygons
     )

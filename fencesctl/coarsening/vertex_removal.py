@@ -109,7 +109,7 @@ def _ring_areas(coords: NDArray[np.float64], offsets: NDArray[np.int64], vc: NDA
     x0 = x[offsets[:-1][vc]]
     y0 = y[offsets[:-1][vc]]
     term = (x - x0) * (y[nxt] - y0) - (x[nxt] - x0) * (y - y0)
-    return 0.5 * np.bincount(vc, weights=term, minlength=offsets.size - 1)
+    return np.asarray(0.5 * np.bincount(vc, weights=term, minlength=offsets.size - 1), dtype=np.float64)
 
 
 def _polygon_groups(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[np.float64], int]:

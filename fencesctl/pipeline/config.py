@@ -99,6 +99,35 @@ class RunConfig:
 
 
 @dataclass(frozen=True)
+class CoarsenConfig:
+    """Coarsening of the fused sets ``run`` writes (``fencesctl coarsen``; off when both are null).
+
+    Attributes:
+        tolerance_m: remove vertices up to this distance from the coarse contour, metres.
+        max_bytes: or: the least coarsening that fits this many bytes per Fences message.
+    """
+
+    tolerance_m: float | None = None
+    max_bytes: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.tolerance_m is not None and self.max_bytes is not None:
+            msg = "outputs.coarsen: give tolerance_m or max_bytes, not both"
+            raise PipelineConfigError(msg)
+        if self.tolerance_m is not None and not (math.isfinite(self.tolerance_m) and self.tolerance_m >= 0):
+            msg = f"outputs.coarsen.tolerance_m: got {self.tolerance_m!r}, expected null or a number of metres >= 0"
+            raise PipelineConfigError(msg)
+        if self.max_bytes is not None and self.max_bytes < 1:
+            msg = f"outputs.coarsen.max_bytes: got {self.max_bytes!r}, expected null or a number of bytes >= 1"
+            raise PipelineConfigError(msg)
+
+    @property
+    def enabled(self) -> bool:
+        """Whether either knob is set."""
+        return self.tolerance_m is not None or self.max_bytes is not None
+
+
+@dataclass(frozen=True)
 class OutputsConfig:
     """What the stages write.
 
@@ -112,6 +141,8 @@ class OutputsConfig:
             cost about 8x the rest of the writing, so on a 10 Hz scanner the default 0.5 s keeps
             one scan in five; 0 keeps all.
         png: write pictures.
+        coarsen: write the fused sets coarsened (to a tolerance or a byte budget) instead of
+            the fine ones; the summary gives both sizes.
     """
 
     sensor_fences: bool = True
@@ -120,6 +151,7 @@ class OutputsConfig:
     foxglove: bool = True
     foxglove_sensor_period_s: float = 0.5
     png: bool = True
+    coarsen: CoarsenConfig = field(default_factory=CoarsenConfig)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.foxglove_sensor_period_s) and self.foxglove_sensor_period_s >= 0):
