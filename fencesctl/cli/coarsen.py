@@ -18,7 +18,7 @@ from fencesctl.pipeline.config import CoarsenConfig
 
 def _print_curve(rows: list[dict[str, object]], outdir: Path) -> None:
     table = Table(title=f"coarsening curve ({outdir / coarsen_stage.CURVE_TABLE})", title_justify="left")
-    keys = ["max_bytes", "nbytes", "met", "tolerance_m", "vertices", "free_lost_share", "obstacle_chamfer_m"]
+    keys = ["kind", "max_bytes", "met", "tolerance_m", "nbytes", "vertices", "free_lost_share", "obstacle_chamfer_m"]
     keys += ["sigma_growth_m", "violations"]
     keys += [k for k in ("false_free_ratio", "completeness") if k in rows[0]]
     for key in keys:
@@ -43,7 +43,7 @@ def coarsen(
         None, "--max-bytes", help="Or: the least coarsening whose Fences message fits this many bytes (per set)."
     ),
     curve: bool = typer.Option(
-        False, "--curve", help="Sweep byte budgets over the fused set: coarsening.parquet + coarsening.png."
+        False, "--curve", help="Error against bytes for the fused set: coarsening.parquet + coarsening.png."
     ),
     truth: Path | None = typer.Option(
         None, "--truth", help="Log with ground truth for the curve (default: the log in summary.json, if it has truth)."
@@ -66,8 +66,9 @@ def coarsen(
     budget without breaking the rules (it is written at its smallest safe size) or a rule check
     fails.
 
-    fencesctl coarsen OUT --curve sweeps budgets over the latest fused set and writes
-    coarsening.parquet and coarsening.png into OUT (or -o): bytes against free area lost,
+    fencesctl coarsen OUT --curve sweeps tolerances (and the budgets 1/2, 1/4 and 64 KiB) over
+    the latest fused set and writes coarsening.parquet and coarsening.png into OUT (or -o):
+    bytes against free area lost,
     obstacle chamfer to the fine set, sigma growth and, with ground truth, false_free_ratio
     and completeness.
     """
@@ -77,7 +78,7 @@ def coarsen(
                 msg = "--curve sweeps its own budgets; leave out --tolerance-m and --max-bytes"
                 raise PipelineConfigError(msg)
             dst = out if out is not None else (src if src.is_dir() else src.parent)
-            n = len(coarsen_stage.CURVE_FRACTIONS) + 1
+            n = len(coarsen_stage.CURVE_TOLERANCES_M) + len(coarsen_stage.CURVE_BUDGET_SHARES) + 1
             with progress_bar("curve", n, quiet=quiet or json_out) as bar:
                 rows = coarsen_stage.coarsening_curve(src, dst, truth_log=truth, progress=bar.advance)
             if json_out:

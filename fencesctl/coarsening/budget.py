@@ -41,7 +41,8 @@ class BudgetResult:
 
     Attributes:
         fences: the coarse set (``coarsen(fine, tolerance_m)``).
-        kept: ``(N,)`` bool over the fine vertices, those the coarse set keeps.
+        base: the fine set the mask refers to (invalid free polygons repaired, see :mod:`.repair`).
+        kept: ``(N,)`` bool over the vertices of ``base``, those the coarse set keeps.
         tolerance_m: tolerance that produced it, metres (0 if the fine set fitted).
         nbytes: its size in bytes (:func:`cdr_nbytes`).
         fine_nbytes: size of the fine set in bytes.
@@ -52,6 +53,7 @@ class BudgetResult:
     """
 
     fences: Fences
+    base: Fences
     kept: NDArray[np.bool_]
     tolerance_m: float
     nbytes: int
@@ -94,7 +96,7 @@ def coarsen_to_budget(fences: Fences, max_bytes: int, *, relative_precision: flo
     fine_nbytes = cdr_nbytes(fences)
     if fine_nbytes <= max_bytes:
         return BudgetResult(
-            fences, np.ones(fences.n_vertices, dtype=bool), 0.0, fine_nbytes, fine_nbytes, max_bytes, True, 0, 0
+            fences, fences, np.ones(fences.n_vertices, dtype=bool), 0.0, fine_nbytes, fine_nbytes, max_bytes, True, 0, 0
         )
     hi_tol = max(_diagonal(fences), MIN_TOLERANCE_M)
     runs = 1
@@ -102,7 +104,16 @@ def coarsen_to_budget(fences: Fences, max_bytes: int, *, relative_precision: flo
     best_nbytes = cdr_nbytes(best.fences)
     if best_nbytes > max_bytes:
         return BudgetResult(
-            best.fences, best.kept, hi_tol, best_nbytes, fine_nbytes, max_bytes, False, runs, best.frozen_polygons
+            best.fences,
+            best.base,
+            best.kept,
+            hi_tol,
+            best_nbytes,
+            fine_nbytes,
+            max_bytes,
+            False,
+            runs,
+            best.frozen_polygons,
         )
     lo_tol = MIN_TOLERANCE_M
     trial = coarsen_detailed(fences, lo_tol)
@@ -120,5 +131,14 @@ def coarsen_to_budget(fences: Fences, max_bytes: int, *, relative_precision: flo
             else:
                 lo_tol = mid
     return BudgetResult(
-        best.fences, best.kept, best.tolerance_m, best_nbytes, fine_nbytes, max_bytes, True, runs, best.frozen_polygons
+        best.fences,
+        best.base,
+        best.kept,
+        best.tolerance_m,
+        best_nbytes,
+        fine_nbytes,
+        max_bytes,
+        True,
+        runs,
+        best.frozen_polygons,
     )

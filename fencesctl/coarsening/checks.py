@@ -32,8 +32,9 @@ import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
+from fencesctl.coarsening.repair import free_polygons
 from fencesctl.core.errors import FencesValidationError
-from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
+from fencesctl.core.fences import ContourClass, ContourKind, Fences
 
 __all__ = ["AREA_SLACK", "VALUE_SLACK", "Violations", "check_coarsening", "free_polygons"]
 
@@ -65,50 +66,31 @@ class Violations:
         return asdict(self)
 
 
-def free_polygons(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.object_]]:
-    """Each outer free-space polygon with its holes, as built from the rings without repair.
+def _kept_contours(fine: Fences, coarse: Fences, kept: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """``(K_fine,)`` which fine contours the coarse set keeps, after checking it is the fine set at ``kept``.
 
-    Returns:
-        ``(outer contour positions (P,), shapely polygons (P,))``; holes whose parent is not
-        an outer free-space polygon are left out.
+    Contours may only be dropped whole if they are free-space polygons.
     """
-    k = fences.n_contours
-    free = (fences.kind == ContourKind.POLYGON) & (fences.contour_class == ContourClass.FREE_SPACE)
-    is_hole = fences.parent_id != NO_PARENT
-    outer = free & ~is_hole
-    group = np.full(k, -1, dtype=np.int64)
-    group[outer] = np.flatnonzero(outer)
-    if k:
-        lookup = {int(cid): i for i, cid in enumerate(fences.contour_id.tolist()) if outer[i]}
-        for i in np.flatnonzero(free & is_hole):
-            group[i] = lookup.get(int(fences.parent_id[i]), -1)
-    members = np.flatnonzero(group >= 0)
-    if members.size == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=object)
-    counts = np.diff(fences.offsets)
-    vmask = np.repeat(group >= 0, counts)
-    ring_of_vertex = np.repeat(np.arange(k), counts)[vmask]
-    rings = shapely.linearrings(fences.coords[vmask], indices=np.searchsorted(members, ring_of_vertex))
-    order = np.lexsort((is_hole[members], group[members]))
-    outers, polygon_index = np.unique(group[members][order], return_inverse=True)
-    return outers.astype(np.int64), np.asarray(shapely.polygons(rings[order], indices=polygon_index), dtype=object)
-
-
-def _check_mask(fine: Fences, coarse: Fences, kept: NDArray[np.bool_]) -> None:
-    same = (
-        kept.shape == (fine.n_vertices,)
-        and coarse.n_contours == fine.n_contours
-        and np.array_equal(coarse.contour_id, fine.contour_id)
-        and np.array_equal(coarse.kind, fine.kind)
-        and np.array_equal(coarse.contour_class, fine.contour_class)
-        and np.array_equal(coarse.parent_id, fine.parent_id)
-        and np.array_equal(np.diff(coarse.offsets), np.bincount(fine.vertex_contour[kept], minlength=fine.n_contours))
-        and np.array_equal(coarse.coords, fine.coords[kept])
-        and np.array_equal(coarse.label, fine.label[kept])
-    )
-    if not same:
+    keep = np.isin(fine.contour_id, coarse.contour_id)
+    fail = not (kept.shape == (fine.n_vertices,) and int(keep.sum()) == coarse.n_contours)
+    if not fail:
+        counts = np.bincount(fine.vertex_contour[kept], minlength=fine.n_contours)
+        free = (fine.kind == ContourKind.POLYGON) & (fine.contour_class == ContourClass.FREE_SPACE)
+        fail = not (
+            np.array_equal(coarse.contour_id, fine.contour_id[keep])
+            and np.array_equal(coarse.kind, fine.kind[keep])
+            and np.array_equal(coarse.contour_class, fine.contour_class[keep])
+            and np.array_equal(coarse.parent_id, fine.parent_id[keep])
+            and np.array_equal(np.diff(coarse.offsets), counts[keep])
+            and not np.any(counts[~keep])
+            and bool(np.all(free[~keep]))
+            and np.array_equal(coarse.coords, fine.coords[kept])
+            and np.array_equal(coarse.label, fine.label[kept])
+        )
+    if fail:
         msg = "check_coarsening: the coarse set is not the fine set's contours at the kept vertices"
         raise FencesValidationError(msg)
+    return keep
 
 
 def _bracketing_kept(fine: Fences, kept: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -146,14 +128,14 @@ def check_coarsening(fine: Fences, coarse: Fences, kept: ArrayLike, *, tolerance
         FencesValidationError: if ``coarse`` is not ``fine`` restricted to ``kept``.
     """
     kept_mask = np.asarray(kept, dtype=bool)
-    _check_mask(fine, coarse, kept_mask)
+    keep_contour = _kept_contours(fine, coarse, kept_mask)
     # kept vertices: sigma only up, existence only down
     kept_bad = int(
         np.count_nonzero(coarse.sigma_m < fine.sigma_m[kept_mask] - VALUE_SLACK)
         + np.count_nonzero(coarse.existence > fine.existence[kept_mask] + VALUE_SLACK)
     )
     # removed vertices against the coarse segment that stands for them
-    removed = np.flatnonzero(~kept_mask)
+    removed = np.flatnonzero(~kept_mask & keep_contour[fine.vertex_contour])
     before, after = _bracketing_kept(fine, kept_mask)
     a, b = before[removed], after[removed]
     coarse_pos = np.cumsum(kept_mask) - 1  # fine index of a kept vertex -> coarse index
@@ -177,10 +159,15 @@ def check_coarsening(fine: Fences, coarse: Fences, kept: ArrayLike, *, tolerance
     fine_outer, fine_polys = free_polygons(fine)
     coarse_outer, coarse_polys = free_polygons(coarse)
     containment = invalid = 0
-    if fine_polys.size:
-        if not np.array_equal(fine_outer, coarse_outer):
-            msg = "check_coarsening: the coarse set has other free-space polygons than the fine set"
+    if coarse_polys.size:
+        fine_ids = fine.contour_id[fine_outer]
+        coarse_ids = coarse.contour_id[coarse_outer]
+        match = np.searchsorted(fine_ids, coarse_ids, sorter=np.argsort(fine_ids))
+        match = np.argsort(fine_ids)[np.clip(match, 0, fine_ids.size - 1)]
+        if not np.array_equal(fine_ids[match], coarse_ids):
+            msg = "check_coarsening: the coarse set has free-space polygons the fine set has not"
             raise FencesValidationError(msg)
+        fine_polys = fine_polys[match]
         was_valid = shapely.is_valid(fine_polys)
         now_valid = shapely.is_valid(coarse_polys)
         invalid = int(np.count_nonzero(was_valid & ~now_valid))

@@ -2,33 +2,41 @@
 
 The paper claims that Fences "can easily adapt to bandwidth limitations" by trading accuracy
 for size (section I); DESIGN.md "Functions and coarsening" fixes the safe direction. This
-module removes vertices of a Fences set, vectorised over all contours, in rounds. A vertex
-``v`` between its kept neighbours ``p`` and ``n`` may go only if all of these hold:
+module removes vertices of a Fences set, vectorised over all contours, in rounds. A *run* of
+one to :data:`MAX_RUN` consecutive vertices ``v1..vs`` between their kept neighbours ``p`` and
+``n`` is replaced by the chord ``p-n`` only if all of these hold:
 
-1. **Error bound.** Every fine vertex ``u`` the new segment ``p-n`` stands for (those between
-   ``p`` and ``n`` in the fine contour, ``v`` and all vertices removed earlier) lies within
-   ``tolerance_m`` of that segment. So the fine contour stays within ``tolerance_m`` of the
-   coarse one (the distance to a segment is convex, so fine edges between such vertices do too).
-2. **Labels survive.** ``label[p] == label[v] == label[n]``: a stretch is only ever merged with
-   stretches of its own label, so an obstacle stretch of a free-space boundary is never
-   relabelled field of view (nor the reverse), and every label change along a contour keeps
-   both of its vertices.
-3. **Free space only shrinks** (polygons of class free space). Each ring is oriented with free
-   space on its left (outer rings counter-clockwise, holes clockwise). Removing ``v`` replaces
-   ``p-v-n`` with the chord ``p-n``, which adds or removes the triangle ``(p, v, n)``: only a
-   certain left turn at ``v`` (orientation beyond its floating-point error bound, or exactly
-   collinear on an axis) puts that triangle on the free side, so the free polygon loses it
-   (an outer ring shrinks, a hole grows). The closed triangle, grown by
-   :data:`CONTACT_M`, must hold no other vertex of the same polygon (outer ring and holes):
-   then no edge crosses the chord and the polygon stays simple.
-4. In one round no two removed vertices of a contour are closer than three positions, so
-   their triangles share no corner and every removal stays valid next to the others (each is
-   checked against the vertices before the round). A vertex whose triangle was blocked is
-   retried only after one of its neighbours changed.
+1. **Error bound.** Every fine vertex ``u`` the chord stands for (those between ``p`` and ``n``
+   in the fine contour: the run and all vertices removed earlier) lies within ``tolerance_m``
+   of the segment ``p-n``. So the fine contour stays within ``tolerance_m`` of the coarse one
+   (the distance to a segment is convex, so the fine edges between such vertices do too).
+2. **Labels survive.** ``p``, the run and ``n`` all carry the same label: a stretch is only
+   ever merged with stretches of its own label, so an obstacle stretch of a free-space boundary
+   is never relabelled field of view (nor the reverse); both vertices of every label change
+   along a contour stay.
+3. **Free space only shrinks** (polygons of class free space). Each ring is taken with free
+   space on its left (outer rings counter-clockwise, holes clockwise). The chord cuts off the
+   piece ``S = (p, v1, ..., vs, n)``. It must be a simple polygon lying on the free side
+   (positive area beyond its floating-point error bound; for one vertex: a certain left turn,
+   or exact collinearity along an axis), and no other vertex of the same polygon (outer ring
+   and holes) may lie within :data:`CONTACT_M` of the closed ``S`` (GEOS's exact predicates).
+   Then no edge can cross the chord, the ring stays simple and the polygon loses exactly
+   ``S``: an outer ring shrinks, a hole grows.
+4. **Independent removals.** A removal goes in a round only if it ranks best (smallest error,
+   then the longest run, then the index) at every vertex ``p..n`` it touches, so the pieces
+   of one round share no vertex and each stays valid next to the others (each was checked
+   against the vertices before the round). Rounds repeat until nothing can go.
 
-Among the removable vertices each round takes those whose error is the smallest within two
-positions on either side (ties by index): a greedy, cheapest-first order like Visvalingam's,
-computed for all vertices at once. Rounds repeat until no vertex can go.
+Two steps come before the rounds:
+
+* **Repair.** A free-space polygon that shapely finds invalid (self-touching rings, as
+  Douglas-Peucker may leave them) is replaced by its ``make_valid`` rings
+  (:mod:`.repair`): the geometry the metrics already read it as, so the containment argument
+  holds and "free space only shrinks" is measured against the free space the metrics see.
+* **Thin polygons.** An outer free-space polygon (with its holes) whose largest inscribed
+  circle has a radius within ``tolerance_m`` is dropped whole: no point of it lies farther
+  than the tolerance from its boundary, so dropping it loses free space within the tolerance,
+  like any other removal.
 
 What the kept vertices take over from the ones they absorb (``u`` ranges over the fine
 vertices strictly between ``p`` and ``n``, with their fine ``sigma_m`` and existence, and
@@ -45,12 +53,10 @@ vertices strictly between ``p`` and ``n``, with their fine ``sigma_m`` and exist
 The raised ends also raise (or lower) the attributes of the stretches on their other side:
 that only errs in the safe direction. Both rules apply to every contour class (the free-space
 boundary also keeps its accuracy in ``sigma_m``). Obstacle contours have no containment rule;
-their polyline ends are always kept.
+their polyline ends are always kept and they are never dropped.
 
-Polygons the rule 3 argument does not hold for are left as they are: a free-space polygon
-(outer ring with its holes) that shapely finds invalid (self-touching or crossing rings, as
-Douglas-Peucker may leave them), and a hole whose parent is not a free-space polygon of the
-set. :attr:`Coarsening.frozen_polygons` counts them.
+A hole whose parent is not a free-space polygon of the set, and a free ring without area,
+are left as they are (:attr:`Coarsening.frozen_polygons`).
 """
 
 from __future__ import annotations
@@ -62,6 +68,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from fencesctl.coarsening.repair import repair_free_polygons
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 
@@ -75,24 +82,34 @@ _ORIENT_ERROR = 2.0 * (3.0 + 16.0 * 2.0**-53) * 2.0**-53
 
 _INF_RANK = np.iinfo(np.int64).max
 
+MAX_RUN = 4
+"""Most consecutive vertices one removal replaces by a single chord."""
+
 
 @dataclass(frozen=True, eq=False)
 class Coarsening:
     """Result of :func:`coarsen_detailed`.
 
     Attributes:
-        fences: the coarse set (same contours, ids and order; a subset of the vertices).
-        kept: ``(N,)`` bool over the fine vertices: which of them the coarse set keeps.
+        fences: the coarse set (the contours of ``base``, less dropped ones; a subset of its vertices).
+        base: the fine set with invalid free-space polygons repaired (:mod:`.repair`); it is
+            the input itself when nothing needed repair.
+        kept: ``(N,)`` bool over the vertices of ``base``: which of them the coarse set keeps.
         tolerance_m: the tolerance used.
         rounds: removal rounds run.
         frozen_polygons: free-space polygons (outer ring + holes) left untouched (see module).
+        repaired_polygons: invalid free-space polygons replaced by their valid rings first.
+        dropped_contours: contours of free-space polygons dropped whole (see module).
     """
 
     fences: Fences
+    base: Fences
     kept: NDArray[np.bool_]
     tolerance_m: float
     rounds: int
     frozen_polygons: int
+    repaired_polygons: int
+    dropped_contours: int
 
 
 def _ring_areas(coords: NDArray[np.float64], offsets: NDArray[np.int64], vc: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -177,25 +194,6 @@ def _certain_left_turn(p: NDArray[np.float64], v: NDArray[np.float64], n: NDArra
     return np.asarray(certain | on_axis, dtype=bool)
 
 
-def _touches_triangle(
-    q: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64], c: NDArray[np.float64]
-) -> NDArray[np.bool_]:
-    """Whether ``q[i]`` lies in the closed triangle ``a[i] b[i] c[i]`` or within :data:`CONTACT_M` of it."""
-
-    def cross(o: NDArray[np.float64], e: NDArray[np.float64], r: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.asarray((e[:, 0] - o[:, 0]) * (r[:, 1] - o[:, 1]) - (e[:, 1] - o[:, 1]) * (r[:, 0] - o[:, 0]))
-
-    orient = np.sign(cross(a, b, c))
-    d1, d2, d3 = cross(a, b, q) * orient, cross(b, c, q) * orient, cross(c, a, q) * orient
-    inside = (orient != 0) & (d1 >= 0) & (d2 >= 0) & (d3 >= 0)
-    near = (
-        (_segment_distance(q, a, b) <= CONTACT_M)
-        | (_segment_distance(q, b, c) <= CONTACT_M)
-        | (_segment_distance(q, c, a) <= CONTACT_M)
-    )
-    return np.asarray(inside | near, dtype=bool)
-
-
 class _Rings:
     """Per-vertex view of the contours needed by the rounds (fine indices, ring arithmetic)."""
 
@@ -260,33 +258,97 @@ def _span_values(
     )
 
 
-def _blocked_by_vertices(
-    rings: _Rings, kept_idx: NDArray[np.int64], p: NDArray[np.int64], v: NDArray[np.int64], n: NDArray[np.int64]
-) -> NDArray[np.bool_]:
-    """Whether another kept vertex of the same free polygon touches each triangle ``(p, v, n)`` (fine indices)."""
-    blocked = np.zeros(v.size, dtype=bool)
-    if v.size == 0:
+def _run_cut_ok(coords: NDArray[np.float64], chain: NDArray[np.int64], side: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Whether the piece ``(p, v1, ..., vs, n)`` a run removal cuts off is a simple polygon on the free side.
+
+    ``chain`` is ``(M, s + 2)`` fine indices ``p, v1..vs, n``; ``side`` the free side of each ring.
+    """
+    pts = coords[chain]
+    rel = pts - pts[:, :1, :]
+    x, y = rel[:, :, 0], rel[:, :, 1]
+    terms = x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y
+    area2 = terms.sum(axis=1) * side
+    bound = _ORIENT_ERROR * chain.shape[1] * np.abs(terms).sum(axis=1)
+    ok = area2 > bound
+    if np.any(ok):
+        ok[ok] = shapely.is_valid(shapely.polygons(pts[ok]))
+    return np.asarray(ok, dtype=bool)
+
+
+def _blocked_by_vertices(rings: _Rings, kept_idx: NDArray[np.int64], chain: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Whether another kept vertex of the same free polygon touches the piece each run removal cuts off.
+
+    ``chain`` is ``(M, s + 2)`` fine indices ``p, v1..vs, n``; "touches" means within
+    :data:`CONTACT_M` of the closed piece (GEOS's exact predicates, so no round-off lets one through).
+    """
+    blocked = np.zeros(chain.shape[0], dtype=bool)
+    if chain.shape[0] == 0:
         return blocked
     group_v = rings.group_c[rings.vc]
     pool = kept_idx[group_v[kept_idx] >= 0]
     coords = rings.fences.coords
-    tri = np.stack([coords[p], coords[v], coords[n]], axis=1)
-    lo = tri.min(axis=1) - CONTACT_M
-    hi = tri.max(axis=1) + CONTACT_M
+    pieces = shapely.polygons(coords[chain])
     tree = shapely.STRtree(shapely.points(coords[pool]))
-    which, hit = tree.query(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
+    which, hit = tree.query(pieces, predicate="dwithin", distance=CONTACT_M)
     q = pool[hit]
-    other = (q != p[which]) & (q != v[which]) & (q != n[which]) & (group_v[q] == group_v[v[which]])
-    which, q = which[other], q[other]
-    touch = _touches_triangle(coords[q], coords[p[which]], coords[v[which]], coords[n[which]])
-    blocked[which[touch]] = True
+    own = np.any(q[:, None] == chain[which], axis=1)
+    other = ~own & (group_v[q] == group_v[chain[which, 0]])
+    blocked[which[other]] = True
     return blocked
+
+
+def _droppable(fences: Fences, rings: _Rings, tolerance_m: float) -> NDArray[np.bool_]:
+    """Contours of free-space polygons no point of which lies farther than ``tolerance_m`` from their boundary."""
+    drop = np.zeros(fences.n_contours, dtype=bool)
+    if tolerance_m <= 0.0:
+        return drop
+    outers = np.flatnonzero((rings.group_c == np.arange(fences.n_contours)) & ~rings.frozen_c)
+    if outers.size == 0:
+        return drop
+    members = np.isin(rings.group_c, outers)
+    vmask = members[rings.vc]
+    ring_index = np.searchsorted(np.flatnonzero(members), rings.vc[vmask])
+    ring_geoms = shapely.linearrings(fences.coords[vmask], indices=ring_index)
+    ring_pos = np.flatnonzero(members)
+    is_hole = rings.group_c[ring_pos] != ring_pos
+    order = np.lexsort((is_hole, rings.group_c[ring_pos]))
+    outer_ids, polygon_index = np.unique(rings.group_c[ring_pos][order], return_inverse=True)
+    polygons = shapely.polygons(ring_geoms[order], indices=polygon_index)
+    # GEOS finds the largest inscribed circle to within ``precision``: its radius is at most the
+    # one returned plus that, and the polygon goes only if even that fits the tolerance
+    precision = max(0.01 * tolerance_m, 1e-9)
+    radius = shapely.length(shapely.maximum_inscribed_circle(polygons, precision))
+    thin = radius + precision <= tolerance_m
+    drop[np.isin(rings.group_c, outer_ids[thin])] = True
+    return drop
 
 
 def _check_tolerance(tolerance_m: float) -> None:
     if not (math.isfinite(tolerance_m) and tolerance_m >= 0.0):
         msg = f"coarsen: tolerance_m must be a finite number >= 0, got {tolerance_m!r}"
         raise FencesValidationError(msg)
+
+
+def _candidates(
+    rings: _Rings,
+    kept_idx: NDArray[np.int64],
+    prev: NDArray[np.int64],
+    nxt: NDArray[np.int64],
+    count: NDArray[np.int64],
+    run: int,
+) -> NDArray[np.int64]:
+    """``(M, run + 2)`` kept positions ``p, v1..v_run, n`` of every run of ``run`` vertices that may go (labels, counts)."""
+    c = rings.vc[kept_idx]
+    start = np.flatnonzero((count >= rings.min_c[c] + run) & ~rings.frozen_c[c])
+    chain = np.empty((start.size, run + 2), dtype=np.int64)
+    chain[:, 0] = prev[start]
+    chain[:, 1] = start
+    for k in range(2, run + 2):
+        before = chain[:, k - 1]
+        chain[:, k] = np.where(before >= 0, nxt[np.maximum(before, 0)], -1)
+    chain = chain[np.all(chain >= 0, axis=1)]
+    lab = rings.fences.label[kept_idx[chain]]
+    return chain[np.all(lab == lab[:, :1], axis=1)]
 
 
 def coarsen_detailed(fences: Fences, tolerance_m: float) -> Coarsening:
@@ -296,82 +358,88 @@ def coarsen_detailed(fences: Fences, tolerance_m: float) -> Coarsening:
         FencesValidationError: if ``tolerance_m`` is negative or not finite.
     """
     _check_tolerance(tolerance_m)
+    fences, repaired = repair_free_polygons(fences)
     n = fences.n_vertices
-    kept = np.ones(n, dtype=bool)
     sigma = fences.sigma_m.copy()
     exist = fences.existence.copy()
     rings = _Rings(fences)
-    blocked = np.zeros(n, dtype=bool)
+    dropped = _droppable(fences, rings, tolerance_m)
+    kept = ~dropped[rings.vc] if n else np.ones(0, dtype=bool)
+    coords = fences.coords
     rounds = 0
     while n:
         kept_idx = np.flatnonzero(kept)
         prev, nxt, count = _neighbours(kept_idx, rings)
-        c = rings.vc[kept_idx]
-        cand = (prev >= 0) & (nxt >= 0) & (count > rings.min_c[c]) & ~rings.frozen_c[c] & ~blocked[kept_idx]
-        lab = fences.label
-        cand &= (lab[kept_idx] == lab[kept_idx[np.where(prev >= 0, prev, 0)]]) & (
-            lab[kept_idx] == lab[kept_idx[np.where(nxt >= 0, nxt, 0)]]
-        )
-        j = np.flatnonzero(cand)
-        if j.size == 0:
+        found: list[tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]] = []
+        for run in range(1, MAX_RUN + 1):
+            chain = _candidates(rings, kept_idx, prev, nxt, count, run)
+            if chain.size == 0:
+                continue
+            fine = kept_idx[chain]
+            side = rings.side_c[rings.vc[fine[:, 0]]]
+            if run == 1:
+                flip = side < 0
+                a = np.where(flip[:, None], coords[fine[:, 2]], coords[fine[:, 0]])
+                b = np.where(flip[:, None], coords[fine[:, 0]], coords[fine[:, 2]])
+                shape_ok = (side == 0) | _certain_left_turn(a, coords[fine[:, 1]], b)
+            else:
+                shape_ok = side == 0
+                free = ~shape_ok
+                shape_ok[free] = _run_cut_ok(coords, fine[free], side[free])
+            chain, fine = chain[shape_ok], fine[shape_ok]
+            error, cover, least = _span_values(rings, fine[:, 0], fine[:, -1], fences.sigma_m, fences.existence)
+            ok = error <= tolerance_m
+            chain, fine, error, cover, least = chain[ok], fine[ok], error[ok], cover[ok], least[ok]
+            is_free = rings.side_c[rings.vc[fine[:, 0]]] != 0
+            ok = np.ones(chain.shape[0], dtype=bool)
+            ok[is_free] = ~_blocked_by_vertices(rings, kept_idx, fine[is_free])
+            padded = np.full((int(ok.sum()), MAX_RUN + 2), -1, dtype=np.int64)
+            padded[:, : run + 2] = chain[ok]
+            found.append((padded, error[ok], cover[ok], least[ok]))
+        if not found or sum(f[0].shape[0] for f in found) == 0:
             break
-        p_idx, v_idx, n_idx = kept_idx[prev[j]], kept_idx[j], kept_idx[nxt[j]]
-        side = rings.side_c[rings.vc[v_idx]]
-        coords = fences.coords
-        # orient every free-space ring with free space on the left: flip p and n where it lies right
-        flip = side < 0
-        a = np.where(flip[:, None], coords[n_idx], coords[p_idx])
-        b = np.where(flip[:, None], coords[p_idx], coords[n_idx])
-        turn_ok = (side == 0) | _certain_left_turn(a, coords[v_idx], b)
-        j, p_idx, v_idx, n_idx = j[turn_ok], p_idx[turn_ok], v_idx[turn_ok], n_idx[turn_ok]
-        if j.size == 0:
-            break
-        error, cover, least = _span_values(rings, p_idx, n_idx, fences.sigma_m, fences.existence)
-        ok = error <= tolerance_m
-        j, p_idx, v_idx, n_idx = j[ok], p_idx[ok], v_idx[ok], n_idx[ok]
-        error, cover, least = error[ok], cover[ok], least[ok]
-        if j.size == 0:
-            break
-        # the cheapest within two positions on either side goes first
-        rank = np.full(kept_idx.size, _INF_RANK, dtype=np.int64)
-        rank[j[np.lexsort((v_idx, error))]] = np.arange(j.size)
-        mine = rank[j]
-        chosen = np.ones(j.size, dtype=bool)
-        for step in (prev, nxt):
-            once = step[j]
-            chosen &= (once < 0) | (mine < rank[np.where(once >= 0, once, 0)]) | (once == j)
-            twice = np.where(once >= 0, step[np.where(once >= 0, once, 0)], -1)
-            chosen &= (twice < 0) | (mine < rank[np.where(twice >= 0, twice, 0)]) | (twice == j)
-        pick = np.flatnonzero(chosen)
-        free = rings.side_c[rings.vc[v_idx[pick]]] != 0
-        stop = np.zeros(pick.size, dtype=bool)
-        stop[free] = _blocked_by_vertices(rings, kept_idx, p_idx[pick][free], v_idx[pick][free], n_idx[pick][free])
-        blocked[v_idx[pick][stop]] = True
-        go = pick[~stop]
+        chain = np.concatenate([f[0] for f in found])
+        error = np.concatenate([f[1] for f in found])
+        cover = np.concatenate([f[2] for f in found])
+        least = np.concatenate([f[3] for f in found])
+        run_length = np.count_nonzero(chain >= 0, axis=1) - 2
+        # cheapest first, longer runs first among equals; a removal goes when it is the best one
+        # at every vertex it touches, so removals of one round share no vertex
+        rank = np.empty(chain.shape[0], dtype=np.int64)
+        rank[np.lexsort((chain[:, 1], -run_length, error))] = np.arange(chain.shape[0])
+        valid = chain >= 0
+        best = np.full(kept_idx.size, _INF_RANK, dtype=np.int64)
+        np.minimum.at(best, chain[valid], np.broadcast_to(rank[:, None], chain.shape)[valid])
+        chosen = np.all(~valid | (best[np.maximum(chain, 0)] == rank[:, None]), axis=1)
         rounds += 1
-        if go.size == 0:
-            continue
-        kept[v_idx[go]] = False
-        for end in (p_idx[go], n_idx[go]):
+        go = np.flatnonzero(chosen)
+        ends_p = kept_idx[chain[go, 0]]
+        ends_n = kept_idx[chain[go, run_length[go] + 1]]
+        inner = chain[go, 1:-1]
+        kept[kept_idx[inner[(inner >= 0) & (np.arange(MAX_RUN)[None, :] < run_length[go, None])]]] = False
+        for end in (ends_p, ends_n):
             np.maximum.at(sigma, end, cover[go])
             np.minimum.at(exist, end, least[go])
-            blocked[end] = False  # their triangles changed: try them again
-    counts = np.bincount(rings.vc[kept], minlength=fences.n_contours) if n else np.zeros(fences.n_contours, np.int64)
+    keep_contour = ~dropped
+    vmask = kept & keep_contour[rings.vc] if n else kept
+    counts = np.bincount(rings.vc[vmask], minlength=fences.n_contours)[keep_contour]
     coarse = Fences(
-        coords=fences.coords[kept],
+        coords=fences.coords[vmask],
         offsets=np.concatenate([[0], np.cumsum(counts)]),
-        sigma_m=sigma[kept],
-        existence=exist[kept],
-        label=fences.label[kept],
-        kind=fences.kind,
-        contour_class=fences.contour_class,
-        contour_id=fences.contour_id,
-        parent_id=fences.parent_id,
+        sigma_m=sigma[vmask],
+        existence=exist[vmask],
+        label=fences.label[vmask],
+        kind=fences.kind[keep_contour],
+        contour_class=fences.contour_class[keep_contour],
+        contour_id=fences.contour_id[keep_contour],
+        parent_id=fences.parent_id[keep_contour],
         stamp_ns=fences.stamp_ns,
         frame_id=fences.frame_id,
         source=fences.source,
     )
-    return Coarsening(coarse, kept, float(tolerance_m), rounds, rings.frozen_polygons)
+    return Coarsening(
+        coarse, fences, vmask, float(tolerance_m), rounds, rings.frozen_polygons, repaired, int(dropped.sum())
+    )
 
 
 def coarsen(fences: Fences, tolerance_m: float) -> Fences:

@@ -25,11 +25,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
-from fencesctl.coarsening import cdr_nbytes, coarsen_detailed, coarsen_to_budget
+from fencesctl.coarsening import BudgetResult, Coarsening, cdr_nbytes, coarsen_detailed, coarsen_to_budget
 from fencesctl.coarsening.checks import Violations, check_coarsening
 from fencesctl.coarsening.compare import compare_coarse
 from fencesctl.core.errors import LogReadError, OutputError
 from fencesctl.core.fences import Fences
+from fencesctl.core.truth import GroundTruth
 from fencesctl.io.atomic import atomic_path
 from fencesctl.io.fences_files import FencesOutputs, read_fences
 from fencesctl.io.fences_mcap import FUSED_SOURCE
@@ -42,8 +43,10 @@ from fencesctl.pipeline.config import CoarsenConfig
 CURVE_TABLE = "coarsening.parquet"
 CURVE_PNG = "coarsening.png"
 GRID_FILES = ("grid.npz", "grid.mcap", "grid.png")
-CURVE_FRACTIONS = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.25, 0.2, 0.15, 0.1, 0.05)
-"""Budgets of the curve, as shares of the fine set's bytes."""
+CURVE_TOLERANCES_M = (0.0, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0, 2.0, 5.0)
+"""Tolerances the curve sweeps, metres."""
+CURVE_BUDGET_SHARES = (0.5, 0.25)
+"""Budgets (shares of the fine set's bytes) the curve adds as rows of their own."""
 BUS_BUDGET_BYTES = 64 * 1024
 """A bus budget per set (the paper's motivation): added to the curve when the fine set exceeds it."""
 
@@ -53,6 +56,7 @@ class CoarsenedSet:
     """One set after :func:`coarsen_set`."""
 
     fences: Fences
+    base: Fences
     kept: NDArray[np.bool_]
     tolerance_m: float
     nbytes: int
@@ -65,11 +69,11 @@ def coarsen_set(fences: Fences, config: CoarsenConfig) -> CoarsenedSet:
     fine_nbytes = cdr_nbytes(fences)
     if config.max_bytes is not None:
         r = coarsen_to_budget(fences, config.max_bytes)
-        return CoarsenedSet(r.fences, r.kept, r.tolerance_m, r.nbytes, fine_nbytes, r.met)
+        return CoarsenedSet(r.fences, r.base, r.kept, r.tolerance_m, r.nbytes, fine_nbytes, r.met)
     if config.tolerance_m is not None:
         c = coarsen_detailed(fences, config.tolerance_m)
-        return CoarsenedSet(c.fences, c.kept, config.tolerance_m, cdr_nbytes(c.fences), fine_nbytes, True)
-    return CoarsenedSet(fences, np.ones(fences.n_vertices, dtype=bool), 0.0, fine_nbytes, fine_nbytes, True)
+        return CoarsenedSet(c.fences, c.base, c.kept, config.tolerance_m, cdr_nbytes(c.fences), fine_nbytes, True)
+    return CoarsenedSet(fences, fences, np.ones(fences.n_vertices, dtype=bool), 0.0, fine_nbytes, fine_nbytes, True)
 
 
 def _copy_grid_files(src: Path, dst: Path) -> list[str]:
@@ -125,7 +129,7 @@ def coarsen_folder(
             result = coarsen_set(fences, config)
             out.write(result.fences)
             if check:
-                found = check_coarsening(fences, result.fences, result.kept, tolerance_m=config.tolerance_m)
+                found = check_coarsening(result.base, result.fences, result.kept, tolerance_m=config.tolerance_m)
                 for key, value in found.as_dict().items():
                     violations[key] += value
             over_budget += not result.met
@@ -201,60 +205,70 @@ def _grid_bytes(src: Path) -> int | None:
     return grid_nbytes(spec.shape)
 
 
+def _curve_row(fine: Fences, result: Coarsening | BudgetResult, truth: GroundTruth | None) -> dict[str, Any]:
+    row: dict[str, Any] = {
+        "tolerance_m": result.tolerance_m,
+        **compare_coarse(fine, result.fences).as_dict(),
+        "violations": check_coarsening(result.base, result.fences, result.kept, tolerance_m=result.tolerance_m).total,
+    }
+    if truth is not None:
+        m = truth_metrics(result.fences, truth)
+        row |= {
+            "false_free_ratio": m.false_free_ratio,
+            "false_free_m2": m.false_free_m2,
+            "completeness": m.completeness,
+            "free_iou": m.free_iou,
+            "chamfer_m": m.chamfer_m,
+        }
+    return row
+
+
 def coarsening_curve(
     src: Path,
     dst: Path,
     *,
     truth_log: Path | None = None,
-    fractions: Sequence[float] = CURVE_FRACTIONS,
+    tolerances_m: Sequence[float] = CURVE_TOLERANCES_M,
+    budget_shares: Sequence[float] = CURVE_BUDGET_SHARES,
     progress: Callable[[int], None] = lambda _: None,
 ) -> list[dict[str, Any]]:
-    """Sweep byte budgets over the latest fused set of ``src``; write the table and the picture into ``dst``.
+    """Error against bytes for the latest fused set of ``src``; writes the table and the picture into ``dst``.
 
-    Each row: the budget (``max_bytes``, ``budget_share`` of the fine bytes), whether it was
-    met, the tolerance found, :class:`~fencesctl.coarsening.compare.CoarseComparison`
-    (bytes, free area lost, obstacle chamfer to the fine set, sigma growth), the rule
-    violations (``violations``, 0 for a safe coarsening) and, with ground truth (``truth_log``, or
-    the log named in ``src/summary.json`` when it has a truth channel), ``false_free_ratio``,
-    ``false_free_m2``, ``completeness``, ``free_iou`` and ``chamfer_m`` of ``metrics truth``.
+    One row per tolerance of ``tolerances_m`` (``kind = "tolerance"``), then one per byte budget:
+    each share of ``budget_shares`` of the fine bytes and the bus budget
+    :data:`BUS_BUDGET_BYTES` when the fine set exceeds it (``kind = "budget"``, with
+    ``max_bytes`` and ``met``). Each row holds the tolerance,
+    :class:`~fencesctl.coarsening.compare.CoarseComparison` (bytes, free area lost, obstacle
+    chamfer to the fine set, sigma growth), the rule violations (``violations``, 0 for a safe
+    coarsening), ``grid_bytes`` and, with ground truth (``truth_log``, or the log named in
+    ``src/summary.json`` when it has a truth channel), ``false_free_ratio``, ``false_free_m2``,
+    ``completeness``, ``free_iou`` and ``chamfer_m`` of ``metrics truth``.
 
     Raises:
         LogReadError: if ``src`` holds no fused set, or ``truth_log`` has no ground truth.
     """
     fine = _latest_fused(src)
     fine_nbytes = cdr_nbytes(fine)
-    budgets = sorted({max(1, round(f * fine_nbytes)) for f in fractions}, reverse=True)
-    if fine_nbytes > BUS_BUDGET_BYTES:
-        budgets = sorted({*budgets, BUS_BUDGET_BYTES}, reverse=True)
     log = _truth_log(src, truth_log)
     truth = read_ground_truth(log) if log is not None else None
     grid_bytes = _grid_bytes(src)
     rows: list[dict[str, Any]] = []
+    for tolerance in tolerances_m:
+        row = _curve_row(fine, coarsen_detailed(fine, tolerance), truth)
+        rows.append({"kind": "tolerance", "max_bytes": None, "met": None, **row, "grid_bytes": grid_bytes})
+        progress(1)
+    budgets = sorted({max(1, round(share * fine_nbytes)) for share in budget_shares}, reverse=True)
+    if fine_nbytes > BUS_BUDGET_BYTES:
+        budgets = sorted({*budgets, BUS_BUDGET_BYTES}, reverse=True)
     for budget in budgets:
         result = coarsen_to_budget(fine, budget)
-        row: dict[str, Any] = {
-            "max_bytes": budget,
-            "budget_share": budget / fine_nbytes,
-            "met": result.met,
-            "tolerance_m": result.tolerance_m,
-            **compare_coarse(fine, result.fences).as_dict(),
-            "violations": check_coarsening(fine, result.fences, result.kept, tolerance_m=result.tolerance_m).total,
-            "grid_bytes": grid_bytes,
-        }
-        if truth is not None:
-            m = truth_metrics(result.fences, truth)
-            row |= {
-                "false_free_ratio": m.false_free_ratio,
-                "false_free_m2": m.false_free_m2,
-                "completeness": m.completeness,
-                "free_iou": m.free_iou,
-                "chamfer_m": m.chamfer_m,
-            }
-        rows.append(row)
+        row = _curve_row(fine, result, truth)
+        rows.append({"kind": "budget", "max_bytes": budget, "met": result.met, **row, "grid_bytes": grid_bytes})
         progress(1)
     dst.mkdir(parents=True, exist_ok=True)
     _write_rows(dst / CURVE_TABLE, rows)
-    write_png(dst / CURVE_PNG, render_curve(rows, title=f"{fine.source} set of {src}"))
+    curve_rows = [r for r in rows if r["kind"] == "tolerance"]
+    write_png(dst / CURVE_PNG, render_curve(curve_rows, title=f"{fine.source} set of {src}"))
     return rows
 
 

@@ -108,6 +108,11 @@ def random_set(seed: int) -> Fences:
             rng, int(rng.integers(3, 60)), int(rng.integers(0, 4)), first_id=1000 * len(contours)
         )
     contours += box_union(rng, first_id=10_000)
+    if rng.random() < 0.5:  # random points in a box: a ring that often crosses itself (repaired first)
+        xy = rng.uniform(-5.0, 5.0, (int(rng.integers(4, 9)), 2)) + rng.uniform(-50.0, 50.0, 2)
+        contours.append(
+            Contour(xy, ContourKind.POLYGON, ContourClass.FREE_SPACE, contour_id=30_000, **attributes(rng, len(xy)))
+        )
     for i in range(int(rng.integers(0, 4))):
         contours.append(walk_line(rng, int(rng.integers(2, 40)), 20_000 + i))
     return Fences.from_contours(contours, frame_id="map", source="test", stamp_ns=1)

@@ -52,7 +52,8 @@ def test_a_convex_vertex_goes_when_within_tolerance_and_the_polygon_shrinks_by_i
 def test_a_reflex_vertex_never_goes_because_the_polygon_would_grow(reverse: bool) -> None:
     pts = NOTCH_IN[::-1] if reverse else NOTCH_IN
     fine = free_set(ring(pts))
-    coarse = coarsen(fine, 1000.0)
+    coarse = coarsen(fine, 1.5)  # (2, 1) is 1 m from its neighbours' chord; the square's inradius is ~1.6 m
+    assert coarse.n_contours == 1
     assert (2.0, 1.0) in map(tuple, coarse.coords.tolist())
 
 
@@ -60,7 +61,8 @@ def test_holes_only_grow_a_hole_vertex_goes_only_where_the_hole_gains_its_triang
     outer = ring([(-10.0, -10.0), (10.0, -10.0), (10.0, 10.0), (-10.0, 10.0)], contour_id=0)
     # square hole with one vertex pushed out into free space (convex for the hole: removing it shrinks the hole)
     hole_out = ring([(-2.0, -2.0), (0.0, -3.0), (2.0, -2.0), (2.0, 2.0), (-2.0, 2.0)], contour_id=1, parent_id=0)
-    kept = coarsen(free_set(outer, hole_out), 1000.0)
+    kept = coarsen(free_set(outer, hole_out), 3.0)
+    assert kept.n_contours == 2
     assert (0.0, -3.0) in map(tuple, kept.coords.tolist())
     # the same vertex pulled into the hole (reflex for the hole: removing it grows the hole)
     hole_in = ring([(-2.0, -2.0), (0.0, -1.0), (2.0, -2.0), (2.0, 2.0), (-2.0, 2.0)], contour_id=1, parent_id=0)
@@ -91,7 +93,7 @@ def test_labels_survive_an_obstacle_stretch_is_never_merged_into_field_of_view()
         Label.FIELD_OF_VIEW,
         Label.FIELD_OF_VIEW,
     ]
-    coarse = coarsen(free_set(ring(xy, label=np.array(lab))), 10.0)
+    coarse = coarsen(free_set(ring(xy, label=np.array(lab))), 1.0)  # inradius 1.5 m: kept whole
     kept = {tuple(p): int(lab_) for p, lab_ in zip(coarse.coords.tolist(), coarse.label, strict=True)}
     # both obstacle vertices border field-of-view vertices, so they and their neighbours stay
     assert {(1.0, -0.01), (2.0, -0.01), (0.0, 0.0), (3.0, 0.0)} <= set(kept)
@@ -124,11 +126,24 @@ def test_polyline_ends_stay_and_zero_tolerance_removes_only_collinear_vertices()
     assert coarsen(Fences.from_contours([line]), 1e6).coords.tolist() == [[0.0, 0.0], [2.0, 1.0]]
 
 
-def test_a_self_touching_free_polygon_is_left_as_it_is_and_counted() -> None:
-    bowtie = ring([(0.0, 0.0), (2.0, 2.0), (2.0, 0.0), (1.0, -0.5), (0.0, 2.0)])
-    result = coarsen_detailed(free_set(bowtie), 100.0)
-    assert result.frozen_polygons == 1
-    assert result.fences.n_vertices == 5
+def test_a_self_crossing_free_polygon_is_repaired_to_what_the_metrics_read_then_only_shrinks() -> None:
+    bowtie = free_set(ring([(0.0, 0.0), (4.0, 4.0), (4.0, 0.0), (2.0, -1.0), (0.0, 4.0)]))
+    fine_free = free_space_geometry(bowtie)  # make_valid(structure), as the metrics read it
+    result = coarsen_detailed(bowtie, 0.5)
+    assert result.repaired_polygons == 1
+    assert shapely.is_valid(free_space_geometry(result.base))
+    assert shapely.area(free_space_geometry(result.base)) == pytest.approx(shapely.area(fine_free))
+    coarse_free = free_space_geometry(result.fences)
+    assert shapely.area(shapely.difference(coarse_free, fine_free)) <= 1e-9
+    assert check_coarsening(result.base, result.fences, result.kept, tolerance_m=0.5).total == 0
+
+
+def test_a_thin_free_polygon_is_dropped_only_when_all_of_it_is_within_tolerance() -> None:
+    strip = ring([(0.0, 0.0), (10.0, 0.0), (10.0, 0.4), (0.0, 0.4)])  # inscribed radius 0.2 m
+    assert coarsen_detailed(free_set(strip), 0.19).dropped_contours == 0
+    result = coarsen_detailed(free_set(strip), 0.21)
+    assert result.dropped_contours == 1
+    assert result.fences.n_contours == 0
 
 
 def test_contours_ids_and_metadata_are_unchanged() -> None:
@@ -156,15 +171,16 @@ def test_empty_set() -> None:
 def test_property_safe_direction_holds_on_random_polygons_with_holes(seed: int, tolerance_m: float) -> None:
     fine = random_set(seed)
     result = coarsen_detailed(fine, tolerance_m)
-    violations = check_coarsening(fine, result.fences, result.kept, tolerance_m=tolerance_m)
+    violations = check_coarsening(result.base, result.fences, result.kept, tolerance_m=tolerance_m)
     assert violations.total == 0, violations
     # and the union of free space, as the metrics see it, only shrinks
     fine_free = free_space_geometry(fine)
     coarse_free = free_space_geometry(result.fences)
     grown = shapely.area(shapely.difference(coarse_free, fine_free))
     assert grown <= 1e-9 * max(1.0, shapely.area(fine_free))
-    # every coarse vertex is a fine vertex of the same contour
+    # every coarse vertex is a vertex of the (repaired) fine set
     assert result.fences.n_vertices == int(result.kept.sum())
+    assert result.base.n_vertices == result.kept.size
 
 
 @settings(max_examples=30, deadline=None)
