@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "fencesctl"
-ALGORITHMS = ["core", "sensors", "fusion", "extraction", "metrics", "simulation"]
+ALGORITHMS = ["core", "sensors", "fusion", "extraction", "metrics", "simulation", "coarsening"]
 IO_LIBRARIES = {"mcap", "mcap_ros2", "rosbags", "pyarrow", "typer", "rich"}
 HIGHER = {"core": {"io", "pipeline", "cli", "sensors", "fusion", "extraction", "metrics", "simulation", "render"}}
 

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fencesctl import __version__
+from fencesctl.coarsening import cdr_nbytes
 from fencesctl.core.config import to_mapping
 from fencesctl.core.errors import FencesError, LogReadError
 from fencesctl.core.fences import Fences
@@ -34,6 +35,7 @@ from fencesctl.io.grid_files import read_grid, write_grid
 from fencesctl.io.png import write_png
 from fencesctl.io.reader import open_log
 from fencesctl.metrics import fences_nbytes, grid_nbytes
+from fencesctl.pipeline.coarsen_stage import coarsen_set
 from fencesctl.pipeline.config import PipelineConfig
 from fencesctl.pipeline.sensor_stage import SensorStage, StageClock
 from fencesctl.render.grid import render_grid
@@ -202,13 +204,16 @@ def _grid_summary(grid: TiledGrid, state: FusedState) -> dict[str, Any]:
 
 def _extract_and_write(
     state: FusedState, config: PipelineConfig, stamp_ns: int, out: FencesOutputs, outdir: Path, *, picture: bool
-) -> Fences:
+) -> tuple[Fences, int]:
     fused = extract_fences(state.probability, state.spec, config.extraction, observed=state.observed, stamp_ns=stamp_ns)
+    fine_bytes = cdr_nbytes(fused)
+    if config.outputs.coarsen.enabled:  # outputs.coarsen: the coarse set replaces the fine one
+        fused = coarsen_set(fused, config.outputs.coarsen).fences
     out.write(fused)
     if picture and config.outputs.png:
         image = render_grid(state.probability, state.spec, fused, observed=state.observed)
         write_png(outdir / FENCES_PNG, image)
-    return fused
+    return fused, fine_bytes
 
 
 def _fused_summary(fused: Fences) -> dict[str, Any]:
@@ -222,6 +227,11 @@ def _fused_summary(fused: Fences) -> dict[str, Any]:
     }
 
 
+def _coarsen_summary(config: PipelineConfig, fused: Fences, fine_bytes: int) -> dict[str, Any]:
+    """What ``outputs.coarsen`` did to the last fused set (message bytes before and after)."""
+    return {**to_mapping(config.outputs.coarsen), "fine_message_bytes": fine_bytes, "message_bytes": cdr_nbytes(fused)}
+
+
 def extract(grid_path: Path, outdir: Path, config: PipelineConfig) -> dict[str, Any]:
     """A grid file (fuse's output) -> fused Fences and a picture in ``outdir``."""
     start = time.perf_counter()
@@ -232,12 +242,13 @@ def extract(grid_path: Path, outdir: Path, config: PipelineConfig) -> dict[str, 
     state = FusedState(logodds, spec, observed)
     stamp = int(meta.get("stamp_ns", 0)) if isinstance(meta.get("stamp_ns", 0), int) else 0
     with _outputs(outdir, config) as out:
-        fused = _extract_and_write(state, config, stamp, out, outdir, picture=True)
+        fused, fine_bytes = _extract_and_write(state, config, stamp, out, outdir, picture=True)
     grid_bytes = grid_nbytes(spec.shape)
     return {
         "grid": str(path),
         "method": config.extraction.method,
         "fused": _fused_summary(fused),
+        **({"coarsen": _coarsen_summary(config, fused, fine_bytes)} if config.outputs.coarsen.enabled else {}),
         "grid_bytes": grid_bytes,
         "seconds": {"total": round(time.perf_counter() - start, 4)},
     }
@@ -288,7 +299,7 @@ def run(
             t = time.perf_counter()
             state = _snapshot(grid)
             last = stage.last_stamp_ns or 0
-            fused = _extract_and_write(state, config, last, out, outdir, picture=True)
+            fused, fine_bytes = _extract_and_write(state, config, last, out, outdir, picture=True)
             extractions += 1
             t = clock.add("extract", t)
             if config.outputs.mcap:
@@ -309,6 +320,7 @@ def run(
             "extractions": extractions,
             "extraction_method": config.extraction.method,
             "fused": _fused_summary(fused),
+            **({"coarsen": _coarsen_summary(config, fused, fine_bytes)} if config.outputs.coarsen.enabled else {}),
             "grid": grid_info,
             "bytes": {
                 "fused_fences": fences_nbytes(fused),
