@@ -10,7 +10,7 @@ for the tolerance it reports, so it can be reproduced with ``fencesctl coarsen -
   coarse set is the smallest the safety rules allow). If even that one does not fit, it is
   returned with ``met = False``: the rules (free space may not grow, labels survive, polyline
   ends stay) are never relaxed to meet a budget.
-* The bisection stops when the bracket is narrower than ``relative_precision`` (1 %), after
+* The bisection stops when the bracket is narrower than ``relative_precision`` (2 %), after
   at most about a dozen coarsenings; it returns the smallest tolerance seen that fits.
 
 Bytes are those of one ``fencesctl_msgs/msg/Fences`` CDR message (:func:`cdr_nbytes`).
@@ -71,7 +71,7 @@ def _diagonal(fences: Fences) -> float:
     return float(np.hypot(span[0], span[1]))
 
 
-def coarsen_to_budget(fences: Fences, max_bytes: int, *, relative_precision: float = 0.01) -> BudgetResult:
+def coarsen_to_budget(fences: Fences, max_bytes: int, *, relative_precision: float = 0.02) -> BudgetResult:
     """The least coarsened version of ``fences`` that fits in ``max_bytes`` (see the module docstring).
 
     Args:

@@ -314,11 +314,18 @@ def _droppable(fences: Fences, rings: _Rings, tolerance_m: float) -> NDArray[np.
     order = np.lexsort((is_hole, rings.group_c[ring_pos]))
     outer_ids, polygon_index = np.unique(rings.group_c[ring_pos][order], return_inverse=True)
     polygons = shapely.polygons(ring_geoms[order], indices=polygon_index)
-    # GEOS finds the largest inscribed circle to within ``precision``: its radius is at most the
-    # one returned plus that, and the polygon goes only if even that fits the tolerance
-    precision = max(0.01 * tolerance_m, 1e-9)
-    radius = shapely.length(shapely.maximum_inscribed_circle(polygons, precision))
-    thin = radius + precision <= tolerance_m
+    # A polygon within ``t`` of its boundary lies in the tube of radius ``t`` around its rings,
+    # whose area is at most 2 t L + pi t^2 per ring: a cheap necessary test before the exact one.
+    rings_per_polygon = np.bincount(polygon_index, minlength=polygons.size)
+    t = tolerance_m
+    maybe = shapely.area(polygons) <= 2.0 * t * shapely.length(polygons) + np.pi * t * t * rings_per_polygon
+    thin = np.zeros(polygons.size, dtype=bool)
+    if np.any(maybe):
+        # GEOS finds the largest inscribed circle to within ``precision``: the true radius is at most
+        # the one returned plus that, and a polygon goes only if even that fits the tolerance
+        precision = max(0.05 * t, 1e-3)
+        radius = shapely.length(shapely.maximum_inscribed_circle(polygons[maybe], precision))
+        thin[maybe] = radius + precision <= t
     drop[np.isin(rings.group_c, outer_ids[thin])] = True
     return drop
 
