@@ -333,14 +333,14 @@ def render_curve(rows: list[dict[str, Any]], *, title: str = "") -> NDArray[np.u
     top_series = [("free area lost, %", 100 * col("free_lost_share"))]
     if "false_free_ratio" in rows[0]:
         top_series.append(("false free ratio, % (truth)", 100 * col("false_free_ratio")))
-    top = _panel(kb, top_series, "bytes of the set, kB", "%")
+    top = _panel(kb, top_series, "bytes of the set, KiB", "%")
     bottom = _panel(
         kb,
         [
             ("obstacle chamfer to fine set, m", col("obstacle_chamfer_m")),
             ("sigma growth, m", col("sigma_growth_m")),
         ],
-        "bytes of the set, kB",
+        "bytes of the set, KiB",
         "m",
     )
     head = np.full((30, _W, 3), 255, dtype=np.uint8)

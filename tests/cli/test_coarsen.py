@@ -38,7 +38,8 @@ def outdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     with FencesOutputs(folder, foxglove=False) as out:
         out.write(as_source(random_set(11), "front_scan", 1_000))
         out.write(as_source(random_set(12), "front_scan", 2_000))
-        out.write(as_source(random_set(13), "fused", 3_000))
+        fused = random_set(13)
+        out.write(as_source(fused.select(np.arange(fused.n_contours) < 6), "fused", 3_000))
     return folder
 
 
@@ -79,9 +80,10 @@ def test_max_bytes_every_set_fits_its_serialised_message(outdir: Path, tmp_path:
 
 
 def test_an_unreachable_budget_exits_3_with_a_warning(outdir: Path, tmp_path: Path) -> None:
-    result = runner.invoke(app, ["coarsen", str(outdir), "-o", str(tmp_path / "x"), "--max-bytes", "100", "-q"])
+    # below the smallest possible message (an empty set is ~70 bytes): no set can fit
+    result = runner.invoke(app, ["coarsen", str(outdir), "-o", str(tmp_path / "x"), "--max-bytes", "20", "-q"])
     assert result.exit_code == 3
-    assert "cannot fit 100 bytes" in result.output
+    assert "cannot fit 20 bytes" in result.output
     assert (tmp_path / "x" / "fences.mcap").is_file()
 
 
