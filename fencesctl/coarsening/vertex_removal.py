@@ -27,12 +27,15 @@ one to :data:`MAX_RUN` consecutive vertices ``v1..vs`` between their kept neighb
    of one round share no vertex and each stays valid next to the others (each was checked
    against the vertices before the round). Rounds repeat until nothing can go.
 
-Two steps come before the rounds:
+Three steps come before the rounds:
 
 * **Repair.** A free-space polygon that shapely finds invalid (self-touching rings, as
   Douglas-Peucker may leave them) is replaced by its ``make_valid`` rings
   (:mod:`.repair`): the geometry the metrics already read it as, so the containment argument
   holds and "free space only shrinks" is measured against the free space the metrics see.
+* **Holes merged.** Holes of one polygon chained by gaps within the tolerance, of one label,
+  become the convex hull of their vertices when that hull stays within the tolerance of them
+  and clear of the other rings (:mod:`.holes`): the hole grows, the free space shrinks.
 * **Thin polygons.** An outer free-space polygon (with its holes) whose largest inscribed
   circle has a radius within ``tolerance_m`` is dropped whole: no point of it lies farther
   than the tolerance from its boundary, so dropping it loses free space within the tolerance,
@@ -68,6 +71,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from fencesctl.coarsening.holes import merge_holes
 from fencesctl.coarsening.repair import repair_free_polygons
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
@@ -100,6 +104,7 @@ class Coarsening:
         frozen_polygons: free-space polygons (outer ring + holes) left untouched (see module).
         repaired_polygons: invalid free-space polygons replaced by their valid rings first.
         dropped_contours: contours of free-space polygons dropped whole (see module).
+        merged_holes: holes merged into convex hulls before the rounds (:mod:`.holes`).
     """
 
     fences: Fences
@@ -110,6 +115,7 @@ class Coarsening:
     frozen_polygons: int
     repaired_polygons: int
     dropped_contours: int
+    merged_holes: int
 
 
 def _ring_areas(coords: NDArray[np.float64], offsets: NDArray[np.int64], vc: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -366,6 +372,7 @@ def coarsen_detailed(fences: Fences, tolerance_m: float) -> Coarsening:
     """
     _check_tolerance(tolerance_m)
     fences, repaired = repair_free_polygons(fences)
+    fences, merged = merge_holes(fences, tolerance_m)
     n = fences.n_vertices
     sigma = fences.sigma_m.copy()
     exist = fences.existence.copy()
@@ -445,7 +452,7 @@ def coarsen_detailed(fences: Fences, tolerance_m: float) -> Coarsening:
         source=fences.source,
     )
     return Coarsening(
-        coarse, fences, vmask, float(tolerance_m), rounds, rings.frozen_polygons, repaired, int(dropped.sum())
+        coarse, fences, vmask, float(tolerance_m), rounds, rings.frozen_polygons, repaired, int(dropped.sum()), merged
     )
 
 

@@ -141,7 +141,7 @@ def test_a_self_crossing_free_polygon_is_repaired_to_what_the_metrics_read_then_
 def test_a_thin_free_polygon_is_dropped_only_when_all_of_it_is_within_tolerance() -> None:
     strip = ring([(0.0, 0.0), (10.0, 0.0), (10.0, 0.4), (0.0, 0.4)])  # inscribed radius 0.2 m
     assert coarsen_detailed(free_set(strip), 0.19).dropped_contours == 0
-    result = coarsen_detailed(free_set(strip), 0.21)
+    result = coarsen_detailed(free_set(strip), 0.25)  # 0.2 m + the 5 % search precision of the circle
     assert result.dropped_contours == 1
     assert result.fences.n_contours == 0
 
