@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import shapely
 from numpy.typing import NDArray
@@ -24,7 +26,7 @@ def labels(rng: np.random.Generator, n: int) -> NDArray[np.int8]:
     return (np.cumsum(flips) % 2).astype(np.int8)
 
 
-def attributes(rng: np.random.Generator, n: int) -> dict[str, NDArray[np.float64] | NDArray[np.int8]]:
+def attributes(rng: np.random.Generator, n: int) -> dict[str, Any]:
     return {"sigma_m": rng.uniform(0.0, 0.1, n), "existence": rng.uniform(0.0, 1.0, n), "label": labels(rng, n)}
 
 
