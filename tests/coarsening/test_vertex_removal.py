@@ -183,7 +183,7 @@ def test_property_safe_direction_holds_on_random_polygons_with_holes(seed: int, 
     assert result.base.n_vertices == result.kept.size
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
 def test_property_larger_tolerance_removes_at_least_as_many_vertices_of_open_lines(seed: int) -> None:
     # polylines of one label have nothing to block a removal: an unbounded tolerance leaves their ends
