@@ -59,6 +59,10 @@ COMMANDS: dict[str, LazyCommand] = {
         "fencesctl.cli.batch",
         "Run the whole pipeline on every log and write one report: for CI and for fleets of drives.",
     ),
+    "coarsen": LazyCommand(
+        "fencesctl.cli.coarsen",
+        "Coarsen Fences to a tolerance or a byte budget, trading accuracy for size in the safe direction.",
+    ),
     "functions": LazyCommand(
         "fencesctl.cli.functions",
         "Driver-assistance functions that read Fences only (never the grid): a parking-space finder and a "
