@@ -8,7 +8,8 @@ regions by polylines of their known parts; here a component whose band is wider 
 ``outline_halfwidth_m`` somewhere (distance transform ``> halfwidth + half a cell``) also
 gets its outer boundary: the centres of its boundary cells in order (``cv2.findContours``),
 simplified with the extraction's tolerance, stored closed (first vertex repeated at the end)
-like every closed obstacle outline. ``sigma_m`` is half a cell (a boundary cell's centre is
+like every closed obstacle outline; an outline shorter than the tolerance is left out (its
+medial axis stands for it within the tolerance). ``sigma_m`` is half a cell (a boundary cell's centre is
 within half a cell of the edge it stands for), existence ``(P - 0.5) / 0.5`` of the cell.
 """
 
@@ -70,6 +71,17 @@ def extract_outlines(
     points = np.concatenate(closed)  # (col, row) cell centres
     offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     index, offsets = simplify_ragged(points, offsets, np.zeros(counts.size, dtype=bool), params.tolerance_m(res) / res)
+    # an outline shorter than the tolerance says nothing its medial axis does not (and every
+    # fused polyline is at least that long)
+    seg = np.hypot(*np.diff(points[index], axis=0).T) * res
+    seg[offsets[1:-1] - 1] = 0.0  # no segment joins two outlines
+    length = np.add.reduceat(np.append(seg, 0.0), offsets[:-1])
+    keep = length >= max(params.tolerance_m(res), 0.5 * res)
+    if not keep.any():
+        return empty
+    counts = np.diff(offsets)[keep]
+    index = index[np.repeat(keep, np.diff(offsets))]
+    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     cells = points[index]
     col, row = cells[:, 0].astype(np.intp), cells[:, 1].astype(np.intp)
     existence = np.clip((prob[row, col] - 0.5) / 0.5, 0.0, 1.0)
