@@ -52,6 +52,7 @@ from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.interpolation import interpolate, segments
+from fencesctl.core.memory import check_allocation
 from fencesctl.fusion.params import FusionParams
 
 _PAIR_CHUNK = 1 << 22
@@ -116,6 +117,10 @@ def lattice_window(
     return row0, col0, spec
 
 
+_BYTES_PER_CELL = 48
+"""Bytes per patch cell of :func:`rasterise_into` (float64 certainty and band, masks, log-odds, temporaries)."""
+
+
 def rasterise(fences: Fences, resolution_m: float, params: FusionParams | None = None) -> Patch | None:
     """Inverse-sensor-model patch of one set on the world lattice of ``resolution_m`` cells.
 
@@ -133,6 +138,12 @@ def rasterise(fences: Fences, resolution_m: float, params: FusionParams | None =
     if window is None:
         return None
     row0, col0, spec = window
+    check_allocation(
+        float(spec.rows) * float(spec.cols),
+        _BYTES_PER_CELL,
+        f"the evidence patch of one set ({spec.rows} x {spec.cols} cells)",
+        f"set from {fences.source!r} at stamp_ns {fences.stamp_ns} spans too far for grid.resolution_m {resolution_m} m",
+    )
     logodds, observed = rasterise_into(fences, spec, params)
     return Patch(spec=spec, row0=row0, col0=col0, logodds=logodds, observed=observed)
 

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec
+from fencesctl.core.memory import check_allocation
 from fencesctl.fusion.logodds import clamp_bounds, decay_factor, expit, update
 from fencesctl.fusion.params import FusionParams
 from fencesctl.fusion.rasterise import Patch, rasterise
@@ -72,6 +73,12 @@ class TiledGrid:
             raise FencesValidationError(msg)
         self.resolution_m = float(resolution_m)
         self.tile_cells = tile_cells
+        check_allocation(
+            float(tile_cells) ** 2,
+            self._bytes_per_cell(params),
+            f"one grid tile of {tile_cells} x {tile_cells} cells",
+            "lower grid.tile_cells",
+        )
         self.frame_id = frame_id
         self.params = FusionParams() if params is None else params
         self._bounds = clamp_bounds(self.params)
@@ -84,6 +91,12 @@ class TiledGrid:
         """Latest ``stamp_ns`` fused so far."""
 
     # -- sizes -----------------------------------------------------------------------------
+
+    @staticmethod
+    def _bytes_per_cell(params: FusionParams | None) -> int:
+        """Bytes of one tile cell: float32 log-odds, bool observed, int64 stamp with decay."""
+        decay = params is not None and params.decay_half_life_s is not None
+        return 4 + 1 + (8 if decay else 0)
 
     @property
     def n_tiles(self) -> int:
@@ -242,6 +255,13 @@ class TiledGrid:
             FencesValidationError: if ``region`` is not aligned with the lattice.
         """
         spec = self.region_of_observed() if region is None else region
+        # The dense copy, and extraction after it, hold about ten float32-sized arrays of it.
+        check_allocation(
+            float(spec.rows) * float(spec.cols),
+            48,
+            f"a dense grid of {spec.rows} x {spec.cols} cells",
+            f"the area seen is too large for grid.resolution_m {self.resolution_m} m; choose a coarser one",
+        )
         row0, col0 = self._lattice_offset(spec)
         logodds = np.zeros(spec.shape, dtype=np.float32)
         observed = np.zeros(spec.shape, dtype=bool)
