@@ -37,7 +37,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from fencesctl.core.errors import ReadingError
+from fencesctl.core.errors import PipelineConfigError, ReadingError
 from fencesctl.core.readings import LaserScanReading, UltrasonicReading
 from fencesctl.io.reader import LogSource, Message
 from fencesctl.io.schemas import MULTI_ECHO_MSGTYPE
@@ -65,6 +65,34 @@ _ROLES: dict[str, Role] = {
 
 BEAM_COUNT_TOLERANCE = 1
 """Beams by which ``len(ranges)`` may differ from the count implied by the angles."""
+
+
+@dataclass(frozen=True)
+class ReadingLimits:
+    """Largest readings converted; a larger one is skipped and counted, not converted (pipeline key ``limits``).
+
+    A plausible-looking message can be huge (5,000 echoes per ultrasonic reading, a million
+    beams per scan): converting it would take unbounded memory and time in the sensor model.
+
+    Attributes:
+        max_beams_per_scan: beams of a LaserScan (skip reason ``too_many_beams``); 2-D
+            scanners have at most a few thousand.
+        max_echoes_per_reading: echoes of an ultrasonic reading (``too_many_echoes``); sensors
+            report a handful.
+        max_vertices_per_set: vertices of the sensor Fences one reading becomes
+            (``too_many_vertices``; checked by the sensor stage after the model).
+    """
+
+    max_beams_per_scan: int = 100_000
+    max_echoes_per_reading: int = 64
+    max_vertices_per_set: int = 500_000
+
+    def __post_init__(self) -> None:
+        for name in ("max_beams_per_scan", "max_echoes_per_reading", "max_vertices_per_set"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                msg = f"limits.{name}: got {value!r}, expected an integer >= 1"
+                raise PipelineConfigError(msg)
 
 
 class DecodeError(ReadingError):
@@ -188,7 +216,9 @@ def decode_multi_echo_range(msg: Any, *, topic: str = "", index: int = 0, log_ti
     with np.errstate(invalid="ignore"):
         bad = np.isnan(r) | (r < lo)
     if bad.any():
-        text = f"{where}: field 'ranges' holds {r[bad].tolist()}, NaN or below min_range {lo!r}"
+        shown = r[bad][:5].tolist()
+        more = f" and {int(bad.sum()) - 5} more" if bad.sum() > 5 else ""
+        text = f"{where}: field 'ranges' holds {shown}{more}, NaN or below min_range {lo!r}"
         raise DecodeError(text, "invalid_range")
     return UltrasonicReading(
         stamp_ns=stamp_ns(msg.header, log_time_ns),
@@ -220,6 +250,20 @@ def decode_message(message: Message) -> Reading | None:
     if decoder is None:
         return None
     return decoder(message.msg, topic=message.topic, index=message.index, log_time_ns=message.log_time_ns)
+
+
+def _check_size(reading: Reading, limits: ReadingLimits, message: Message) -> None:
+    where = _where(message.topic, message.index)
+    if isinstance(reading, LaserScanReading):
+        if reading.ranges_m.size > limits.max_beams_per_scan:
+            text = f"{where}: field 'ranges' has {reading.ranges_m.size} beams, over limits.max_beams_per_scan {limits.max_beams_per_scan}"
+            raise DecodeError(text, "too_many_beams")
+    elif reading.echoes_m.size > limits.max_echoes_per_reading:
+        text = (
+            f"{where}: {reading.echoes_m.size} echoes in range, over limits.max_echoes_per_reading "
+            f"{limits.max_echoes_per_reading}"
+        )
+        raise DecodeError(text, "too_many_echoes")
 
 
 @dataclass
@@ -254,6 +298,7 @@ def iter_readings(
     *,
     stats: DecodeStats | None = None,
     strict: bool = False,
+    limits: ReadingLimits | None = None,
 ) -> Iterator[Reading]:
     """Stream the typed readings of ``log`` in log-time order.
 
@@ -262,6 +307,7 @@ def iter_readings(
         topics: topics to read; ``None`` = every LiDAR and ultrasonic topic.
         stats: filled with decoded/skipped counts while iterating.
         strict: re-raise the first unusable reading instead of counting it.
+        limits: readings larger than these are counted as skips (default :class:`ReadingLimits`).
 
     Raises:
         ReadingError: with ``strict=True``, for the first unusable reading.
@@ -269,9 +315,12 @@ def iter_readings(
     """
     names = reading_topics(log) if topics is None else list(topics)
     st = stats if stats is not None else DecodeStats()
+    lim = limits if limits is not None else ReadingLimits()
     for message in log.messages(names):
         try:
             reading = decode_message(message)
+            if reading is not None:
+                _check_size(reading, lim, message)
         except ReadingError as err:
             if strict:
                 raise

@@ -21,6 +21,7 @@ from fencesctl.core.config import from_mapping, to_mapping
 from fencesctl.core.errors import PipelineConfigError
 from fencesctl.extraction.params import ExtractionParams
 from fencesctl.fusion.params import FusionParams
+from fencesctl.io.decode import ReadingLimits
 from fencesctl.io.pose_source import PoseConfig
 from fencesctl.sensors import registry
 
@@ -139,6 +140,7 @@ class PipelineConfig:
     extraction: ExtractionParams = field(default_factory=ExtractionParams)
     run: RunConfig = field(default_factory=RunConfig)
     outputs: OutputsConfig = field(default_factory=OutputsConfig)
+    limits: ReadingLimits = field(default_factory=ReadingLimits)
 
     def __post_init__(self) -> None:
         if self.version != CONFIG_VERSION:
@@ -186,6 +188,37 @@ def parse_config(data: Mapping[str, Any] | None, *, origin: str = "<config>") ->
         raise PipelineConfigError(f"{origin}: {err}") from None
 
 
+_LOG_MAGICS = {b"\x89MCAP": "an MCAP log", b"#ROSBAG": "a ROS 1 bag", b"SQLite format 3": "a ROS 2 bag database"}
+MAX_PIPELINE_BYTES = 1 << 20
+"""Largest pipeline file read (1 MiB); a config is a few kilobytes, a larger file is not one."""
+
+
+def _read_pipeline_text(p: Path) -> str:
+    """The pipeline file as text, or one line saying why it is not a pipeline file."""
+    if p.is_dir():
+        kind = " (a ROS 2 bag folder?)" if (p / "metadata.yaml").is_file() else ""
+        msg = f"{p}: is a folder{kind}, not a pipeline YAML file"
+        raise PipelineConfigError(msg)
+    try:
+        with p.open("rb") as stream:
+            raw = stream.read(MAX_PIPELINE_BYTES + 1)
+    except OSError as err:
+        msg = f"{p}: cannot read pipeline file: {err.strerror or err}"
+        raise PipelineConfigError(msg) from err
+    for magic, kind in _LOG_MAGICS.items():
+        if raw.startswith(magic):
+            msg = f"{p}: is {kind}, not a pipeline YAML file (did you swap LOG and --pipeline?)"
+            raise PipelineConfigError(msg)
+    if len(raw) > MAX_PIPELINE_BYTES:
+        msg = f"{p}: larger than {MAX_PIPELINE_BYTES // 1024} KiB, not a pipeline YAML file"
+        raise PipelineConfigError(msg)
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        msg = f"{p}: not UTF-8 text (byte 0x{raw[err.start]:02x} at offset {err.start}); a pipeline file is UTF-8 YAML"
+        raise PipelineConfigError(msg) from err
+
+
 def load_config(path: Path | str | None = None) -> PipelineConfig:
     """Read and validate a YAML pipeline file; ``None`` gives the built-in defaults.
 
@@ -195,13 +228,12 @@ def load_config(path: Path | str | None = None) -> PipelineConfig:
     if path is None:
         return PipelineConfig()
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as err:
-        msg = f"{p}: cannot read pipeline file: {err.strerror or err}"
-        raise PipelineConfigError(msg) from err
+    text = _read_pipeline_text(p)
     try:
         data = yaml.safe_load(text)
+    except RecursionError as err:
+        msg = f"{p}: invalid YAML: nested too deeply"
+        raise PipelineConfigError(msg) from err
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""

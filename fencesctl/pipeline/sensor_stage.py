@@ -150,6 +150,8 @@ class SensorStage:
         self.clock.add("poses", start)
         self.decode_stats = DecodeStats()
         self.pose_skips: Counter[tuple[str, str]] = Counter()
+        self.size_skips: Counter[str] = Counter()
+        """Sets over ``limits.max_vertices_per_set``, per topic."""
         self.model_counts: Counter[tuple[str, str]] = Counter()
         self.converted: Counter[str] = Counter()
         self.frames: set[str] = set()
@@ -180,13 +182,16 @@ class SensorStage:
         topics = [p.topic for p in self.plans]
         if not topics:
             return
-        readings = iter_readings(self.log, topics, stats=self.decode_stats)
+        readings = iter_readings(self.log, topics, stats=self.decode_stats, limits=self.config.limits)
         t = time.perf_counter()
         for reading in readings:
             t = self.clock.add("read_decode", t)
             topic = reading.topic
             fences = self._convert(topic, reading)
             t = self.clock.add("models", t)
+            if fences.n_vertices > self.config.limits.max_vertices_per_set:
+                self.size_skips[topic] += 1
+                continue
             if self.resolver is not None:
                 poses, base, valid, status = self.resolver.sensor_and_base_poses(reading.frame_id, [reading.stamp_ns])
                 if not valid[0]:
@@ -224,6 +229,8 @@ class SensorStage:
             for (topic, reason), n in self.pose_skips.items():
                 if topic == p.topic:
                     skipped[f"no_pose_{reason}"] = n
+            if self.size_skips[p.topic]:
+                skipped["too_many_vertices"] = self.size_skips[p.topic]
             entry: dict[str, Any] = {
                 "model": p.model,
                 "source": p.source,
