@@ -7,8 +7,9 @@ from pathlib import Path
 import typer
 
 from fencesctl.cli.app import app
-from fencesctl.cli.common import handle_errors, print_json
+from fencesctl.cli.common import FORCE_HELP, handle_errors, print_json
 from fencesctl.cli.stages import load_pipeline, print_outputs, print_sensor_summary, progress_bar
+from fencesctl.io.paths import check_output_folder
 from fencesctl.pipeline import stages
 
 
@@ -21,6 +22,7 @@ def convert(
     pipeline: Path | None = typer.Option(None, "--pipeline", "-p", help="Pipeline YAML (or a name in pipelines/)."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+    force: bool = typer.Option(False, "--force", help=FORCE_HELP),
 ) -> None:
     """Convert every LiDAR and ultrasonic reading of LOG into sensor Fences (paper Fig. 3).
 
@@ -28,11 +30,16 @@ def convert(
     Range / MultiEchoRange topic the ultrasonic model, with the defaults that
     'fencesctl pipeline show' prints. Sets are in the log's fixed frame (from TF or
     odometry); a log without poses keeps them in their sensor frames, and the summary says so.
+
+    A log none of whose readings gives Fences exits with 4 and writes nothing. Earlier outputs
+    in OUT are replaced only with --force; an input never is.
     """
     with handle_errors("convert"):
         config = load_pipeline(pipeline)
+        inputs = [log] if pipeline is None else [log, pipeline]
+        check_output_folder(out, stages.output_names("convert", config), inputs, force=force)
         with progress_bar("convert", None, quiet=quiet or json_out) as bar:
-            summary = stages.convert(log, out, config, bar.advance, bar.set_total)
+            summary = stages.convert(log, out, config, bar.advance, bar.set_total, replace=force)
         if json_out:
             print_json(summary)
         else:

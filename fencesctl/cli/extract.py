@@ -8,10 +8,11 @@ from pathlib import Path
 import typer
 
 from fencesctl.cli.app import app
-from fencesctl.cli.common import handle_errors, print_json, stdout
+from fencesctl.cli.common import FORCE_HELP, handle_errors, print_json, stdout
 from fencesctl.cli.stages import load_pipeline, print_outputs
 from fencesctl.core.config import from_mapping, to_mapping
 from fencesctl.extraction.params import ExtractionParams
+from fencesctl.io.paths import check_output_folder
 from fencesctl.pipeline import stages
 
 
@@ -22,6 +23,7 @@ def extract(
     pipeline: Path | None = typer.Option(None, "--pipeline", "-p", help="Pipeline YAML (extraction section)."),
     method: str | None = typer.Option(None, "--method", help="paper | refined (overrides the pipeline)."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+    force: bool = typer.Option(False, "--force", help=FORCE_HELP),
 ) -> None:
     """Extract fused Fences from a grid (paper Fig. 10) and draw them over it like Fig. 9.
 
@@ -34,7 +36,9 @@ def extract(
         if method is not None:
             data = {**to_mapping(config.extraction), "method": method}
             config = replace(config, extraction=from_mapping(ExtractionParams, data, "extraction"))
-        summary = stages.extract(grid, out, config)
+        inputs = [stages.grid_input_file(grid)] + ([] if pipeline is None else [pipeline])
+        check_output_folder(out, stages.output_names("extract", config), inputs, force=force)
+        summary = stages.extract(grid, out, config, replace=force)
         if json_out:
             print_json(summary)
         else:

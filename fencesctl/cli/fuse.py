@@ -7,8 +7,9 @@ from pathlib import Path
 import typer
 
 from fencesctl.cli.app import app
-from fencesctl.cli.common import handle_errors, print_json, stdout
+from fencesctl.cli.common import FORCE_HELP, handle_errors, print_json, stdout
 from fencesctl.cli.stages import load_pipeline, print_outputs, progress_bar
+from fencesctl.io.paths import check_output_folder
 from fencesctl.pipeline import stages
 
 
@@ -21,6 +22,7 @@ def fuse(
     pipeline: Path | None = typer.Option(None, "--pipeline", "-p", help="Pipeline YAML (grid and fusion sections)."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+    force: bool = typer.Option(False, "--force", help=FORCE_HELP),
 ) -> None:
     """Fuse sensor Fences into a tiled Bayesian occupancy grid (log-odds, paper section V).
 
@@ -29,8 +31,10 @@ def fuse(
     """
     with handle_errors("fuse"):
         config = load_pipeline(pipeline)
+        inputs = stages.fences_input_files(fences) + ([] if pipeline is None else [pipeline])
+        check_output_folder(out, stages.output_names("fuse", config), inputs, force=force)
         with progress_bar("fuse", None, quiet=quiet or json_out) as bar:
-            summary = stages.fuse(fences, out, config, bar.advance)
+            summary = stages.fuse(fences, out, config, bar.advance, replace=force)
         if json_out:
             print_json(summary)
         else:

@@ -10,11 +10,12 @@ import typer
 from rich.table import Table
 
 from fencesctl.cli.app import app
-from fencesctl.cli.common import EXIT_THRESHOLD, handle_errors, print_json, stderr, stdout
+from fencesctl.cli.common import EXIT_THRESHOLD, FORCE_HELP, handle_errors, print_json, stderr, stdout
 from fencesctl.cli.stages import load_pipeline
 from fencesctl.io.metrics_table import write_metrics_row
+from fencesctl.io.paths import check_output_path
 from fencesctl.metrics import failed, parse_fail_ifs
-from fencesctl.pipeline import metrics_stage
+from fencesctl.pipeline import metrics_stage, stages
 
 metrics_app = typer.Typer(no_args_is_help=True, help="Score fused Fences against ground truth or against their grid.")
 app.add_typer(metrics_app, name="metrics")
@@ -59,6 +60,7 @@ def truth(
     ),
     parquet: Path | None = typer.Option(None, "--parquet", help="Also write the metrics as a one-row Parquet file."),
     fail_if: list[str] = typer.Option([], "--fail-if", help=FAIL_IF_HELP),
+    force: bool = typer.Option(False, "--force", help=FORCE_HELP),
 ) -> None:
     """Fused Fences vs ground truth (logs made by 'fencesctl simulate').
 
@@ -66,6 +68,9 @@ def truth(
     distance of obstacles, completeness, sigma calibration, and bytes of Fences vs grid.
     """
     with handle_errors("metrics truth"):
+        if parquet is not None:
+            inputs = [*stages.fences_input_files(outdir), outdir / stages.GRID_FILE, truth_log]
+            check_output_path(parquet, inputs, force=force, what="--parquet file")
         data = metrics_stage.truth_report(outdir, truth_log, tolerance_m=tolerance_m)
         _report(data, json_out=json_out, parquet=parquet, fail_if=fail_if, title=f"{outdir} vs {truth_log}")
 
@@ -78,9 +83,14 @@ def grid(
     json_out: bool = typer.Option(False, "--json", help="Print JSON."),
     parquet: Path | None = typer.Option(None, "--parquet", help="Also write the metrics as a one-row Parquet file."),
     fail_if: list[str] = typer.Option([], "--fail-if", help=FAIL_IF_HELP),
+    force: bool = typer.Option(False, "--force", help=FORCE_HELP),
 ) -> None:
     """Fused Fences vs the grid they came from: the Fences rasterised again against the thresholded grid."""
     with handle_errors("metrics grid"):
         config = load_pipeline(pipeline)
+        if parquet is not None:
+            grid_file = stages.grid_input_file(grid_path or outdir)
+            inputs = [*stages.fences_input_files(outdir), grid_file, *([] if pipeline is None else [pipeline])]
+            check_output_path(parquet, inputs, force=force, what="--parquet file")
         data = metrics_stage.grid_report(outdir, config, grid_path)
         _report(data, json_out=json_out, parquet=parquet, fail_if=fail_if, title=f"{outdir} vs its grid")

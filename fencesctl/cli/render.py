@@ -7,9 +7,10 @@ from pathlib import Path
 import typer
 
 from fencesctl.cli.app import app
-from fencesctl.cli.common import handle_errors, print_json, stdout
+from fencesctl.cli.common import FORCE_HELP, handle_errors, print_json, stdout
 from fencesctl.cli.stages import load_pipeline
 from fencesctl.core.errors import PipelineConfigError
+from fencesctl.io.paths import check_output_folder
 from fencesctl.pipeline.render_stage import render_readings
 
 
@@ -31,6 +32,7 @@ def render(
         None, "--pipeline", "-p", help="Pipeline YAML with the sensor model parameters."
     ),
     json_out: bool = typer.Option(False, "--json", help="Print the written files as JSON."),
+    force: bool = typer.Option(False, "--force", help=FORCE_HELP),
 ) -> None:
     """Draw readings the way the paper's figures 6-8 do, to check the sensor models by eye.
 
@@ -43,6 +45,7 @@ def render(
             msg = f"--limit must be >= 1 and --extent-m > 0, got {limit} and {extent_m}"
             raise PipelineConfigError(msg)
         config = load_pipeline(pipeline)
+        check_output_folder(out, [], [log] if pipeline is None else [log, pipeline], force=force)
         written = render_readings(
             log,
             out,
@@ -53,6 +56,7 @@ def render(
             limit=limit,
             resolution_m=resolution_m,
             extent_m=extent_m,
+            replace=force,
         )
         if json_out:
             print_json(written)

@@ -8,10 +8,11 @@ from pathlib import Path
 import typer
 
 from fencesctl.cli.app import app
-from fencesctl.cli.common import handle_errors, print_json, stdout
+from fencesctl.cli.common import FORCE_HELP, handle_errors, print_json, stdout
 from fencesctl.cli.stages import load_pipeline, print_outputs, print_sensor_summary, progress_bar
 from fencesctl.core.config import from_mapping, to_mapping
 from fencesctl.extraction.params import ExtractionParams
+from fencesctl.io.paths import check_output_folder
 from fencesctl.pipeline import stages
 
 
@@ -25,6 +26,7 @@ def run(
     ),
     json_out: bool = typer.Option(False, "--json", help="Print summary.json to stdout as well."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+    force: bool = typer.Option(False, "--force", help=FORCE_HELP),
 ) -> None:
     """Run the whole chain on LOG in one streaming pass: sensors -> Fences -> grid -> Fences.
 
@@ -32,15 +34,19 @@ def run(
     fences.foxglove.mcap), vertices.parquet and contours.parquet (source 'fused' marks the
     fused sets), grid.npz / grid.mcap / grid.png, fences.png (grid with fused Fences, like the
     paper's Fig. 9) and summary.json (counts, time per stage, bytes of Fences vs grid).
-    Zero configuration on a standard ROS log.
+    Zero configuration on a standard ROS log. A log none of whose readings gives Fences exits
+    with 4 and writes nothing. Earlier outputs in OUT are replaced only with --force; an input
+    never is.
     """
     with handle_errors("run"):
         config = load_pipeline(pipeline)
         if method is not None:
             data = {**to_mapping(config.extraction), "method": method}
             config = replace(config, extraction=from_mapping(ExtractionParams, data, "extraction"))
+        inputs = [log] if pipeline is None else [log, pipeline]
+        check_output_folder(out, stages.output_names("run", config), inputs, force=force)
         with progress_bar("run", None, quiet=quiet or json_out) as bar:
-            summary = stages.run(log, out, config, bar.advance, bar.set_total)
+            summary = stages.run(log, out, config, bar.advance, bar.set_total, replace=force)
         if json_out:
             print_json(summary)
             return

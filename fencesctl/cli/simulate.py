@@ -8,9 +8,10 @@ from typing import Any
 import typer
 
 from fencesctl.cli.app import app
-from fencesctl.cli.common import handle_errors, print_json, progress, stdout
+from fencesctl.cli.common import FORCE_HELP, handle_errors, print_json, progress, stdout
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.io.logwriter import LogFormat
+from fencesctl.io.paths import check_output_path
 from fencesctl.pipeline.simulate import SimulationConfig, SimulationSummary, format_for, simulate_log
 from fencesctl.simulation.scenarios import SCENARIOS
 
@@ -34,6 +35,7 @@ def simulate(
         True, "--range/--no-range", help="Also publish sensor_msgs/Range per ultrasonic sensor."
     ),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+    force: bool = typer.Option(False, "--force", help=FORCE_HELP),
 ) -> None:
     """Simulate a drive through a scenario and write the log with its ground truth."""
     with handle_errors("simulate"):
@@ -52,6 +54,8 @@ def simulate(
             publish_range=range_topics,
         )
         log_format = LogFormat(fmt) if fmt is not None else format_for(output)
+        bag_folder = log_format in (LogFormat.ROS2, LogFormat.ROS2_MCAP)
+        check_output_path(output, [], force=force, bag_folder=bag_folder, what="log")
         with progress() as bar:
             tasks: dict[str, Any] = {}
 

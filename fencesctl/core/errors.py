@@ -34,3 +34,11 @@ class PipelineConfigError(FencesError):
 
 class OutputError(FencesError):
     """An output cannot be written."""
+
+
+class NothingUsableError(FencesError):
+    """A valid input holds nothing to work on (no reading converted, no cell observed).
+
+    Not a crash and not corrupt input: the command writes nothing and exits with its own code
+    (4) so that scripts can tell an empty or all-invalid log from a broken one.
+    """

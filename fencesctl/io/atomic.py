@@ -1,13 +1,39 @@
-"""Write-then-rename, so that an interrupted run never leaves a half-written output."""
+"""Write-then-rename, so that an interrupted run never leaves a half-written output.
+
+Three levels:
+
+* :func:`atomic_path`: one file, written to a hidden temporary beside it and renamed;
+* :func:`atomic_named_path`: one file or folder that must keep its name while written (ROS 2 bags);
+* :func:`staged_folder`: every file a command writes into an output folder, staged in a hidden
+  folder inside it and moved in only when the whole command succeeded, so that a failure half
+  way (after the Fences but before the grid, say) leaves the folder exactly as it was.
+
+None of them ever deletes a folder it did not create: a target that is an existing folder is
+an :class:`~fencesctl.core.errors.OutputError` (except :func:`atomic_named_path`, whose callers
+replace a ROS 2 bag folder only after :mod:`fencesctl.io.paths` allowed it).
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
 import shutil
+import signal
 import tempfile
+import threading
 from collections.abc import Iterator
 from pathlib import Path
+
+from fencesctl.core.errors import OutputError
+
+STAGING_PREFIX = ".fencesctl-"
+"""Name prefix of the hidden staging folders (and temporaries) fencesctl creates."""
+
+
+def _refuse_folder(target: Path) -> None:
+    if target.is_dir() and not target.is_symlink():
+        msg = f"{target}: is a folder; fencesctl never replaces a folder with an output file"
+        raise OutputError(msg)
 
 
 @contextlib.contextmanager
@@ -15,22 +41,25 @@ def atomic_path(target: Path | str) -> Iterator[Path]:
     """Yield a temporary path beside ``target``; rename it onto ``target`` on success.
 
     On any exception (including KeyboardInterrupt) the temporary file or folder is removed
-    and ``target`` is left as it was. Works for files and for folders (ROS 2 bags).
+    and ``target`` is left as it was.
+
+    Raises:
+        OutputError: ``target`` is an existing folder (checked before anything is written).
     """
     target = Path(target)
+    _refuse_folder(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
     os.close(fd)
     tmp = Path(name)
-    tmp.unlink()  # writers that create folders (rosbag2) want the path not to exist
+    tmp.unlink()  # writers that create folders want the path not to exist
     try:
         yield tmp
+        _refuse_folder(target)
+        os.replace(tmp, target)
     except BaseException:
         _remove(tmp)
         raise
-    if target.is_dir() and not target.is_symlink():
-        shutil.rmtree(target)
-    os.replace(tmp, target)
 
 
 def _remove(path: Path) -> None:
@@ -46,7 +75,9 @@ def atomic_named_path(target: Path | str) -> Iterator[Path]:
 
     For writers that name inner files after their folder (a ROS 2 bag folder ``x`` holds
     ``x_0.db3``): the path lives in a hidden staging folder beside ``target`` and is renamed
-    onto ``target`` on success; the staging folder is always removed.
+    onto ``target`` on success; the staging folder is always removed. An existing folder at
+    ``target`` is replaced: callers check first that it is an earlier output
+    (:func:`fencesctl.io.paths.check_output_path`).
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -59,3 +90,92 @@ def atomic_named_path(target: Path | str) -> Iterator[Path]:
         os.replace(inner, target)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+def _missing_parents(folder: Path) -> list[Path]:
+    """The folders ``mkdir(parents=True)`` would create for ``folder``, outermost first."""
+    missing: list[Path] = []
+    p = folder.absolute()
+    while not p.exists() and p != p.parent:
+        missing.append(p)
+        p = p.parent
+    return missing[::-1]
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM (delivered afterwards) while a handful of renames run."""
+    hold = {signal.SIGINT, signal.SIGTERM}
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, hold)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+@contextlib.contextmanager
+def staged_folder(outdir: Path | str, *, replace: bool = True) -> Iterator[Path]:
+    """Stage every output of a command in a hidden folder inside ``outdir``; move them in on success.
+
+    Yields the staging folder: the command writes there exactly as it would into ``outdir``
+    (files only, no sub-folders). When the block ends without error the staged files are
+    renamed into ``outdir`` (on one file system, with SIGINT/SIGTERM held for the few renames);
+    on any exception, Ctrl-C or SIGTERM the staging folder is removed, and so are the folders
+    this call created, so ``outdir`` is left exactly as it was.
+
+    Args:
+        outdir: the output folder (created, with its parents, if missing).
+        replace: whether a staged file may replace a file of the same name already in
+            ``outdir`` (an earlier output); if not, that is an :class:`OutputError` and
+            nothing is moved.
+
+    Raises:
+        OutputError: ``outdir`` is not a folder, a staged name is a folder in ``outdir``, or
+            (``replace=False``) a staged name already exists there.
+    """
+    outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        msg = f"{outdir}: exists and is not a folder"
+        raise OutputError(msg)
+    created = _missing_parents(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, suffix=".part", dir=outdir))
+    try:
+        yield staging
+        if not _commit(staging, outdir, replace=replace):
+            _remove_created(created)  # nothing written: leave no empty folder either
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        _remove_created(created)
+        raise
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def _remove_created(created: list[Path]) -> None:
+    for folder in reversed(created):
+        try:
+            folder.rmdir()  # only if empty: never a file we did not write
+        except OSError:
+            break
+
+
+def _commit(staging: Path, outdir: Path, *, replace: bool) -> int:
+    """Move the staged files into ``outdir``; returns how many."""
+    staged = sorted(staging.iterdir())
+    for item in staged:
+        target = outdir / item.name
+        if item.is_dir():
+            msg = f"{target}: a command staged a folder; only files are moved into an output folder"
+            raise OutputError(msg)
+        _refuse_folder(target)
+        if not replace and (target.exists() or target.is_symlink()):
+            msg = f"{target}: exists (an earlier output?); pass --force to replace it"
+            raise OutputError(msg)
+    with _signals_held():
+        for item in staged:
+            os.replace(item, outdir / item.name)
+    return len(staged)

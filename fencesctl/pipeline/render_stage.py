@@ -7,6 +7,7 @@ from typing import Any
 
 from fencesctl.core.errors import PipelineConfigError
 from fencesctl.core.grid import GridSpec
+from fencesctl.io.atomic import staged_folder
 from fencesctl.io.decode import DecodeStats, iter_readings
 from fencesctl.io.png import write_png
 from fencesctl.io.reader import open_log
@@ -27,6 +28,7 @@ def render_readings(
     limit: int = 3,
     resolution_m: float | None = None,
     extent_m: float | None = None,
+    replace: bool = True,
 ) -> list[dict[str, Any]]:
     """Write ``<source>_<index>_field.png`` and ``<source>_<index>_fences.png`` for chosen readings.
 
@@ -34,6 +36,8 @@ def render_readings(
     reading, or the first ``limit`` readings; at most ``limit`` per topic unless indices are
     given. Pictures are in the sensor frame (+x forward, +y left, up in the picture) and cover
     the whole field of view, or the square of half-size ``extent_m`` around the sensor.
+    The pictures are staged and moved into ``outdir`` only when all are drawn; ``replace=False``
+    refuses to replace pictures of an earlier call.
 
     Returns:
         One record per written picture pair: topic, index, stamp and paths.
@@ -42,7 +46,7 @@ def render_readings(
         PipelineConfigError: a requested topic is not a reading topic of the log.
     """
     written: list[dict[str, Any]] = []
-    with open_log(log_path) as log:
+    with open_log(log_path) as log, staged_folder(outdir, replace=replace) as staging:
         plans = {p.topic: p for p in plan_topics(log, config)}
         chosen = topics or list(plans)
         for topic in chosen:
@@ -56,7 +60,7 @@ def render_readings(
         models = {t: get_model(plans[t].model, config.model_params(t, plans[t].model)) for t in chosen}
         done: dict[str, int] = dict.fromkeys(chosen, 0)
         wanted = set(indices or [])
-        for reading in iter_readings(log, chosen, stats=DecodeStats()):
+        for reading in iter_readings(log, chosen, stats=DecodeStats(), limits=config.limits):
             topic = reading.topic
             if indices:
                 if reading.index not in wanted:
@@ -72,9 +76,9 @@ def render_readings(
                 image = reading_picture(
                     model, reading, source=source, grid=view, resolution_m=resolution_m, fences=with_fences, title=title
                 )
-                path = outdir / f"{stem}_{suffix}.png"
-                write_png(path, image)
-                paths.append(str(path))
+                name = f"{stem}_{suffix}.png"
+                write_png(staging / name, image)
+                paths.append(str(outdir / name))
             written.append({"topic": topic, "index": reading.index, "stamp_ns": reading.stamp_ns, "files": paths})
             done[topic] += 1
             if not indices and all(n >= limit for n in done.values()):

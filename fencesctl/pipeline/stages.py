@@ -4,6 +4,17 @@ Every stage writes the same names into its output folder (``fences.mcap``,
 ``vertices.parquet``, ``contours.parquet``; grids as ``grid.npz`` + ``grid.mcap``), with the
 ``source`` of each Fences set telling sensor sets from ``fused`` ones, so the output of any
 stage is read the same way by the next one.
+
+Every stage stages its files in a hidden folder inside the output folder and moves them in
+only when it succeeded (:func:`~fencesctl.io.atomic.staged_folder`): a failure, Ctrl-C or
+SIGTERM leaves the output folder as it was. ``replace=False`` refuses to replace files of an
+earlier run (the command line's default; ``--force`` sets it).
+
+**Nothing usable** (:class:`~fencesctl.core.errors.NothingUsableError`, exit code 4, nothing
+written) is one documented outcome for ``convert`` and ``run`` alike: no reading of the log
+became a sensor Fences set with a vertex (no reading topic, every reading skipped, or every
+set empty; the message gives the counts per topic and skip reason). ``fuse`` says the same when
+its sensor sets observe no grid cell, ``extract`` when its grid has no observed cell.
 """
 
 from __future__ import annotations
@@ -21,14 +32,21 @@ from numpy.typing import NDArray
 
 from fencesctl import __version__
 from fencesctl.core.config import to_mapping
-from fencesctl.core.errors import FencesError, LogReadError
+from fencesctl.core.errors import FencesError, NothingUsableError
 from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.extraction.extractor import extract_fences
 from fencesctl.fusion.logodds import expit
 from fencesctl.fusion.tiled_grid import TiledGrid
-from fencesctl.io.atomic import atomic_path
-from fencesctl.io.fences_files import FencesOutputs, read_fences
+from fencesctl.io.atomic import atomic_path, staged_folder
+from fencesctl.io.fences_files import (
+    CONTOURS_FILE,
+    FOXGLOVE_FILE,
+    MCAP_FILE,
+    VERTICES_FILE,
+    FencesOutputs,
+    read_fences,
+)
 from fencesctl.io.fences_mcap import FUSED_SOURCE, FencesMcapWriter
 from fencesctl.io.grid_files import read_grid, write_grid
 from fencesctl.io.png import write_png
@@ -50,8 +68,62 @@ FENCES_PNG = "fences.png"
 SUMMARY_FILE = "summary.json"
 
 
+def output_names(command: str, config: PipelineConfig) -> list[str]:
+    """The file names ``command`` (convert | fuse | extract | run) writes into its output folder."""
+    o = config.outputs
+    fences = ([MCAP_FILE] + ([FOXGLOVE_FILE] if o.foxglove else []) if o.mcap else []) + (
+        [VERTICES_FILE, CONTOURS_FILE] if o.parquet else []
+    )
+    grid = [GRID_FILE] + ([GRID_MCAP] if o.mcap else []) + ([GRID_PNG] if o.png else [])
+    names = {
+        "convert": fences,
+        "fuse": grid,
+        "extract": [*fences, *([FENCES_PNG] if o.png else [])],
+        "run": [*fences, *grid, *([FENCES_PNG] if o.png else []), SUMMARY_FILE],
+    }
+    return names[command]
+
+
+def fences_input_files(path: Path) -> list[Path]:
+    """The files :func:`~fencesctl.io.fences_files.read_fences` reads for ``path`` (for the path guard)."""
+    if path.is_dir():
+        if (path / MCAP_FILE).is_file():
+            return [path / MCAP_FILE]
+        if (path / VERTICES_FILE).exists() or (path / CONTOURS_FILE).exists():
+            return [path / VERTICES_FILE, path / CONTOURS_FILE]
+    return [path]
+
+
+def grid_input_file(path: Path) -> Path:
+    """The grid file read for ``path`` (a folder means its ``grid.npz``)."""
+    return path / GRID_FILE if path.is_dir() else path
+
+
 def _noop(_: int) -> None:
     return None
+
+
+def _nothing_converted(log_path: Path, stage: SensorStage) -> NothingUsableError:
+    """The one line for a log none of whose readings became a non-empty sensor Fences set."""
+    if not stage.plans:
+        return NothingUsableError(
+            f"{log_path}: no LiDAR or ultrasonic topic to convert (see 'fencesctl info {log_path}')"
+        )
+    parts = []
+    for topic, t in stage.summary()["topics"].items():
+        skipped = ", ".join(f"{reason} {n}" for reason, n in t["skipped"].items())
+        empty = t["converted"]
+        invalid = t["model_counts"].get("invalid_beams", 0)
+        sets = f"{empty} empty sets" + (f", {invalid} invalid beams (NaN or out of limits)" if invalid else "")
+        detail = "; ".join(x for x in (f"skipped {skipped}" if skipped else "", sets if empty else "") if x)
+        parts.append(f"{topic} {t['messages']} messages ({detail or 'none read'})")
+    return NothingUsableError(f"{log_path}: no reading gave Fences with a vertex: {'; '.join(parts)}")
+
+
+def _require_observed(state: FusedState, what: str) -> None:
+    if state.spec.rows == 0 or state.spec.cols == 0 or not state.observed.any():
+        msg = f"{what}: no grid cell was observed (every set is empty), so there is no grid to write"
+        raise NothingUsableError(msg)
 
 
 def _outputs(outdir: Path, config: PipelineConfig) -> FencesOutputs:
@@ -123,29 +195,44 @@ def _write_vehicle_pose(stage: SensorStage, stamp_ns: int, out: FencesOutputs, c
 
 
 def convert(
-    log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop, total: Total = _noop
+    log_path: Path,
+    outdir: Path,
+    config: PipelineConfig,
+    progress: Progress = _noop,
+    total: Total = _noop,
+    *,
+    replace: bool = True,
 ) -> dict[str, Any]:
-    """Every reading of ``log_path`` -> sensor Fences in ``outdir``; returns the summary."""
+    """Every reading of ``log_path`` -> sensor Fences in ``outdir``; returns the summary.
+
+    Raises:
+        NothingUsableError: no reading gave a set with a vertex (nothing is written).
+    """
     start = time.perf_counter()
     clock = StageClock()
     n_sets = 0
     nbytes = 0
+    non_empty = 0
     with open_log(log_path) as log:
         stage = SensorStage(log, config)
         total(stage.expected_readings)
-        with _outputs(outdir, config) as out:
-            views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
-            for fences in stage:
+        with staged_folder(outdir, replace=replace) as staging:
+            with _outputs(staging, config) as out:
+                views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
+                for fences in stage:
+                    t = time.perf_counter()
+                    out.write(fences, view=views(fences))
+                    _write_vehicle_pose(stage, fences.stamp_ns, out, config)
+                    clock.add("write", t)
+                    n_sets += 1
+                    non_empty += fences.n_vertices > 0
+                    nbytes += fences_nbytes(fences)
+                    progress(1)
+                if non_empty == 0:
+                    raise _nothing_converted(log_path, stage)
                 t = time.perf_counter()
-                out.write(fences, view=views(fences))
-                _write_vehicle_pose(stage, fences.stamp_ns, out, config)
-                clock.add("write", t)
-                n_sets += 1
-                nbytes += fences_nbytes(fences)
-                progress(1)
-            t = time.perf_counter()
-        clock.add("write", t)  # closing flushes and renames
-        written = [str(p) for p in out.paths]
+            clock.add("write", t)  # closing flushes and renames
+        written = [str(outdir / p.name) for p in out.paths]
     summary = stage.summary()
     summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
     summary["sets_written"] = n_sets
@@ -154,8 +241,14 @@ def convert(
     return summary
 
 
-def fuse(fences_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop) -> dict[str, Any]:
-    """Sensor Fences (convert's output) -> grid files in ``outdir``; returns the summary."""
+def fuse(
+    fences_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop, *, replace: bool = True
+) -> dict[str, Any]:
+    """Sensor Fences (convert's output) -> grid files in ``outdir``; returns the summary.
+
+    Raises:
+        NothingUsableError: no sensor set, or none observes a grid cell (nothing is written).
+    """
     start = time.perf_counter()
     grid = _grid_from(config)
     sources: dict[str, int] = {}
@@ -171,11 +264,13 @@ def fuse(fences_path: Path, outdir: Path, config: PipelineConfig, progress: Prog
         progress(1)
     if grid.n_fused - skipped_fused <= 0 and not sources:
         msg = f"{fences_path}: no sensor Fences to fuse (only {skipped_fused} fused sets)"
-        raise LogReadError(msg)
+        raise NothingUsableError(msg)
     fuse_s = time.perf_counter() - start
     state = _snapshot(grid)
+    _require_observed(state, f"{fences_path}: {sum(sources.values())} sensor sets")
     meta = {"fencesctl": __version__, "sources": sources, "stamp_ns": last_stamp, "fusion": to_mapping(config.fusion)}
-    _write_grid_outputs(outdir, state, config, last_stamp, meta)
+    with staged_folder(outdir, replace=replace) as staging:
+        _write_grid_outputs(staging, state, config, last_stamp, meta)
     return {
         "input": str(fences_path),
         "sets_fused": sum(sources.values()),
@@ -222,17 +317,22 @@ def _fused_summary(fused: Fences) -> dict[str, Any]:
     }
 
 
-def extract(grid_path: Path, outdir: Path, config: PipelineConfig) -> dict[str, Any]:
-    """A grid file (fuse's output) -> fused Fences and a picture in ``outdir``."""
+def extract(grid_path: Path, outdir: Path, config: PipelineConfig, *, replace: bool = True) -> dict[str, Any]:
+    """A grid file (fuse's output) -> fused Fences and a picture in ``outdir``.
+
+    Raises:
+        NothingUsableError: the grid has no observed cell (nothing is written).
+    """
     start = time.perf_counter()
     path = grid_path / GRID_FILE if grid_path.is_dir() else grid_path
     logodds, spec, observed, meta = read_grid(path)
     if observed is None:
         observed = np.ones(spec.shape, dtype=bool)
     state = FusedState(logodds, spec, observed)
+    _require_observed(state, str(path))
     stamp = int(meta.get("stamp_ns", 0)) if isinstance(meta.get("stamp_ns", 0), int) else 0
-    with _outputs(outdir, config) as out:
-        fused = _extract_and_write(state, config, stamp, out, outdir, picture=True)
+    with staged_folder(outdir, replace=replace) as staging, _outputs(staging, config) as out:
+        fused = _extract_and_write(state, config, stamp, out, staging, picture=True)
     grid_bytes = grid_nbytes(spec.shape)
     return {
         "grid": str(path),
@@ -244,20 +344,32 @@ def extract(grid_path: Path, outdir: Path, config: PipelineConfig) -> dict[str, 
 
 
 def run(
-    log_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop, total: Total = _noop
+    log_path: Path,
+    outdir: Path,
+    config: PipelineConfig,
+    progress: Progress = _noop,
+    total: Total = _noop,
+    *,
+    replace: bool = True,
 ) -> dict[str, Any]:
-    """Convert -> fuse -> extract in one streaming pass; writes everything and ``summary.json``."""
+    """Convert -> fuse -> extract in one streaming pass; writes everything and ``summary.json``.
+
+    Raises:
+        NothingUsableError: no reading gave a set with a vertex, or no grid cell was observed
+            (nothing is written).
+    """
     start = time.perf_counter()
     clock = StageClock()
     every_ns = None if config.run.extract_every_s is None else round(config.run.extract_every_s * 1e9)
     sensor_bytes = 0
     n_sets = 0
     extractions = 0
-    with open_log(log_path) as log:
+    non_empty = 0
+    with open_log(log_path) as log, staged_folder(outdir, replace=replace) as staging:
         stage = SensorStage(log, config)
         total(stage.expected_readings)
         grid = _grid_from(config, stage.frame_id or "")
-        with _outputs(outdir, config) as out:
+        with _outputs(staging, config) as out:
             next_extract: int | None = None
             views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
             for fences in stage:
@@ -268,6 +380,7 @@ def run(
                     t = clock.add("write", t)
                 sensor_bytes += fences_nbytes(fences)
                 n_sets += 1
+                non_empty += fences.n_vertices > 0
                 try:
                     grid.fuse(fences)
                 except FencesError as err:
@@ -277,18 +390,20 @@ def run(
                 if every_ns is not None:
                     next_extract = fences.stamp_ns + every_ns if next_extract is None else next_extract
                     if fences.stamp_ns >= next_extract:
-                        _extract_and_write(_snapshot(grid), config, fences.stamp_ns, out, outdir, picture=False)
-                        extractions += 1
+                        snapshot = _snapshot(grid)
+                        if snapshot.observed.any():
+                            _extract_and_write(snapshot, config, fences.stamp_ns, out, staging, picture=False)
+                            extractions += 1
                         next_extract += every_ns * max(1, math.ceil((fences.stamp_ns - next_extract + 1) / every_ns))
                         clock.add("extract", t)
                 progress(1)
-            if n_sets == 0:
-                msg = f"{log_path}: no reading could be converted (see 'fencesctl info {log_path}')"
-                raise LogReadError(msg)
+            if non_empty == 0:
+                raise _nothing_converted(log_path, stage)
             t = time.perf_counter()
             state = _snapshot(grid)
+            _require_observed(state, f"{log_path}: {n_sets} sensor sets")
             last = stage.last_stamp_ns or 0
-            fused = _extract_and_write(state, config, last, out, outdir, picture=True)
+            fused = _extract_and_write(state, config, last, out, staging, picture=True)
             extractions += 1
             t = clock.add("extract", t)
             if config.outputs.mcap:
@@ -297,26 +412,26 @@ def run(
         clock.add("write", t)
         t = time.perf_counter()
         meta = {"fencesctl": __version__, "log": str(log_path), "stamp_ns": last, "fusion": to_mapping(config.fusion)}
-        _write_grid_outputs(outdir, state, config, last, meta)
+        _write_grid_outputs(staging, state, config, last, meta)
         clock.add("write", t)
-    summary = stage.summary()
-    grid_info = _grid_summary(grid, state)
-    summary.update(
-        {
-            "fencesctl": __version__,
-            "sets_converted": n_sets,
-            "sensor_fences_bytes": sensor_bytes,
-            "extractions": extractions,
-            "extraction_method": config.extraction.method,
-            "fused": _fused_summary(fused),
-            "grid": grid_info,
-            "bytes": {
-                "fused_fences": fences_nbytes(fused),
-                "grid_dense_float32": grid_info["grid_bytes"],
-                "ratio_grid_to_fences": round(grid_info["grid_bytes"] / max(1, fences_nbytes(fused)), 2),
-            },
-        }
-    )
-    summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
-    _write_summary(outdir, summary)
+        summary = stage.summary()
+        grid_info = _grid_summary(grid, state)
+        summary.update(
+            {
+                "fencesctl": __version__,
+                "sets_converted": n_sets,
+                "sensor_fences_bytes": sensor_bytes,
+                "extractions": extractions,
+                "extraction_method": config.extraction.method,
+                "fused": _fused_summary(fused),
+                "grid": grid_info,
+                "bytes": {
+                    "fused_fences": fences_nbytes(fused),
+                    "grid_dense_float32": grid_info["grid_bytes"],
+                    "ratio_grid_to_fences": round(grid_info["grid_bytes"] / max(1, fences_nbytes(fused)), 2),
+                },
+            }
+        )
+        summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
+        _write_summary(staging, summary)
     return summary
