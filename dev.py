@@ -48,7 +48,7 @@ def ensure_venv(extras: str) -> None:
 def demo() -> None:
     ensure_venv("")
     run(BIN / "fencesctl", "info", DEMO_LOG)
-    run(BIN / "fencesctl", "run", DEMO_LOG, "-o", DEMO_OUT, "--pipeline", "street")
+    run(BIN / "fencesctl", "run", DEMO_LOG, "-o", DEMO_OUT, "--pipeline", "street", "--force")
     run(BIN / "fencesctl", "metrics", "truth", DEMO_OUT, "--truth", DEMO_LOG)
     print(
         f"\nOutputs in {DEMO_OUT}: open fences.mcap and fences.foxglove.mcap in Foxglove, load the *.parquet "

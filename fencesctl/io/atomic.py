@@ -146,6 +146,7 @@ def staged_folder(outdir: Path | str, *, replace: bool = True) -> Iterator[Path]
     try:
         yield staging
         if not _commit(staging, outdir, replace=replace):
+            shutil.rmtree(staging, ignore_errors=True)
             _remove_created(created)  # nothing written: leave no empty folder either
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)

@@ -25,14 +25,12 @@ from __future__ import annotations
 
 import contextlib
 import re
-import struct
 from collections.abc import Collection, Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
 import numpy as np
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.writer import Writer
 from numpy.typing import NDArray
@@ -66,7 +64,6 @@ TF_TOPIC = "/fences/tf"
 OCCUPANCY_GRID_MSGTYPE = "nav_msgs/msg/OccupancyGrid"
 _NS = 1_000_000_000
 _TOPIC_UNSAFE = re.compile(r"[^A-Za-z0-9_]")
-_READ_ERRORS = (McapError, struct.error, EOFError, ValueError, KeyError, IndexError, AssertionError)
 
 
 def fences_topic(source: str) -> str:
@@ -426,7 +423,7 @@ def read_fences_mcap(path: Path | str, sources: Collection[str] | None = None) -
         except FencesValidationError as err:
             msg = f"{path}: topic {topic}, message {index}: not a valid Fences set: {err}"
             raise LogReadError(msg) from err
-        except _READ_ERRORS as err:
+        except Exception as err:  # corrupt input raises McapError, struct, zstd, lz4, CDR errors: all wrapped here
             where = f"topic {topic}, message {index}" if index >= 0 else "header/summary"
             msg = f"{path}: cannot read MCAP ({where}): {type(err).__name__}: {err}"
             raise LogReadError(msg) from err

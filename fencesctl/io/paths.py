@@ -2,19 +2,17 @@
 
 The rule every writing command follows (checked before any work is done):
 
-1. An output path that **is** an input, **contains** one (a folder it would replace, or a
-   file name it would write that is an input's folder), or **would replace** one (a file it
-   writes under the name of an input, through a symbolic link too) is refused, ``--force``
-   or not.
-2. An output folder inside an input folder (a ROS 2 bag) is refused: it would change the input.
+1. An output path that **is** an input, **contains** one (an output folder holding an input
+   file, however deep), or **would replace** one (a file written under the name of an input,
+   through a symbolic link too) is refused, ``--force`` or not.
+2. An output folder inside an input folder (a ROS 2 bag folder) is refused: it would change the input.
 3. A file the command writes that already exists (an earlier output) is replaced only with
    ``--force``; a *folder* in its place is never deleted (except a ROS 2 bag folder written as
    the output of ``simulate --force``, see :func:`check_output_path`).
 
 Inputs are the files a command actually reads: for a stage folder that means its
-``fences.mcap`` (or Parquet pair) or ``grid.npz``, so ``fuse OUT -o OUT`` (grid files next to
-the Fences they came from) is allowed while ``extract OUT -o OUT`` needs ``--force`` to
-replace the earlier ``fences.mcap``.
+``fences.mcap`` (or Parquet pair) or ``grid.npz``. So ``extract OUT -o OUT`` and
+``fuse OUT -o OUT`` are refused (OUT holds their input): write each stage into its own folder.
 """
 
 from __future__ import annotations

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from fencesctl import __version__
 from fencesctl.core.config import to_mapping
-from fencesctl.core.errors import FencesError, NothingUsableError
+from fencesctl.core.errors import FencesError, FencesValidationError, NothingUsableError
 from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.extraction.extractor import extract_fences
@@ -131,8 +131,12 @@ def _outputs(outdir: Path, config: PipelineConfig) -> FencesOutputs:
     return FencesOutputs(outdir, mcap=o.mcap, parquet=o.parquet, foxglove=o.foxglove and o.mcap)
 
 
-def _grid_from(config: PipelineConfig, frame_id: str = "") -> TiledGrid:
-    return TiledGrid(config.grid.resolution_m, config.grid.tile_cells, frame_id, config.fusion)
+def _grid_for(path: Path, config: PipelineConfig, frame_id: str = "") -> TiledGrid:
+    try:
+        return TiledGrid(config.grid.resolution_m, config.grid.tile_cells, frame_id, config.fusion)
+    except FencesError as err:
+        msg = f"{path}: cannot make the grid: {err}"
+        raise FencesError(msg) from err
 
 
 @dataclass
@@ -250,7 +254,7 @@ def fuse(
         NothingUsableError: no sensor set, or none observes a grid cell (nothing is written).
     """
     start = time.perf_counter()
-    grid = _grid_from(config)
+    grid = _grid_for(fences_path, config)
     sources: dict[str, int] = {}
     skipped_fused = 0
     last_stamp = 0
@@ -258,7 +262,11 @@ def fuse(
         if fences.source == FUSED_SOURCE:
             skipped_fused += 1
             continue
-        grid.fuse(fences)
+        try:
+            grid.fuse(fences)
+        except FencesError as err:
+            msg = f"{fences_path}: source {fences.source!r}: cannot fuse: {err}"
+            raise FencesError(msg) from err
         sources[fences.source] = sources.get(fences.source, 0) + 1
         last_stamp = max(last_stamp, fences.stamp_ns)
         progress(1)
@@ -332,7 +340,11 @@ def extract(grid_path: Path, outdir: Path, config: PipelineConfig, *, replace: b
     _require_observed(state, str(path))
     stamp = int(meta.get("stamp_ns", 0)) if isinstance(meta.get("stamp_ns", 0), int) else 0
     with staged_folder(outdir, replace=replace) as staging, _outputs(staging, config) as out:
-        fused = _extract_and_write(state, config, stamp, out, staging, picture=True)
+        try:
+            fused = _extract_and_write(state, config, stamp, out, staging, picture=True)
+        except FencesValidationError as err:
+            msg = f"{path}: {err}"
+            raise FencesValidationError(msg) from err
     grid_bytes = grid_nbytes(spec.shape)
     return {
         "grid": str(path),
@@ -368,7 +380,7 @@ def run(
     with open_log(log_path) as log, staged_folder(outdir, replace=replace) as staging:
         stage = SensorStage(log, config)
         total(stage.expected_readings)
-        grid = _grid_from(config, stage.frame_id or "")
+        grid = _grid_for(log_path, config, stage.frame_id or "")
         with _outputs(staging, config) as out:
             next_extract: int | None = None
             views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
