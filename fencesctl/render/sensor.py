@@ -116,8 +116,20 @@ def _pixels(grid: GridSpec, points_m: NDArray[np.float64]) -> NDArray[np.float64
     return np.column_stack([cell[:, 0], (grid.rows - 1) - cell[:, 1]])
 
 
+_FAR_PX = 1e6
+"""Points farther than this from the picture are pulled in along the ray from its centre before
+drawing, so OpenCV's int32 fixed-point coordinates cannot overflow (a LiDAR hit at 1e11 m). A
+segment from inside the picture then turns by at most ~(picture size / 1e6) rad, well under a
+pixel where it is visible."""
+
+
 def _fixed(px: NDArray[np.float64]) -> NDArray[np.int32]:
-    return np.rint(px * (1 << _SHIFT)).astype(np.int32)
+    centre = np.nanmedian(px, axis=0) if px.size else np.zeros(2)
+    centre = np.clip(np.nan_to_num(centre), -_FAR_PX / 2, _FAR_PX / 2)
+    offset = np.nan_to_num(px - centre, nan=0.0, posinf=_FAR_PX, neginf=-_FAR_PX)
+    reach = np.abs(offset).max(axis=1, keepdims=True) if px.size else np.zeros((0, 1))
+    scale = np.minimum(1.0, _FAR_PX / np.maximum(reach, 1.0))
+    return np.rint((centre + offset * scale) * (1 << _SHIFT)).astype(np.int32)
 
 
 def draw_fences(
@@ -163,7 +175,8 @@ def draw_fences(
     if np.any(line):
         s, e = start[line], end[line]
         sigma = 0.5 * (fences.sigma_m[s] + fences.sigma_m[e])
-        width = np.maximum(2, np.rint(2.0 * sigma / grid.resolution_m)).astype(np.int64)
+        widest = min(32767, grid.rows + grid.cols)  # OpenCV's limit; wider covers the picture anyway
+        width = np.clip(np.rint(2.0 * sigma / grid.resolution_m), 2, widest).astype(np.int64)
         pairs = np.stack([fx[s], fx[e]], axis=1)
         for w in np.unique(width):  # one call per distinct width, not per segment
             cv2.polylines(out, list(pairs[width == w]), False, RED, int(w), lineType=cv2.LINE_AA, shift=_SHIFT)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
+from typer.testing import CliRunner, Result
 
 from fencesctl.cli.app import app
 from fencesctl.core.memory import BUDGET_ENV, MemoryBudgetError, check_allocation
@@ -53,8 +53,8 @@ def digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def one_error_line(result: object, command: str) -> str:
-    lines = [ln for ln in result.stderr.splitlines() if ln.strip()]  # type: ignore[attr-defined]
+def one_error_line(result: Result, command: str) -> str:
+    lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, lines
     assert lines[0].startswith(f"fencesctl {command}: ")
     return lines[0]
@@ -143,9 +143,17 @@ def test_force_replaces_an_earlier_output_and_only_force(tmp_path: Path) -> None
 # -- defect 2: SIGTERM is as clean as SIGINT -------------------------------------------------------
 
 
+@pytest.fixture(scope="module")
+def long_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A log that takes ``run`` some seconds, so that a signal arrives while it writes."""
+    return small_log(tmp_path_factory.mktemp("long") / "long.mcap", n_scans=3000)
+
+
 @pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
-def test_signal_during_run_exits_with_its_code_and_leaves_nothing(tmp_path: Path, sig: int, code: int) -> None:
-    log = small_log(tmp_path / "long.mcap", n_scans=3000)
+def test_signal_during_run_exits_with_its_code_and_leaves_nothing(
+    long_log: Path, tmp_path: Path, sig: int, code: int
+) -> None:
+    log = long_log
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     cmd = [sys.executable, "-c", "from fencesctl.cli.app import main; main()", "run", str(log), "-o", str(out), "-q"]

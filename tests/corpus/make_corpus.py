@@ -86,7 +86,9 @@ def _poses(*, odom_value: Callable[[int, int], tuple[float, float, float]] | Non
 
 
 def _static(child: str = "laser") -> Entry:
-    return ("/tf_static", TF_MESSAGE, T0 - DT, tf_message([(T0 - DT, "base_link", child, 0.2, 0.0, 0.0)]))
+    mounts = [(T0 - DT, "base_link", child, 0.2, 0.0, 0.0)]
+    mounts += [(T0 - DT, "base_link", "us_front", 0.5, 0.0, 0.0), (T0 - DT, "base_link", "us_rear", -0.5, 0.0, math.pi)]
+    return ("/tf_static", TF_MESSAGE, T0 - DT, tf_message(mounts))
 
 
 def _scans(**scan: Any) -> list[Entry]:
@@ -136,13 +138,18 @@ def _log(root: Path, name: str, fmt: str, entries: Iterable[Entry]) -> Path:
 # -- message-level classes -------------------------------------------------------------------
 
 
+def _bind(make: Callable[[Any], list[Entry]], value: Any) -> Callable[[], list[Entry]]:
+    """``make`` with its argument fixed now (a lambda in a loop would see the last value)."""
+    return lambda: make(value)
+
+
 def _message_classes() -> dict[str, Callable[[], list[Entry]]]:
     nan = math.nan
     inf = math.inf
     base_poses = [_static(), *_poses()]
     c: dict[str, Callable[[], list[Entry]]] = {}
     for label, value in (("nan", nan), ("inf", inf), ("neg_inf", -inf), ("zero", 0.0), ("negative", -1.0)):
-        c[f"scan_all_{label}"] = lambda v=value: [*base_poses, *_scans(ranges=np.full(N_BEAMS, v))]
+        c[f"scan_all_{label}"] = _bind(lambda v: [*base_poses, *_scans(ranges=np.full(N_BEAMS, v))], value)
     c["scan_mixed_nan"] = lambda: [*base_poses, *_scans(ranges=np.where(np.arange(N_BEAMS) % 2, nan, 2.0))]
     c["scan_range_min_gt_max"] = lambda: [*base_poses, *_scans(range_min_m=40.0, range_max_m=30.0)]
     c["scan_range_max_zero"] = lambda: [*base_poses, *_scans(range_max_m=0.0)]
@@ -155,7 +162,10 @@ def _message_classes() -> dict[str, Callable[[], list[Entry]]]:
     c["scan_increment_inf"] = lambda: [*base_poses, *_scans(angle_increment_rad=inf)]
     c["scan_angle_min_nan"] = lambda: [*base_poses, *_scans(angle_min_rad=nan)]
     c["scan_angle_max_mismatch"] = lambda: [*base_poses, *_scans(angle_max_rad=3.0)]
-    c["scan_length_mismatch"] = lambda: [*base_poses, *_scans(ranges=np.full(5, 2.0), angle_increment_rad=0.01)]
+    c["scan_length_mismatch"] = lambda: [
+        *base_poses,
+        *_scans(ranges=np.full(5, 2.0), angle_increment_rad=0.01, angle_max_rad=-math.pi / 2 + 0.32),
+    ]
     c["scan_empty"] = lambda: [*base_poses, *_scans(ranges=np.zeros(0))]
     c["scan_one_beam"] = lambda: [*base_poses, *_scans(ranges=np.full(1, 2.0), angle_increment_rad=0.01)]
     c["scan_huge_beams"] = lambda: [*base_poses, *_scans(ranges=np.full(120_000, 2.0))]
@@ -175,7 +185,7 @@ def _message_classes() -> dict[str, Callable[[], list[Entry]]]:
         "max_range_huge": {"max_range_m": 1e9, "range_m": 1e8},
         "infrared": {"radiation_type": 1},
     }.items():
-        c[f"range_{label}"] = lambda kw=kw: [*base_poses, *_ranges_us(**kw)]
+        c[f"range_{label}"] = _bind(lambda k: [*base_poses, *_ranges_us(**k)], kw)
     for label, kw in {
         "5000_echoes": {"ranges": np.linspace(0.3, 4.5, 5000)},
         "nan_echo": {"ranges": (1.0, nan)},
@@ -186,7 +196,7 @@ def _message_classes() -> dict[str, Callable[[], list[Entry]]]:
         "fov_zero": {"field_of_view_rad": 0.0},
         "min_gt_max": {"min_range_m": 4.0, "max_range_m": 1.0},
     }.items():
-        c[f"multi_echo_{label}"] = lambda kw=kw: [*base_poses, *_multi(**kw)]
+        c[f"multi_echo_{label}"] = _bind(lambda k: [*base_poses, *_multi(**k)], kw)
     # time
     c["stamps_backwards"] = lambda: [*base_poses, *_scans(stamps=[T0 + (N_SCANS - i) * DT for i in range(N_SCANS)])]
     c["stamps_duplicate"] = lambda: [*base_poses, *_scans(stamps=[T0] * N_SCANS)]
@@ -388,10 +398,11 @@ def _stage_cases(root: Path, good_stage: Path) -> list[Case]:
     folder.mkdir()
     write_grid(folder / "grid.npz", np.zeros((0, 0), np.float32), GridSpec(0.0, 0.0, 0.1, 0, 0, "odom"))
     cases.append(Case("grid_empty_shape", folder, kind="stage", representative=True))
-    for label, mutate in (
+    mutations: tuple[tuple[str, Callable[[bytes], bytes]], ...] = (
         ("truncated", lambda b: b[: len(b) // 2]),
         ("flipped", lambda b: b[:100] + bytes(256) + b[356:]),
-    ):
+    )
+    for label, mutate in mutations:
         folder = _copy(good_stage, root / f"stage_grid_{label}")
         grid = folder / "grid.npz"
         grid.write_bytes(mutate(grid.read_bytes()))
