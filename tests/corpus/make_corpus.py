@@ -321,10 +321,10 @@ def _container_cases(root: Path, logs: dict[str, Path]) -> list[Case]:
         sfx = _SUFFIX[fmt]
         for k, fraction in enumerate((0.0, 0.05, 0.25, 0.5, 0.75, 0.9, 0.999)):
             name = f"{fmt}_truncated_{int(fraction * 1000):03d}"
-            cases.append(Case(name, _truncate(log, root / f"{name}{sfx}", fraction), representative=k in (1, 4)))
+            cases.append(Case(name, _truncate(log, root / f"{name}{sfx}", fraction), representative=k == 4))
         for k, fraction in enumerate((0.002, 0.05, 0.2, 0.4, 0.6, 0.8, 0.95, 0.995)):
             name = f"{fmt}_flipped_{int(fraction * 1000):03d}"
-            cases.append(Case(name, _flip(log, root / f"{name}{sfx}", fraction), representative=k in (2, 5)))
+            cases.append(Case(name, _flip(log, root / f"{name}{sfx}", fraction), representative=k == 2))
         name = f"{fmt}_flipped_block"
         cases.append(Case(name, _flip(log, root / f"{name}{sfx}", 0.5, n_bytes=64)))
     mcap = logs["mcap"]
@@ -481,25 +481,19 @@ def _written(path: Path, data: bytes) -> Path:
 
 REPRESENTATIVE_MESSAGE_CLASSES = {
     "scan_all_nan",
-    "scan_all_inf",
     "scan_increment_zero",
-    "scan_length_mismatch",
     "scan_hits_far_away",
     "scan_huge_beams",
     "range_nan",
-    "range_fov_zero",
     "multi_echo_5000_echoes",
-    "multi_echo_nan_echo",
     "stamps_backwards",
-    "log_time_backwards",
     "no_poses",
-    "no_readings",
     "empty_log",
     "odom_all_nan",
     "tf_loop_3",
-    "tf_missing_link",
     "tf_nan_quaternion",
 }
+"""Message classes of the default suite's subset; in the full corpus these are also written as ROS 1 and ROS 2 logs."""
 
 
 def build_corpus(root: Path, good_stage: Callable[[Path], Path] | None = None, *, full: bool = True) -> list[Case]:
@@ -518,7 +512,7 @@ def build_corpus(root: Path, good_stage: Callable[[Path], Path] | None = None, *
         if not full and name not in REPRESENTATIVE_MESSAGE_CLASSES:
             continue
         entries = make()
-        formats = ("mcap", "ros1", "ros2") if name in REPRESENTATIVE_MESSAGE_CLASSES else ("mcap",)
+        formats = ("mcap", "ros1", "ros2") if full and name in REPRESENTATIVE_MESSAGE_CLASSES else ("mcap",)
         for fmt in formats:
             label = name if fmt == "mcap" else f"{name}_{fmt}"
             cases.append(

@@ -12,7 +12,7 @@ and is given with ``--pipeline`` to the others, on a valid log or stage folder. 
 * on success leave no hidden temporary in its output folder;
 * leave every input byte-identical.
 
-The default suite runs a representative subset (every kind of class, ~55 cases); set
+The default suite runs a representative subset (every kind of class, ~40 cases); set
 ``FENCESCTL_FULL_CORPUS=1`` for all of them (~225 cases, ~1,600 runs).
 """
 
@@ -127,7 +127,7 @@ def test_corpus_holds_every_class(corpus: dict[str, Case]) -> None:
     names = set(corpus)
     kinds = {c.kind for c in corpus.values()}
     assert kinds == {"log", "stage", "pipeline"}
-    assert len(corpus) >= (200 if FULL else 50)
+    assert len(corpus) >= (200 if FULL else 35)
     for prefix in (
         "mcap_truncated",
         "ros1_truncated",
