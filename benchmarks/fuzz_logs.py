@@ -96,10 +96,10 @@ def mutate(raw: bytes, rng: np.random.Generator) -> tuple[str, bytes]:
     if kind == "flip":
         k = int(rng.integers(1, 9))
         out = bytearray(raw)
-        at = rng.integers(0, n, k)
-        for i in at:
-            out[int(i)] ^= int(rng.integers(1, 256))
-        return f"flip {k} bytes at {sorted(int(i) for i in at)[:3]}...", bytes(out)
+        where = [int(i) for i in rng.integers(0, n, k)]
+        for i in where:
+            out[i] ^= int(rng.integers(1, 256))
+        return f"flip {k} bytes at {sorted(where)[:3]}...", bytes(out)
     if kind == "insert":
         at = int(rng.integers(0, n + 1))
         k = int(rng.integers(1, 65))

@@ -12,7 +12,10 @@ app = typer.Typer(
     add_completion=False,
     help=(
         "Turn recorded vehicle and robot logs (MCAP, ROS 1 .bag, ROS 2 bag folders) into Fences: "
-        "free-space polygons and obstacle polylines whose vertices carry position, sigma, label and existence."
+        "free-space polygons and obstacle polylines whose vertices carry position, sigma, label and existence.\n\n"
+        "Exit codes: 0 success, 1 bad input or config or a refused output path, 2 bad command line, "
+        "3 a --fail-if threshold violated, 4 nothing usable in the log (nothing written), "
+        "130 Ctrl-C, 143 SIGTERM."
     ),
     rich_markup_mode="rich",
 )
