@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -112,7 +113,7 @@ def read_grid(path: Path | str) -> tuple[NDArray[np.float32], GridSpec, NDArray[
     except FileNotFoundError as err:
         msg = f"{path}: no such grid file"
         raise LogReadError(msg) from err
-    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as err:
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error, json.JSONDecodeError) as err:
         msg = f"{path}: corrupt grid file: {type(err).__name__}: {err}"
         raise LogReadError(msg) from err
     if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:

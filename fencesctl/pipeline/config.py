@@ -126,6 +126,9 @@ class OutputsConfig:
         if not (math.isfinite(self.foxglove_sensor_period_s) and self.foxglove_sensor_period_s >= 0):
             msg = f"outputs.foxglove_sensor_period_s: got {self.foxglove_sensor_period_s!r}, expected a number of seconds >= 0"
             raise PipelineConfigError(msg)
+        if not (self.mcap or self.parquet):
+            msg = "outputs.mcap and outputs.parquet: both false, so the Fences would be written nowhere; keep one"
+            raise PipelineConfigError(msg)
 
 
 @dataclass(frozen=True)

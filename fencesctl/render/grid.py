@@ -68,7 +68,11 @@ def draw_fences_on_grid(
     if np.any(line):
         s, e = start[line], end[line]
         sigma_m = 0.5 * (fences.sigma_m[s] + fences.sigma_m[e])
-        width = np.maximum(2, np.rint(2.0 * sigma_m * scale / spec.resolution_m)).astype(np.int64)
+        # A non-finite or huge sigma (a flat plateau of occupancy) is drawn as wide as the picture:
+        # OpenCV takes at most 32767 px and an int.
+        widest = min(32767, out.shape[0] + out.shape[1])
+        wide = np.nan_to_num(2.0 * sigma_m * scale / spec.resolution_m, nan=2.0, posinf=widest)
+        width = np.clip(np.rint(wide), 2, widest).astype(np.int64)
         pairs = np.stack([fixed[s], fixed[e]], axis=1)
         for w in np.unique(width):  # one call per distinct width, not per segment
             cv2.polylines(out, list(pairs[width == w]), False, RED, int(w), lineType=cv2.LINE_AA, shift=SHIFT_BITS)

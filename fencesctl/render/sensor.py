@@ -176,7 +176,8 @@ def draw_fences(
         s, e = start[line], end[line]
         sigma = 0.5 * (fences.sigma_m[s] + fences.sigma_m[e])
         widest = min(32767, grid.rows + grid.cols)  # OpenCV's limit; wider covers the picture anyway
-        width = np.clip(np.rint(2.0 * sigma / grid.resolution_m), 2, widest).astype(np.int64)
+        wide = np.nan_to_num(2.0 * sigma / grid.resolution_m, nan=2.0, posinf=widest)
+        width = np.clip(np.rint(wide), 2, widest).astype(np.int64)
         pairs = np.stack([fx[s], fx[e]], axis=1)
         for w in np.unique(width):  # one call per distinct width, not per segment
             cv2.polylines(out, list(pairs[width == w]), False, RED, int(w), lineType=cv2.LINE_AA, shift=_SHIFT)
@@ -187,6 +188,7 @@ def draw_fences(
 def _dots(image: Image, px: NDArray[np.float64], radius: int, colour: tuple[int, int, int]) -> None:
     """Paint filled discs of ``radius`` pixels at ``px`` (vectorised stamping)."""
     r = max(0, int(radius))
+    px = px[np.all(np.abs(px) < 1e12, axis=1)]  # NaN or absurdly far vertices are off the picture anyway
     dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
     disc = dx**2 + dy**2 <= r * r + r
     ox, oy = dx[disc], dy[disc]
