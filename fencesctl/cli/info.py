@@ -30,7 +30,8 @@ def _iso(stamp_ns: int | None) -> str | None:
 def _range_role(log: LogSource, topic: str) -> str | None:
     """``ultrasonic`` if the first message of a Range topic is ULTRASOUND, else ``None``."""
     for m in log.messages([topic]):
-        return "ultrasonic" if int(m.msg.radiation_type) == ULTRASOUND else None
+        kind = getattr(m.msg, "radiation_type", None)  # a damaged schema may lack the field
+        return "ultrasonic" if isinstance(kind, int) and int(kind) == ULTRASOUND else None
     return "ultrasonic"  # an empty topic: nothing to contradict the type
 
 

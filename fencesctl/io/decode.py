@@ -249,7 +249,12 @@ def decode_message(message: Message) -> Reading | None:
     decoder = _DECODERS.get(_normalise_type(message.msgtype))
     if decoder is None:
         return None
-    return decoder(message.msg, topic=message.topic, index=message.index, log_time_ns=message.log_time_ns)
+    try:
+        return decoder(message.msg, topic=message.topic, index=message.index, log_time_ns=message.log_time_ns)
+    except (AttributeError, TypeError) as err:
+        # The log's own schema defines the message class: a damaged or foreign schema can lack a field.
+        text = f"{_where(message.topic, message.index)}: not a {message.msgtype} as fencesctl knows it: {err}"
+        raise DecodeError(text, "bad_schema") from err
 
 
 def _check_size(reading: Reading, limits: ReadingLimits, message: Message) -> None:

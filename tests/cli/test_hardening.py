@@ -302,3 +302,20 @@ def test_limits_are_configurable(tmp_path: Path) -> None:
     result = runner.invoke(app, ["pipeline", "validate", str(pipeline)])
     assert result.exit_code == 1
     assert "limits.max_echoes_per_reading" in one_error_line(result, "pipeline validate")
+
+
+# -- found by the fuzz run: a damaged schema in the log --------------------------------------------
+
+
+def test_message_lacking_a_field_of_its_type_is_a_counted_skip() -> None:
+    """A flipped byte in an MCAP schema gave a Range class without ``radiation_type``: a traceback."""
+    from types import SimpleNamespace
+
+    from fencesctl.io.decode import DecodeError, decode_message
+    from fencesctl.io.reader import Message
+
+    header = SimpleNamespace(stamp=SimpleNamespace(sec=1, nanosec=0), frame_id="us")
+    msg = SimpleNamespace(header=header, field_of_view=0.5, min_range=0.2, max_range=4.0, range=1.0)
+    with pytest.raises(DecodeError, match="topic '/us' message 3: not a sensor_msgs/msg/Range") as err:
+        decode_message(Message("/us", "sensor_msgs/msg/Range", 1, 3, msg))
+    assert err.value.reason == "bad_schema"
