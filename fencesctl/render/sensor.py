@@ -124,12 +124,13 @@ pixel where it is visible."""
 
 
 def _fixed(px: NDArray[np.float64]) -> NDArray[np.int32]:
-    centre = np.nanmedian(px, axis=0) if px.size else np.zeros(2)
-    centre = np.clip(np.nan_to_num(centre), -_FAR_PX / 2, _FAR_PX / 2)
+    finite = px[np.all(np.isfinite(px), axis=1)]
+    centre = np.clip(np.median(finite, axis=0) if finite.size else np.zeros(2), -_FAR_PX / 2, _FAR_PX / 2)
     offset = np.nan_to_num(px - centre, nan=0.0, posinf=_FAR_PX, neginf=-_FAR_PX)
     reach = np.abs(offset).max(axis=1, keepdims=True) if px.size else np.zeros((0, 1))
     scale = np.minimum(1.0, _FAR_PX / np.maximum(reach, 1.0))
-    return np.rint((centre + offset * scale) * (1 << _SHIFT)).astype(np.int32)
+    fixed: NDArray[np.int32] = np.rint((centre + offset * scale) * (1 << _SHIFT)).astype(np.int32)
+    return fixed
 
 
 def draw_fences(
