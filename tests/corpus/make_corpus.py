@@ -1,4 +1,4 @@
-"""The bad-input corpus: about 200 classes of broken or implausible logs, stage outputs and pipeline files.
+"""The bad-input corpus: 205 classes of broken or implausible logs, stage outputs and pipeline files.
 
 Generated at test time (nothing binary is committed): :func:`build_corpus` writes every case
 under a folder and returns them. Classes:

@@ -12,8 +12,8 @@ and is given with ``--pipeline`` to the others, on a valid log or stage folder. 
 * on success leave no hidden temporary in its output folder;
 * leave every input byte-identical.
 
-The default suite runs a representative subset (every kind of class, ~40 cases); set
-``FENCESCTL_FULL_CORPUS=1`` for all of them (~225 cases, ~1,600 runs).
+The default suite runs a representative subset (every kind of class, 41 cases, ~290 runs); set
+``FENCESCTL_FULL_CORPUS=1`` for all of them (205 cases, ~1,460 runs).
 """
 
 from __future__ import annotations
