@@ -4,6 +4,17 @@ Every stage writes the same names into its output folder (``fences.mcap``,
 ``vertices.parquet``, ``contours.parquet``; grids as ``grid.npz`` + ``grid.mcap``), with the
 ``source`` of each Fences set telling sensor sets from ``fused`` ones, so the output of any
 stage is read the same way by the next one.
+
+Every stage stages its files in a hidden folder inside the output folder and moves them in
+only when it succeeded (:func:`~fencesctl.io.atomic.staged_folder`): a failure, Ctrl-C or
+SIGTERM leaves the output folder as it was. ``replace=False`` refuses to replace files of an
+earlier run (the command line's default; ``--force`` sets it).
+
+**Nothing usable** (:class:`~fencesctl.core.errors.NothingUsableError`, exit code 4, nothing
+written) is one documented outcome for ``convert`` and ``run`` alike: no reading of the log
+became a sensor Fences set with a vertex (no reading topic, every reading skipped, or every
+set empty; the message gives the counts per topic and skip reason). ``fuse`` says the same when
+its sensor sets observe no grid cell, ``extract`` when its grid has no observed cell.
 """
 
 from __future__ import annotations
@@ -22,14 +33,21 @@ from numpy.typing import NDArray
 from fencesctl import __version__
 from fencesctl.coarsening import cdr_nbytes
 from fencesctl.core.config import to_mapping
-from fencesctl.core.errors import FencesError, LogReadError
+from fencesctl.core.errors import FencesError, FencesValidationError, NothingUsableError
 from fencesctl.core.fences import NO_PARENT, ContourClass, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.extraction.extractor import extract_fences
 from fencesctl.fusion.logodds import expit
 from fencesctl.fusion.tiled_grid import TiledGrid
-from fencesctl.io.atomic import atomic_path
-from fencesctl.io.fences_files import FencesOutputs, read_fences
+from fencesctl.io.atomic import atomic_path, staged_folder
+from fencesctl.io.fences_files import (
+    CONTOURS_FILE,
+    FOXGLOVE_FILE,
+    MCAP_FILE,
+    VERTICES_FILE,
+    FencesOutputs,
+    read_fences,
+)
 from fencesctl.io.fences_mcap import FUSED_SOURCE, FencesMcapWriter
 from fencesctl.io.grid_files import read_grid, write_grid
 from fencesctl.io.png import write_png
@@ -52,8 +70,62 @@ FENCES_PNG = "fences.png"
 SUMMARY_FILE = "summary.json"
 
 
+def output_names(command: str, config: PipelineConfig) -> list[str]:
+    """The file names ``command`` (convert | fuse | extract | run) writes into its output folder."""
+    o = config.outputs
+    fences = ([MCAP_FILE] + ([FOXGLOVE_FILE] if o.foxglove else []) if o.mcap else []) + (
+        [VERTICES_FILE, CONTOURS_FILE] if o.parquet else []
+    )
+    grid = [GRID_FILE] + ([GRID_MCAP] if o.mcap else []) + ([GRID_PNG] if o.png else [])
+    names = {
+        "convert": [*fences, SUMMARY_FILE],
+        "fuse": grid,
+        "extract": [*fences, *([FENCES_PNG] if o.png else [])],
+        "run": [*fences, *grid, *([FENCES_PNG] if o.png else []), SUMMARY_FILE],
+    }
+    return names[command]
+
+
+def fences_input_files(path: Path) -> list[Path]:
+    """The files :func:`~fencesctl.io.fences_files.read_fences` reads for ``path`` (for the path guard)."""
+    if path.is_dir():
+        if (path / MCAP_FILE).is_file():
+            return [path / MCAP_FILE]
+        if (path / VERTICES_FILE).exists() or (path / CONTOURS_FILE).exists():
+            return [path / VERTICES_FILE, path / CONTOURS_FILE]
+    return [path]
+
+
+def grid_input_file(path: Path) -> Path:
+    """The grid file read for ``path`` (a folder means its ``grid.npz``)."""
+    return path / GRID_FILE if path.is_dir() else path
+
+
 def _noop(_: int) -> None:
     return None
+
+
+def _nothing_converted(log_path: Path, stage: SensorStage) -> NothingUsableError:
+    """The one line for a log none of whose readings became a non-empty sensor Fences set."""
+    if not stage.plans:
+        return NothingUsableError(
+            f"{log_path}: no LiDAR or ultrasonic topic to convert (see 'fencesctl info {log_path}')"
+        )
+    parts = []
+    for topic, t in stage.summary()["topics"].items():
+        skipped = ", ".join(f"{reason} {n}" for reason, n in t["skipped"].items())
+        empty = t["converted"]
+        invalid = t["model_counts"].get("invalid_beams", 0)
+        sets = f"{empty} empty sets" + (f", {invalid} invalid beams (NaN or out of limits)" if invalid else "")
+        detail = "; ".join(x for x in (f"skipped {skipped}" if skipped else "", sets if empty else "") if x)
+        parts.append(f"{topic} {t['messages']} messages ({detail or 'none read'})")
+    return NothingUsableError(f"{log_path}: no reading gave Fences with a vertex: {'; '.join(parts)}")
+
+
+def _require_observed(state: FusedState, what: str) -> None:
+    if state.spec.rows == 0 or state.spec.cols == 0 or not state.observed.any():
+        msg = f"{what}: no grid cell was observed (every set is empty), so there is no grid to write"
+        raise NothingUsableError(msg)
 
 
 def _outputs(outdir: Path, config: PipelineConfig, *, sensor_tables: bool = True) -> FencesOutputs:
@@ -119,8 +191,12 @@ def _plan_from_folder(fences_path: Path, config: PipelineConfig) -> FusionPlan:
     return FusionPlan.for_sources(config, models)
 
 
-def _grid_from(config: PipelineConfig, frame_id: str = "", layers: tuple[str, ...] = ("all",)) -> TiledGrid:
-    return TiledGrid(config.grid.resolution_m, config.grid.tile_cells, frame_id, config.fusion, layers)
+def _grid_for(path: Path, config: PipelineConfig, frame_id: str = "", layers: tuple[str, ...] = ("all",)) -> TiledGrid:
+    try:
+        return TiledGrid(config.grid.resolution_m, config.grid.tile_cells, frame_id, config.fusion, layers)
+    except FencesError as err:
+        msg = f"{path}: cannot make the grid: {err}"
+        raise FencesError(msg) from err
 
 
 @dataclass
@@ -190,19 +266,24 @@ def convert(
     total: Total = _noop,
     *,
     recover: bool = False,
+    replace: bool = True,
 ) -> dict[str, Any]:
     """Every reading of ``log_path`` -> sensor Fences in ``outdir``; returns the summary.
 
     ``recover``: read a truncated MCAP file up to the cut (see :func:`open_log`).
+
+    Raises:
+        NothingUsableError: no reading gave a set with a vertex (nothing is written).
     """
     start = time.perf_counter()
     clock = StageClock()
     n_sets = 0
     nbytes = 0
-    with open_log(log_path, recover=recover) as log:
+    non_empty = 0
+    with open_log(log_path, recover=recover) as log, staged_folder(outdir, replace=replace) as staging:
         stage = SensorStage(log, config)
         total(stage.expected_readings)
-        with _outputs(outdir, config) as out:
+        with _outputs(staging, config) as out:
             views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
             for fences in stage:
                 t = time.perf_counter()
@@ -210,25 +291,34 @@ def convert(
                 _write_vehicle_pose(stage, fences.stamp_ns, out, config)
                 clock.add("write", t)
                 n_sets += 1
+                non_empty += fences.n_vertices > 0
                 nbytes += fences_nbytes(fences)
                 progress(1)
+            if non_empty == 0:
+                raise _nothing_converted(log_path, stage)
             t = time.perf_counter()
         clock.add("write", t)  # closing flushes and renames
-        written = [str(p) for p in out.paths]
-    summary = stage.summary()
-    summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
-    summary["sets_written"] = n_sets
-    summary["fences_bytes"] = nbytes
-    summary["outputs"] = written
-    _write_summary(outdir, summary)
+        written = [str(outdir / p.name) for p in out.paths]
+        summary = stage.summary()
+        summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
+        summary["sets_written"] = n_sets
+        summary["fences_bytes"] = nbytes
+        summary["outputs"] = written
+        _write_summary(staging, summary)
     return summary
 
 
-def fuse(fences_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop) -> dict[str, Any]:
-    """Sensor Fences (convert's output) -> grid files in ``outdir``; returns the summary."""
+def fuse(
+    fences_path: Path, outdir: Path, config: PipelineConfig, progress: Progress = _noop, *, replace: bool = True
+) -> dict[str, Any]:
+    """Sensor Fences (convert's output) -> grid files in ``outdir``; returns the summary.
+
+    Raises:
+        NothingUsableError: no sensor set, or none observes a grid cell (nothing is written).
+    """
     start = time.perf_counter()
     plan = _plan_from_folder(fences_path, config)
-    grid = _grid_from(config, layers=plan.layers)
+    grid = _grid_for(fences_path, config, layers=plan.layers)
     sources: dict[str, int] = {}
     skipped_fused = 0
     last_stamp = 0
@@ -236,17 +326,23 @@ def fuse(fences_path: Path, outdir: Path, config: PipelineConfig, progress: Prog
         if fences.source == FUSED_SOURCE:
             skipped_fused += 1
             continue
-        plan.fuse(grid, fences)
+        try:
+            plan.fuse(grid, fences)
+        except FencesError as err:
+            msg = f"{fences_path}: source {fences.source!r}: cannot fuse: {err}"
+            raise FencesError(msg) from err
         sources[fences.source] = sources.get(fences.source, 0) + 1
         last_stamp = max(last_stamp, fences.stamp_ns)
         progress(1)
     if grid.n_fused - skipped_fused <= 0 and not sources:
         msg = f"{fences_path}: no sensor Fences to fuse (only {skipped_fused} fused sets)"
-        raise LogReadError(msg)
+        raise NothingUsableError(msg)
     fuse_s = time.perf_counter() - start
     state = _snapshot(grid)
+    _require_observed(state, f"{fences_path}: {sum(sources.values())} sensor sets")
     meta = {"fencesctl": __version__, "sources": sources, "stamp_ns": last_stamp, "fusion": to_mapping(config.fusion)}
-    _write_grid_outputs(outdir, state, config, last_stamp, meta)
+    with staged_folder(outdir, replace=replace) as staging:
+        _write_grid_outputs(staging, state, config, last_stamp, meta)
     return {
         "input": str(fences_path),
         "sets_fused": sum(sources.values()),
@@ -305,17 +401,26 @@ def _coarsen_summary(config: PipelineConfig, fused: Fences, fine_bytes: int) -> 
     return {**to_mapping(config.outputs.coarsen), "fine_message_bytes": fine_bytes, "message_bytes": cdr_nbytes(fused)}
 
 
-def extract(grid_path: Path, outdir: Path, config: PipelineConfig) -> dict[str, Any]:
-    """A grid file (fuse's output) -> fused Fences and a picture in ``outdir``."""
+def extract(grid_path: Path, outdir: Path, config: PipelineConfig, *, replace: bool = True) -> dict[str, Any]:
+    """A grid file (fuse's output) -> fused Fences and a picture in ``outdir``.
+
+    Raises:
+        NothingUsableError: the grid has no observed cell (nothing is written).
+    """
     start = time.perf_counter()
     path = grid_path / GRID_FILE if grid_path.is_dir() else grid_path
     logodds, spec, observed, meta = read_grid(path)
     if observed is None:
         observed = np.ones(spec.shape, dtype=bool)
     state = FusedState(logodds, spec, observed)
+    _require_observed(state, str(path))
     stamp = int(meta.get("stamp_ns", 0)) if isinstance(meta.get("stamp_ns", 0), int) else 0
-    with _outputs(outdir, config) as out:
-        fused, fine_bytes = _extract_and_write(state, config, stamp, out, outdir, picture=True)
+    with staged_folder(outdir, replace=replace) as staging, _outputs(staging, config) as out:
+        try:
+            fused, fine_bytes = _extract_and_write(state, config, stamp, out, staging, picture=True)
+        except FencesValidationError as err:
+            msg = f"{path}: {err}"
+            raise FencesValidationError(msg) from err
     grid_bytes = grid_nbytes(spec.shape)
     return {
         "grid": str(path),
@@ -335,10 +440,15 @@ def run(
     total: Total = _noop,
     *,
     recover: bool = False,
+    replace: bool = True,
 ) -> dict[str, Any]:
     """Convert -> fuse -> extract in one streaming pass; writes everything and ``summary.json``.
 
     ``recover``: read a truncated MCAP file up to the cut (see :func:`open_log`).
+
+    Raises:
+        NothingUsableError: no reading gave a set with a vertex, or no grid cell was observed
+            (nothing is written).
     """
     start = time.perf_counter()
     clock = StageClock()
@@ -346,13 +456,14 @@ def run(
     sensor_bytes = 0
     n_sets = 0
     extractions = 0
-    with open_log(log_path, recover=recover) as log:
+    non_empty = 0
+    with open_log(log_path, recover=recover) as log, staged_folder(outdir, replace=replace) as staging:
         duration_ns = log.duration_ns
         stage = SensorStage(log, config)
         total(stage.expected_readings)
         plan = _plan_from_stage(stage, config)
-        grid = _grid_from(config, stage.frame_id or "", plan.layers)
-        with _outputs(outdir, config, sensor_tables=config.outputs.sensor_tables) as out:
+        grid = _grid_for(log_path, config, stage.frame_id or "", plan.layers)
+        with _outputs(staging, config, sensor_tables=config.outputs.sensor_tables) as out:
             next_extract: int | None = None
             # a periodic set is extracted once every reading of its stamp is fused (several sensors
             # share a stamp): when a later reading arrives, or as the final set at the log's end
@@ -361,8 +472,10 @@ def run(
             for fences in stage:
                 if due is not None and fences.stamp_ns > due:
                     t = time.perf_counter()
-                    _extract_and_write(_snapshot(grid), config, due, out, outdir, picture=False)
-                    extractions += 1
+                    snapshot = _snapshot(grid)
+                    if snapshot.observed.any():
+                        _extract_and_write(snapshot, config, due, out, staging, picture=False)
+                        extractions += 1
                     due = None
                     clock.add("extract", t)
                 t = time.perf_counter()
@@ -372,6 +485,7 @@ def run(
                     t = clock.add("write", t)
                 sensor_bytes += fences_nbytes(fences)
                 n_sets += 1
+                non_empty += fences.n_vertices > 0
                 try:
                     plan.fuse(grid, fences)
                 except FencesError as err:
@@ -384,15 +498,15 @@ def run(
                         due = fences.stamp_ns
                         next_extract += every_ns * max(1, math.ceil((fences.stamp_ns - next_extract + 1) / every_ns))
                 progress(1)
-            if n_sets == 0:
-                msg = f"{log_path}: no reading could be converted (see 'fencesctl info {log_path}')"
-                raise LogReadError(msg)
+            if non_empty == 0:
+                raise _nothing_converted(log_path, stage)
             t = time.perf_counter()
             state = _snapshot(grid)
+            _require_observed(state, f"{log_path}: {n_sets} sensor sets")
             last = stage.last_stamp_ns or 0
             # a periodic set still due is at the last stamp (due <= last, and nothing came later):
             # the final set is that set, written once
-            fused, fine_bytes = _extract_and_write(state, config, last, out, outdir, picture=True)
+            fused, fine_bytes = _extract_and_write(state, config, last, out, staging, picture=True)
             extractions += 1
             t = clock.add("extract", t)
             if config.outputs.mcap:
@@ -401,8 +515,29 @@ def run(
         clock.add("write", t)
         t = time.perf_counter()
         meta = {"fencesctl": __version__, "log": str(log_path), "stamp_ns": last, "fusion": to_mapping(config.fusion)}
-        _write_grid_outputs(outdir, state, config, last, meta)
+        _write_grid_outputs(staging, state, config, last, meta)
         clock.add("write", t)
+        summary = _run_summary(
+            stage, grid, state, plan, fused, fine_bytes, config, duration_ns, n_sets, sensor_bytes, extractions
+        )
+        summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
+        _write_summary(staging, summary)
+    return summary
+
+
+def _run_summary(
+    stage: SensorStage,
+    grid: TiledGrid,
+    state: FusedState,
+    plan: FusionPlan,
+    fused: Fences,
+    fine_bytes: int,
+    config: PipelineConfig,
+    duration_ns: int,
+    n_sets: int,
+    sensor_bytes: int,
+    extractions: int,
+) -> dict[str, Any]:
     summary = stage.summary()
     grid_info = _grid_summary(grid, state)
     summary.update(
@@ -425,6 +560,4 @@ def run(
             },
         }
     )
-    summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
-    _write_summary(outdir, summary)
     return summary
