@@ -96,10 +96,12 @@ def plan_topics(log: LogSource, config: PipelineConfig, ignored: dict[str, str] 
     multi = [p.topic for p in plans if p.model == "ultrasonic" and p.msgtype.endswith("MultiEchoRange")]
     first = _first_messages(log, ranges + multi) if ranges else {}
     # an empty topic has nothing to contradict its type; a topic named in the config is always used
+    # a damaged schema may lack the field: such a topic is not ultrasonic either
+    kinds = {t: getattr(first[t], "radiation_type", None) for t in ranges if t in first}
     other = {
-        t: int(first[t].radiation_type)
-        for t in ranges
-        if t in first and t not in config.sensors.topics and int(first[t].radiation_type) != ULTRASOUND
+        t: kind
+        for t, kind in kinds.items()
+        if t not in config.sensors.topics and not (isinstance(kind, int) and int(kind) == ULTRASOUND)
     }
     ignored.update(
         {t: f"sensor_msgs/Range with radiation_type {r}, not ULTRASOUND ({ULTRASOUND})" for t, r in other.items()}
@@ -176,6 +178,8 @@ class SensorStage:
         self.clock.add("poses", start)
         self.decode_stats = DecodeStats()
         self.pose_skips: Counter[tuple[str, str]] = Counter()
+        self.size_skips: Counter[str] = Counter()
+        """Sets over ``limits.max_vertices_per_set``, per topic."""
         self.model_counts: Counter[tuple[str, str]] = Counter()
         self.converted: Counter[str] = Counter()
         self.frames: set[str] = set()
@@ -206,13 +210,16 @@ class SensorStage:
         topics = [p.topic for p in self.plans]
         if not topics:
             return
-        readings = iter_readings(self.log, topics, stats=self.decode_stats)
+        readings = iter_readings(self.log, topics, stats=self.decode_stats, limits=self.config.limits)
         t = time.perf_counter()
         for reading in readings:
             t = self.clock.add("read_decode", t)
             topic = reading.topic
             fences = self._convert(topic, reading)
             t = self.clock.add("models", t)
+            if fences.n_vertices > self.config.limits.max_vertices_per_set:
+                self.size_skips[topic] += 1
+                continue
             if self.resolver is not None:
                 poses, base, valid, status = self.resolver.sensor_and_base_poses(reading.frame_id, [reading.stamp_ns])
                 if not valid[0]:
@@ -250,6 +257,8 @@ class SensorStage:
             for (topic, reason), n in self.pose_skips.items():
                 if topic == p.topic:
                     skipped[f"no_pose_{reason}"] = n
+            if self.size_skips[p.topic]:
+                skipped["too_many_vertices"] = self.size_skips[p.topic]
             entry: dict[str, Any] = {
                 "model": p.model,
                 "source": p.source,
