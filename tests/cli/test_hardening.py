@@ -204,21 +204,28 @@ def test_pipeline_file_that_is_not_yaml_text_is_one_line(
 
 
 @pytest.mark.parametrize(
-    ("yaml_text", "setting"),
+    ("yaml_text", "setting", "budget_mb", "expected"),
     [
-        ("grid:\n  resolution_m: 1.0e-7\n", "grid.resolution_m"),
-        ("grid:\n  tile_cells: 1000000000\n", "grid.tile_cells"),
+        # the validator's bounds (issue 17) refuse these before anything is allocated
+        ("grid:\n  resolution_m: 1.0e-7\n", "grid.resolution_m", None, "expected 0.005 to 10 m"),
+        ("grid:\n  tile_cells: 1000000000\n", "grid.tile_cells", None, "expected 8 to 4096 cells"),
+        # within the bounds, the allocation guard checks the memory budget (64 MiB tile, 1 MB budget)
+        ("grid:\n  tile_cells: 4096\n", "grid.tile_cells", "1", "memory budget"),
     ],
 )
-def test_grid_settings_that_cannot_be_allocated_are_one_line(tmp_path: Path, yaml_text: str, setting: str) -> None:
+def test_grid_settings_that_cannot_be_allocated_are_one_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, yaml_text: str, setting: str, budget_mb: str | None, expected: str
+) -> None:
     log = small_log(tmp_path / "log.mcap")
     pipeline = tmp_path / "p.yaml"
     pipeline.write_text(yaml_text, encoding="utf-8")
+    if budget_mb is not None:
+        monkeypatch.setenv(BUDGET_ENV, budget_mb)
     result = runner.invoke(app, ["run", str(log), "-o", str(tmp_path / "out"), "-p", str(pipeline), "-q"])
     assert result.exit_code == 1
     line = one_error_line(result, "run")
     assert setting in line
-    assert "memory budget" in line
+    assert expected in line
     assert not (tmp_path / "out").exists()
 
 

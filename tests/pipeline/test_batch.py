@@ -280,7 +280,8 @@ def test_ctrl_c_inside_a_log_leaves_nothing_of_it(logs: Path, tmp_path: Path, mo
     plan = batch.plan_batch([str(logs / "street.mcap")], tmp_path / "out", light_config())
     with pytest.raises(KeyboardInterrupt):
         batch.run_batch(plan, workers=1)
-    assert list((tmp_path / "out").iterdir()) == []
+    # nothing of the interrupted log stays (an output root the batch made may go with it)
+    assert not (tmp_path / "out").exists() or list((tmp_path / "out").iterdir()) == []
 
 
 def _assert_clean(outroot: Path, names: list[str]) -> None:
