@@ -452,13 +452,27 @@ def extract_obstacles(
     keep = _lengths(coords, offsets) >= params.min_obstacle_length_m
     counts = np.diff(offsets)
     vmask = np.repeat(keep, counts)
-    k = int(keep.sum())
+    offsets = np.concatenate([[0], np.cumsum(counts[keep])]).astype(np.int64)
+    return fused_polylines(coords[vmask], offsets, sigma_m[vmask], existence[vmask], spec, first_id, stamp_ns)
+
+
+def fused_polylines(
+    coords: NDArray[np.float64],
+    offsets: NDArray[np.int64],
+    sigma_m: NDArray[np.float64],
+    existence: NDArray[np.float64],
+    spec: GridSpec,
+    first_id: int,
+    stamp_ns: int,
+) -> Fences:
+    """A ``fused`` set of obstacle polylines (label ``obstacle``, ids from ``first_id``) in ``spec``'s frame."""
+    k = offsets.size - 1
     return Fences(
-        coords=coords[vmask],
-        offsets=np.concatenate([[0], np.cumsum(counts[keep])]),
-        sigma_m=sigma_m[vmask],
-        existence=existence[vmask],
-        label=np.full(int(vmask.sum()), Label.OBSTACLE, dtype=np.int8),
+        coords=coords,
+        offsets=offsets,
+        sigma_m=sigma_m,
+        existence=existence,
+        label=np.full(coords.shape[0], Label.OBSTACLE, dtype=np.int8),
         kind=np.full(k, ContourKind.POLYLINE, dtype=np.int8),
         contour_class=np.full(k, ContourClass.OBSTACLE, dtype=np.int8),
         contour_id=first_id + np.arange(k, dtype=np.int64),

@@ -19,8 +19,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
+from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec
+from fencesctl.extraction.obstacles import fused_polylines
 from fencesctl.extraction.params import ExtractionParams
 from fencesctl.extraction.simplify import simplify_ragged
 
@@ -85,18 +86,5 @@ def extract_outlines(
     cells = points[index]
     col, row = cells[:, 0].astype(np.intp), cells[:, 1].astype(np.intp)
     existence = np.clip((prob[row, col] - 0.5) / 0.5, 0.0, 1.0)
-    k = offsets.size - 1
-    return Fences(
-        coords=spec.from_cell_coords(cells),
-        offsets=offsets,
-        sigma_m=np.full(cells.shape[0], 0.5 * res),
-        existence=existence,
-        label=np.full(cells.shape[0], Label.OBSTACLE, dtype=np.int8),
-        kind=np.full(k, ContourKind.POLYLINE, dtype=np.int8),
-        contour_class=np.full(k, ContourClass.OBSTACLE, dtype=np.int8),
-        contour_id=first_id + np.arange(k, dtype=np.int64),
-        parent_id=np.full(k, NO_PARENT, dtype=np.int64),
-        stamp_ns=stamp_ns,
-        frame_id=spec.frame_id,
-        source="fused",
-    )
+    sigma_m = np.full(cells.shape[0], 0.5 * res)
+    return fused_polylines(spec.from_cell_coords(cells), offsets, sigma_m, existence, spec, first_id, stamp_ns)
