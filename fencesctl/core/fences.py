@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from fencesctl.core.errors import FencesValidationError
+from fencesctl.core.transforms import wrap_angle
 
 if TYPE_CHECKING:
     from fencesctl.core.transforms import SE2
@@ -288,7 +289,7 @@ class Fences:
         if self.viewpoint is not None:
             x, y, yaw = self.viewpoint
             ((vx, vy),) = target_from_frame.apply(np.array([[x, y]]))
-            heading = math.atan2(math.sin(yaw + target_from_frame.yaw_rad), math.cos(yaw + target_from_frame.yaw_rad))
+            heading = float(wrap_angle(yaw + target_from_frame.yaw_rad))
             object.__setattr__(moved, "viewpoint", (float(vx), float(vy), heading))
         return moved
 

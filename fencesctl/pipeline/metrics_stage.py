@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from fencesctl.core.errors import LogReadError
 from fencesctl.core.fences import Fences
 from fencesctl.core.readings import BeamStatus, LaserScanReading, UltrasonicReading
+from fencesctl.core.transforms import SE2
 from fencesctl.fusion.logodds import expit
 from fencesctl.io.decode import iter_readings
 from fencesctl.io.fences_files import read_fences
@@ -123,10 +124,7 @@ def hits_report(outdir: Path, log_path: Path, config: PipelineConfig, *, tol_m: 
                         continue
                     reading = chunk[i]
                     local = _sensor_points(reading)
-                    c, s = np.cos(pose[2]), np.sin(pose[2])
-                    world = np.column_stack(
-                        [pose[0] + c * local[:, 0] - s * local[:, 1], pose[1] + s * local[:, 0] + c * local[:, 1]]
-                    )
+                    world = SE2(float(pose[0]), float(pose[1]), float(pose[2])).apply(local)
                     if isinstance(reading, LaserScanReading):
                         acc.add_lidar(stage.sources[reading.topic], world)
                     else:
