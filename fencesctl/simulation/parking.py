@@ -10,6 +10,7 @@ strip onto the row's axis; the stretches that no projection covers, at least
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -149,16 +150,4 @@ def with_observed_fraction(gaps: ParkingGaps, observable: object) -> ParkingGaps
         return gaps
     boxes = shapely.polygons(gaps.corners_m())
     seen = np.asarray(shapely.area(shapely.intersection(boxes, observable)), dtype=np.float64)
-    return ParkingGaps(
-        names=gaps.names,
-        kinds=gaps.kinds,
-        centre_x_m=gaps.centre_x_m,
-        centre_y_m=gaps.centre_y_m,
-        yaw_rad=gaps.yaw_rad,
-        length_m=gaps.length_m,
-        depth_m=gaps.depth_m,
-        start_object=gaps.start_object,
-        end_object=gaps.end_object,
-        back_object=gaps.back_object,
-        observed_fraction=np.clip(seen / (gaps.length_m * gaps.depth_m), 0.0, 1.0),
-    )
+    return dataclasses.replace(gaps, observed_fraction=np.clip(seen / (gaps.length_m * gaps.depth_m), 0.0, 1.0))
