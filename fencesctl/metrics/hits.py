@@ -129,5 +129,12 @@ class HitsAccumulator:
         return out
 
 
-HITS_KEYS: frozenset[str] = frozenset({"hits_in_free", "hit_coverage", "hit_points", "echo_in_free", "echo_coverage"})
-"""Keys of :meth:`HitsAccumulator.result` that exist for every log (per-source keys vary)."""
+HITS_KEYS: tuple[str, ...] = (
+    "hits_in_free",
+    "hit_coverage",
+    "hit_points",
+    "echo_in_free",
+    "echo_coverage",
+    "echo_points",
+)
+"""Keys of :meth:`HitsAccumulator.result` that exist for every log (the per-LiDAR-source keys vary)."""

@@ -19,6 +19,7 @@ from typing import Any
 
 from fencesctl.core.errors import PipelineConfigError
 from fencesctl.metrics.grid import GridMetrics
+from fencesctl.metrics.hits import HITS_KEYS
 from fencesctl.metrics.truth import TruthMetrics
 from fencesctl.pipeline import metrics_stage
 from fencesctl.pipeline.config import PipelineConfig
@@ -68,16 +69,8 @@ def _grid(out_dir: Path, log_path: Path, config: PipelineConfig) -> dict[str, fl
     return numbers(metrics_stage.grid_report(out_dir, config), _GRID_KEYS)
 
 
-_HITS_KEYS = ("hits_in_free", "hit_coverage", "hit_points", "echo_in_free", "echo_coverage", "echo_points")
-"""The fixed keys of ``metrics hits``; its per-LiDAR-source keys vary by log and stay out of the table."""
-_hits_report = getattr(metrics_stage, "hits_report", None)  # ``fencesctl metrics hits``, where present
-
-
 def _hits(out_dir: Path, log_path: Path, config: PipelineConfig) -> dict[str, float]:
-    if _hits_report is None:  # pragma: no cover - only registered when present
-        msg = "metrics hits is not available in this fencesctl"
-        raise PipelineConfigError(msg)
-    return numbers(_hits_report(out_dir, log_path, config), _HITS_KEYS)
+    return numbers(metrics_stage.hits_report(out_dir, log_path, config), HITS_KEYS)
 
 
 BATCH_METRICS: dict[str, BatchMetric] = {
@@ -85,11 +78,7 @@ BATCH_METRICS: dict[str, BatchMetric] = {
     for m in (
         BatchMetric("truth", _TRUTH_KEYS, _truth, "fused Fences vs the log's own /ground_truth (simulated logs)"),
         BatchMetric("grid", _GRID_KEYS, _grid, "fused Fences vs the grid they came from"),
-        *(
-            [BatchMetric("hits", _HITS_KEYS, _hits, "the log's own LiDAR returns vs the fused free space (any log)")]
-            if _hits_report is not None
-            else []
-        ),
+        BatchMetric("hits", HITS_KEYS, _hits, "the log's own LiDAR returns vs the fused free space (any log)"),
     )
 }
 """Every metric ``batch`` knows, by name."""
