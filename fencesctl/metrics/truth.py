@@ -27,6 +27,11 @@ Definitions (all areas in m², lengths in metres, everything in the truth's fram
   pieces within 1 µm of a low obstacle) is cut by ``grow(V_low, observed_margin_m)``. Without
   ``observable_low`` (older truths) or low flags, ``V`` is used. False free space and observed
   occupied are unchanged: free space claimed over a kerb is false wherever it lies.
+* **dark obstacles** (``truth.lidar_returns`` False: the paper's non-returning objects) are
+  treated like low ones for ``B``: a LiDAR ray that reaches a dark car returns nothing, so only
+  the ultrasonic lobes can observe its outline. Their outline counts only within ``V_low``
+  (``low_completeness`` stays the low obstacles' alone); ``dark_false_free_m2`` below still
+  charges any free space claimed inside them.
 * **extracted obstacle paths** ``E``: all contours of class obstacle, sampled with
   :func:`fencesctl.core.interpolation.resample` (``sigma_m`` interpolated linearly).
 
@@ -183,8 +188,13 @@ def truth_metrics(
     union_m2 = extracted_free_m2 + truly_free_m2 - overlap_m2
     false_free_m2 = float(shapely.area(shapely.intersection(free, obstacles)))
     low = truth.low_mask()
-    low_seen = None if truth.observable_low is None or not low.any() else polygon_set_geometry(truth.observable_low)
-    low_obstacles = None if low_seen is None else polygon_set_geometry(truth.obstacles.select(low))
+    dark = ~truth.lidar_returns_mask()
+    # outlines that only the ultrasonic lobes can observe: under the LiDAR plane or returning no light
+    lobes_only = low | dark
+    low_seen = (
+        None if truth.observable_low is None or not lobes_only.any() else polygon_set_geometry(truth.observable_low)
+    )
+    low_obstacles = None if low_seen is None else polygon_set_geometry(truth.obstacles.select(lobes_only))
     observed_occupied = shapely.intersection(obstacles, shapely.buffer(observable, tolerance_m))
     observed_occupied_m2 = float(shapely.area(observed_occupied))
     if false_free_m2 <= 0.0:
@@ -217,15 +227,15 @@ def truth_metrics(
         within_2 = weighted_mean((e_to_b <= 2.0 * extracted.sigma_m).astype(np.float64), extracted.weights)
     elif boundary.size:
         completeness = 0.0
-    dark = ~truth.lidar_returns_mask()
     dark_false_free_m2 = (
         float(shapely.area(shapely.intersection(free, polygon_set_geometry(truth.obstacles.select(dark)))))
         if dark.any()
         else 0.0
     )
     low_completeness = _NAN
-    if low_seen is not None:
-        low_outline = shapely.intersection(shapely.boundary(obstacles), shapely.intersection(low_skin, low_region))
+    if low_seen is not None and low.any():
+        kerb_skin = shapely.buffer(polygon_set_geometry(truth.obstacles.select(low)), 1e-6)
+        low_outline = shapely.intersection(shapely.boundary(obstacles), shapely.intersection(kerb_skin, low_region))
         low_boundary = line_samples(low_outline, sample_step_m)
         if low_boundary.size and extracted.size:
             low_to_e, _ = path_distance(low_boundary.points, extracted)

@@ -84,3 +84,21 @@ def test_no_low_flags_or_no_lobes_region_keeps_the_old_definition() -> None:
     m = truth_metrics(WALL_ONLY, lidar_only)
     assert m.observed_boundary_m == pytest.approx(10.1, abs=1e-6)
     assert m.completeness == pytest.approx(1.0, abs=1e-3)
+
+
+def test_a_dark_object_counts_only_where_the_ultrasonic_lobes_reached() -> None:
+    # the same strip with a dark (non-returning) wall instead of a kerb below it: the LiDAR saw
+    # nothing of it, so its face counts over x -0.05 .. 4.05 only, like the kerb's; it is not low
+    dark_truth = GroundTruth(
+        frame_id="odom",
+        obstacles=PolygonSet.from_rings([[WALL], [KERB]], ["wall", "dark_car"]),
+        observable=PolygonSet.from_rings([[SEEN]]),
+        low=np.array([False, False]),
+        lidar_returns=np.array([True, False]),
+        observable_low=PolygonSet.from_rings([[LOBES]]),
+    )
+    m = truth_metrics(WALL_ONLY, dark_truth)
+    assert m.observed_boundary_m == pytest.approx(14.2, abs=1e-6)
+    assert m.completeness == pytest.approx(10.1 / 14.2, abs=1e-3)
+    assert np.isnan(m.low_completeness)  # no low obstacle: the kerb figure is not the dark object's
+    assert truth_metrics(WALL_AND_SEEN_KERB, dark_truth).completeness == pytest.approx(1.0, abs=1e-3)
