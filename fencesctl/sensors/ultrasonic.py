@@ -17,13 +17,21 @@ In polar form the boundary is ``r_fov(phi) = k R^2 / (4 asin(L_th / Gamma(phi)))
 **Existential certainty** (step 2). Normalised pressure times a base certainty (paper: 0.7
 free, 0.5 obstacle). Normalisation ``"db"`` (default) maps the level in decibels linearly from
 the threshold (0) to the on-axis level at the reference range (1),
-``n = log(L / L_th) / log(L_ref / L_th)`` clipped to ``[0, 1]``. The reference range is
-``reference_range_m``, by default a quarter of the maximum range (``reference_range_fraction``):
-in the far field ``p ~ 1/r``, so on the axis ``n = log(r_max / r) / log(4)``: 1 up to a quarter
-of the range, 0.5 at half of it, 0.21 at three quarters (0.66 at 2 m for a 5 m sensor). The
-near-field level at the minimum range is *not* the reference: it is so much louder that
-everything beyond a metre would normalise to almost nothing (0.28 at 2 m of a 0.2-5 m
-sensor). ``"linear"``, ``n = (L - L_th) / (L_ref - L_th)``, falls off faster still.
+``n = log(L / L_th) / log(L_ref / L_th)`` clipped to ``[0, 1]``: ``n`` is the probability that an
+object at that point would have given an echo, rising with the margin of its echo above the
+detection threshold. The reference range is ``reference_range_m``, by default ``1/sqrt(2)`` of
+the maximum range (``reference_range_fraction`` 0.707): there the level is 3 dB above the
+threshold, and the echo, which makes the trip twice, 6 dB, a margin that an object somewhat
+weaker than the reference target still exceeds. In the far field ``p ~ 1/r``, so on the axis
+``n = log(r_max / r) / log(sqrt 2)``: 1 up to 71 % of the range, 0.83 at three quarters of it,
+0.30 at 90 %, 0 at the maximum range; off the axis ``n`` falls with the directivity to 0 at the
+field-of-view boundary. The lobe so keeps useful free certainty up to an echo anywhere in its
+range, as the paper's Fig. 6 shows for an echo at 15 m; with the reference at a quarter of the
+range (0.25, the earlier default) ``n`` was 0.21 at three quarters of the range and a 2.2 m
+deep parking gap beside the car stayed unknown. The near-field level at the minimum range is
+*not* the reference: it is so much louder that everything beyond a metre would normalise to
+almost nothing (0.28 at 2 m of a 0.2-5 m sensor). ``"linear"``, ``n = (L - L_th) / (L_ref - L_th)``,
+falls off faster.
 Vertices on the field-of-view boundary sit at the threshold (certainty 0); inside, fusion
 interpolates along the sensor's rays from the origin (certainty ``free_certainty``), so the
 whole lobe up to the first echo carries free certainty (:mod:`fencesctl.fusion.rasterise`).
@@ -81,7 +89,7 @@ class UltrasonicParams:
         reference_range_m: range whose on-axis level maps to certainty 1; ``None`` takes
             ``reference_range_fraction`` of the maximum range; never below the near-field peak.
         reference_range_fraction: the default reference range as a fraction of the maximum
-            range (0.25).
+            range (0.707 = ``1/sqrt(2)``: the level 3 dB above the threshold).
         free_certainty: base certainty of free space (paper: 0.7).
         obstacle_certainty: base certainty of obstacles (paper: 0.5).
         normalisation: ``"db"`` (default) or ``"linear"`` normalisation of the pressure.
@@ -97,7 +105,7 @@ class UltrasonicParams:
     speed_of_sound_m_s: float = SPEED_OF_SOUND_M_S
     max_range_m: float | None = None
     reference_range_m: float | None = None
-    reference_range_fraction: float = 0.25
+    reference_range_fraction: float = 0.7071
     free_certainty: float = 0.7
     obstacle_certainty: float = 0.5
     normalisation: Literal["db", "linear"] = "db"

@@ -120,12 +120,12 @@ def test_echo_cuts_free_polygon_and_gives_an_arc() -> None:
 
 
 def test_existence_on_the_axis_by_hand_db_and_linear() -> None:
-    # the reference level is the on-axis level at a quarter of the maximum range
-    th, ref = axis_level(R_MAX), axis_level(0.25 * R_MAX)
-    lv = axis_level(1.5)
+    # the reference level is the on-axis level at 1/sqrt(2) of the maximum range (3 dB above the threshold)
+    th, ref = axis_level(R_MAX), axis_level(0.7071 * R_MAX)
+    lv = axis_level(4.0)
     for norm, n in (("db", math.log(lv / th) / math.log(ref / th)), ("linear", (lv - th) / (ref - th))):
         model = UltrasonicModel(UltrasonicParams(normalisation=norm, angle_step_deg=2.0))  # type: ignore[arg-type]
-        f = model.convert(reading(1.5), source="us")
+        f = model.convert(reading(4.0), source="us")
         arc = f.contour_slice(1)
         mid = arc.start + (arc.stop - arc.start) // 2  # odd vertex count -> the axis vertex
         assert f.coords[mid, 1] == pytest.approx(0.0, abs=1e-12)
@@ -135,9 +135,8 @@ def test_existence_on_the_axis_by_hand_db_and_linear() -> None:
         assert free_ex.max() == pytest.approx(0.7)
         # FoV boundary vertices sit at the threshold: certainty 0
         assert np.all(free_ex[1:][f.label[f.contour_slice(0)][1:] == Label.FIELD_OF_VIEW] == 0.0)
-    # dB against the level at a quarter of the range keeps free space useful at 1.5 m of 5 m:
-    # 20 log10(L(1.5) / L_th) = 10.5 dB of the 12.0 dB between threshold and reference
-    assert 0.85 < math.log(lv / th) / math.log(ref / th) < 0.9
+    # far field p ~ 1/r: 20 log10(5 / 4) = 1.94 dB of the 3.01 dB between threshold and reference
+    assert math.log(lv / th) / math.log(ref / th) == pytest.approx(math.log(5 / 4) / math.log(1 / 0.7071), rel=1e-3)
 
 
 def test_sigma_from_range_accuracy() -> None:
@@ -257,11 +256,21 @@ def test_properties_of_any_reading(echoes: list[float], max_range: float, step: 
 
 
 def test_db_normalisation_stays_useful_over_the_range() -> None:
-    # far field p ~ 1/r: on the axis n = log(r_max / r) / log(4) with the default reference at r_max / 4
+    # far field p ~ 1/r: on the axis n = log(r_max / r) / log(1 / 0.7071) with the default
+    # reference at r_max / sqrt(2), 3 dB above the threshold
     model = UltrasonicModel(UltrasonicParams(max_range_m=5.0))
     rd = reading(max_range=5.0)
-    free, _ = model.existence(rd, [[0.5, 0.0], [2.5, 0.0], [3.75, 0.0], [4.99, 0.0]])
-    n = np.log(5.0 / np.array([2.5, 3.75])) / math.log(4.0)
+    free, _ = model.existence(rd, [[0.5, 0.0], [3.5, 0.0], [3.75, 0.0], [4.5, 0.0], [4.99, 0.0]])
     assert free[0] == pytest.approx(0.7)  # within the reference range: full base certainty
-    assert free[1:3] == pytest.approx(0.7 * n, rel=2e-3)  # 0.35 at half the range, 0.145 at 3/4
-    assert free[3] == pytest.approx(0.0, abs=5e-3)
+    assert free[1] == pytest.approx(0.7)  # 3.5 m is still inside 0.7071 * 5 m = 3.54 m
+    n = np.log(5.0 / np.array([3.75, 4.5])) / math.log(1.0 / 0.7071)
+    assert n == pytest.approx([0.830, 0.304], abs=1e-3)  # by hand: ln(4/3) / 0.3466, ln(10/9) / 0.3466
+    assert free[2:4] == pytest.approx(0.7 * n, rel=2e-3)
+    assert free[4] == pytest.approx(0.0, abs=6e-3)
+
+
+def test_reference_at_a_quarter_of_the_range_is_the_earlier_steeper_normalisation() -> None:
+    # 0.25: n = log(r_max / r) / log(4): 0.5 at half the range, 0.21 at three quarters
+    model = UltrasonicModel(UltrasonicParams(max_range_m=5.0, reference_range_fraction=0.25))
+    free, _ = model.existence(reading(max_range=5.0), [[2.5, 0.0], [3.75, 0.0]])
+    assert free == pytest.approx(0.7 * np.log(5.0 / np.array([2.5, 3.75])) / math.log(4.0), rel=2e-3)
