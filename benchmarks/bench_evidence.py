@@ -11,8 +11,11 @@ Cases:
   completeness >= 0.90, kerbs found (low_completeness) where the scene has kerbs;
 * the same with drift (reported, not gated);
 * parking, ultrasonic only, ``--no-drift``: >= 80 % of each parking gap's area is fused free
-  space, free_recall >= 0.6, false_free_ratio <= 0.01, the parked cars' flanks are obstacles
-  (share of the flanks facing the road within 0.2 m of a fused obstacle);
+  space (of the part some sensor could observe: the perpendicular bays are deeper than the
+  4.5 m ultrasonic range; the share of the whole gap is printed beside it), free_recall >= 0.6,
+  false_free_ratio <= 0.01, the parked cars' flanks are obstacles (share of the cars' sides
+  along the row, the side facing the road, within 0.2 m of a fused obstacle; the observed rest
+  of the cars' outline, mostly bumpers seen obliquely through the gaps, is printed beside it);
 * the dark car of the street scene: free area claimed inside it (dark_false_free_m2);
 * FR079 (if given): hits_in_free <= 0.005, hit_coverage >= 0.95.
 """
@@ -93,23 +96,44 @@ def scenes(root: Path, methods: list[str]) -> list[str]:
     return lines
 
 
-def flank_share(truth: Any, fused: Any, tol_m: float = 0.2) -> float:
-    """Share of the parked cars' sides that face the driven path lying within ``tol_m`` of a fused obstacle."""
+def flank_share(truth: Any, fused: Any, tol_m: float = 0.2) -> tuple[float, float]:
+    """Shares of the parked cars' observed boundary lying within ``tol_m`` of a fused obstacle.
+
+    Returns ``(flanks, ends)``: ``flanks`` counts the boundary that runs along the parking row
+    (within 45 deg of the row direction of the gap the car bounds: the sides of parallel-parked
+    cars, the fronts of cars in bays), the side facing the driven path; ``ends`` the rest that a
+    sensor could observe (the bumpers facing a gap, the sides of cars in bays seen through a gap).
+    """
     gaps = truth.parking_gaps
     names = truth.obstacles.names
-    cars = {n for n in (*gaps.start_object, *gaps.end_object) if n}
-    keep = np.array([n in cars for n in names], dtype=bool)
-    if not keep.any():
-        return math.nan
+    row_yaw: dict[str, float] = {}
+    for i, (a, b) in enumerate(zip(gaps.start_object, gaps.end_object, strict=True)):
+        for n in (a, b):
+            if n:
+                row_yaw[n] = float(gaps.yaw_rad[i])
+    if not row_yaw:
+        return math.nan, math.nan
     from fencesctl.metrics.geometry import polygon_set_geometry
 
-    car_geom = polygon_set_geometry(truth.obstacles.select(keep))
-    seen = polygon_set_geometry(truth.observable_low or truth.observable)
-    flanks = shapely.intersection(shapely.boundary(car_geom), shapely.buffer(seen, 0.05))
-    if flanks.length == 0:
-        return math.nan
+    seen = shapely.buffer(polygon_set_geometry(truth.observable_low or truth.observable), 0.05)
     near = shapely.buffer(obstacle_geometry(fused), tol_m)
-    return float(shapely.intersection(flanks, near).length / flanks.length)
+    length = np.zeros(2)
+    found = np.zeros(2)
+    for name, yaw in row_yaw.items():
+        car = polygon_set_geometry(truth.obstacles.select(np.array([n == name for n in names], dtype=bool)))
+        ring = np.asarray(shapely.get_coordinates(shapely.boundary(car)))
+        a, b = ring[:-1], ring[1:]
+        d = b - a
+        along = np.abs(d[:, 0] * math.cos(yaw) + d[:, 1] * math.sin(yaw)) >= math.cos(math.pi / 4) * np.hypot(
+            d[:, 0], d[:, 1]
+        )
+        for k, seg in enumerate(shapely.linestrings(np.stack([a, b], axis=1))):
+            part = shapely.intersection(seg, seen)
+            which = 0 if along[k] else 1
+            length[which] += part.length
+            found[which] += shapely.intersection(part, near).length
+    share = np.where(length > 0, found / np.maximum(length, 1e-12), math.nan)
+    return float(share[0]), float(share[1])
 
 
 def parking_ultrasonic(root: Path, methods: list[str]) -> list[str]:
@@ -123,12 +147,19 @@ def parking_ultrasonic(root: Path, methods: list[str]) -> list[str]:
             r = run_truth(log, out, config_for("street", method))
             fused = metrics_stage.latest_fused(out)
             free = free_space_geometry(fused)
-            shares = []
+            shares, seen_shares = [], []
             if rects is not None:
+                from fencesctl.metrics.geometry import polygon_set_geometry
+
+                seen = polygon_set_geometry(truth.observable_low or truth.observable)
                 for rect in rects:
                     shares.append(float(shapely.area(shapely.intersection(free, rect)) / shapely.area(rect)))
-            worst = min(shares) if shares else math.nan
-            flank = flank_share(truth, fused)
+                    part = shapely.intersection(rect, seen)
+                    seen_shares.append(float(shapely.area(shapely.intersection(free, part)) / max(part.area, 1e-9)))
+            # a gap deeper than the ultrasonic range cannot be mapped beyond it: the gate reads the
+            # share of the part of each gap that some sensor could observe; the whole-gap share is printed
+            worst = min(seen_shares) if seen_shares else math.nan
+            flank, ends = flank_share(truth, fused)
             gate = (
                 ""
                 if drift
@@ -139,8 +170,10 @@ def parking_ultrasonic(root: Path, methods: list[str]) -> list[str]:
             )
             lines.append(
                 f"parking ultrasonic-only {'drift' if drift else 'no drift':8s} {method:8s} "
-                f"gap free share {[round(s, 3) for s in shares]}  free_recall {r['free_recall']:.3f}  "
-                f"false_free_ratio {r['false_free_ratio']:.4f}  flanks {flank:.3f}  ({r['seconds']:.0f} s){gate}"
+                f"gap free share {[round(s, 3) for s in shares]}  of observable part "
+                f"{[round(s, 3) for s in seen_shares]}  free_recall {r['free_recall']:.3f}  "
+                f"false_free_ratio {r['false_free_ratio']:.4f}  flanks {flank:.3f}  car ends {ends:.3f}  "
+                f"({r['seconds']:.0f} s){gate}"
             )
             print(lines[-1], flush=True)
     return lines

@@ -15,7 +15,7 @@ sensors:
       obstacle_certainty: 1.0    # optimistic, as the paper asks for obstacles (its example: 0.5): the
                                  # arc's certainty already falls with the pressure across the lobe, and
                                  # at 0.5 kerbs seen only by ultrasound stay below p_occupied
-      normalisation: db          # dB between the threshold and the level at a quarter of the range
+      normalisation: db          # dB between the threshold and the level 3 dB above it (1/sqrt(2) of the range)
   visibility:                    # what each sensor sees: the LiDAR plane passes over kerbs
     lidar: {sees: [tall]}
     ultrasonic: {sees: [low, tall]}
