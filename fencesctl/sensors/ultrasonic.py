@@ -32,6 +32,20 @@ deep parking gap beside the car stayed unknown. The near-field level at the mini
 *not* the reference: it is so much louder that everything beyond a metre would normalise to
 almost nothing (0.28 at 2 m of a 0.2-5 m sensor). ``"linear"``, ``n = (L - L_th) / (L_ref - L_th)``,
 falls off faster.
+**Echo arcs.** The angle of an echo is unknown, so its obstacle polyline is the arc across the
+field of view at the echo range. How likely the echo came from the direction ``phi`` is the
+sensor's sensitivity there, transmitted and received: the two-way directivity ``Gamma(phi)^2``
+(``arc_weighting: directivity``, the default). An arc vertex so carries
+``obstacle_certainty * n(L(e, 0)) * Gamma(phi)^2``: the echo's own margin on the axis times
+0.66 at 10 deg, 0.38 at 15 deg and 0.16 at 20 deg (R = 1 cm, f = 40 kHz); at the arc's ends,
+on the field-of-view boundary, ``Gamma = L_th / L(e, 0)``. The paper weighs each vertex with the
+normalised pressure, as for free space (``arc_weighting: pressure``); with a normalisation that
+keeps the free space useful that gives nearly the whole arc full certainty, and the arcs' ends,
+which lie in front of a flat surface seen from the side, stack up into a band before the surface.
+Measured on the simulated scenes without drift (``benchmarks/bench_evidence.py``): street
+completeness 0.985 and kerbs 0.959 found with the directivity, 0.981 and 0.943 with the pressure,
+0.978 and 0.940 with their product; car park 0.901, 0.896 and 0.896.
+
 Vertices on the field-of-view boundary sit at the threshold (certainty 0); inside, fusion
 interpolates along the sensor's rays from the origin (certainty ``free_certainty``), so the
 whole lobe up to the first echo carries free certainty (:mod:`fencesctl.fusion.rasterise`).
@@ -93,6 +107,10 @@ class UltrasonicParams:
         free_certainty: base certainty of free space (paper: 0.7).
         obstacle_certainty: base certainty of obstacles (paper: 0.5).
         normalisation: ``"db"`` (default) or ``"linear"`` normalisation of the pressure.
+        arc_weighting: certainty along an echo's arc: ``"directivity"`` (default: the echo's
+            normalised on-axis pressure times the two-way directivity ``Gamma(phi)^2``, how
+            likely the echo came from that direction) or ``"pressure"`` (the paper: the
+            normalised pressure at each vertex, as for free space).
         angle_step_deg: angular sampling step of the field of view and arcs, degrees.
         max_chord_error_m: if set, replaces ``angle_step_deg`` by the step whose chord deviates
             at most this much from a circle of the maximum range, metres.
@@ -109,6 +127,7 @@ class UltrasonicParams:
     free_certainty: float = 0.7
     obstacle_certainty: float = 0.5
     normalisation: Literal["db", "linear"] = "db"
+    arc_weighting: Literal["pressure", "directivity"] = "directivity"
     angle_step_deg: float = 1.0
     max_chord_error_m: float | None = None
     range_sigma_m: float = 0.02
@@ -134,6 +153,12 @@ class UltrasonicParams:
             value = getattr(self, key)
             require(math.isfinite(value) and value >= 0, key, "a finite number >= 0", value)
         require(self.normalisation in {"db", "linear"}, "normalisation", "one of ['db', 'linear']", self.normalisation)
+        require(
+            self.arc_weighting in {"pressure", "directivity"},
+            "arc_weighting",
+            "one of ['pressure', 'directivity']",
+            self.arc_weighting,
+        )
         require(self.angle_step_deg <= 45.0, "angle_step_deg", "<= 45", self.angle_step_deg)
         if self.max_range_m is not None and self.reference_range_m is not None:
             require(
@@ -221,6 +246,14 @@ class UltrasonicModel:
             out = (lv - th) / (ref - th)
         return np.asarray(np.clip(out, 0.0, 1.0), dtype=np.float64)
 
+    def arc_weight(self, range_m: ArrayLike, angle_rad: ArrayLike, geometry: _Geometry) -> NDArray[np.float64]:
+        """Certainty factor in ``[0, 1]`` of an echo arc at ``range_m`` towards ``angle_rad`` (see ``arc_weighting``)."""
+        if self.params.arc_weighting == "pressure":
+            return self.normalised(self.level(range_m, angle_rad), geometry)
+        phi = np.abs(np.asarray(angle_rad, dtype=np.float64))
+        gamma = np.where(phi < self._null_rad, self.radiator.directivity(phi), 0.0)
+        return np.asarray(self.normalised(self.axis_level(range_m), geometry) * gamma**2, dtype=np.float64)
+
     def _geometry(self, reading: UltrasonicReading) -> _Geometry:
         p = self.params
         where = f"topic {reading.topic!r} message {reading.index}" if reading.topic else f"message {reading.index}"
@@ -283,8 +316,8 @@ class UltrasonicModel:
 
         Free: ``free_certainty * n(L(r, phi))`` inside the field of view and before the first
         echo. Obstacle: for each echo ``e`` within the field of view at that range,
-        ``obstacle_certainty * n(L(e, phi)) * exp(-(r - e)^2 / (2 sigma(e)^2))`` (maximum over
-        the echoes): the arc spread by its range accuracy.
+        ``obstacle_certainty * w(e, phi) * exp(-(r - e)^2 / (2 sigma(e)^2))`` (maximum over
+        the echoes), ``w`` the :meth:`arc_weight`: the arc spread by its range accuracy.
 
         Args:
             reading: the reading.
@@ -307,7 +340,7 @@ class UltrasonicModel:
         if echoes.size:
             half = self._cut_angle_rad(echoes, g)
             sigma = self._sigma(echoes)
-            n_e = self.normalised(self.level(echoes[None, :], phi[:, None]), g)
+            n_e = self.arc_weight(np.broadcast_to(echoes[None, :], (phi.size, echoes.size)), phi[:, None], g)
             sig = np.maximum(sigma[None, :], 1e-9)
             bump = np.exp(-0.5 * ((r[:, None] - echoes[None, :]) / sig) ** 2)
             inside = np.abs(phi)[:, None] <= half[None, :]
@@ -405,7 +438,7 @@ class UltrasonicModel:
         phi = -half[which] + 2.0 * half[which] * t
         r = echoes[which]
         xy = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
-        existence = self.params.obstacle_certainty * self.normalised(self.level(r, phi), g)
+        existence = self.params.obstacle_certainty * self.arc_weight(r, phi, g)
         return xy, offsets, self._sigma(r), existence
 
 

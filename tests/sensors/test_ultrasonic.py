@@ -9,6 +9,7 @@ import pytest
 import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy import special
 
 from fencesctl.core import ContourClass, ContourKind, Fences, Label, ReadingError, UltrasonicReading
 from fencesctl.sensors import UltrasonicModel, UltrasonicParams, directivity_angle_rad, get_model
@@ -274,3 +275,27 @@ def test_reference_at_a_quarter_of_the_range_is_the_earlier_steeper_normalisatio
     model = UltrasonicModel(UltrasonicParams(max_range_m=5.0, reference_range_fraction=0.25))
     free, _ = model.existence(reading(max_range=5.0), [[2.5, 0.0], [3.75, 0.0]])
     assert free == pytest.approx(0.7 * np.log(5.0 / np.array([2.5, 3.75])) / math.log(4.0), rel=2e-3)
+
+
+def test_arc_certainty_follows_the_two_way_directivity() -> None:
+    # an echo at 2 m of 5 m: on the axis n = 1 (inside the reference range), so each arc vertex
+    # carries 0.5 * Gamma(phi)^2 (0.659 at 10 deg, by hand from 2 J1(x) / x, x = kR sin(phi))
+    model = UltrasonicModel(UltrasonicParams(angle_step_deg=1.0))
+    f = model.convert(reading(2.0), source="us")
+    arc = f.coords[f.contour_slice(1)]
+    phi = np.arctan2(arc[:, 1], arc[:, 0])
+    x = K * R * np.sin(np.abs(phi))
+    gamma = np.where(x > 0, 2.0 * special.j1(np.where(x > 0, x, 1.0)) / np.where(x > 0, x, 1.0), 1.0)
+    assert f.existence[f.contour_slice(1)] == pytest.approx(0.5 * gamma**2, rel=1e-9)
+    ten = 2.0 * special.j1(K * R * math.sin(math.radians(10.0))) / (K * R * math.sin(math.radians(10.0)))
+    assert ten**2 == pytest.approx(0.659, abs=1e-3)
+    # at the arc's ends, on the field-of-view boundary, Gamma = L_th / L(2 m) = 2 / 5 (far field)
+    assert gamma[[0, -1]] == pytest.approx(axis_level(R_MAX) / axis_level(2.0), rel=1e-6)
+    # the field agrees with the vertices (existence() on the arc, at zero range offset)
+    _, obstacle = model.existence(reading(2.0), arc)
+    assert obstacle == pytest.approx(0.5 * gamma**2, rel=1e-6)
+    # the paper's weighting: the normalised pressure, full across the middle of the arc, 0 at its ends
+    paper = UltrasonicModel(UltrasonicParams(angle_step_deg=1.0, arc_weighting="pressure"))
+    ex = paper.convert(reading(2.0), source="us").existence[f.contour_slice(1)]
+    assert np.count_nonzero(np.isclose(ex, 0.5)) > arc.shape[0] // 2
+    assert ex[[0, -1]] == pytest.approx(0.0, abs=1e-9)
