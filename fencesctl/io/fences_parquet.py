@@ -81,6 +81,13 @@ __all__ = [
 VERTICES_FILE = "vertices.parquet"
 CONTOURS_FILE = "contours.parquet"
 DEFAULT_ROW_GROUP_ROWS = 262_144
+
+VIEWPOINT_COLUMNS = ("viewpoint_x_m", "viewpoint_y_m", "viewpoint_yaw_rad")
+"""Contour-table columns of the set's sensor viewpoint (null: none), from schema version 3."""
+
+_OLDER_VERSIONS: dict[str, dict[bytes, set[str]]] = {"contours": {b"2": set(VIEWPOINT_COLUMNS)}}
+"""Older table versions the reader still reads, with the columns they lack."""
+
 HOLE_CLASS = "hole"
 """Table value of ``class`` for a hole (a polygon with ``parent_id`` of its own class)."""
 BBOX_FIELDS = ("xmin", "ymin", "xmax", "ymax")
@@ -479,11 +486,19 @@ class FencesParquetWriter:
         is_hole = (_depth(parent_index) % 2 == 1) & (parent_index >= 0)
         same_class = is_hole & (contour_class == contour_class[np.maximum(parent_index, 0)])
         class_text = pc.if_else(pa.array(same_class), HOLE_CLASS, _codes_to_text(contour_class, ContourClass))
+        viewpoints = np.array(
+            [s.viewpoint if s.viewpoint is not None else (np.nan,) * 3 for s in sets], dtype=np.float64
+        )
+        per_contour = np.repeat(viewpoints.reshape(-1, 3), n_c, axis=0)
         columns_c = {
             "set_id": pa.array(np.repeat(set_ids, n_c)),
             "stamp_ns": pa.array(np.repeat(stamps, n_c)),
             "source": _repeat_text(sources, n_c),
             "frame_id": _repeat_text(frames, n_c),
+            **{
+                name: pa.array(per_contour[:, k], mask=np.isnan(per_contour[:, k]))
+                for k, name in enumerate(VIEWPOINT_COLUMNS)
+            },
             "contour_id": pa.array(contour_id),
             "kind": _codes_to_text(kind, ContourKind),
             "class": class_text,
@@ -522,11 +537,13 @@ def _open_table(path: Path, table: str) -> pq.ParquetFile:
     metadata = file.schema_arrow.metadata or {}
     version = metadata.get(SCHEMA_VERSION_KEY)
     expected = str(table_definition(table)["schema_version"]).encode()
-    if version != expected:
+    older = _OLDER_VERSIONS.get(table, {})
+    if version != expected and version not in older:
         got = None if version is None else version.decode(errors="replace")
-        msg = f"{path}: fencesctl.schema_version is {got!r}, this reader reads {expected.decode()!r}"
+        readable = " or ".join(repr(v.decode()) for v in [expected, *older])
+        msg = f"{path}: fencesctl.schema_version is {got!r}, this reader reads {readable}"
         raise SchemaError(msg)
-    missing = set(arrow_schema(table).names) - set(file.schema_arrow.names)
+    missing = set(arrow_schema(table).names) - set(file.schema_arrow.names) - older.get(version or b"", set())
     if missing:
         msg = f"{path}: missing columns {sorted(missing)}"
         raise SchemaError(msg)
@@ -587,6 +604,10 @@ def _contour_columns(batch: pa.RecordBatch, path: Path) -> dict[str, NDArray[Any
         name: batch.column(name).to_numpy(zero_copy_only=False)
         for name in ("set_id", "stamp_ns", "source", "frame_id", "contour_id", "n_vertices")
     }
+    names = batch.schema.names
+    for name in VIEWPOINT_COLUMNS:  # absent from schema version 2 tables: no viewpoint
+        column = pc.fill_null(batch.column(name), np.nan) if name in names else None
+        out[name] = np.full(batch.num_rows, np.nan) if column is None else column.to_numpy(zero_copy_only=False)
     out["parent_id"] = pc.fill_null(batch.column("parent_id"), NO_PARENT).to_numpy(zero_copy_only=False)
     out["kind"] = _text_to_codes(batch.column("kind"), ContourKind, f"{path}, column 'kind'")
     out["class"], hole = _class_codes(batch.column("class"), f"{path}, column 'class'")
@@ -690,6 +711,8 @@ def _assemble(
             msg = f"{c_path}: set_id {set_id}: a 'hole' row's parent is itself a hole"
             raise LogReadError(msg)
     source = str(cols["source"][lo])
+    view = tuple(float(cols[name][lo]) for name in VIEWPOINT_COLUMNS)
+    viewpoint = None if any(np.isnan(view)) else (view[0], view[1], view[2])
     try:
         return Fences(
             coords=np.column_stack([v["x_m"], v["y_m"]]),
@@ -704,6 +727,7 @@ def _assemble(
             stamp_ns=int(cols["stamp_ns"][lo]),
             frame_id=str(cols["frame_id"][lo]),
             source=source,
+            viewpoint=viewpoint,
         )
     except FencesValidationError as err:
         msg = (

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -236,20 +237,10 @@ def test_parent_id_null_and_labels(tmp_path: Path) -> None:
 def test_hypothesis_round_trip(tmp_path: Path, sets: list[Fences], rows: int) -> None:
     directory = tmp_path / "h"
     write_sets(directory, sets, rows=rows)
-    # consecutive sets with the same (stamp, source, frame) are one group of rows by design
+    # every set with contours comes back on its own (the reader splits where set_id changes),
+    # even consecutive sets with the same stamp, source and frame
     stored = [s for s in sets if s.n_contours]
-    expected: list[Fences] = []
-    for s in stored:
-        if expected and (expected[-1].stamp_ns, expected[-1].source, expected[-1].frame_id) == (
-            s.stamp_ns,
-            s.source,
-            s.frame_id,
-        ):
-            if set(expected[-1].contour_id.tolist()) & set(s.contour_id.tolist()):
-                return  # would merge into an invalid set; the writer's contract excludes it
-            expected[-1] = Fences.concat([expected[-1], s])
-        else:
-            expected.append(s)
+    expected = stored
     back = list(read_fences_parquet(directory, batch_rows=max(1, rows // 2)))
     assert len(back) == len(expected)
     for got, want in zip(back, expected, strict=True):
@@ -365,3 +356,35 @@ def test_geoparquet_covering_and_float_encoding(tmp_path: Path) -> None:
         assert "BYTE_STREAM_SPLIT" not in encodings[name], name
         assert not any("DICT" in e for e in encodings[name]), name
     assert any("DICT" in e for e in encodings["source"])
+
+
+def test_viewpoint_round_trip_and_null_without(tmp_path: Path) -> None:
+    # a sensor set keeps its viewpoint (x, y, yaw) in three nullable columns, a fused set has none
+    sensor = dataclasses.replace(sample_fences(), viewpoint=(1.5, -2.0, 0.25))
+    fused = sample_fences(stamp_ns=2_000_000_000, source="fused")
+    write_sets(tmp_path, [sensor, fused])
+    c = pq.read_table(tmp_path / CONTOURS_FILE)
+    n = sensor.n_contours
+    assert c.column("viewpoint_x_m").to_pylist() == [1.5] * n + [None] * fused.n_contours
+    assert c.column("viewpoint_yaw_rad").to_pylist()[:n] == [0.25] * n
+    back = list(read_fences_parquet(tmp_path))
+    assert back[0].viewpoint == (1.5, -2.0, 0.25)
+    assert back[1].viewpoint is None
+
+
+def test_schema_version_2_contours_read_without_viewpoint(tmp_path: Path) -> None:
+    # tables written before the viewpoint columns (schema version 2) still read: no viewpoint
+    write_sets(tmp_path, [dataclasses.replace(sample_fences(), viewpoint=(1.0, 2.0, 3.0))])
+    table = pq.read_table(tmp_path / CONTOURS_FILE)
+    old = table.drop_columns(["viewpoint_x_m", "viewpoint_y_m", "viewpoint_yaw_rad"])
+    meta = dict(old.schema.metadata)
+    meta[b"fencesctl.schema_version"] = b"2"
+    pq.write_table(old.replace_schema_metadata(meta), tmp_path / CONTOURS_FILE)
+    (back,) = read_fences_parquet(tmp_path)
+    assert back.viewpoint is None
+    assert back.n_contours == table.num_rows
+    # a version this reader does not know is still refused, naming both it reads
+    meta[b"fencesctl.schema_version"] = b"1"
+    pq.write_table(old.replace_schema_metadata(meta), tmp_path / CONTOURS_FILE)
+    with pytest.raises(SchemaError, match="reads '3' or '2'"):
+        list(read_fences_parquet(tmp_path))
