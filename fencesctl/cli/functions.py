@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
-from typing import Any
 
 import typer
 from rich.table import Table
@@ -73,15 +72,13 @@ def parking(
         spaces = run.spaces
         stamp = run.final.stamp_ns
         source = "fused" if run.mode == "fused" else "sensor_windows"
-        table = stage.spaces_table(spaces, source=source, stamp_ns=stamp)
-        stage.write_table(outdir / stage.PARKING_FILE, table)
+        rows = stage.write_spaces(outdir / stage.PARKING_FILE, spaces, source=source, stamp_ns=stamp)
         outputs = [str(outdir / stage.PARKING_FILE)]
         if stage.write_parking_png(outdir / stage.PARKING_PNG, outdir, run):
             outputs.append(str(outdir / stage.PARKING_PNG))
         outputs += [
             str(p) for p in stage.write_mcap(outdir / stage.PARKING_MCAP, [stage.spaces_as_fences(spaces, stamp)])
         ]
-        rows: list[dict[str, Any]] = table.drop_columns(["geometry"]).to_pylist()
         summary = {
             "outdir": str(outdir),
             "mode": run.mode,
@@ -150,7 +147,7 @@ def corridor(
         )
         start = time.perf_counter()
         result, trajectory, fused = stage.corridor_in_output(outdir, params, log=log)
-        stage.write_table(outdir / stage.CORRIDOR_FILE, stage.corridor_table(result))
+        stage.write_corridor(outdir / stage.CORRIDOR_FILE, result)
         outputs = [str(outdir / stage.CORRIDOR_FILE)]
         if stage.write_corridor_png(outdir / stage.CORRIDOR_PNG, outdir, result, trajectory, fused):
             outputs.append(str(outdir / stage.CORRIDOR_PNG))

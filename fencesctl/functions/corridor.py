@@ -5,21 +5,26 @@ posts) from the Fences. :func:`driving_corridor` measures, at stations every
 ``station_step_m`` along the trajectory, how far free space reaches to each side of the path
 (perpendicular to the heading) and what stops it:
 
-* a ray from the station to each side, ``max_lateral_m`` long, ends at the first crossing of
-  an obstacle line or of the free-space boundary, whichever is nearer (exact segment
-  intersections, shapely 2 over an STRtree of the parts);
-* the end is labelled ``obstacle`` when an obstacle line is hit within
-  ``obstacle_tolerance_m`` of where free space ends, or when the nearest free-space vertex
-  there is labelled obstacle; ``field_of_view`` when free space simply ends there (nothing
-  seen beyond); ``open`` when nothing ends within ``max_lateral_m``;
-* a station that is not inside free space gets NaN distances (the map does not know the path
-  there);
-* ``width_m = left_m + right_m``; ``usable_width_m`` also keeps ``sigma_factor * sigma_m`` off
-  each obstacle-bounded side; the corridor is *narrow* where the usable width is below the
-  vehicle width.
+* a ray from the station to each side, ``max_lateral_m`` long, finds where free space ends
+  (the first crossing of its boundary; the ground the vehicle drove over counts as free, as
+  body-mounted sensors never see their own footprint) and the first obstacle polyline it
+  crosses (exact segment intersections, shapely 2 over an STRtree of the parts);
+* the side is bounded by that **obstacle** when the obstacle lies before, or at most
+  ``obstacle_reach_m`` beyond, the end of free space: the boundary is then the obstacle
+  polyline itself (the Fences' best estimate of the surface), not the free-space edge, which
+  fusion keeps off an obstacle by its uncertain band. Without such a polyline, the free-space
+  edge is the boundary, labelled as its vertices say (``obstacle`` between two obstacle
+  vertices, else ``field_of_view``: nothing seen beyond); ``open`` when nothing ends within
+  ``max_lateral_m``;
+* a station with no fused free space within half the vehicle width gets NaN distances (the
+  map does not know the path there);
+* ``free_m`` is how far free space reaches on the side; ``width_m = left_m + right_m``
+  (boundary to boundary); ``usable_width_m`` is the drivable part: on each side the free
+  reach, but no closer than ``sigma_factor * sigma_m`` to an obstacle boundary; the corridor
+  is *narrow* where the usable width is below the vehicle width.
 
-The left / right boundary polylines are the ray ends, one per station, broken where a station
-has no bounded end.
+The left / right boundary polylines are the boundary points, one per station, broken where a
+station has no bounded end.
 """
 
 from __future__ import annotations
@@ -50,12 +55,15 @@ class Corridor:
         yaw_rad: ``(S,)`` heading at the station.
         left_m: ``(S,)`` distance to the left boundary (``max_lateral_m`` if open, NaN if unknown).
         right_m: ``(S,)`` distance to the right boundary.
+        left_free_m: ``(S,)`` how far free space reaches to the left (<= ``left_m``; NaN if unknown).
+        right_free_m: ``(S,)``.
         left_bound: ``(S,)`` code into :data:`~fencesctl.functions.scene.BOUND_CODES`.
         right_bound: ``(S,)``.
         left_sigma_m: ``(S,)`` sigma of the obstacle bounding the left side (0 otherwise).
         right_sigma_m: ``(S,)``.
         width_m: ``(S,)`` ``left_m + right_m``.
-        usable_width_m: ``(S,)`` width minus the sigma margins of obstacle-bounded sides.
+        usable_width_m: ``(S,)`` drivable width: the free reach of each side, kept
+            ``sigma_factor * sigma_m`` off an obstacle boundary.
         vehicle_width_m: the vehicle width the corridor was checked against.
         frame_id: frame of the points.
     """
@@ -66,6 +74,8 @@ class Corridor:
     yaw_rad: NDArray[np.float64]
     left_m: NDArray[np.float64]
     right_m: NDArray[np.float64]
+    left_free_m: NDArray[np.float64]
+    right_free_m: NDArray[np.float64]
     left_bound: NDArray[np.int8]
     right_bound: NDArray[np.int8]
     left_sigma_m: NDArray[np.float64]
@@ -155,36 +165,52 @@ def _first_hit(
     return dist, point
 
 
+@dataclass(frozen=True, eq=False)
+class _SideResult:
+    dist: NDArray[np.float64]
+    free: NDArray[np.float64]
+    bound: NDArray[np.int8]
+    sigma: NDArray[np.float64]
+
+
 def _side(
     scene: FencesScene,
+    free: shapely.Geometry,
     stations_xy: NDArray[np.float64],
     direction: NDArray[np.float64],
-    inside: NDArray[np.bool_],
+    known: NDArray[np.bool_],
     params: CorridorParams,
-) -> tuple[NDArray[np.float64], NDArray[np.int8], NDArray[np.float64]]:
+) -> _SideResult:
     reach = params.max_lateral_m
     ends = stations_xy + direction * reach
     rays = shapely.linestrings(np.stack([stations_xy, ends], axis=1))
     origins = shapely.points(stations_xy)
-    free_parts = shapely.get_parts(shapely.boundary(scene.free)) if not scene.free.is_empty else np.zeros(0, object)
+    free_parts = shapely.get_parts(shapely.boundary(free)) if not free.is_empty else np.zeros(0, object)
     free_d, free_xy = _first_hit(rays, origins, np.asarray(free_parts, dtype=object), reach)
-    obs_d, obs_xy = _first_hit(rays, origins, scene.obstacle_lines, np.inf)
-    tol = params.obstacle_tolerance_m
-    hit_obstacle = obs_d <= free_d + tol
-    dist = np.where(hit_obstacle, np.minimum(obs_d, free_d), free_d)
+    obs_d, _ = _first_hit(rays, origins, scene.obstacle_lines, np.inf)
+    hit_obstacle = obs_d <= np.minimum(free_d + params.obstacle_reach_m, reach)
+    dist = np.where(hit_obstacle, obs_d, free_d)
     bound = np.full(dist.size, _OPEN, dtype=np.int8)
     ended = free_d < reach
     if np.any(ended):
-        bound[ended] = scene.boundary_label(free_xy[ended], tol)
+        bound[ended] = scene.boundary_label(free_xy[ended], 0.05)
     bound[hit_obstacle] = 0
-    where = np.where(hit_obstacle[:, None], obs_xy, free_xy)
     sigma = np.zeros(dist.size)
-    obstacle_bounded = bound == 0
-    if np.any(obstacle_bounded):
-        _, sig = scene.nearest_obstacle(where[obstacle_bounded])
-        sigma[obstacle_bounded] = sig
-    dist[~inside] = np.nan
-    return dist, bound, sigma
+    if np.any(hit_obstacle):
+        _, sig = scene.nearest_obstacle(stations_xy[hit_obstacle] + direction[hit_obstacle] * obs_d[hit_obstacle, None])
+        sigma[hit_obstacle] = sig
+    free_reach = np.minimum(free_d, dist)
+    dist[~known] = np.nan
+    free_reach[~known] = np.nan
+    return _SideResult(dist, free_reach, bound, sigma)
+
+
+def _driven_free(scene: FencesScene, trajectory: Trajectory, half_width_m: float) -> shapely.Geometry:
+    """Free space with the vehicle's swept footprint added (its own sensors do not see it)."""
+    if trajectory.size < 2:
+        return scene.free
+    swept = shapely.buffer(shapely.linestrings(trajectory.points), half_width_m, quad_segs=4)
+    return shapely.union(scene.free, swept) if not scene.free.is_empty else swept
 
 
 def driving_corridor(fences: Fences, trajectory: Trajectory, params: CorridorParams | None = None) -> Corridor:
@@ -198,27 +224,36 @@ def driving_corridor(fences: Fences, trajectory: Trajectory, params: CorridorPar
     params = params or CorridorParams()
     scene = FencesScene(fences)
     st = trajectory.stations(params.station_step_m)
-    inside = (
-        np.asarray(shapely.contains_xy(scene.free, st.points[:, 0], st.points[:, 1]), dtype=bool)
-        if st.size
-        else np.zeros(0, dtype=bool)
+    half_w = 0.5 * params.vehicle.width_m
+    free = _driven_free(scene, trajectory, half_w)
+    known = (
+        np.asarray(shapely.dwithin(scene.free, shapely.points(st.points), half_w), dtype=bool)
+        if st.size and not scene.free.is_empty
+        else np.zeros(st.size, dtype=bool)
     )
-    left_m, left_b, left_s = _side(scene, st.points, st.left, inside, params)
-    right_m, right_b, right_s = _side(scene, st.points, -st.left, inside, params)
-    width = left_m + right_m
+    left = _side(scene, free, st.points, st.left, known, params)
+    right = _side(scene, free, st.points, -st.left, known, params)
+    width = left.dist + right.dist
     k = params.sigma_factor
-    usable = width - k * (left_s + right_s)
+
+    def drivable(side: _SideResult) -> NDArray[np.float64]:
+        margin = np.where(side.bound == 0, side.dist - k * side.sigma, np.inf)
+        return np.asarray(np.minimum(side.free, np.maximum(margin, 0.0)), dtype=np.float64)
+
+    usable = drivable(left) + drivable(right)
     return Corridor(
         s_m=st.s_m,
         stamp_ns=st.stamp_ns,
         points=st.points,
         yaw_rad=st.yaw_rad,
-        left_m=left_m,
-        right_m=right_m,
-        left_bound=left_b,
-        right_bound=right_b,
-        left_sigma_m=left_s,
-        right_sigma_m=right_s,
+        left_m=left.dist,
+        right_m=right.dist,
+        left_free_m=left.free,
+        right_free_m=right.free,
+        left_bound=left.bound,
+        right_bound=right.bound,
+        left_sigma_m=left.sigma,
+        right_sigma_m=right.sigma,
         width_m=width,
         usable_width_m=usable,
         vehicle_width_m=params.vehicle.width_m,

@@ -146,18 +146,21 @@ class CorridorParams:
         max_lateral_m: how far to each side a boundary is looked for (15 m); beyond it the
             side is open.
         sigma_factor: the usable width keeps ``sigma_factor * sigma_m`` off each obstacle (1).
-        obstacle_tolerance_m: a free-space edge within this distance of an obstacle polyline
-            counts as bounded by that obstacle (0.3 m).
+        obstacle_reach_m: an obstacle polyline at most this far beyond where free space ends
+            bounds the corridor there (1.5 m): the band between the last free cell and an
+            obstacle is the obstacle's uncertain edge, which fusion leaves neither free nor
+            occupied (an ultrasonic echo's arc spreads its evidence along it). Farther, the
+            free space ends at the field of view.
     """
 
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     station_step_m: float = 1.0
     max_lateral_m: float = 15.0
     sigma_factor: float = 1.0
-    obstacle_tolerance_m: float = 0.3
+    obstacle_reach_m: float = 1.5
 
     def __post_init__(self) -> None:
         for name in ("station_step_m", "max_lateral_m"):
             _positive(name, getattr(self, name))
-        for name in ("sigma_factor", "obstacle_tolerance_m"):
+        for name in ("sigma_factor", "obstacle_reach_m"):
             _non_negative(name, getattr(self, name))

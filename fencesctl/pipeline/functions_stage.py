@@ -28,12 +28,10 @@ from typing import Any
 
 import cv2
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 import shapely
 from numpy.typing import NDArray
 
-from fencesctl.core.errors import LogReadError, OutputError
+from fencesctl.core.errors import LogReadError
 from fencesctl.core.fences import Contour, ContourClass, ContourKind, Fences, Label
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.poses import PoseStatus
@@ -54,9 +52,14 @@ from fencesctl.functions import (
     suppress_overlaps,
 )
 from fencesctl.fusion.logodds import expit
-from fencesctl.io.atomic import atomic_path
 from fencesctl.io.fences_files import read_fences
 from fencesctl.io.fences_mcap import FUSED_SOURCE, FencesMcapWriter
+from fencesctl.io.functions_tables import (
+    CORRIDOR_TABLE,
+    PARKING_TABLE,
+    read_functions_table,
+    write_functions_table,
+)
 from fencesctl.io.grid_files import read_grid
 from fencesctl.io.ground_truth import read_ground_truth
 from fencesctl.io.png import write_png
@@ -75,7 +78,6 @@ PARKING_SOURCE = "parking_spaces"
 CORRIDOR_SOURCE = "corridor"
 TRAJECTORY_STEP_NS = 50_000_000
 """The trajectory is read from the log every 50 ms."""
-SCHEMA_VERSION = "1"
 
 _GREEN = (40, 200, 60)
 _ORANGE = (255, 150, 0)
@@ -288,83 +290,70 @@ def corridor_in_output(
 # -- outputs -------------------------------------------------------------------------------
 
 
-def _geo_metadata(types: list[str]) -> bytes:
-    geo = {
-        "version": "1.1.0",
-        "primary_column": "geometry",
-        "columns": {"geometry": {"encoding": "WKB", "geometry_types": types, "crs": None, "edges": "planar"}},
-    }
-    return json.dumps(geo).encode()
-
-
-def write_table(path: Path, table: pa.Table) -> None:
-    """Write ``table`` to ``path`` atomically (temporary name, then rename).
+def write_spaces(path: Path, spaces: ParkingSpaces, *, source: str, stamp_ns: int) -> list[dict[str, Any]]:
+    """Write ``parking_spaces.parquet`` (one row per space, WKB polygon, GeoParquet) and return its rows without geometry.
 
     Raises:
         OutputError: if the file cannot be written.
     """
-    try:
-        with atomic_path(path) as tmp:
-            pq.write_table(table, tmp)
-    except (OSError, pa.ArrowException) as err:
-        msg = f"{path}: cannot write Parquet: {err}"
-        raise OutputError(msg) from err
-
-
-def spaces_table(spaces: ParkingSpaces, *, source: str, stamp_ns: int) -> pa.Table:
-    """``parking_spaces.parquet`` rows: one per space, WKB polygon geometry (GeoParquet)."""
     c = spaces.corners
-    centre = c.mean(axis=1) if spaces.size else np.zeros((0, 2))
-    axis = c[:, 1] - c[:, 0] if spaces.size else np.zeros((0, 2))
-    geometry = shapely.to_wkb(spaces.polygons, output_dimension=2, byte_order=1) if spaces.size else []
+    n = spaces.size
+    centre = c.mean(axis=1) if n else np.zeros((0, 2))
+    axis = c[:, 1] - c[:, 0] if n else np.zeros((0, 2))
     columns: dict[str, Any] = {
-        "space_id": pa.array(np.arange(spaces.size, dtype=np.int64)),
-        "kind": pa.array([k.value for k in spaces.kind], type=pa.string()),
-        "side": pa.array([SIDES[int(s)] for s in spaces.side], type=pa.string()),
-        "source": pa.array([source] * spaces.size, type=pa.string()),
-        "frame_id": pa.array([spaces.frame_id] * spaces.size, type=pa.string()),
-        "stamp_ns": pa.array(np.full(spaces.size, stamp_ns, dtype=np.int64)),
-        "first_complete_ns": pa.array(spaces.first_complete_ns),
-        "centre_x_m": pa.array(centre[:, 0]),
-        "centre_y_m": pa.array(centre[:, 1]),
-        "yaw_rad": pa.array(np.arctan2(axis[:, 1], axis[:, 0])),
-        "length_m": pa.array(spaces.length_m),
-        "depth_m": pa.array(spaces.depth_m),
-        "width_available_m": pa.array(spaces.width_available_m),
-        "min_existence": pa.array(spaces.min_existence),
-        **{f"bound_{e}": pa.array(spaces.bound_text(e), type=pa.string()) for e in EDGES},
-        "station_s_m": pa.array(spaces.station_s_m),
-        "geometry": pa.array(list(geometry), type=pa.binary()),
+        "space_id": np.arange(n, dtype=np.int64),
+        "kind": [k.value for k in spaces.kind],
+        "side": [SIDES[int(v)] for v in spaces.side],
+        "source": [source] * n,
+        "frame_id": [spaces.frame_id] * n,
+        "stamp_ns": np.full(n, stamp_ns, dtype=np.int64),
+        "first_complete_ns": spaces.first_complete_ns,
+        "centre_x_m": centre[:, 0],
+        "centre_y_m": centre[:, 1],
+        "yaw_rad": np.arctan2(axis[:, 1], axis[:, 0]),
+        "length_m": spaces.length_m,
+        "depth_m": spaces.depth_m,
+        "width_available_m": spaces.width_available_m,
+        "min_existence": spaces.min_existence,
+        **{f"bound_{e}": spaces.bound_text(e) for e in EDGES},
+        "station_s_m": spaces.station_s_m,
     }
-    meta = {
-        b"geo": _geo_metadata(["Polygon"]),
-        b"fencesctl.table": b"parking_spaces",
-        b"fencesctl.schema_version": SCHEMA_VERSION.encode(),
-    }
-    return pa.table(columns).replace_schema_metadata(meta)
+    geometry = list(shapely.to_wkb(spaces.polygons, output_dimension=2, byte_order=1)) if n else []
+    write_functions_table(path, PARKING_TABLE, {**columns, "geometry": geometry})
+    plain = {k: (v.tolist() if isinstance(v, np.ndarray) else list(v)) for k, v in columns.items()}
+    return [{k: plain[k][i] for k in plain} for i in range(n)]
 
 
-def corridor_table(corridor: Corridor) -> pa.Table:
-    """``corridor.parquet`` rows: one per station."""
-    columns = {
-        "s_m": pa.array(corridor.s_m),
-        "stamp_ns": pa.array(corridor.stamp_ns),
-        "frame_id": pa.array([corridor.frame_id] * corridor.size, type=pa.string()),
-        "x_m": pa.array(corridor.points[:, 0]),
-        "y_m": pa.array(corridor.points[:, 1]),
-        "yaw_rad": pa.array(corridor.yaw_rad),
-        "left_m": pa.array(corridor.left_m),
-        "right_m": pa.array(corridor.right_m),
-        "left_bound": pa.array([BOUND_CODES[int(b)] for b in corridor.left_bound], type=pa.string()),
-        "right_bound": pa.array([BOUND_CODES[int(b)] for b in corridor.right_bound], type=pa.string()),
-        "left_sigma_m": pa.array(corridor.left_sigma_m),
-        "right_sigma_m": pa.array(corridor.right_sigma_m),
-        "width_m": pa.array(corridor.width_m),
-        "usable_width_m": pa.array(corridor.usable_width_m),
-        "narrow": pa.array(corridor.narrow),
-    }
-    meta = {b"fencesctl.table": b"corridor", b"fencesctl.schema_version": SCHEMA_VERSION.encode()}
-    return pa.table(columns).replace_schema_metadata(meta)
+def write_corridor(path: Path, corridor: Corridor) -> None:
+    """Write ``corridor.parquet`` (one row per station).
+
+    Raises:
+        OutputError: if the file cannot be written.
+    """
+    n = corridor.size
+    write_functions_table(
+        path,
+        CORRIDOR_TABLE,
+        {
+            "s_m": corridor.s_m,
+            "stamp_ns": corridor.stamp_ns,
+            "frame_id": [corridor.frame_id] * n,
+            "x_m": corridor.points[:, 0],
+            "y_m": corridor.points[:, 1],
+            "yaw_rad": corridor.yaw_rad,
+            "left_m": corridor.left_m,
+            "right_m": corridor.right_m,
+            "left_free_m": corridor.left_free_m,
+            "right_free_m": corridor.right_free_m,
+            "left_bound": [BOUND_CODES[int(b)] for b in corridor.left_bound],
+            "right_bound": [BOUND_CODES[int(b)] for b in corridor.right_bound],
+            "left_sigma_m": corridor.left_sigma_m,
+            "right_sigma_m": corridor.right_sigma_m,
+            "width_m": corridor.width_m,
+            "usable_width_m": corridor.usable_width_m,
+            "narrow": corridor.narrow,
+        },
+    )
 
 
 def spaces_as_fences(spaces: ParkingSpaces, stamp_ns: int) -> Fences:
@@ -482,41 +471,22 @@ def read_spaces(path: Path) -> tuple[NDArray[np.object_], list[str]]:
     Raises:
         LogReadError: if the file is missing or not a parking-spaces table.
     """
-    table = _read_table(path, "parking_spaces", ("kind", "geometry"))
-    polygons = shapely.from_wkb(np.asarray(table.column("geometry").to_pylist(), dtype=object))
-    return np.asarray(polygons, dtype=object), [str(k) for k in table.column("kind").to_pylist()]
+    col = read_functions_table(path, PARKING_TABLE, ("kind", "geometry"))
+    polygons = shapely.from_wkb(col["geometry"]) if col["geometry"].size else np.zeros(0, dtype=object)
+    return np.asarray(polygons, dtype=object), [str(k) for k in col["kind"]]
 
 
 def read_corridor_points(path: Path) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Boundary points of ``corridor.parquet`` (both sides) and whether an obstacle bounds each."""
-    table = _read_table(path, "corridor", ("x_m", "y_m", "yaw_rad", "left_m", "right_m", "left_bound", "right_bound"))
-    col = {name: np.asarray(table.column(name).to_numpy(zero_copy_only=False)) for name in table.column_names}
-    xy = np.column_stack([col["x_m"], col["y_m"]])
-    left = np.column_stack([-np.sin(col["yaw_rad"]), np.cos(col["yaw_rad"])])
+    names = ("x_m", "y_m", "yaw_rad", "left_m", "right_m", "left_bound", "right_bound")
+    col = read_functions_table(path, CORRIDOR_TABLE, names)
+    xy = np.column_stack([col["x_m"], col["y_m"]]).astype(np.float64)
+    yaw = col["yaw_rad"].astype(np.float64)
+    left = np.column_stack([-np.sin(yaw), np.cos(yaw)])
     pts = np.vstack([xy + left * col["left_m"][:, None], xy - left * col["right_m"][:, None]])
-    obstacle = np.concatenate([col["left_bound"] == "obstacle", col["right_bound"] == "obstacle"])
+    obstacle = np.concatenate([col["left_bound"] == "obstacle", col["right_bound"] == "obstacle"]).astype(bool)
     ok = np.isfinite(pts).all(axis=1)
     return pts[ok], obstacle[ok]
-
-
-def _read_table(path: Path, table: str, columns: Sequence[str]) -> pa.Table:
-    if not path.is_file():
-        msg = f"{path}: no such file (run 'fencesctl functions {'parking' if table == 'parking_spaces' else 'corridor'}' first)"
-        raise LogReadError(msg)
-    try:
-        data = pq.read_table(path)
-    except (OSError, pa.ArrowException) as err:
-        msg = f"{path}: cannot read Parquet: {err}"
-        raise LogReadError(msg) from err
-    meta = data.schema.metadata or {}
-    if meta.get(b"fencesctl.table") != table.encode():
-        msg = f"{path}: not a {table} table (fencesctl.table is {meta.get(b'fencesctl.table')!r})"
-        raise LogReadError(msg)
-    missing = sorted(set(columns) - set(data.column_names))
-    if missing:
-        msg = f"{path}: missing columns {missing}"
-        raise LogReadError(msg)
-    return data
 
 
 def functions_report(outdir: Path, truth_log: Path, params: ParkingParams | None = None) -> dict[str, Any]:

@@ -66,3 +66,36 @@ def test_stations_outside_free_space_are_unknown() -> None:
     outside = (corridor.s_m < 10) | (corridor.s_m > 20)
     assert np.all(np.isnan(corridor.width_m[outside]))
     assert not corridor.narrow[outside].any()
+
+
+def test_an_obstacle_beyond_the_free_edge_bounds_the_corridor_within_reach() -> None:
+    # free space stops 0.8 m short of the wall at y = +4 (the wall's uncertain band) and 3 m
+    # short of a wall at y = -6: the near wall bounds the left side, the far one is too far
+    walls: list[ArrayLike] = [[(0.0, 4.0), (30.0, 4.0)], [(0.0, -6.0), (30.0, -6.0)]]
+    sigma = 0.2
+    fences = build(box(0.0, -3.0, 30.0, 3.2), walls, sigma_m=sigma)
+    corridor = driving_corridor(fences, straight(30.0), CorridorParams(obstacle_reach_m=1.5))
+    inner = (corridor.s_m > 0) & (corridor.s_m < 30)
+    np.testing.assert_allclose(corridor.left_m[inner], 4.0, atol=1e-9)
+    np.testing.assert_allclose(corridor.left_free_m[inner], 3.2, atol=1e-9)
+    assert {BOUND_CODES[b] for b in corridor.left_bound[inner]} == {"obstacle"}
+    np.testing.assert_allclose(corridor.left_sigma_m[inner], sigma, atol=1e-9)
+    np.testing.assert_allclose(corridor.right_m[inner], 3.0, atol=1e-9)
+    assert {BOUND_CODES[b] for b in corridor.right_bound[inner]} == {"field_of_view"}
+    # drivable: the free reach on both sides (the wall's sigma margin, 3.8 m, is farther)
+    np.testing.assert_allclose(corridor.usable_width_m[inner], 3.2 + 3.0, atol=1e-9)
+    left = corridor.boundary_lines("left")
+    assert len(left) == 1
+    np.testing.assert_allclose(left[0][1:-1, 1], 4.0, atol=1e-9)  # the ends sit on the edge of free space
+
+
+def test_the_driven_footprint_counts_as_free() -> None:
+    # body-mounted sensors leave a thin unseen strip along the path: the rays cross it
+    strip = box(-1.0, -0.3, 31.0, 0.3)
+    free = shapely.difference(box(0.0, -3.0, 30.0, 3.0), strip)
+    fences = build(free, [[(0.0, 3.0), (30.0, 3.0)], [(0.0, -3.0), (30.0, -3.0)]])
+    corridor = driving_corridor(fences, straight(30.0))
+    inner = (corridor.s_m > 0) & (corridor.s_m < 30)
+    np.testing.assert_allclose(corridor.left_m[inner], 3.0, atol=1e-9)
+    np.testing.assert_allclose(corridor.right_m[inner], 3.0, atol=1e-9)
+    assert np.all(corridor.left_bound[inner] == 0)
