@@ -85,19 +85,25 @@ class ParkingParams:
         sigma_factor: obstacles are grown by ``sigma_factor * sigma_m`` plus ``clearance_m``
             before a space may touch them (default 1 sigma + 0.1 m).
         clearance_m: see ``sigma_factor``.
-        station_step_m: spacing of the trajectory stations from which spaces are sought (0.5 m).
-            The minimum rectangle is centred on a station before it grows, so a gap is sure
-            to be found when it is longer than the minimum length plus both margins plus one
-            station step.
-        lateral_step_m: step of the sideways search and of the length growth (0.1 m).
+        lateral_step_m: size of the cells of the search (0.1 m): the free reach outwards from
+            the lane is measured at stations this far apart along the path, in cells this
+            wide; the exact refinement then grows each end and the far side in half steps.
         min_lateral_m: nearest offset of a space's near side from the path, beyond the
             vehicle's half width (0.2 m): a space on the driven lane is no space.
         max_lateral_m: farthest offset of a space's near side from the path (6 m).
-        max_extension_m: how far a space may grow beyond its minimum length at each end
-            while looking for the largest rectangle (4 m).
-        align_max_deg: a space is turned to the nearest obstacle boundary if that boundary is
-            within this angle of the driving direction (20 deg), else it follows the path.
+        lookahead_m: the search strip goes on this far beyond both ends of the trajectory,
+            straight along the end headings (8 m): a gap ahead of the vehicle that a forward
+            sensor already saw whole is found before the vehicle passes it.
+        max_curvature_per_m: spaces are sought only beside stretches of the path that bend
+            less than this (0.05 rad/m, radius 20 m): nobody parks beside a tight turn, and
+            there the side strips of the stations fan out and are not rectangles.
+        align_max_deg: a space is turned onto the obstacle boundary beyond its far side if that
+            boundary is within this angle of the driving direction (20 deg, modulo 90 deg),
+            else it follows the path.
         bound_probe_m: a side counts as bounded by what lies within this distance beyond it (0.3 m).
+        obstacle_ends: how many of a space's two ends must be bounded by an obstacle (2): a
+            gap is measured between two objects (cars, walls); with 1, a stretch that ends at
+            the field of view at one end counts too (its length is then what was seen).
         nms_iou: spaces of one kind overlapping a larger one by more than this IoU are merged (0.2).
     """
 
@@ -107,13 +113,14 @@ class ParkingParams:
     min_existence: float = 0.3
     sigma_factor: float = 1.0
     clearance_m: float = 0.1
-    station_step_m: float = 0.5
     lateral_step_m: float = 0.1
     min_lateral_m: float = 0.2
     max_lateral_m: float = 6.0
-    max_extension_m: float = 4.0
+    lookahead_m: float = 8.0
+    max_curvature_per_m: float = 0.05
     align_max_deg: float = 20.0
     bound_probe_m: float = 0.3
+    obstacle_ends: int = 2
     nms_iou: float = 0.2
 
     def __post_init__(self) -> None:
@@ -127,10 +134,13 @@ class ParkingParams:
         if not (0.0 <= self.min_existence <= 1.0):
             msg = f"min_existence: expected a number in [0, 1], got {self.min_existence!r}"
             raise PipelineConfigError(msg)
-        for name in ("station_step_m", "lateral_step_m", "max_lateral_m", "bound_probe_m"):
+        for name in ("lateral_step_m", "max_lateral_m", "bound_probe_m", "max_curvature_per_m"):
             _positive(name, getattr(self, name))
-        for name in ("sigma_factor", "clearance_m", "min_lateral_m", "max_extension_m", "align_max_deg"):
+        for name in ("sigma_factor", "clearance_m", "min_lateral_m", "align_max_deg", "lookahead_m"):
             _non_negative(name, getattr(self, name))
+        if self.obstacle_ends not in (0, 1, 2):
+            msg = f"obstacle_ends: expected 0, 1 or 2, got {self.obstacle_ends!r}"
+            raise PipelineConfigError(msg)
         if not (0.0 < self.nms_iou < 1.0):
             msg = f"nms_iou: expected a number in (0, 1), got {self.nms_iou!r}"
             raise PipelineConfigError(msg)

@@ -49,15 +49,18 @@ import shapely
 from numpy.typing import NDArray
 
 from fencesctl.core.fences import Fences
+from fencesctl.core.transforms import wrap_angle
 from fencesctl.functions.params import ParkingParams, SpaceKind
 from fencesctl.functions.scene import BOUND_CODES, FencesScene
-from fencesctl.functions.trajectory import Trajectory
+from fencesctl.functions.trajectory import Stations, Trajectory
 
 SIDES = ("left", "right")
 """Side code ``i`` is ``SIDES[i]`` (left of the driving direction = REP-103 +y)."""
 EDGES = ("near", "far", "front", "back")
 """The four sides of a space: towards the lane, away from it, ahead (driving direction), behind."""
 _EXISTENCE_STEP_M = 0.25
+_MAX_JUMP_CELLS = 3
+"""A far bound moving by more than 3 cells between neighbouring stations (a slope of 72 deg) ends a run."""
 _OPEN = BOUND_CODES.index("open")
 _OBSTACLE = BOUND_CODES.index("obstacle")
 
@@ -183,68 +186,6 @@ def _fits(scene: FencesScene, corners: NDArray[np.float64]) -> NDArray[np.bool_]
     return np.asarray(shapely.contains(scene.safe, shapely.polygons(flat)), dtype=bool).reshape(shape)
 
 
-def _first_run(fits: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Per row of ``(R, K)``: first True column and the last column of that contiguous run (-1 if none)."""
-    any_fit = fits.any(axis=1)
-    lo = np.where(any_fit, np.argmax(fits, axis=1), -1)
-    k = np.arange(fits.shape[1])
-    after = (k[None, :] > lo[:, None]) & ~fits
-    # first False after lo ends the run
-    end = np.where(after.any(axis=1), np.argmax(after, axis=1), fits.shape[1])
-    hi = np.where(any_fit, end - 1, -1)
-    return lo.astype(np.int64), hi.astype(np.int64)
-
-
-def _grow(scene: FencesScene, corners_at: NDArray[np.float64], steps: int) -> NDArray[np.int64]:
-    """Number of consecutive fitting steps from the start of each row of ``(C, J, 4, 2)`` corners."""
-    if steps == 0 or corners_at.shape[0] == 0:
-        return np.zeros(corners_at.shape[0], dtype=np.int64)
-    fits = _fits(scene, corners_at)
-    stop = ~fits
-    return np.where(stop.any(axis=1), np.argmax(stop, axis=1), steps).astype(np.int64)
-
-
-def _extend(
-    scene: FencesScene,
-    o: NDArray[np.float64],
-    u: NDArray[np.float64],
-    n: NDArray[np.float64],
-    a0: NDArray[np.float64],
-    a1: NDArray[np.float64],
-    d0: NDArray[np.float64],
-    d1: NDArray[np.float64],
-    direction: float,
-    params: ParkingParams,
-) -> NDArray[np.float64]:
-    """How far each rectangle can grow at one end (``+1``: front, ``-1``: back) and stay in safe free space.
-
-    Coarse steps of ``5 * lateral_step_m`` first, then fine steps of ``lateral_step_m`` from the
-    last coarse step that fitted (the result is a multiple of ``lateral_step_m``, at most
-    ``max_extension_m``).
-    """
-    fine = params.lateral_step_m
-    coarse = 5 * fine
-    n_coarse = int(params.max_extension_m // coarse)
-
-    def tried(offsets: NDArray[np.float64]) -> NDArray[np.float64]:
-        lo = a0[:, None] + (offsets if direction < 0 else 0.0) * direction
-        hi = a1[:, None] + (offsets if direction > 0 else 0.0) * direction
-        return _rect_corners(o[:, None], u[:, None], n[:, None], lo, hi, d0[:, None], d1[:, None])
-
-    base = np.zeros(o.shape[0])
-    if n_coarse:
-        steps = np.arange(1, n_coarse + 1) * coarse
-        grid = np.broadcast_to(steps, (o.shape[0], n_coarse)).astype(np.float64)
-        base = np.asarray(_grow(scene, tried(grid), n_coarse) * coarse, dtype=np.float64)
-    room = np.minimum(4, np.floor((params.max_extension_m - base) / fine + 1e-9)).astype(np.int64)
-    n_fine = int(room.max(initial=0))
-    if n_fine == 0:
-        return base
-    fine_steps = np.asarray(base[:, None] + np.arange(1, n_fine + 1)[None, :] * fine, dtype=np.float64)
-    grown = _grow(scene, tried(fine_steps), n_fine)
-    return np.asarray(base + np.minimum(grown, room) * fine, dtype=np.float64)
-
-
 def _lattice(corners: NDArray[np.float64], step_m: float) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Points on a lattice of about ``step_m`` inside each rectangle, corners included, and their rectangle."""
     p0, p1, p3 = corners[:, 0], corners[:, 1], corners[:, 3]
@@ -328,12 +269,168 @@ def _bounds(scene: FencesScene, corners: NDArray[np.float64], probe_m: float) ->
         mid = 0.5 * (a + b)
         normal = mid - centre
         normal /= np.maximum(np.hypot(*normal.T), 1e-12)[:, None]
-        pts = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :] + probe_m * normal[:, None, :]
+        # halfway out, reaching a whole probe: finds what lies from the side itself to 1.5 probes beyond
+        pts = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :] + 0.5 * probe_m * normal[:, None, :]
         codes = scene.boundary_label(pts.reshape(-1, 2), probe_m).reshape(c, t.size)
         n_obstacle = (codes == 0).sum(axis=1)
         n_fov = (codes == 1).sum(axis=1)
         out[:, j] = np.where((n_obstacle == 0) & (n_fov == 0), 2, np.where(n_obstacle >= n_fov, 0, 1))
     return out
+
+
+def _runs(ok: NDArray[np.bool_], cut: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """First and last index of every run of True in ``ok`` (1-D), also split where ``cut[i]`` (between i and i + 1)."""
+    prev_ok = np.concatenate([[False], ok[:-1] & ~cut])
+    next_ok = np.concatenate([ok[1:] & ~cut, [False]])
+    return np.flatnonzero(ok & ~prev_ok).astype(np.int64), np.flatnonzero(ok & ~next_ok).astype(np.int64)
+
+
+def _extended(st: Stations, lookahead_m: float, step_m: float) -> Stations:
+    """``st`` with stations ``lookahead_m`` beyond both ends, straight along the end headings.
+
+    A space ahead of the vehicle (seen by a forward sensor) or behind where the drive began
+    lies beside these stations; reachability is still checked from the driven path itself.
+    """
+    k = round(lookahead_m / step_m)
+    if k == 0 or st.size == 0:
+        return st
+    d = np.arange(1, k + 1) * step_m
+    head = st.heading
+    before = st.points[0] - d[::-1, None] * head[0]
+    after = st.points[-1] + d[:, None] * head[-1]
+    return Stations(
+        np.concatenate([st.s_m[0] - d[::-1], st.s_m, st.s_m[-1] + d]),
+        np.vstack([before, st.points, after]),
+        np.concatenate([np.full(k, st.yaw_rad[0]), st.yaw_rad, np.full(k, st.yaw_rad[-1])]),
+        np.concatenate([np.full(k, st.stamp_ns[0]), st.stamp_ns, np.full(k, st.stamp_ns[-1])]),
+    )
+
+
+def _straight(st: Stations, max_curvature_per_m: float) -> NDArray[np.bool_]:
+    """Stations where the path bends less than ``max_curvature_per_m`` (heading change per metre)."""
+    if st.size < 2:
+        return np.ones(st.size, dtype=bool)
+    turn = np.abs(wrap_angle(np.diff(st.yaw_rad))) / np.maximum(np.diff(st.s_m), 1e-9)
+    bend = np.maximum(np.concatenate([[0.0], turn]), np.concatenate([turn, [0.0]]))
+    return np.asarray(bend <= max_curvature_per_m, dtype=bool)
+
+
+def _free_reach(
+    scene: FencesScene, st: Stations, sign: float, d_first: float, n_lateral: int, step: float
+) -> NDArray[np.int64]:
+    """``(S,)`` cells of safe free space outwards from the lane at each station (``n_lateral``: no end in reach).
+
+    The cells are ``step`` wide, from ``d_first`` out along the side's normal; a cell counts as
+    free when its centre lies in the safe free space shrunk by half the cell diagonal, so the
+    whole cell lies in the safe free space.
+    """
+    inset = shapely.buffer(scene.safe, -step * math.sqrt(0.5), quad_segs=2) if not scene.safe.is_empty else scene.safe
+    shapely.prepare(inset)
+    d = d_first + (np.arange(n_lateral) + 0.5) * step
+    normal = st.left * sign
+    pts = st.points[:, None, :] + d[None, :, None] * normal[:, None, :]
+    free = np.asarray(shapely.contains_xy(inset, pts[..., 0], pts[..., 1]), dtype=bool).reshape(st.size, n_lateral)
+    blocked = ~free
+    return np.where(blocked.any(axis=1), np.argmax(blocked, axis=1), n_lateral).astype(np.int64)
+
+
+def _refine(
+    scene: FencesScene,
+    o: NDArray[np.float64],
+    u: NDArray[np.float64],
+    n: NDArray[np.float64],
+    a0: NDArray[np.float64],
+    a1: NDArray[np.float64],
+    d_far: NDArray[np.float64],
+    depth_m: float,
+    shifts: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Grow each end and push the far side outwards by the largest of ``shifts`` that still fits (exact test)."""
+    k = shifts.size
+    ones = np.ones(k)
+    for which in ("front", "back", "far"):
+        lo = a0[:, None] - (shifts if which == "back" else 0.0 * ones)
+        hi = a1[:, None] + (shifts if which == "front" else 0.0 * ones)
+        far = d_far[:, None] + (shifts if which == "far" else 0.0 * ones)
+        fits = _fits(scene, _rect_corners(o[:, None], u[:, None], n[:, None], lo, hi, far - depth_m, far))
+        best = np.where(fits.any(axis=1), k - 1 - np.argmax(fits[:, ::-1], axis=1), -1)
+        got = np.where(best >= 0, shifts[np.maximum(best, 0)], 0.0)
+        if which == "back":
+            a0 = a0 - got
+        elif which == "front":
+            a1 = a1 + got
+        else:
+            d_far = d_far + got
+    return a0, a1, d_far
+
+
+def _align(
+    scene: FencesScene,
+    o: NDArray[np.float64],
+    u: NDArray[np.float64],
+    n: NDArray[np.float64],
+    a0: NDArray[np.float64],
+    a1: NDArray[np.float64],
+    d_far: NDArray[np.float64],
+    depth_m: float,
+    min_length_m: float,
+    params: ParkingParams,
+) -> tuple[NDArray[np.float64], ...]:
+    """Turn each space onto the obstacle boundary beyond its far side when that is within ``align_max_deg``.
+
+    The boundary's direction is the median (modulo 90 deg) of the obstacle segments nearest to
+    points beyond the far side. A turned space is pushed out against the bound and shortened
+    as needed (steps of ``lateral_step_m``); it replaces the straight one only if it still fits
+    at the kind's minimum length.
+    """
+    c = o.shape[0]
+    if c == 0 or params.align_max_deg == 0:
+        return o, u, n, a0, a1, d_far
+    t = np.linspace(0.1, 0.9, 9)
+    along = a0[:, None] + t[None, :] * (a1 - a0)[:, None]
+    probe = o[:, None, :] + along[..., None] * u[:, None, :] + (d_far[:, None, None] + 0.3) * n[:, None, :]
+    direction = scene.obstacle_direction(probe.reshape(-1, 2), 1.0).reshape(c, t.size)
+    yaw = np.arctan2(u[:, 1], u[:, 0])
+    quarter = 0.5 * math.pi
+    turn = (direction - yaw[:, None] + 0.5 * quarter) % quarter - 0.5 * quarter
+    seen = np.isfinite(turn).sum(axis=1) >= 3
+    med = np.zeros(c)
+    if np.any(seen):
+        med[seen] = np.nanmedian(turn[seen], axis=1)
+    limit = math.radians(params.align_max_deg)
+    todo = np.flatnonzero(seen & (np.abs(med) > 1e-6) & (np.abs(med) <= limit))
+    if todo.size == 0:
+        return o, u, n, a0, a1, d_far
+    o, u, n, a0, a1, d_far = o.copy(), u.copy(), n.copy(), a0.copy(), a1.copy(), d_far.copy()
+    step = params.lateral_step_m
+    pushes = np.arange(-5, 11) * step  # the far side of the turned space: 0.5 m in to 1 m out
+    for i in todo.tolist():  # few candidates; each tried at every push and length at once
+        side = 1.0 if (n[i, 0] * -u[i, 1] + n[i, 1] * u[i, 0]) > 0 else -1.0
+        cos, sin = math.cos(med[i]), math.sin(med[i])
+        ui = np.array([cos * u[i, 0] - sin * u[i, 1], sin * u[i, 0] + cos * u[i, 1]])
+        ni = np.array([-ui[1], ui[0]]) * side
+        # turn about the middle of the far side, which stays against the bound
+        far_mid = o[i] + 0.5 * (a0[i] + a1[i]) * u[i] + d_far[i] * n[i]
+        centre = far_mid - d_far[i] * ni
+        full = a1[i] - a0[i]
+        lengths = np.arange(full, min_length_m - 1e-9, -2 * step)
+        if lengths.size == 0:
+            continue
+        far = (d_far[i] + pushes)[None, :]
+        half = 0.5 * lengths[:, None]
+        corners = _rect_corners(
+            centre[None, None, :], ui[None, None, :], ni[None, None, :],
+            -half, half, far - depth_m, np.broadcast_to(far, (lengths.size, pushes.size)),
+        )  # fmt: skip
+        fits = _fits(scene, corners)
+        if not fits.any():
+            continue
+        li = int(np.argmax(fits.any(axis=1)))  # the longest length that fits somewhere
+        pi = int(pushes.size - 1 - np.argmax(fits[li, ::-1]))  # pushed out as far as it fits
+        o[i], u[i], n[i] = centre, ui, ni
+        a0[i], a1[i] = -0.5 * lengths[li], 0.5 * lengths[li]
+        d_far[i] = d_far[i] + pushes[pi]
+    return o, u, n, a0, a1, d_far
 
 
 def _candidates(
@@ -347,69 +444,64 @@ def _candidates(
 ) -> ParkingSpaces:
     size = params.sizes[kind]
     half_w = 0.5 * params.vehicle.width_m
-    st = trajectory.stations(params.station_step_m)
-    if st.size == 0:
-        return ParkingSpaces.empty(frame_id)
     step = params.lateral_step_m
+    st = _extended(trajectory.stations(step), params.lookahead_m, step)
     d_first = half_w + params.min_lateral_m
-    offsets = np.arange(d_first, params.max_lateral_m + 1e-9, step)
-    if offsets.size < 2:
+    n_lateral = math.ceil((params.max_lateral_m + size.depth_m - d_first) / step)
+    n_depth = math.ceil(size.depth_m / step - 1e-9)
+    n_length = math.ceil(size.along_m / step - 1e-9) - 2  # the exact refinement adds up to 2 steps
+    if st.size < 2 or n_lateral <= n_depth:
         return ParkingSpaces.empty(frame_id)
-    # rows: station x side
-    origin = np.repeat(st.points, 2, axis=0)
-    heading = np.repeat(st.heading, 2, axis=0)
-    side = np.tile(np.array([0, 1], dtype=np.int8), st.size)
-    sign = np.where(side == 0, 1.0, -1.0)
-    normal = np.repeat(st.left, 2, axis=0) * sign[:, None]
-    yaw = np.arctan2(heading[:, 1], heading[:, 0])
-    probe = origin + normal * (d_first + size.depth_m)
-    obstacle_dir = scene.obstacle_direction(probe, params.max_lateral_m)
-    quarter = 0.5 * math.pi
-    turn = (obstacle_dir - yaw + 0.5 * quarter) % quarter - 0.5 * quarter  # into [-45, 45) deg
-    align = np.isfinite(turn) & (np.abs(turn) <= math.radians(params.align_max_deg))
-    yaw = np.where(align, yaw + np.nan_to_num(turn), yaw)
-    u = np.column_stack([np.cos(yaw), np.sin(yaw)])
-    normal = np.column_stack([-u[:, 1], u[:, 0]]) * sign[:, None]
-    half_len = 0.5 * size.along_m
-    a0 = np.full(origin.shape[0], -half_len)
-    a1 = np.full(origin.shape[0], half_len)
-    # 2. slide outwards: (rows, K) placements
-    corners = _rect_corners(
-        origin[:, None, :], u[:, None, :], normal[:, None, :],
-        a0[:, None], a1[:, None], offsets[None, :], offsets[None, :] + size.depth_m,
-    )  # fmt: skip
-    lo, hi = _first_run(_fits(scene, corners))
-    ok = (lo >= 0) & (hi < offsets.size - 1)  # a run to the end has no far bound
-    rows = np.flatnonzero(ok)
-    if rows.size == 0:
+    straight = _straight(st, params.max_curvature_per_m)
+    parts: list[tuple[NDArray[np.float64], ...]] = []
+    for side_code, sign in ((0, 1.0), (1, -1.0)):
+        reach = _free_reach(scene, st, sign, d_first, n_lateral, step)
+        # 2. a gap: consecutive stations whose free reach holds the depth and ends within reach
+        # split where the far bound jumps (a car's end), so each run has one far bound: the
+        # lane beside a row of cars is not merged into the gap after it
+        ok = straight & (reach >= n_depth) & (reach < n_lateral)
+        first, last = _runs(ok, np.abs(np.diff(reach)) > _MAX_JUMP_CELLS)
+        long_run = (last - first + 1) >= n_length
+        for i0, i1 in zip(first[long_run].tolist(), last[long_run].tolist(), strict=True):
+            far_cells = int(reach[i0 : i1 + 1].min())  # pushed against the nearest far bound
+            p0, p1 = st.points[i0], st.points[i1]
+            chord = p1 - p0
+            u = chord / max(float(np.hypot(*chord)), 1e-12)
+            n = np.array([-u[1], u[0]]) * sign
+            half_len = 0.5 * ((i1 - i0 + 1) * step)
+            centre = 0.5 * (p0 + p1)
+            parts.append((
+                centre, u, n, np.array([-half_len, half_len]), np.array([d_first + far_cells * step]),
+                np.array([d_first]), np.array([float(side_code)]), np.array([float(st.s_m[(i0 + i1) // 2])]),
+            ))  # fmt: skip
+    if not parts:
         return ParkingSpaces.empty(frame_id)
-    o, uu, nn, s_side = origin[rows], u[rows], normal[rows], side[rows]
-    d_near = offsets[hi[rows]]
-    d_far = d_near + size.depth_m
-    d_free = offsets[lo[rows]]
-    a0, a1 = a0[rows], a1[rows]
-    # reachable: the minimum space, shrunk by half the vehicle width, meets the driven component
-    minimum = _rect_corners(o, uu, nn, a0, a1, d_near, d_far)
-    core = shapely.buffer(shapely.polygons(minimum), -(half_w - 1e-3), quad_segs=1, join_style="mitre")
-    reachable = ~shapely.is_empty(core) & shapely.intersects(region, core)
-    sel = np.flatnonzero(reachable)
-    o, uu, nn, s_side, rows = o[sel], uu[sel], nn[sel], s_side[sel], rows[sel]
-    d_near, d_far, d_free, a0, a1, minimum = d_near[sel], d_far[sel], d_free[sel], a0[sel], a1[sel], minimum[sel]
-    # 3. grow at the front, then at the back (coarse steps, then fine ones)
-    a1 = a1 + _extend(scene, o, uu, nn, a0, a1, d_near, d_far, +1.0, params)
-    a0 = a0 - _extend(scene, o, uu, nn, a0, a1, d_near, d_far, -1.0, params)
-    final = _rect_corners(o, uu, nn, a0, a1, d_near, d_far)
-    # the grown rectangle must still fit (growth was tested per end) and the free depth towards the lane
-    deep = _fits(scene, _rect_corners(o, uu, nn, a0, a1, d_free, d_far))
-    width_available = np.where(deep, d_far - d_free, size.depth_m)
-    still = _fits(scene, final)
-    final = np.where(still[:, None, None], final, minimum)
-    length = np.where(still, a1 - a0, size.along_m)
-    # 5. bounds: a space lies in a gap, bounded at its far side and at both ends; free ground
-    # going on along the path is the lane
+    o = np.array([q[0] for q in parts])
+    uu = np.array([q[1] for q in parts])
+    nn = np.array([q[2] for q in parts])
+    a0 = np.array([q[3][0] for q in parts])
+    a1 = np.array([q[3][1] for q in parts])
+    d_far = np.array([q[4][0] for q in parts])
+    d_free = np.array([q[5][0] for q in parts])
+    s_side = np.array([q[6][0] for q in parts]).astype(np.int8)
+    s_station = np.array([q[7][0] for q in parts])
+    # 3. exact: grow the ends and push the far side to the bound (the cells are conservative)
+    a0, a1, d_far = _refine(
+        scene, o, uu, nn, a0, a1, d_far, size.depth_m, np.arange(1, 4, dtype=np.float64) * (0.5 * step)
+    )
+    o, uu, nn, a0, a1, d_far = _align(scene, o, uu, nn, a0, a1, d_far, size.depth_m, size.along_m, params)
+    final = _rect_corners(o, uu, nn, a0, a1, d_far - size.depth_m, d_far)
+    length = a1 - a0
+    keep = _fits(scene, final) & (length >= size.along_m - 1e-9)
+    # reachable: the space, shrunk by half the vehicle width, meets the driven component
+    core = shapely.buffer(shapely.polygons(final), -(half_w - 1e-3), quad_segs=1, join_style="mitre")
+    keep &= ~shapely.is_empty(core) & shapely.intersects(region, core)
+    width_available = d_far - d_free
+    # 5. bounds: a gap is delimited by obstacles at both ends, its far side by an obstacle or the field of view
     bounds = _bounds(scene, final, params.bound_probe_m)
     front, back = bounds[:, EDGES.index("front")], bounds[:, EDGES.index("back")]
-    keep = (front != _OPEN) & (back != _OPEN) & ((front == _OBSTACLE) | (back == _OBSTACLE))
+    n_obstacle_ends = (front == _OBSTACLE).astype(np.int64) + (back == _OBSTACLE)
+    keep &= (front != _OPEN) & (back != _OPEN) & (n_obstacle_ends >= params.obstacle_ends)
     keep &= bounds[:, EDGES.index("far")] != _OPEN
     # 4. existence, on the survivors only (the costly check)
     min_ex = np.full(final.shape[0], -np.inf)
@@ -423,12 +515,11 @@ def _candidates(
     if not np.any(keep):
         return ParkingSpaces.empty(frame_id)
     idx = np.flatnonzero(keep)
-    # 6. merge neighbours: the largest space of a group wins
+    # 6. the path may pass a gap twice: the larger of overlapping spaces wins
     polygons = np.asarray(shapely.polygons(final[idx]), dtype=object)
     kept = idx[_suppress(polygons, (length * width_available)[idx], params.nms_iou)]
-    chosen = final[kept]
     return ParkingSpaces(
-        corners=chosen,
+        corners=final[kept],
         kind=(kind,) * kept.size,
         side=s_side[kept],
         length_m=length[kept],
@@ -436,7 +527,7 @@ def _candidates(
         width_available_m=width_available[kept],
         min_existence=min_ex[kept],
         bounds=bounds[kept],
-        station_s_m=st.s_m[rows[kept] // 2],
+        station_s_m=s_station[kept],
         first_complete_ns=np.full(kept.size, stamp_ns, dtype=np.int64),
         frame_id=frame_id,
     )

@@ -111,10 +111,11 @@ def test_perpendicular_bay_between_cars_parked_across_the_road() -> None:
     obstacles = [outline(c) for c in cars] + [[(0.0, -7.0), (20.0, -7.0)]]
     params = ParkingParams(kinds=(SpaceKind.PERPENDICULAR,))
     spaces = right_side(find_parking_spaces(build(free, obstacles), straight(20.0), params))
-    # the bay, and the open ground beyond the outer cars (x < 6 and x > 13)
+    # the bay only: the open ground beyond the outer cars (x < 6 and x > 13) ends where the
+    # sensors stopped seeing (x = 0, x = 20), so no object delimits its length
     in_bay = [i for i in range(spaces.size) if shapely.covered_by(spaces.polygons[i], box(8.0, -7.0, 11.0, 0.0))]
     assert len(in_bay) == 1
-    assert spaces.size == 3
+    assert spaces.size == 1
     i = in_bay[0]
     assert spaces.kind[i] == SpaceKind.PERPENDICULAR
     assert spaces.length_m[i] == pytest.approx(3.0 - 0.3, abs=0.1 + 1e-9)
@@ -149,6 +150,8 @@ def test_params_are_validated() -> None:
         ParkingParams(min_existence=1.5)
     with pytest.raises(PipelineConfigError, match="kinds"):
         ParkingParams(kinds=())
+    with pytest.raises(PipelineConfigError, match="obstacle_ends"):
+        ParkingParams(obstacle_ends=3)
 
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -169,7 +172,7 @@ def test_found_space_never_meets_an_obstacle_grown_by_its_sigma(
         x += car + gap
     free, obstacles = street(spans, car_depth_m=depth, length_m=x + 2.0)
     fences = build(free, obstacles, sigma_m=sigma)
-    params = ParkingParams(kinds=(SpaceKind.PARALLEL,), station_step_m=1.0)
+    params = ParkingParams(kinds=(SpaceKind.PARALLEL,))
     spaces = find_parking_spaces(fences, straight(x + 2.0, y_m=lane_y), params)
     lines = np.array([shapely.linestrings(np.asarray(o)) for o in obstacles], dtype=object)
     zones = shapely.buffer(lines, sigma)
@@ -181,8 +184,8 @@ def test_found_space_never_meets_an_obstacle_grown_by_its_sigma(
     right = right_side(spaces)
     for (_, end), (start, _) in itertools.pairwise(spans):
         gap_box = box(end, -5.0, start, -5.0 + depth)
-        # found for sure when it is longer than the space + its margins + one station step
-        if start - end >= 5.5 + 2 * (sigma + 0.1) + params.station_step_m + 0.1 and depth >= 2.2 - 0.5:
+        # found for sure when it is longer than the space + its margins + one search cell
+        if start - end >= 5.5 + 2 * (sigma + 0.1) + 0.1 and depth >= 2.2 - 0.5:
             hit = [shapely.intersection(p, gap_box).area > 0 for p in right.polygons]
             assert any(hit), (spans, sigma, depth)
 
@@ -192,12 +195,14 @@ def test_a_stretch_only_the_field_of_view_delimits_is_no_gap() -> None:
     fences = build(box(0.0, -5.0, 8.0, 5.0), [[(0.0, -5.0), (8.0, -5.0)]])
     spaces = right_side(find_parking_spaces(fences, straight(8.0), PARALLEL))
     assert spaces.size == 0
-    # with a car at one end it is a gap bounded by the field of view at the other
+    # with a car at one end it is still no gap by default (its length is only what was seen) ...
     car = box(8.0, -5.0, 12.0, -3.0)
     free = shapely.difference(box(0.0, -5.0, 12.0, 5.0), car)
-    spaces = right_side(
-        find_parking_spaces(build(free, [[(0.0, -5.0), (12.0, -5.0)], outline(car)]), straight(12.0), PARALLEL)
-    )
+    fences = build(free, [[(0.0, -5.0), (12.0, -5.0)], outline(car)])
+    assert right_side(find_parking_spaces(fences, straight(12.0), PARALLEL)).size == 0
+    # ... and a gap bounded by the field of view at the other end when one obstacle end is enough
+    one_end = ParkingParams(kinds=(SpaceKind.PARALLEL,), obstacle_ends=1)
+    spaces = right_side(find_parking_spaces(fences, straight(12.0), one_end))
     assert spaces.size == 1
     ends = {BOUND_CODES[spaces.bounds[0, EDGES.index(e)]] for e in ("front", "back")}
     assert ends == {"obstacle", "field_of_view"}

@@ -22,8 +22,8 @@ def affine(xy: NDArray[np.float64], a: float, b: float, c: float) -> NDArray[np.
 @settings(max_examples=25, deadline=None)
 @given(
     a=st.floats(0.3, 0.5),
-    b=st.floats(-0.02, 0.02),
-    c=st.floats(-0.02, 0.02),
+    b=st.floats(-0.01, 0.01),  # over the 10 m square the field stays in [0.1, 0.7], a valid existence
+    c=st.floats(-0.01, 0.01),
     pts=st.lists(st.tuples(st.floats(0.01, 9.99), st.floats(0.01, 9.99)), min_size=1, max_size=20),
 )
 def test_affine_existence_is_reproduced_exactly_and_holes_are_not_free(
