@@ -101,6 +101,10 @@ class ParkingParams:
             boundary is within this angle of the driving direction (20 deg, modulo 90 deg),
             else it follows the path.
         bound_probe_m: a side counts as bounded by what lies within this distance beyond it (0.3 m).
+        obstacle_reach_m: a side also counts as bounded by an obstacle when an obstacle
+            polyline lies within this distance straight beyond it (1.0 m): fused free space
+            stops short of a car's end by the obstacle's uncertain band (about 0.8 m on the
+            simulated parking scene), so the car that delimits a gap lies beyond the free edge.
         obstacle_ends: how many of a space's two ends must be bounded by an obstacle (2): a
             gap is measured between two objects (cars, walls); with 1, a stretch that ends at
             the field of view at one end counts too (its length is then what was seen).
@@ -120,6 +124,7 @@ class ParkingParams:
     max_curvature_per_m: float = 0.05
     align_max_deg: float = 20.0
     bound_probe_m: float = 0.3
+    obstacle_reach_m: float = 1.0
     obstacle_ends: int = 2
     nms_iou: float = 0.2
 
@@ -136,7 +141,14 @@ class ParkingParams:
             raise PipelineConfigError(msg)
         for name in ("lateral_step_m", "max_lateral_m", "bound_probe_m", "max_curvature_per_m"):
             _positive(name, getattr(self, name))
-        for name in ("sigma_factor", "clearance_m", "min_lateral_m", "align_max_deg", "lookahead_m"):
+        for name in (
+            "sigma_factor",
+            "clearance_m",
+            "min_lateral_m",
+            "align_max_deg",
+            "lookahead_m",
+            "obstacle_reach_m",
+        ):
             _non_negative(name, getattr(self, name))
         if self.obstacle_ends not in (0, 1, 2):
             msg = f"obstacle_ends: expected 0, 1 or 2, got {self.obstacle_ends!r}"

@@ -60,6 +60,7 @@ EDGES = ("near", "far", "front", "back")
 """The four sides of a space: towards the lane, away from it, ahead (driving direction), behind."""
 _EXISTENCE_STEP_M = 0.25
 _MAX_JUMP_CELLS = 3
+_LABEL_STEP_M = 0.1
 """A far bound moving by more than 3 cells between neighbouring stations (a slope of 72 deg) ends a run."""
 _OPEN = BOUND_CODES.index("open")
 _OBSTACLE = BOUND_CODES.index("obstacle")
@@ -254,8 +255,16 @@ def _suppress(polygons: NDArray[np.object_], score: NDArray[np.float64], max_iou
     return np.asarray(kept, dtype=np.int64)
 
 
-def _bounds(scene: FencesScene, corners: NDArray[np.float64], probe_m: float) -> NDArray[np.int8]:
-    """``(C, 4)`` bound codes of the sides in :data:`EDGES` order, by probing beyond each side."""
+def _bounds(
+    scene: FencesScene, corners: NDArray[np.float64], probe_m: float, obstacle_reach_m: float
+) -> NDArray[np.int8]:
+    """``(C, 4)`` bound codes of the sides in :data:`EDGES` order, by probing beyond each side.
+
+    Nine probes along each side: what lies within ``probe_m`` beyond it (an obstacle, else the
+    label of the free-space edge there, else nothing: open), and whether an obstacle polyline
+    lies within ``obstacle_reach_m`` straight out (fused free space stops short of an obstacle
+    by its uncertain band). The side takes the majority of the probes that found something.
+    """
     c = corners.shape[0]
     out = np.full((c, 4), 2, dtype=np.int8)
     if c == 0:
@@ -272,6 +281,12 @@ def _bounds(scene: FencesScene, corners: NDArray[np.float64], probe_m: float) ->
         # halfway out, reaching a whole probe: finds what lies from the side itself to 1.5 probes beyond
         pts = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :] + 0.5 * probe_m * normal[:, None, :]
         codes = scene.boundary_label(pts.reshape(-1, 2), probe_m).reshape(c, t.size)
+        if obstacle_reach_m > 0:
+            r = np.arange(0.0, obstacle_reach_m + 1e-9, _LABEL_STEP_M)
+            ray = pts[:, :, None, :] + r[None, None, :, None] * normal[:, None, None, :]
+            dist, _ = scene.nearest_obstacle(ray.reshape(-1, 2))
+            beyond = (dist.reshape(c, t.size, r.size) <= _LABEL_STEP_M).any(axis=2)
+            codes = np.where(beyond, 0, codes).astype(np.int8)
         n_obstacle = (codes == 0).sum(axis=1)
         n_fov = (codes == 1).sum(axis=1)
         out[:, j] = np.where((n_obstacle == 0) & (n_fov == 0), 2, np.where(n_obstacle >= n_fov, 0, 1))
@@ -304,6 +319,12 @@ def _extended(st: Stations, lookahead_m: float, step_m: float) -> Stations:
         np.concatenate([np.full(k, st.yaw_rad[0]), st.yaw_rad, np.full(k, st.yaw_rad[-1])]),
         np.concatenate([np.full(k, st.stamp_ns[0]), st.stamp_ns, np.full(k, st.stamp_ns[-1])]),
     )
+
+
+def _take(st: Stations, i0: int, i1: int) -> Stations:
+    """Stations ``i0..i1`` (inclusive)."""
+    sl = slice(i0, i1 + 1)
+    return Stations(st.s_m[sl], st.points[sl], st.yaw_rad[sl], st.stamp_ns[sl])
 
 
 def _straight(st: Stations, max_curvature_per_m: float) -> NDArray[np.bool_]:
@@ -445,35 +466,40 @@ def _candidates(
     size = params.sizes[kind]
     half_w = 0.5 * params.vehicle.width_m
     step = params.lateral_step_m
-    st = _extended(trajectory.stations(step), params.lookahead_m, step)
+    every = trajectory.stations(step)
     d_first = half_w + params.min_lateral_m
     n_lateral = math.ceil((params.max_lateral_m + size.depth_m - d_first) / step)
     n_depth = math.ceil(size.depth_m / step - 1e-9)
     n_length = math.ceil(size.along_m / step - 1e-9) - 2  # the exact refinement adds up to 2 steps
-    if st.size < 2 or n_lateral <= n_depth:
+    if every.size < 2 or n_lateral <= n_depth:
         return ParkingSpaces.empty(frame_id)
-    straight = _straight(st, params.max_curvature_per_m)
     parts: list[tuple[NDArray[np.float64], ...]] = []
-    for side_code, sign in ((0, 1.0), (1, -1.0)):
-        reach = _free_reach(scene, st, sign, d_first, n_lateral, step)
-        # 2. a gap: consecutive stations whose free reach holds the depth and ends within reach
-        # split where the far bound jumps (a car's end), so each run has one far bound: the
-        # lane beside a row of cars is not merged into the gap after it
-        ok = straight & (reach >= n_depth) & (reach < n_lateral)
-        first, last = _runs(ok, np.abs(np.diff(reach)) > _MAX_JUMP_CELLS)
-        long_run = (last - first + 1) >= n_length
-        for i0, i1 in zip(first[long_run].tolist(), last[long_run].tolist(), strict=True):
-            far_cells = int(reach[i0 : i1 + 1].min())  # pushed against the nearest far bound
-            p0, p1 = st.points[i0], st.points[i1]
-            chord = p1 - p0
-            u = chord / max(float(np.hypot(*chord)), 1e-12)
-            n = np.array([-u[1], u[0]]) * sign
-            half_len = 0.5 * ((i1 - i0 + 1) * step)
-            centre = 0.5 * (p0 + p1)
-            parts.append((
-                centre, u, n, np.array([-half_len, half_len]), np.array([d_first + far_cells * step]),
-                np.array([d_first]), np.array([float(side_code)]), np.array([float(st.s_m[(i0 + i1) // 2])]),
-            ))  # fmt: skip
+    # each straight stretch of the path on its own, extended beyond both ends: a gap that goes
+    # on past where the path turns is searched from the stretch that led to it
+    s_first, s_last = _runs(_straight(every, params.max_curvature_per_m), np.zeros(every.size - 1, dtype=bool))
+    for j0, j1 in zip(s_first.tolist(), s_last.tolist(), strict=True):
+        if j1 - j0 < 1:
+            continue
+        st = _extended(_take(every, j0, j1), params.lookahead_m, step)
+        for side_code, sign in ((0, 1.0), (1, -1.0)):
+            reach = _free_reach(scene, st, sign, d_first, n_lateral, step)
+            # 2. a gap: consecutive stations whose free reach holds the depth and ends within
+            # reach, split where the far bound jumps (a car's end), so each run has one far
+            # bound: the lane beside a row of cars is not merged into the gap after it
+            ok = (reach >= n_depth) & (reach < n_lateral)
+            first, last = _runs(ok, np.abs(np.diff(reach)) > _MAX_JUMP_CELLS)
+            long_run = (last - first + 1) >= n_length
+            for i0, i1 in zip(first[long_run].tolist(), last[long_run].tolist(), strict=True):
+                far_cells = int(reach[i0 : i1 + 1].min())  # pushed against the nearest far bound
+                p0, p1 = st.points[i0], st.points[i1]
+                chord = p1 - p0
+                u = chord / max(float(np.hypot(*chord)), 1e-12)
+                n = np.array([-u[1], u[0]]) * sign
+                half_len = 0.5 * ((i1 - i0 + 1) * step)
+                parts.append((
+                    0.5 * (p0 + p1), u, n, np.array([-half_len, half_len]), np.array([d_first + far_cells * step]),
+                    np.array([d_first]), np.array([float(side_code)]), np.array([float(st.s_m[(i0 + i1) // 2])]),
+                ))  # fmt: skip
     if not parts:
         return ParkingSpaces.empty(frame_id)
     o = np.array([q[0] for q in parts])
@@ -498,7 +524,7 @@ def _candidates(
     keep &= ~shapely.is_empty(core) & shapely.intersects(region, core)
     width_available = d_far - d_free
     # 5. bounds: a gap is delimited by obstacles at both ends, its far side by an obstacle or the field of view
-    bounds = _bounds(scene, final, params.bound_probe_m)
+    bounds = _bounds(scene, final, params.bound_probe_m, params.obstacle_reach_m)
     front, back = bounds[:, EDGES.index("front")], bounds[:, EDGES.index("back")]
     n_obstacle_ends = (front == _OBSTACLE).astype(np.int64) + (back == _OBSTACLE)
     keep &= (front != _OPEN) & (back != _OPEN) & (n_obstacle_ends >= params.obstacle_ends)

@@ -13,7 +13,13 @@ object (car, kerb, wall...) by more than ``overlap_tolerance_m2`` (0.01 m2): the
 **Corridor**: the distance of every obstacle-bounded boundary point of the found corridor to
 the true corridor boundary (the truth's left and right boundary polylines, broken where a side
 has no obstacle): median, 90th percentile and mean, in metres. Found boundary points ending
-at the field of view claim no obstacle and are not scored. Both include odometry drift when the
+at the field of view claim no obstacle and are not scored.
+
+**Room in each gap** (:func:`gap_room`, the diagnosis when a gap is missed): the share of the
+gap's rectangle inside the given free space, and the longest rectangle of the kind's depth,
+parallel to the row, with its far side inside the gap, that the free space holds (sampled in
+0.1 m cells in the gap's frame). A gap whose room is below the kind's minimum length cannot be
+found from that free space, whatever the finder does. Both include odometry drift when the
 log has it: the Fences and the truth share the frame the drive started in.
 """
 
@@ -173,6 +179,83 @@ def corridor_metrics(points: NDArray[np.float64], obstacle: NDArray[np.bool_], t
         corridor_boundary_error_p90_m=float(np.percentile(d, 90)),
         corridor_boundary_error_mean_m=float(np.mean(d)),
     )
+
+
+@dataclass(frozen=True)
+class GapRoom:
+    """Room the free space leaves in one true gap (see the module docstring)."""
+
+    name: str
+    kind: str
+    length_m: float
+    free_share: float
+    room_length_m: float
+    room_depth_reach_m: float
+
+    def as_dict(self) -> dict[str, float | str]:
+        """Plain data (JSON)."""
+        return asdict(self)
+
+
+def gap_room(
+    free: shapely.Geometry,
+    truth: GroundTruth,
+    sizes: Mapping[str, SpaceSize],
+    *,
+    cell_m: float = 0.1,
+    aisle_m: float = 3.0,
+) -> list[GapRoom]:
+    """Per true gap: free share of its rectangle and the longest kind-deep rectangle ``free`` holds in it.
+
+    Args:
+        free: where a space may lie (e.g. a scene's safe free space), in the truth's frame.
+        truth: the scene's truth (its parking gaps).
+        sizes: depth per kind (``depth_m``); a kind not in ``sizes`` is skipped.
+        cell_m: sampling cell, metres.
+        aisle_m: how far beyond the gap's aisle line the rectangle may reach (a 2.2 m deep
+            parallel space sticks out of a 1.9 m deep gap).
+
+    Returns:
+        One :class:`GapRoom` per gap; ``room_depth_reach_m`` is how far from the back line the
+        free space begins at best (0: it reaches the kerb or wall).
+    """
+    gaps = truth.parking_gaps
+    out: list[GapRoom] = []
+    if not len(gaps):
+        return out
+    corners = gaps.corners_m()
+    shares = shapely.area(shapely.intersection(shapely.polygons(corners), free)) / (gaps.length_m * gaps.depth_m)
+    prepared = free
+    shapely.prepare(prepared)
+    for i, name in enumerate(gaps.names):  # one gap at a time, each sampled as one array
+        kind = gaps.kinds[i].value
+        if kind not in sizes:
+            continue
+        depth = sizes[kind].depth_m
+        u = np.arange(0.5 * cell_m, gaps.length_m[i], cell_m)
+        v = np.arange(0.5 * cell_m, gaps.depth_m[i] + aisle_m, cell_m)
+        origin, along = corners[i, 0], corners[i, 1] - corners[i, 0]
+        along = along / max(float(np.hypot(*along)), 1e-12)
+        aisle = np.array([-along[1], along[0]])
+        pts = origin + u[:, None, None] * along + v[None, :, None] * aisle
+        inside = np.asarray(shapely.contains_xy(prepared, pts[..., 0], pts[..., 1]), dtype=bool)  # (U, V)
+        n_depth = max(1, round(depth / cell_m))
+        best_len, best_reach = 0.0, float("nan")
+        csum = np.concatenate([np.zeros((u.size, 1), dtype=np.int64), np.cumsum(inside, axis=1)], axis=1)
+        for j in range(int(np.ceil(gaps.depth_m[i] / cell_m))):  # far side inside the gap
+            if j + n_depth > v.size:
+                break
+            band = (csum[:, j + n_depth] - csum[:, j]) == n_depth
+            run = _longest_run(band) * cell_m
+            if run > best_len + 1e-9:
+                best_len, best_reach = run, j * cell_m
+        out.append(GapRoom(name, kind, float(gaps.length_m[i]), float(shares[i]), best_len, best_reach))
+    return out
+
+
+def _longest_run(mask: NDArray[np.bool_]) -> int:
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return int((edges[1::2] - edges[::2]).max(initial=0))
 
 
 FUNCTION_METRIC_KEYS: frozenset[str] = frozenset(f.name for f in (*fields(ParkingMetrics), *fields(CorridorMetrics)))

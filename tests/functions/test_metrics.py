@@ -8,7 +8,7 @@ import shapely
 
 from fencesctl.core.truth import Corridor, GroundTruth, ParkingGaps, ParkingKind, PolygonSet
 from fencesctl.functions import DEFAULT_SIZES
-from fencesctl.metrics.functions import corridor_metrics, parking_metrics
+from fencesctl.metrics.functions import corridor_metrics, gap_room, parking_metrics
 
 SIZES = {k.value: v for k, v in DEFAULT_SIZES.items()}
 
@@ -74,3 +74,18 @@ def test_corridor_error_is_the_distance_to_the_true_boundary() -> None:
     assert m.corridor_points_scored == 3
     assert m.corridor_boundary_error_median_m == pytest.approx(0.1)
     assert m.corridor_boundary_error_mean_m == pytest.approx((0.1 + 0.3 + 0.0) / 3)
+
+
+def test_gap_room_measures_the_longest_kind_deep_rectangle_the_free_space_holds() -> None:
+    t = truth([7.0, 6.0])  # gaps x 0..7 and 12..18, back line y = -4, aisle line y = -2
+    # free: the first gap whole up to 1 m beyond the aisle line; the second 0.8 m short of each
+    # car and only from y = -3.5 up (0.5 m short of the kerb)
+    free = shapely.union_all([shapely.box(0.0, -4.0, 7.0, 1.0), shapely.box(12.8, -3.5, 17.2, 1.0)])
+    rooms = gap_room(free, t, SIZES)
+    assert [r.name for r in rooms] == ["g0", "g1"]
+    assert rooms[0].free_share == pytest.approx(1.0)
+    assert rooms[0].room_length_m == pytest.approx(7.0, abs=0.1 + 1e-9)
+    assert rooms[0].room_depth_reach_m == pytest.approx(0.0)
+    assert rooms[1].free_share == pytest.approx(4.4 * 1.5 / (6.0 * 2.0))
+    assert rooms[1].room_length_m == pytest.approx(4.4, abs=0.1 + 1e-9)  # < 5.5 m: cannot be found
+    assert rooms[1].room_depth_reach_m == pytest.approx(0.5, abs=0.1 + 1e-9)

@@ -1,0 +1,159 @@
+"""The functions on Fences against issue #15's targets, on simulated scenes.
+
+    .venv/bin/python benchmarks/bench_functions.py [--work DIR] [--reuse] [--seed 4] [--only parking_us ...]
+
+Simulates, with and without odometry drift (``fencesctl simulate --seed 4 [--no-drift]``):
+
+* ``parking`` - the parking scene with LiDAR + ultrasonic sensors, and ``parking_us`` - the
+  same drive with ultrasonic sensors only (``--sensors ultrasonic``);
+* ``street`` - the street scene, for the corridor;
+
+runs ``fencesctl run --pipeline street`` on each, then ``fencesctl functions parking`` (parking
+scenes) or ``functions corridor`` (street) and ``fencesctl metrics functions --truth``, all as
+a user would, one subprocess each. Printed per scene: the scores against the targets (parking:
+recall >= 0.9, precision 1.0, no space on a true object; corridor: median boundary error <=
+0.3 m without drift, reported with drift) with ``ok`` / ``MISS``; per parking gap, the room the
+fused Fences leave in it (:func:`fencesctl.metrics.functions.gap_room` on the safe free space
+the finder searches: free share of the gap, the longest rectangle of the kind's depth it holds)
+so that a miss says whether the map or the finder is short; and the time of each function as a
+ratio to the ``run`` that made its Fences (measured here, same machine, same load).
+
+``--reuse`` keeps the logs and output folders already in ``--work`` (``<scene>_<drift|nodrift>.mcap``,
+``out_<scene>_<drift|nodrift>/``) and reruns only what is missing, then the functions and
+metrics. A full run simulates and fuses six 64 s / 30 s drives: expect tens of minutes on a
+busy 2-core machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fencesctl.functions import DEFAULT_SIZES, FencesScene, ParkingParams
+from fencesctl.io.ground_truth import read_ground_truth
+from fencesctl.metrics.functions import gap_room
+from fencesctl.pipeline.functions_stage import fused_sets
+
+FENCESCTL = Path(sys.executable).with_name("fencesctl")
+TARGET_RECALL = 0.9
+TARGET_PRECISION = 1.0
+TARGET_CORRIDOR_M = 0.3
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str
+    scenario: str
+    sensors: str
+    function: str
+
+
+SCENES = (
+    Scene("parking", "parking", "lidar,ultrasonic", "parking"),
+    Scene("parking_us", "parking", "ultrasonic", "parking"),
+    Scene("street", "street", "lidar,ultrasonic", "corridor"),
+)
+
+
+def _run(*args: str | Path) -> tuple[float, str]:
+    start = time.perf_counter()
+    done = subprocess.run([str(FENCESCTL), *map(str, args)], capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        msg = f"fencesctl {' '.join(map(str, args))} failed ({done.returncode}): {done.stderr.strip()[-500:]}"
+        raise SystemExit(msg)
+    return time.perf_counter() - start, done.stdout
+
+
+def _mark(ok: bool) -> str:
+    return "ok" if ok else "MISS"
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.3f}"
+    return str(value)
+
+
+def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> dict[str, Any]:
+    tag = f"{scene.name}_{'drift' if drift else 'nodrift'}"
+    log, out = work / f"{tag}.mcap", work / f"out_{tag}"
+    if not (reuse and log.exists()):
+        sim = ["simulate", scene.scenario, "-o", log, "--seed", str(seed), "--sensors", scene.sensors, "--force"]
+        _run(*sim, *([] if drift else ["--no-drift"]))
+    run_s = float("nan")
+    if not (reuse and (out / "summary.json").is_file()):
+        run_s, _ = _run("run", log, "-o", out, "--pipeline", "street", "--force")
+    function_s, _ = _run("functions", scene.function, out, "--log", log, "--json")
+    _, text = _run("metrics", "functions", out, "--truth", log, "--json")
+    result: dict[str, Any] = {"scene": scene.name, "drift": drift, "run_s": run_s, "function_s": function_s}
+    result.update(json.loads(text))
+    if scene.function == "parking":
+        fused = fused_sets(out)[-1]
+        params = ParkingParams()
+        safe = FencesScene(fused, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m).safe
+        sizes = {k.value: v for k, v in DEFAULT_SIZES.items()}
+        result["gaps"] = [r.as_dict() for r in gap_room(safe, read_ground_truth(log), sizes)]
+    return result
+
+
+def report(r: dict[str, Any]) -> None:
+    drift = "drift" if r["drift"] else "no drift"
+    ratio = r["function_s"] / r["run_s"] if math.isfinite(r["run_s"]) and r["run_s"] > 0 else float("nan")
+    timing = f"function {r['function_s']:.1f} s = {_fmt(ratio)} x its run ({_fmt(r['run_s'])} s)"
+    if "parking_recall" in r:
+        recall, precision, on = r["parking_recall"], r["parking_precision"], r["spaces_on_obstacles"]
+        ok_recall = recall >= TARGET_RECALL
+        ok_precision = r["parking_spaces_found"] > 0 and precision >= TARGET_PRECISION
+        print(
+            f"{r['scene']:<11} {drift:<9} spaces {r['parking_spaces_found']:>2}  "
+            f"gaps found {r['parking_found_gaps']}/{r['parking_gaps_large_enough']}  "
+            f"recall {_fmt(recall)} (>= {TARGET_RECALL}: {_mark(ok_recall)})  "
+            f"precision {_fmt(precision)} (= 1: {_mark(ok_precision)})  "
+            f"on objects {on} ({_mark(on == 0)})  {timing}"
+        )
+        need = {k.value: v.along_m for k, v in DEFAULT_SIZES.items()}
+        for g in r.get("gaps", []):
+            short = g["room_length_m"] < need[g["kind"]]
+            print(
+                f"    {g['name']:<16} {g['kind']:<13} true {g['length_m']:5.2f} m  free share {g['free_share']:.2f}  "
+                f"room {g['room_length_m']:5.2f} m (kind needs {need[g['kind']]:.1f}: "
+                f"{'map too short' if short else 'fits'})  free from {_fmt(g['room_depth_reach_m'])} m off the back line"
+            )
+    else:
+        median = r["corridor_boundary_error_median_m"]
+        verdict = _mark(median <= TARGET_CORRIDOR_M) if not r["drift"] else "reported"
+        print(
+            f"{r['scene']:<11} {drift:<9} corridor points scored {r['corridor_points_scored']}  "
+            f"median {_fmt(median)} m (<= {TARGET_CORRIDOR_M}: {verdict})  "
+            f"p90 {_fmt(r['corridor_boundary_error_p90_m'])} m  {timing}"
+        )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--work", type=Path, default=None, help="folder for logs and outputs (default: a temp dir)")
+    parser.add_argument("--reuse", action="store_true", help="keep logs / outputs already in --work")
+    parser.add_argument("--seed", type=int, default=4)
+    parser.add_argument("--only", nargs="*", default=[s.name for s in SCENES], choices=[s.name for s in SCENES])
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="bench_functions_") as tmp:
+        work = args.work or Path(tmp)
+        work.mkdir(parents=True, exist_ok=True)
+        for scene in SCENES:
+            if scene.name not in args.only:
+                continue
+            for drift in (False, True):
+                report(bench(scene, drift, work, seed=args.seed, reuse=args.reuse))
+                sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
