@@ -100,7 +100,10 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
         params = ParkingParams()
         safe = FencesScene(fused, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m).safe
         sizes = {k.value: v for k, v in DEFAULT_SIZES.items()}
-        result["gaps"] = [r.as_dict() for r in gap_room(safe, read_ground_truth(log), sizes)]
+        # the path runs 2.0-2.1 m from the scene's aisle lines and the finder keeps a space's near
+        # side 1.15 m off the path (half the vehicle + 0.2 m): a space may reach 0.85 m past the line
+        rooms = gap_room(safe, read_ground_truth(log), sizes, aisle_m=0.85)
+        result["gaps"] = [r.as_dict() for r in rooms]
     return result
 
 

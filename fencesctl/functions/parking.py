@@ -5,38 +5,45 @@ fully contain free space and may be limited by obstacles, road markings or the f
 view ... connected to the vehicle by free space." :func:`find_parking_spaces` reads one
 Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
 
-1. **Stations** every ``station_step_m`` along the trajectory; at each, on both sides, the
-   rectangle's axis follows the driving direction, turned onto the nearest obstacle boundary
-   when that boundary is within ``align_max_deg`` of it (modulo 90 deg, so the flank of a car
-   in a perpendicular bay aligns too).
-2. **Sideways search**: the minimum rectangle of each kind slides outwards from the lane
-   (near side from ``width/2 + min_lateral_m`` to ``max_lateral_m``) in ``lateral_step_m``
-   steps; the first contiguous run of placements lying inside the *safe* free space (free
-   space minus obstacles grown by their sigma, :class:`~fencesctl.functions.scene.FencesScene`)
-   is pushed to its outermost placement, against what bounds the gap. A run that reaches
-   ``max_lateral_m`` has no far bound and is not a space.
-3. **Largest rectangle**: the space grows along its axis at both ends, step by step, while it
-   stays in safe free space (at most ``max_extension_m`` per end), and the free depth towards
-   the lane is measured (``width_available_m``). The reported corners are the grown length at
-   the kind's depth, against the far bound: the part of the free area a car parks in.
+1. **Strips**: the path is cut into straight stretches (bending less than
+   ``max_curvature_per_m``; nobody parks beside a tight turn), each extended ``lookahead_m``
+   beyond both ends along its end heading (a gap ahead of the vehicle, or one running past
+   where the path turns). Beside each stretch, on both sides, stations every
+   ``lateral_step_m`` measure the *free reach*: how many cells of ``lateral_step_m`` outwards
+   from the lane edge (``width/2 + min_lateral_m``) lie in the *safe* free space (free space
+   minus obstacles grown by their sigma, :class:`~fencesctl.functions.scene.FencesScene`). A
+   cell counts when its centre lies in the safe space shrunk by half the cell diagonal, so the
+   whole cell is safe.
+2. **Gaps**: a run of consecutive stations whose reach holds the kind's depth and ends
+   within ``max_lateral_m`` + depth (something bounds it), split where the reach jumps by
+   more than 3 cells between neighbours (a car's end: the lane beside a row of cars is not
+   merged into the gap after it), at least the kind's length long. Its rectangle spans the run
+   (the largest that fits along the path) with its far side at the run's smallest reach:
+   pushed against what bounds the gap.
+3. **Exact refinement**: each end and the far side grow by up to 1.5 cells while the
+   rectangle stays in the safe free space (shapely); then the rectangle is turned onto the
+   obstacle boundary beyond its far side when that is within ``align_max_deg`` (turned about
+   the middle of its far side, pushed out and shortened as needed, kept only if it still fits
+   at the kind's length).
 4. **Checks**: every point of the space (a 0.25 m lattice and the corners) has free-space
    existence >= ``min_existence``; the space is reachable: the space shrunk by half the
    vehicle width meets the component of the safe free space shrunk by half the vehicle width
    that the trajectory runs through (free space wide enough for the vehicle; the ground the
    vehicle drove over counts as free, as body-mounted sensors do not see it).
-5. **Bounds** from the vertex labels: each side probes ``bound_probe_m`` beyond it; an
-   obstacle (line or grown zone) or the label of the nearest free-space edge decides
-   ``obstacle`` / ``field_of_view``; nothing within reach is ``open``. A space lies in a
-   *gap*: its far side and both ends are bounded, at least one end by an obstacle (a car, a
-   wall; the other may be the end of what the sensors saw). Free ground that goes on along
-   the path (the aisle, the lane in front of a row of parked cars, a kerb with no car in
-   sight) is not a gap, nor is a stretch that only the field of view delimits (a window of
-   sensor sets ends everywhere at its field of view).
-6. Overlapping candidates of one kind from neighbouring stations are merged: the larger space
-   wins, others overlapping it by IoU > ``nms_iou`` are dropped.
+5. **Bounds** from the vertex labels: nine probes per side find what lies just beyond it
+   (``bound_probe_m``): an obstacle (line or grown zone), else the label of the nearest
+   free-space edge (``obstacle`` / ``field_of_view``), else nothing (``open``); an obstacle
+   polyline within ``obstacle_reach_m`` straight out also bounds the side (fused free space
+   stops short of a car by its uncertain band). A space lies in a *gap*: its far side bounded,
+   and ``obstacle_ends`` (default both) of its ends bounded by an obstacle (a car, a wall): a
+   gap is measured between two objects. Free ground beside the end car of a row, the lane in
+   front of parked cars, a stretch only the field of view delimits are not gaps.
+6. Overlapping candidates of one kind (the path may pass a gap twice) are merged: the larger
+   space wins, others overlapping it by IoU > ``nms_iou`` are dropped.
 
-Everything is vectorised over stations x sides x offsets (shapely 2 predicates on arrays of
-rectangles); the only Python loop is the greedy merge over the surviving candidates.
+Vectorised: one ``contains_xy`` over all stations x cells of a stretch and side, run
+detection with numpy; shapely tests only the few candidate rectangles. The Python loops run
+per straight stretch, per side, per candidate, never per cell or vertex.
 """
 
 from __future__ import annotations
