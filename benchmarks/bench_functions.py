@@ -37,6 +37,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from fencesctl.functions import DEFAULT_SIZES, FencesScene, ParkingParams
 from fencesctl.io.ground_truth import read_ground_truth
 from fencesctl.metrics.functions import gap_room
@@ -98,12 +100,19 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
     if scene.function == "parking":
         fused = fused_sets(out)[-1]
         params = ParkingParams()
-        safe = FencesScene(fused, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m).safe
+        scene = FencesScene(fused, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m)
         sizes = {k.value: v for k, v in DEFAULT_SIZES.items()}
         # the path runs 2.0-2.1 m from the scene's aisle lines and the finder keeps a space's near
         # side 1.15 m off the path (half the vehicle + 0.2 m): a space may reach 0.85 m past the line
-        rooms = gap_room(safe, read_ground_truth(log), sizes, aisle_m=0.85)
-        result["gaps"] = [r.as_dict() for r in rooms]
+        truth = read_ground_truth(log)
+        rooms = gap_room(scene.safe, truth, sizes, aisle_m=0.85)
+        # is each end of the gap delimited in the map: a fused obstacle polyline within 1 m of
+        # the middle of the gap's end (the finder's obstacle reach)
+        corners = truth.parking_gaps.corners_m()
+        ends = np.stack([0.5 * (corners[:, 0] + corners[:, 3]), 0.5 * (corners[:, 1] + corners[:, 2])], axis=1)
+        dist, _ = scene.nearest_obstacle(ends.reshape(-1, 2))
+        seen = (dist.reshape(-1, 2) <= params.obstacle_reach_m).sum(axis=1)
+        result["gaps"] = [{**r.as_dict(), "ends_seen": int(k)} for r, k in zip(rooms, seen.tolist(), strict=True)]
     return result
 
 
@@ -128,7 +137,8 @@ def report(r: dict[str, Any]) -> None:
             print(
                 f"    {g['name']:<16} {g['kind']:<13} true {g['length_m']:5.2f} m  free share {g['free_share']:.2f}  "
                 f"room {g['room_length_m']:5.2f} m (kind needs {need[g['kind']]:.1f}: "
-                f"{'map too short' if short else 'fits'})  free from {_fmt(g['room_depth_reach_m'])} m off the back line"
+                f"{'map too short' if short else 'fits'}, far side {_fmt(g['room_far_side_m'])} m off the back line)  "
+                f"ends delimited in the map {g['ends_seen']}/2"
             )
     else:
         median = r["corridor_boundary_error_median_m"]

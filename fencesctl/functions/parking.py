@@ -68,6 +68,7 @@ EDGES = ("near", "far", "front", "back")
 _EXISTENCE_STEP_M = 0.25
 _MAX_JUMP_CELLS = 3
 _LABEL_STEP_M = 0.1
+_EDGE_INSET_M = 0.01
 """A far bound moving by more than 3 cells between neighbouring stations (a slope of 72 deg) ends a run."""
 _OPEN = BOUND_CODES.index("open")
 _OBSTACLE = BOUND_CODES.index("obstacle")
@@ -539,7 +540,11 @@ def _candidates(
     # 4. existence, on the survivors only (the costly check)
     min_ex = np.full(final.shape[0], -np.inf)
     if np.any(keep):
-        pts, owner = _lattice(final[keep], _EXISTENCE_STEP_M)
+        # 1 cm inside: a side lying on the free-space edge (where the refinement stops) is
+        # valued as the limit from inside, not by the scanline's parity on the edge itself
+        e = _EDGE_INSET_M
+        inner = _rect_corners(o, uu, nn, a0 + e, a1 - e, d_far - size.depth_m + e, d_far - e)
+        pts, owner = _lattice(inner[keep], _EXISTENCE_STEP_M)
         ex = scene.existence_at(pts)
         lowest = np.full(int(keep.sum()), np.inf)
         np.minimum.at(lowest, owner, ex)

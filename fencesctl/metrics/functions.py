@@ -190,7 +190,7 @@ class GapRoom:
     length_m: float
     free_share: float
     room_length_m: float
-    room_depth_reach_m: float
+    room_far_side_m: float
 
     def as_dict(self) -> dict[str, float | str]:
         """Plain data (JSON)."""
@@ -216,8 +216,8 @@ def gap_room(
             parallel space sticks out of a 1.9 m deep gap).
 
     Returns:
-        One :class:`GapRoom` per gap; ``room_depth_reach_m`` is how far from the back line the
-        free space begins at best (0: it reaches the kerb or wall).
+        One :class:`GapRoom` per gap; ``room_far_side_m`` is how far from the back line the far
+        side of that longest rectangle lies (0: against the kerb or wall; NaN: none fits).
     """
     gaps = truth.parking_gaps
     out: list[GapRoom] = []

@@ -85,7 +85,7 @@ def test_gap_room_measures_the_longest_kind_deep_rectangle_the_free_space_holds(
     assert [r.name for r in rooms] == ["g0", "g1"]
     assert rooms[0].free_share == pytest.approx(1.0)
     assert rooms[0].room_length_m == pytest.approx(7.0, abs=0.1 + 1e-9)
-    assert rooms[0].room_depth_reach_m == pytest.approx(0.0)
+    assert rooms[0].room_far_side_m == pytest.approx(0.0)
     assert rooms[1].free_share == pytest.approx(4.4 * 1.5 / (6.0 * 2.0))
     assert rooms[1].room_length_m == pytest.approx(4.4, abs=0.1 + 1e-9)  # < 5.5 m: cannot be found
-    assert rooms[1].room_depth_reach_m == pytest.approx(0.5, abs=0.1 + 1e-9)
+    assert rooms[1].room_far_side_m == pytest.approx(0.5, abs=0.1 + 1e-9)

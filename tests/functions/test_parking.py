@@ -206,3 +206,33 @@ def test_a_stretch_only_the_field_of_view_delimits_is_no_gap() -> None:
     assert spaces.size == 1
     ends = {BOUND_CODES[spaces.bounds[0, EDGES.index(e)]] for e in ("front", "back")}
     assert ends == {"obstacle", "field_of_view"}
+
+
+def test_cars_beyond_the_uncertain_band_still_delimit_the_gap() -> None:
+    # fused free space stops 0.8 m short of each car's end (the band fusion leaves neither free
+    # nor occupied): the cars' polylines lie beyond the free edge and still bound the gap
+    cars = [box(4.0, -5.0, 10.0, -3.0), box(17.5, -5.0, 23.0, -3.0)]
+    lane = box(0.0, -3.0, 27.0, 5.0)
+    free = shapely.union(lane, box(10.8, -5.0, 16.7, -3.0))
+    fences = build(free, [[(0.0, -5.0), (27.0, -5.0)], *[outline(c) for c in cars]])
+    spaces = right_side(find_parking_spaces(fences, straight(27.0), PARALLEL))
+    assert spaces.size == 1
+    assert spaces.length_m[0] == pytest.approx(5.9, abs=0.1 + 1e-9)
+    assert {BOUND_CODES[spaces.bounds[0, EDGES.index(e)]] for e in ("front", "back")} == {"obstacle"}
+    # reaching only 0.3 m beyond its ends, the finder sees two field-of-view ends: no gap
+    near_only = ParkingParams(kinds=(SpaceKind.PARALLEL,), obstacle_reach_m=0.3)
+    assert right_side(find_parking_spaces(fences, straight(27.0), near_only)).size == 0
+
+
+def test_a_gap_running_past_a_turn_is_found_from_the_stretch_before_it() -> None:
+    # the drive turns left (radius 3 m) at x = 14, before the gap x 10..17 ends: the straight
+    # stretch, extended beyond its end, still measures the whole gap
+    free, obstacles = street([(4.0, 10.0), (17.0, 22.0)], length_m=26.0)
+    fences = build(free, obstacles)
+    angle = np.linspace(0.0, 0.5 * np.pi, 12)
+    arc = np.column_stack([14.0 + 3.0 * np.sin(angle), 3.0 - 3.0 * np.cos(angle)])
+    path = np.vstack([np.column_stack([np.arange(0.0, 14.0, 0.5), np.zeros(28)]), arc])
+    spaces = right_side(find_parking_spaces(fences, Trajectory.from_points(path), PARALLEL))
+    in_gap = [i for i in range(spaces.size) if shapely.covered_by(spaces.polygons[i], box(10.0, -5.0, 17.0, 0.0))]
+    assert len(in_gap) == 1
+    assert spaces.length_m[in_gap[0]] == pytest.approx(7.0 - 0.3, abs=0.1 + 1e-9)
