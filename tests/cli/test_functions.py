@@ -162,3 +162,11 @@ def test_sensor_only_joins_the_sensor_sets_of_a_window(folder: tuple[Path, Path]
     assert len(right) == 1
     assert right[0]["length_m"] == pytest.approx(6.2, abs=0.11)
     assert right[0]["source"] == "sensor_windows"
+
+
+def test_a_bad_obstacle_ends_is_one_clear_line(folder: tuple[Path, Path]) -> None:
+    out, log = folder
+    result = runner.invoke(app, ["functions", "parking", str(out), "--log", str(log), "--obstacle-ends", "3"])
+    assert result.exit_code != 0
+    assert "obstacle_ends: expected 0, 1 or 2, got 3" in result.output
+    assert "Traceback" not in result.output
