@@ -88,7 +88,17 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
     tag = f"{scene.name}_{'drift' if drift else 'nodrift'}"
     log, out = work / f"{tag}.mcap", work / f"out_{tag}"
     if not (reuse and log.exists()):
-        sim = ["simulate", scene.scenario, "-o", log, "--seed", str(seed), "--sensors", scene.sensors, "--force"]
+        sim: list[str | Path] = [
+            "simulate",
+            scene.scenario,
+            "-o",
+            log,
+            "--seed",
+            str(seed),
+            "--sensors",
+            scene.sensors,
+            "--force",
+        ]
         _run(*sim, *([] if drift else ["--no-drift"]))
     run_s = float("nan")
     if not (reuse and (out / "summary.json").is_file()):
@@ -100,17 +110,17 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
     if scene.function == "parking":
         fused = fused_sets(out)[-1]
         params = ParkingParams()
-        scene = FencesScene(fused, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m)
+        fenced = FencesScene(fused, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m)
         sizes = {k.value: v for k, v in DEFAULT_SIZES.items()}
         # the path runs 2.0-2.1 m from the scene's aisle lines and the finder keeps a space's near
         # side 1.15 m off the path (half the vehicle + 0.2 m): a space may reach 0.85 m past the line
         truth = read_ground_truth(log)
-        rooms = gap_room(scene.safe, truth, sizes, aisle_m=0.85)
+        rooms = gap_room(fenced.safe, truth, sizes, aisle_m=0.85)
         # is each end of the gap delimited in the map: a fused obstacle polyline within 1 m of
         # the middle of the gap's end (the finder's obstacle reach)
         corners = truth.parking_gaps.corners_m()
         ends = np.stack([0.5 * (corners[:, 0] + corners[:, 3]), 0.5 * (corners[:, 1] + corners[:, 2])], axis=1)
-        dist, _ = scene.nearest_obstacle(ends.reshape(-1, 2))
+        dist, _ = fenced.nearest_obstacle(ends.reshape(-1, 2))
         seen = (dist.reshape(-1, 2) <= params.obstacle_reach_m).sum(axis=1)
         result["gaps"] = [{**r.as_dict(), "ends_seen": int(k)} for r, k in zip(rooms, seen.tolist(), strict=True)]
     return result

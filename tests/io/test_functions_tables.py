@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -21,8 +22,8 @@ from fencesctl.io.functions_tables import (
 from fencesctl.io.schemas import table_definition
 
 
-def _columns(table: str, n: int) -> dict[str, object]:
-    out: dict[str, object] = {}
+def _columns(table: str, n: int) -> dict[str, Any]:
+    out: dict[str, Any] = {}
     for column in table_definition(table)["columns"]:
         kind = column["type"]
         if kind == "string":
