@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
-from typing import Any
 
 import typer
 from rich.table import Table
@@ -50,6 +49,12 @@ def parking(
     window_s: float = typer.Option(4.0, "--window-s", help="Window of sensor sets joined for --sensor-only, seconds."),
     min_existence: float = typer.Option(0.3, "--min-existence", help="Least free-space existence inside a space."),
     vehicle_width_m: float = typer.Option(1.9, "--vehicle-width-m", help=WIDTH_HELP),
+    obstacle_ends: int = typer.Option(
+        2,
+        "--obstacle-ends",
+        help="How many ends of a space an obstacle (car, wall) must bound: 2 measures gaps between two objects; "
+        "1 also accepts a stretch that ends at the field of view at one end.",
+    ),
     log: Path | None = typer.Option(None, "--log", help=LOG_HELP),
     json_out: bool = typer.Option(False, "--json", help="Print the spaces and a summary as JSON."),
 ) -> None:
@@ -67,21 +72,20 @@ def parking(
             kinds=tuple(dict.fromkeys(kind)) if kind else (SpaceKind.PARALLEL, SpaceKind.PERPENDICULAR),
             min_existence=min_existence,
             vehicle=VehicleParams(width_m=vehicle_width_m),
+            obstacle_ends=obstacle_ends,
         )
         start = time.perf_counter()
         run = stage.find_in_output(outdir, params, log=log, sensor_only=sensor_only, window_s=window_s)
         spaces = run.spaces
         stamp = run.final.stamp_ns
         source = "fused" if run.mode == "fused" else "sensor_windows"
-        table = stage.spaces_table(spaces, source=source, stamp_ns=stamp)
-        stage.write_table(outdir / stage.PARKING_FILE, table)
+        rows = stage.write_spaces(outdir / stage.PARKING_FILE, spaces, source=source, stamp_ns=stamp)
         outputs = [str(outdir / stage.PARKING_FILE)]
         if stage.write_parking_png(outdir / stage.PARKING_PNG, outdir, run):
             outputs.append(str(outdir / stage.PARKING_PNG))
         outputs += [
             str(p) for p in stage.write_mcap(outdir / stage.PARKING_MCAP, [stage.spaces_as_fences(spaces, stamp)])
         ]
-        rows: list[dict[str, Any]] = table.drop_columns(["geometry"]).to_pylist()
         summary = {
             "outdir": str(outdir),
             "mode": run.mode,
@@ -150,7 +154,7 @@ def corridor(
         )
         start = time.perf_counter()
         result, trajectory, fused = stage.corridor_in_output(outdir, params, log=log)
-        stage.write_table(outdir / stage.CORRIDOR_FILE, stage.corridor_table(result))
+        stage.write_corridor(outdir / stage.CORRIDOR_FILE, result)
         outputs = [str(outdir / stage.CORRIDOR_FILE)]
         if stage.write_corridor_png(outdir / stage.CORRIDOR_PNG, outdir, result, trajectory, fused):
             outputs.append(str(outdir / stage.CORRIDOR_PNG))

@@ -85,19 +85,29 @@ class ParkingParams:
         sigma_factor: obstacles are grown by ``sigma_factor * sigma_m`` plus ``clearance_m``
             before a space may touch them (default 1 sigma + 0.1 m).
         clearance_m: see ``sigma_factor``.
-        station_step_m: spacing of the trajectory stations from which spaces are sought (0.5 m).
-            The minimum rectangle is centred on a station before it grows, so a gap is sure
-            to be found when it is longer than the minimum length plus both margins plus one
-            station step.
-        lateral_step_m: step of the sideways search and of the length growth (0.1 m).
+        lateral_step_m: size of the cells of the search (0.1 m): the free reach outwards from
+            the lane is measured at stations this far apart along the path, in cells this
+            wide; the exact refinement then grows each end and the far side in half steps.
         min_lateral_m: nearest offset of a space's near side from the path, beyond the
             vehicle's half width (0.2 m): a space on the driven lane is no space.
         max_lateral_m: farthest offset of a space's near side from the path (6 m).
-        max_extension_m: how far a space may grow beyond its minimum length at each end
-            while looking for the largest rectangle (4 m).
-        align_max_deg: a space is turned to the nearest obstacle boundary if that boundary is
-            within this angle of the driving direction (20 deg), else it follows the path.
+        lookahead_m: the search strip goes on this far beyond both ends of the trajectory,
+            straight along the end headings (8 m): a gap ahead of the vehicle that a forward
+            sensor already saw whole is found before the vehicle passes it.
+        max_curvature_per_m: spaces are sought only beside stretches of the path that bend
+            less than this (0.05 rad/m, radius 20 m): nobody parks beside a tight turn, and
+            there the side strips of the stations fan out and are not rectangles.
+        align_max_deg: a space is turned onto the obstacle boundary beyond its far side if that
+            boundary is within this angle of the driving direction (20 deg, modulo 90 deg),
+            else it follows the path.
         bound_probe_m: a side counts as bounded by what lies within this distance beyond it (0.3 m).
+        obstacle_reach_m: a side also counts as bounded by an obstacle when an obstacle
+            polyline lies within this distance straight beyond it (1.0 m): fused free space
+            stops short of a car's end by the obstacle's uncertain band (about 0.8 m on the
+            simulated parking scene), so the car that delimits a gap lies beyond the free edge.
+        obstacle_ends: how many of a space's two ends must be bounded by an obstacle (2): a
+            gap is measured between two objects (cars, walls); with 1, a stretch that ends at
+            the field of view at one end counts too (its length is then what was seen).
         nms_iou: spaces of one kind overlapping a larger one by more than this IoU are merged (0.2).
     """
 
@@ -107,13 +117,15 @@ class ParkingParams:
     min_existence: float = 0.3
     sigma_factor: float = 1.0
     clearance_m: float = 0.1
-    station_step_m: float = 0.5
     lateral_step_m: float = 0.1
     min_lateral_m: float = 0.2
     max_lateral_m: float = 6.0
-    max_extension_m: float = 4.0
+    lookahead_m: float = 8.0
+    max_curvature_per_m: float = 0.05
     align_max_deg: float = 20.0
     bound_probe_m: float = 0.3
+    obstacle_reach_m: float = 1.0
+    obstacle_ends: int = 2
     nms_iou: float = 0.2
 
     def __post_init__(self) -> None:
@@ -127,10 +139,20 @@ class ParkingParams:
         if not (0.0 <= self.min_existence <= 1.0):
             msg = f"min_existence: expected a number in [0, 1], got {self.min_existence!r}"
             raise PipelineConfigError(msg)
-        for name in ("station_step_m", "lateral_step_m", "max_lateral_m", "bound_probe_m"):
+        for name in ("lateral_step_m", "max_lateral_m", "bound_probe_m", "max_curvature_per_m"):
             _positive(name, getattr(self, name))
-        for name in ("sigma_factor", "clearance_m", "min_lateral_m", "max_extension_m", "align_max_deg"):
+        for name in (
+            "sigma_factor",
+            "clearance_m",
+            "min_lateral_m",
+            "align_max_deg",
+            "lookahead_m",
+            "obstacle_reach_m",
+        ):
             _non_negative(name, getattr(self, name))
+        if self.obstacle_ends not in (0, 1, 2):
+            msg = f"obstacle_ends: expected 0, 1 or 2, got {self.obstacle_ends!r}"
+            raise PipelineConfigError(msg)
         if not (0.0 < self.nms_iou < 1.0):
             msg = f"nms_iou: expected a number in (0, 1), got {self.nms_iou!r}"
             raise PipelineConfigError(msg)
@@ -146,18 +168,21 @@ class CorridorParams:
         max_lateral_m: how far to each side a boundary is looked for (15 m); beyond it the
             side is open.
         sigma_factor: the usable width keeps ``sigma_factor * sigma_m`` off each obstacle (1).
-        obstacle_tolerance_m: a free-space edge within this distance of an obstacle polyline
-            counts as bounded by that obstacle (0.3 m).
+        obstacle_reach_m: an obstacle polyline at most this far beyond where free space ends
+            bounds the corridor there (1.5 m): the band between the last free cell and an
+            obstacle is the obstacle's uncertain edge, which fusion leaves neither free nor
+            occupied (an ultrasonic echo's arc spreads its evidence along it). Farther, the
+            free space ends at the field of view.
     """
 
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     station_step_m: float = 1.0
     max_lateral_m: float = 15.0
     sigma_factor: float = 1.0
-    obstacle_tolerance_m: float = 0.3
+    obstacle_reach_m: float = 1.5
 
     def __post_init__(self) -> None:
         for name in ("station_step_m", "max_lateral_m"):
             _positive(name, getattr(self, name))
-        for name in ("sigma_factor", "obstacle_tolerance_m"):
+        for name in ("sigma_factor", "obstacle_reach_m"):
             _non_negative(name, getattr(self, name))
