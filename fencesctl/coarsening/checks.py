@@ -15,10 +15,15 @@ count                      violated when
 ``invalid``                a coarse free-space polygon is invalid while its fine one was valid
 ``sigma_cover``            the coarse ``sigma_m`` interpolated at ``t_u`` is below
                            ``sqrt(sigma_u**2 + d_u**2)``
-``label``                  a kept end of that segment has another label than ``u``
+``label``                  ``u`` is an obstacle vertex and a kept end of that segment is not
+                           (obstacle is never relabelled field of view; the reverse is allowed)
 ``existence``              the coarse existence interpolated at ``t_u`` exceeds ``u``'s
 ``kept_attributes``        a kept vertex's ``sigma_m`` went down or its existence up
 ``tolerance``              ``d_u`` exceeds the tolerance (only when one is given)
+``absorbed``               a vertex ``u`` of a dropped (absorbed) polyline has no coarse polyline
+                           segment within the tolerance whose nearest point ``q`` carries
+                           ``sigma >= sqrt(sigma_u**2 + |u - q|**2)``, existence ``<= u``'s and,
+                           if ``u`` is obstacle, obstacle at both ends
 =========================  ======================================================================
 
 Comparisons allow :data:`VALUE_SLACK` of floating-point round-off.
@@ -32,9 +37,10 @@ import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
+from fencesctl.coarsening.polylines import polyline_segments
 from fencesctl.coarsening.repair import free_polygons
 from fencesctl.core.errors import FencesValidationError
-from fencesctl.core.fences import ContourClass, ContourKind, Fences
+from fencesctl.core.fences import ContourClass, ContourKind, Fences, Label
 
 __all__ = ["AREA_SLACK", "VALUE_SLACK", "Violations", "check_coarsening", "free_polygons"]
 
@@ -55,6 +61,7 @@ class Violations:
     existence: int = 0
     kept_attributes: int = 0
     tolerance: int = 0
+    absorbed: int = 0
 
     @property
     def total(self) -> int:
@@ -69,7 +76,8 @@ class Violations:
 def _kept_contours(fine: Fences, coarse: Fences, kept: NDArray[np.bool_]) -> NDArray[np.bool_]:
     """``(K_fine,)`` which fine contours the coarse set keeps, after checking it is the fine set at ``kept``.
 
-    Contours may only be dropped whole if they are free-space polygons.
+    Contours may only be dropped whole if they are free-space polygons or polylines (absorbed:
+    checked by :func:`_absorbed_bad`).
     """
     keep = np.isin(fine.contour_id, coarse.contour_id)
     fail = not (kept.shape == (fine.n_vertices,) and int(keep.sum()) == coarse.n_contours)
@@ -83,7 +91,7 @@ def _kept_contours(fine: Fences, coarse: Fences, kept: NDArray[np.bool_]) -> NDA
             and np.array_equal(coarse.parent_id, fine.parent_id[keep])
             and np.array_equal(np.diff(coarse.offsets), counts[keep])
             and not np.any(counts[~keep])
-            and bool(np.all(free[~keep]))
+            and bool(np.all((free | (fine.kind == ContourKind.POLYLINE))[~keep]))
             and np.array_equal(coarse.coords, fine.coords[kept])
             and np.array_equal(coarse.label, fine.label[kept])
         )
@@ -113,6 +121,39 @@ def _bracketing_kept(fine: Fences, kept: NDArray[np.bool_]) -> tuple[NDArray[np.
     before = np.where(before >= start, before, last_kept[vc])
     after = np.where(after < end, after, first_kept[vc])
     return before, after
+
+
+def _absorbed_bad(fine: Fences, coarse: Fences, keep_contour: NDArray[np.bool_], tolerance_m: float | None) -> int:
+    """Vertices of dropped fine polylines that no coarse polyline segment covers (count ``absorbed``)."""
+    gone = (fine.kind == ContourKind.POLYLINE) & ~keep_contour
+    u = np.flatnonzero(gone[fine.vertex_contour])
+    if u.size == 0:
+        return 0
+    s0, s1, _ = polyline_segments(coarse)
+    if s0.size == 0:
+        return int(u.size)
+    reach = float(np.max(coarse.sigma_m)) if tolerance_m is None else tolerance_m
+    tree = shapely.STRtree(shapely.linestrings(np.stack([coarse.coords[s0], coarse.coords[s1]], axis=1)))
+    which, seg = tree.query(shapely.points(fine.coords[u]), predicate="dwithin", distance=reach + VALUE_SLACK)
+    a, b = s0[seg], s1[seg]
+    pa, pb = coarse.coords[a], coarse.coords[b]
+    q = fine.coords[u[which]]
+    ab = pb - pa
+    length2 = np.einsum("ij,ij->i", ab, ab)
+    t = np.clip(np.einsum("ij,ij->i", q - pa, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    d = np.hypot(*(q - (pa + t[:, None] * ab)).T)
+    sigma_q = coarse.sigma_m[a] + (coarse.sigma_m[b] - coarse.sigma_m[a]) * t
+    exist_q = coarse.existence[a] + (coarse.existence[b] - coarse.existence[a]) * t
+    obstacle = coarse.label == Label.OBSTACLE
+    ok = (sigma_q >= np.hypot(fine.sigma_m[u[which]], d) - VALUE_SLACK) & (
+        exist_q <= fine.existence[u[which]] + VALUE_SLACK
+    )
+    ok &= (fine.label[u[which]] != Label.OBSTACLE) | (obstacle[a] & obstacle[b])
+    if tolerance_m is not None:
+        ok &= d <= tolerance_m + VALUE_SLACK
+    covered = np.zeros(u.size, dtype=bool)
+    covered[which[ok]] = True
+    return int(np.count_nonzero(~covered))
 
 
 def check_coarsening(fine: Fences, coarse: Fences, kept: ArrayLike, *, tolerance_m: float | None = None) -> Violations:
@@ -151,8 +192,8 @@ def check_coarsening(fine: Fences, coarse: Fences, kept: ArrayLike, *, tolerance
     exist_here = ea + (eb - ea) * t
     sigma_bad = int(np.count_nonzero(sigma_here < np.hypot(fine.sigma_m[removed], d) - VALUE_SLACK))
     exist_bad = int(np.count_nonzero(exist_here > fine.existence[removed] + VALUE_SLACK))
-    lab = fine.label
-    label_bad = int(np.count_nonzero((lab[a] != lab[removed]) | (lab[b] != lab[removed])))
+    obstacle = fine.label == Label.OBSTACLE
+    label_bad = int(np.count_nonzero(obstacle[removed] & ~(obstacle[a] & obstacle[b])))
     tol_bad = 0 if tolerance_m is None else int(np.count_nonzero(d > tolerance_m + VALUE_SLACK))
 
     # free space: every coarse polygon inside its fine polygon
@@ -179,6 +220,7 @@ def check_coarsening(fine: Fences, coarse: Fences, kept: ArrayLike, *, tolerance
         untouched = shapely.equals_exact(coarse_polys[changed], fine_polys[changed], 0.0)
         containment = int(np.count_nonzero(outside > slack)) + int(np.count_nonzero(~untouched))
     return Violations(
+        absorbed=_absorbed_bad(fine, coarse, keep_contour, tolerance_m),
         containment=containment,
         invalid=invalid,
         sigma_cover=sigma_bad,

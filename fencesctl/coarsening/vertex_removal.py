@@ -10,10 +10,15 @@ one to :data:`MAX_RUN` consecutive vertices ``v1..vs`` between their kept neighb
    in the fine contour: the run and all vertices removed earlier) lies within ``tolerance_m``
    of the segment ``p-n``. So the fine contour stays within ``tolerance_m`` of the coarse one
    (the distance to a segment is convex, so the fine edges between such vertices do too).
-2. **Labels survive.** ``p``, the run and ``n`` all carry the same label: a stretch is only
-   ever merged with stretches of its own label, so an obstacle stretch of a free-space boundary
-   is never relabelled field of view (nor the reverse); both vertices of every label change
-   along a contour stay.
+2. **Labels survive, in the safe direction.** An obstacle vertex goes only between two
+   obstacle ends, so a stretch labelled obstacle (of a free-space boundary or a polyline) is
+   never relabelled field of view: the chord that stands for it is obstacle at both ends. A
+   field-of-view vertex may go between ends of any label; when an end is obstacle the chord
+   turns field of view into obstacle (the conservative reading: the free space is bounded
+   there), and then the fine segments with a field-of-view end that the chord stands for may
+   total at most ``relabel_m`` (default :data:`RELABEL_FACTOR` x the tolerance). So short
+   field-of-view flickers between obstacle stretches (grid cells along a wall) merge into the
+   obstacle, while a long field-of-view boundary keeps its label; kept vertices keep theirs.
 3. **Free space only shrinks** (polygons of class free space). Each ring is taken with free
    space on its left (outer rings counter-clockwise, holes clockwise). The chord cuts off the
    piece ``S = (p, v1, ..., vs, n)``. It must be a simple polygon lying on the free side
@@ -27,7 +32,7 @@ one to :data:`MAX_RUN` consecutive vertices ``v1..vs`` between their kept neighb
    of one round share no vertex and each stays valid next to the others (each was checked
    against the vertices before the round). Rounds repeat until nothing can go.
 
-Three steps come before the rounds:
+Four steps come before the rounds:
 
 * **Repair.** A free-space polygon that shapely finds invalid (self-touching rings, as
   Douglas-Peucker may leave them) is replaced by its ``make_valid`` rings
@@ -36,6 +41,8 @@ Three steps come before the rounds:
 * **Holes merged.** Holes of one polygon chained by gaps within the tolerance, of one label,
   become the convex hull of their vertices when that hull stays within the tolerance of them
   and clear of the other rings (:mod:`.holes`): the hole grows, the free space shrinks.
+* **Polylines joined.** Obstacle polylines whose ends lie within the tolerance of each other
+  become one, the gap bridged (:func:`.polylines.join_polylines`); the joined ends may then go.
 * **Thin polygons.** An outer free-space polygon (with its holes) whose largest inscribed
   circle has a radius within ``tolerance_m`` is dropped whole: no point of it lies farther
   than the tolerance from its boundary, so dropping it loses free space within the tolerance,
@@ -58,6 +65,9 @@ that only errs in the safe direction. Both rules apply to every contour class (t
 boundary also keeps its accuracy in ``sigma_m``). Obstacle contours have no containment rule;
 their polyline ends are always kept and they are never dropped.
 
+After the rounds, an obstacle polyline wholly within the tolerance of a longer one is absorbed
+by it, the absorber's sigma raised to cover it (:func:`.polylines.absorb_polylines`).
+
 A hole whose parent is not a free-space polygon of the set, and a free ring without area,
 are left as they are (:attr:`Coarsening.frozen_polygons`).
 """
@@ -72,9 +82,10 @@ import shapely
 from numpy.typing import NDArray
 
 from fencesctl.coarsening.holes import merge_holes
+from fencesctl.coarsening.polylines import absorb_polylines, join_polylines
 from fencesctl.coarsening.repair import repair_free_polygons
 from fencesctl.core.errors import FencesValidationError
-from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
+from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
 
 __all__ = ["CONTACT_M", "Coarsening", "coarsen", "coarsen_detailed"]
 
@@ -88,6 +99,9 @@ _INF_RANK = np.iinfo(np.int64).max
 
 MAX_RUN = 4
 """Most consecutive vertices one removal replaces by a single chord."""
+
+RELABEL_FACTOR = 2.0
+"""Default ``relabel_m`` as a multiple of the tolerance (see the module docstring, rule 2)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,6 +119,8 @@ class Coarsening:
         repaired_polygons: invalid free-space polygons replaced by their valid rings first.
         dropped_contours: contours of free-space polygons dropped whole (see module).
         merged_holes: holes merged into convex hulls before the rounds (:mod:`.holes`).
+        joined_polylines: joins of polyline ends before the rounds (:mod:`.polylines`).
+        absorbed_polylines: polylines absorbed by a longer one after the rounds (:mod:`.polylines`).
     """
 
     fences: Fences
@@ -116,6 +132,8 @@ class Coarsening:
     repaired_polygons: int
     dropped_contours: int
     merged_holes: int
+    joined_polylines: int = 0
+    absorbed_polylines: int = 0
 
 
 def _ring_areas(coords: NDArray[np.float64], offsets: NDArray[np.int64], vc: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -241,11 +259,13 @@ def _span_values(
     b_idx: NDArray[np.int64],
     sigma0: NDArray[np.float64],
     exist0: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Over the fine vertices strictly between ``a_idx[i]`` and ``b_idx[i]`` (forward along the contour).
 
-    Returns ``(max distance to segment a-b, max sqrt(sigma^2 + d^2), min existence)``; every
-    span holds at least one vertex.
+    Returns ``(max distance to segment a-b, max sqrt(sigma^2 + d^2), min existence, field-of-view
+    length)``, the last being the summed length of the fine segments from ``a`` to ``b`` with a
+    field-of-view end (what a chord with an obstacle end relabels); every span holds at least
+    one vertex.
     """
     start = rings.start[a_idx]
     length = rings.length[a_idx]
@@ -254,13 +274,20 @@ def _span_values(
     first = np.cumsum(inner) - inner
     step = np.arange(owner.size, dtype=np.int64) - first[owner] + 1
     u = start[owner] + (a_idx[owner] - start[owner] + step) % length[owner]
+    before = start[owner] + (a_idx[owner] - start[owner] + step - 1) % length[owner]
     coords = rings.fences.coords
     d = _segment_distance(coords[u], coords[a_idx][owner], coords[b_idx][owner])
     cover = np.hypot(sigma0[u], d)
+    fov = rings.fences.label == Label.FIELD_OF_VIEW
+    # the fine segments of the span: (before u, u) for every inner u, then (last inner, b)
+    into_u = np.where(fov[u] | fov[before], np.hypot(*(coords[u] - coords[before]).T), 0.0)
+    last = u[first + inner - 1]
+    into_b = np.where(fov[last] | fov[b_idx], np.hypot(*(coords[b_idx] - coords[last]).T), 0.0)
     return (
         np.maximum.reduceat(d, first),
         np.maximum.reduceat(cover, first),
         np.minimum.reduceat(exist0[u], first),
+        np.add.reduceat(into_u, first) + into_b,
     )
 
 
@@ -360,19 +387,24 @@ def _candidates(
         before = chain[:, k - 1]
         chain[:, k] = np.where(before >= 0, nxt[np.maximum(before, 0)], -1)
     chain = chain[np.all(chain >= 0, axis=1)]
-    lab = rings.fences.label[kept_idx[chain]]
-    return chain[np.all(lab == lab[:, :1], axis=1)]
+    obstacle = rings.fences.label[kept_idx[chain]] == Label.OBSTACLE
+    # an obstacle vertex goes only between obstacle ends: obstacle is never relabelled field of view
+    ends_obstacle = obstacle[:, 0] & obstacle[:, -1]
+    return np.asarray(chain[ends_obstacle | ~np.any(obstacle[:, 1:-1], axis=1)], dtype=np.int64)
 
 
-def coarsen_detailed(fences: Fences, tolerance_m: float) -> Coarsening:
+def coarsen_detailed(fences: Fences, tolerance_m: float, *, relabel_m: float | None = None) -> Coarsening:
     """:func:`coarsen`, with the kept-vertex mask and counters.
 
     Raises:
         FencesValidationError: if ``tolerance_m`` is negative or not finite.
     """
     _check_tolerance(tolerance_m)
+    relabel = RELABEL_FACTOR * tolerance_m if relabel_m is None else relabel_m
+    _check_tolerance(relabel)
     fences, repaired = repair_free_polygons(fences)
     fences, merged = merge_holes(fences, tolerance_m)
+    fences, joined = join_polylines(fences, tolerance_m)
     n = fences.n_vertices
     sigma = fences.sigma_m.copy()
     exist = fences.existence.copy()
@@ -401,8 +433,9 @@ def coarsen_detailed(fences: Fences, tolerance_m: float) -> Coarsening:
                 free = ~shape_ok
                 shape_ok[free] = _run_cut_ok(coords, fine[free], side[free])
             chain, fine = chain[shape_ok], fine[shape_ok]
-            error, cover, least = _span_values(rings, fine[:, 0], fine[:, -1], fences.sigma_m, fences.existence)
-            ok = error <= tolerance_m
+            error, cover, least, fov_m = _span_values(rings, fine[:, 0], fine[:, -1], fences.sigma_m, fences.existence)
+            obstacle_end = (fences.label[fine[:, 0]] == Label.OBSTACLE) | (fences.label[fine[:, -1]] == Label.OBSTACLE)
+            ok = (error <= tolerance_m) & (~obstacle_end | (fov_m <= relabel))
             chain, fine, error, cover, least = chain[ok], fine[ok], error[ok], cover[ok], least[ok]
             is_free = rings.side_c[rings.vc[fine[:, 0]]] != 0
             ok = np.ones(chain.shape[0], dtype=bool)
@@ -452,8 +485,19 @@ def coarsen_detailed(fences: Fences, tolerance_m: float) -> Coarsening:
         source=fences.source,
         viewpoint=fences.viewpoint,
     )
+    coarse, vmask, absorbed = absorb_polylines(coarse, fences, vmask, tolerance_m)
     return Coarsening(
-        coarse, fences, vmask, float(tolerance_m), rounds, rings.frozen_polygons, repaired, int(dropped.sum()), merged
+        coarse,
+        fences,
+        vmask,
+        float(tolerance_m),
+        rounds,
+        rings.frozen_polygons,
+        repaired,
+        int(dropped.sum()),
+        merged,
+        joined,
+        absorbed,
     )
 
 

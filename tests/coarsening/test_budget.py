@@ -46,8 +46,9 @@ def test_an_unreachable_budget_is_reported_not_forced() -> None:
     result = coarsen_to_budget(fine, 50)  # below the message header: nothing fits
     assert not result.met
     assert result.nbytes > 50
-    # the smallest safe set still keeps every obstacle polyline with both ends
-    assert np.count_nonzero(result.fences.kind == 1) == np.count_nonzero(fine.kind == 1)
+    # the smallest safe set still keeps an obstacle polyline, whose sigma covers all the others
+    assert np.count_nonzero(result.fences.kind == 1) >= 1
+    assert check_coarsening(result.base, result.fences, result.kept).total == 0
 
 
 def test_bad_budget_is_one_clear_error() -> None:

@@ -100,6 +100,24 @@ def test_labels_survive_an_obstacle_stretch_is_never_merged_into_field_of_view()
     assert kept[(1.0, -0.01)] == Label.OBSTACLE
 
 
+@pytest.mark.parametrize(("relabel_m", "merged"), [(1.9, False), (2.0, True)])
+def test_a_field_of_view_flicker_between_obstacle_vertices_merges_into_obstacle_up_to_relabel_m(
+    relabel_m: float, merged: bool
+) -> None:
+    # a wall along y = 0 (bulging out by 1 cm) labelled obstacle, but for one field-of-view vertex
+    bottom = [(float(x), 0.0 if x in (0, 10) else -0.01) for x in range(11)]
+    xy = [*bottom, (10.0, 10.0), (0.0, 10.0)]
+    lab = [Label.OBSTACLE] * 11 + [Label.FIELD_OF_VIEW] * 2
+    lab[5] = Label.FIELD_OF_VIEW  # its two segments with a field-of-view end total 2 m
+    fine = free_set(ring(xy, label=np.array(lab)))
+    result = coarsen_detailed(fine, 0.05, relabel_m=relabel_m)
+    assert check_coarsening(result.base, result.fences, result.kept, tolerance_m=0.05).total == 0
+    kept = set(map(tuple, result.fences.coords.tolist()))
+    assert ((5.0, -0.01) not in kept) is merged
+    if merged:
+        assert kept == {(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)}
+
+
 def test_polyline_sigma_covers_the_displacement_and_existence_is_the_minimum() -> None:
     line = Contour(
         np.array([[0.0, 0.0], [1.0, 0.1], [2.0, 0.0]]),
@@ -186,10 +204,13 @@ def test_property_safe_direction_holds_on_random_polygons_with_holes(seed: int, 
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
 def test_property_larger_tolerance_removes_at_least_as_many_vertices_of_open_lines(seed: int) -> None:
-    # polylines of one label have nothing to block a removal: an unbounded tolerance leaves their ends
+    # polylines of one label have nothing to block a removal
     fine = random_set(seed)
     lines = fine.select(fine.kind == ContourKind.POLYLINE)
     lines = Fences(**{**{k: getattr(lines, k) for k in FIELDS}, "label": np.zeros(lines.n_vertices, np.int8)})
-    sizes = [coarsen(lines, t).n_vertices for t in (0.0, 0.1, 1.0, 1e6)]
-    assert sizes[-1] == 2 * lines.n_contours
+    coarse = [coarsen(lines, t) for t in (0.0, 0.1, 1.0, 1e6)]
+    sizes = [c.n_vertices for c in coarse]
+    # unbounded: polylines joined end to end or absorbed, every one left is its two ends
+    assert sizes[-1] == 2 * coarse[-1].n_contours
+    assert min(1, lines.n_contours) <= coarse[-1].n_contours <= lines.n_contours
     assert all(s >= sizes[-1] for s in sizes)
