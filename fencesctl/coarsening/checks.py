@@ -3,7 +3,7 @@
 :func:`check_coarsening` counts violations of each rule, independently of how the coarse set
 was made: it only needs the two sets and the mask of the fine vertices the coarse set keeps,
 and first checks that the mask is right (same contours, coarse vertices = fine vertices at the
-mask). For every removed fine vertex ``u`` the coarse segment that stands for it is the one
+mask, labels only from field of view to obstacle). For every removed fine vertex ``u`` the coarse segment that stands for it is the one
 between the kept vertices before and after ``u`` in its contour; ``d_u`` is the distance from
 ``u`` to that segment and ``t_u`` the parameter of the nearest point on it.
 
@@ -16,7 +16,8 @@ count                      violated when
 ``sigma_cover``            the coarse ``sigma_m`` interpolated at ``t_u`` is below
                            ``sqrt(sigma_u**2 + d_u**2)``
 ``label``                  ``u`` is an obstacle vertex and a kept end of that segment is not
-                           (obstacle is never relabelled field of view; the reverse is allowed)
+                           obstacle in the coarse set (obstacle is never relabelled field of
+                           view); a kept vertex may only change from field of view to obstacle
 ``existence``              the coarse existence interpolated at ``t_u`` exceeds ``u``'s
 ``kept_attributes``        a kept vertex's ``sigma_m`` went down or its existence up
 ``tolerance``              ``d_u`` exceeds the tolerance (only when one is given)
@@ -93,7 +94,7 @@ def _kept_contours(fine: Fences, coarse: Fences, kept: NDArray[np.bool_]) -> NDA
             and not np.any(counts[~keep])
             and bool(np.all((free | (fine.kind == ContourKind.POLYLINE))[~keep]))
             and np.array_equal(coarse.coords, fine.coords[kept])
-            and np.array_equal(coarse.label, fine.label[kept])
+            and bool(np.all((coarse.label == fine.label[kept]) | (coarse.label == Label.OBSTACLE)))
         )
     if fail:
         msg = "check_coarsening: the coarse set is not the fine set's contours at the kept vertices"
@@ -192,8 +193,10 @@ def check_coarsening(fine: Fences, coarse: Fences, kept: ArrayLike, *, tolerance
     exist_here = ea + (eb - ea) * t
     sigma_bad = int(np.count_nonzero(sigma_here < np.hypot(fine.sigma_m[removed], d) - VALUE_SLACK))
     exist_bad = int(np.count_nonzero(exist_here > fine.existence[removed] + VALUE_SLACK))
-    obstacle = fine.label == Label.OBSTACLE
-    label_bad = int(np.count_nonzero(obstacle[removed] & ~(obstacle[a] & obstacle[b])))
+    obstacle = coarse.label == Label.OBSTACLE
+    label_bad = int(
+        np.count_nonzero((fine.label[removed] == Label.OBSTACLE) & ~(obstacle[coarse_pos[a]] & obstacle[coarse_pos[b]]))
+    )
     tol_bad = 0 if tolerance_m is None else int(np.count_nonzero(d > tolerance_m + VALUE_SLACK))
 
     # free space: every coarse polygon inside its fine polygon

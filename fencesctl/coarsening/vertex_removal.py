@@ -10,15 +10,16 @@ one to :data:`MAX_RUN` consecutive vertices ``v1..vs`` between their kept neighb
    in the fine contour: the run and all vertices removed earlier) lies within ``tolerance_m``
    of the segment ``p-n``. So the fine contour stays within ``tolerance_m`` of the coarse one
    (the distance to a segment is convex, so the fine edges between such vertices do too).
-2. **Labels survive, in the safe direction.** An obstacle vertex goes only between two
-   obstacle ends, so a stretch labelled obstacle (of a free-space boundary or a polyline) is
-   never relabelled field of view: the chord that stands for it is obstacle at both ends. A
-   field-of-view vertex may go between ends of any label; when an end is obstacle the chord
-   turns field of view into obstacle (the conservative reading: the free space is bounded
-   there), and then the fine segments with a field-of-view end that the chord stands for may
-   total at most ``relabel_m`` (default :data:`RELABEL_FACTOR` x the tolerance). So short
-   field-of-view flickers between obstacle stretches (grid cells along a wall) merge into the
-   obstacle, while a long field-of-view boundary keeps its label; kept vertices keep theirs.
+2. **Labels survive, in the safe direction.** A label may change only from field of view to
+   obstacle (the conservative reading: the free space is bounded there), never the reverse.
+   When the run holds an obstacle vertex, both ends of the chord become obstacle, so a stretch
+   labelled obstacle is always stood for by an obstacle chord; a field-of-view vertex may go
+   into a chord of any label. A chord with an obstacle end turns the field of view it stands
+   for into obstacle, so the fine segments with a field-of-view end between ``p`` and ``n`` may
+   then total at most ``relabel_m`` (default :data:`RELABEL_FACTOR` x the tolerance): the teeth
+   of a wall extracted as alternating obstacle and field-of-view cells merge into one obstacle
+   stretch, while a long field-of-view boundary keeps its label. (A relabelled end also turns
+   its segment on the other side half obstacle: at most one more fine segment.)
 3. **Free space only shrinks** (polygons of class free space). Each ring is taken with free
    space on its left (outer rings counter-clockwise, holes clockwise). The chord cuts off the
    piece ``S = (p, v1, ..., vs, n)``. It must be a simple polygon lying on the free side
@@ -377,7 +378,7 @@ def _candidates(
     count: NDArray[np.int64],
     run: int,
 ) -> NDArray[np.int64]:
-    """``(M, run + 2)`` kept positions ``p, v1..v_run, n`` of every run of ``run`` vertices that may go (labels, counts)."""
+    """``(M, run + 2)`` kept positions ``p, v1..v_run, n`` of every run of ``run`` vertices that may go (counts)."""
     c = rings.vc[kept_idx]
     start = np.flatnonzero((count >= rings.min_c[c] + run) & ~rings.frozen_c[c])
     chain = np.empty((start.size, run + 2), dtype=np.int64)
@@ -386,11 +387,7 @@ def _candidates(
     for k in range(2, run + 2):
         before = chain[:, k - 1]
         chain[:, k] = np.where(before >= 0, nxt[np.maximum(before, 0)], -1)
-    chain = chain[np.all(chain >= 0, axis=1)]
-    obstacle = rings.fences.label[kept_idx[chain]] == Label.OBSTACLE
-    # an obstacle vertex goes only between obstacle ends: obstacle is never relabelled field of view
-    ends_obstacle = obstacle[:, 0] & obstacle[:, -1]
-    return np.asarray(chain[ends_obstacle | ~np.any(obstacle[:, 1:-1], axis=1)], dtype=np.int64)
+    return np.asarray(chain[np.all(chain >= 0, axis=1)], dtype=np.int64)
 
 
 def coarsen_detailed(fences: Fences, tolerance_m: float, *, relabel_m: float | None = None) -> Coarsening:
@@ -408,6 +405,7 @@ def coarsen_detailed(fences: Fences, tolerance_m: float, *, relabel_m: float | N
     n = fences.n_vertices
     sigma = fences.sigma_m.copy()
     exist = fences.existence.copy()
+    label = fences.label.copy()
     rings = _Rings(fences)
     dropped = _droppable(fences, rings, tolerance_m)
     kept = ~dropped[rings.vc] if n else np.ones(0, dtype=bool)
@@ -434,8 +432,10 @@ def coarsen_detailed(fences: Fences, tolerance_m: float, *, relabel_m: float | N
                 shape_ok[free] = _run_cut_ok(coords, fine[free], side[free])
             chain, fine = chain[shape_ok], fine[shape_ok]
             error, cover, least, fov_m = _span_values(rings, fine[:, 0], fine[:, -1], fences.sigma_m, fences.existence)
-            obstacle_end = (fences.label[fine[:, 0]] == Label.OBSTACLE) | (fences.label[fine[:, -1]] == Label.OBSTACLE)
-            ok = (error <= tolerance_m) & (~obstacle_end | (fov_m <= relabel))
+            # the chord is obstacle (at an end, or at both once an obstacle vertex goes): it may turn
+            # at most ``relabel`` metres of field of view into obstacle
+            obstacle_chord = np.any(label[fine] == Label.OBSTACLE, axis=1)
+            ok = (error <= tolerance_m) & (~obstacle_chord | (fov_m <= relabel))
             chain, fine, error, cover, least = chain[ok], fine[ok], error[ok], cover[ok], least[ok]
             is_free = rings.side_c[rings.vc[fine[:, 0]]] != 0
             ok = np.ones(chain.shape[0], dtype=bool)
@@ -464,9 +464,12 @@ def coarsen_detailed(fences: Fences, tolerance_m: float, *, relabel_m: float | N
         ends_n = kept_idx[chain[go, run_length[go] + 1]]
         inner = chain[go, 1:-1]
         kept[kept_idx[inner[(inner >= 0) & (np.arange(MAX_RUN)[None, :] < run_length[go, None])]]] = False
+        # an obstacle vertex goes only into a chord that is obstacle at both ends
+        run_obstacle = np.any((label[kept_idx[np.maximum(inner, 0)]] == Label.OBSTACLE) & (inner >= 0), axis=1)
         for end in (ends_p, ends_n):
             np.maximum.at(sigma, end, cover[go])
             np.minimum.at(exist, end, least[go])
+            label[end[run_obstacle]] = Label.OBSTACLE
     keep_contour = ~dropped
     vmask = kept & keep_contour[rings.vc] if n else kept
     counts = np.bincount(rings.vc[vmask], minlength=fences.n_contours)[keep_contour]
@@ -475,7 +478,7 @@ def coarsen_detailed(fences: Fences, tolerance_m: float, *, relabel_m: float | N
         offsets=np.concatenate([[0], np.cumsum(counts)]),
         sigma_m=sigma[vmask],
         existence=exist[vmask],
-        label=fences.label[vmask],
+        label=label[vmask],
         kind=fences.kind[keep_contour],
         contour_class=fences.contour_class[keep_contour],
         contour_id=fences.contour_id[keep_contour],

@@ -83,7 +83,10 @@ def test_a_vertex_inside_the_removal_triangle_blocks_it() -> None:
     assert shapely.is_valid(free_space_geometry(coarse))
 
 
-def test_labels_survive_an_obstacle_stretch_is_never_merged_into_field_of_view() -> None:
+@pytest.mark.parametrize(("relabel_m", "relabelled"), [(0.9, False), (2.1, True)])
+def test_labels_survive_an_obstacle_stretch_is_never_merged_into_field_of_view(
+    relabel_m: float, relabelled: bool
+) -> None:
     xy = [(0.0, 0.0), (1.0, -0.01), (2.0, -0.01), (3.0, 0.0), (3.0, 3.0), (0.0, 3.0)]
     lab = [
         Label.FIELD_OF_VIEW,
@@ -93,11 +96,33 @@ def test_labels_survive_an_obstacle_stretch_is_never_merged_into_field_of_view()
         Label.FIELD_OF_VIEW,
         Label.FIELD_OF_VIEW,
     ]
-    coarse = coarsen(free_set(ring(xy, label=np.array(lab))), 1.0)  # inradius 1.5 m: kept whole
-    kept = {tuple(p): int(lab_) for p, lab_ in zip(coarse.coords.tolist(), coarse.label, strict=True)}
-    # both obstacle vertices border field-of-view vertices, so they and their neighbours stay
-    assert {(1.0, -0.01), (2.0, -0.01), (0.0, 0.0), (3.0, 0.0)} <= set(kept)
-    assert kept[(1.0, -0.01)] == Label.OBSTACLE
+    fine = free_set(ring(xy, label=np.array(lab)))  # inradius 1.5 m: kept whole
+    result = coarsen_detailed(fine, 1.0, relabel_m=relabel_m)
+    assert check_coarsening(result.base, result.fences, result.kept, tolerance_m=1.0).total == 0
+    kept = {tuple(p): int(lab_) for p, lab_ in zip(result.fences.coords.tolist(), result.fences.label, strict=True)}
+    if relabelled:
+        # the obstacle vertices went into the chord (0, 0)-(3, 0), which became obstacle at both ends:
+        # the two field-of-view segments (1.00005 m each) it turned into obstacle fit relabel_m
+        assert (1.0, -0.01) not in kept
+        assert kept[(0.0, 0.0)] == kept[(3.0, 0.0)] == Label.OBSTACLE
+        assert kept[(3.0, 3.0)] == kept[(0.0, 3.0)] == Label.FIELD_OF_VIEW
+    else:
+        # both obstacle vertices border field-of-view vertices, so they and their neighbours stay
+        assert {(1.0, -0.01), (2.0, -0.01), (0.0, 0.0), (3.0, 0.0)} <= set(kept)
+        assert kept[(1.0, -0.01)] == Label.OBSTACLE
+        assert kept[(0.0, 0.0)] == Label.FIELD_OF_VIEW
+
+
+def test_the_checker_catches_an_obstacle_vertex_removed_into_a_field_of_view_chord() -> None:
+    xy = [(0.0, 0.0), (1.0, -0.01), (3.0, 0.0), (3.0, 3.0), (0.0, 3.0)]
+    lab = np.array([Label.FIELD_OF_VIEW, Label.OBSTACLE, *[Label.FIELD_OF_VIEW] * 3])
+    fine = free_set(ring(xy, label=lab))
+    kept = np.array([True, False, True, True, True])
+    coarse = free_set(ring([xy[0], *xy[2:]], label=lab[kept], sigma_m=0.01))
+    assert check_coarsening(fine, coarse, kept).label == 1
+    relabelled = lab[kept].copy()
+    relabelled[:2] = Label.OBSTACLE
+    assert check_coarsening(fine, free_set(ring([xy[0], *xy[2:]], label=relabelled, sigma_m=0.01)), kept).label == 0
 
 
 @pytest.mark.parametrize(("relabel_m", "merged"), [(1.9, False), (2.0, True)])
