@@ -18,7 +18,7 @@ from fencesctl.pipeline.config import CoarsenConfig
 
 def _print_curve(rows: list[dict[str, object]], outdir: Path) -> None:
     table = Table(title=f"coarsening curve ({outdir / coarsen_stage.CURVE_TABLE})", title_justify="left")
-    keys = ["kind", "max_bytes", "met", "tolerance_m", "nbytes", "vertices", "free_lost_share", "obstacle_chamfer_m"]
+    keys = ["kind", "max_bytes", "met", "tolerance_m", "nbytes", "bytes_share", "free_lost_share", "obstacle_chamfer_m"]
     keys += ["sigma_growth_m", "violations"]
     keys += [k for k in ("false_free_ratio", "completeness") if k in rows[0]]
     for key in keys:
@@ -47,6 +47,13 @@ def coarsen(
     ),
     truth: Path | None = typer.Option(
         None, "--truth", help="Log with ground truth for the curve (default: the log in summary.json, if it has truth)."
+    ),
+    obstacle_factor: float = typer.Option(
+        coarsen_stage.OBSTACLE_FACTOR,
+        "--obstacle-factor",
+        min=1.0,
+        help="Obstacle contours use this multiple of the tolerance (their error moves into sigma_m; "
+        "free space cut off is lost), so a budget spends obstacle accuracy first.",
     ),
     source: list[str] = typer.Option([], "--source", help="Only sets of this source (e.g. fused); repeatable."),
     check: bool = typer.Option(True, "--check/--no-check", help="Verify the safety rules on every set."),
@@ -80,7 +87,9 @@ def coarsen(
             dst = out if out is not None else (src if src.is_dir() else src.parent)
             n = len(coarsen_stage.CURVE_TOLERANCES_M) + len(coarsen_stage.CURVE_BUDGET_SHARES) + 1
             with progress_bar("curve", n, quiet=quiet or json_out) as bar:
-                rows = coarsen_stage.coarsening_curve(src, dst, truth_log=truth, progress=bar.advance)
+                rows = coarsen_stage.coarsening_curve(
+                    src, dst, truth_log=truth, obstacle_factor=obstacle_factor, progress=bar.advance
+                )
             if json_out:
                 print_json(rows)
             else:
@@ -100,7 +109,14 @@ def coarsen(
         config = CoarsenConfig(tolerance_m=tolerance_m, max_bytes=max_bytes)
         with progress_bar("coarsen", None, quiet=quiet or json_out) as bar:
             summary = coarsen_stage.coarsen_folder(
-                src, out, config, sources=source or None, check=check, foxglove=foxglove, progress=bar.advance
+                src,
+                out,
+                config,
+                sources=source or None,
+                check=check,
+                foxglove=foxglove,
+                obstacle_factor=obstacle_factor,
+                progress=bar.advance,
             )
         if json_out:
             print_json(summary)

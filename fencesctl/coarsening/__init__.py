@@ -10,11 +10,20 @@
 
 from fencesctl.coarsening.budget import MIN_TOLERANCE_M, BudgetResult, coarsen_to_budget
 from fencesctl.coarsening.size import cdr_nbytes, cdr_nbytes_for
-from fencesctl.coarsening.vertex_removal import CONTACT_M, Coarsening, coarsen, coarsen_detailed
+from fencesctl.coarsening.vertex_removal import (
+    CONTACT_M,
+    OBSTACLE_FACTOR,
+    RELABEL_FACTOR,
+    Coarsening,
+    coarsen,
+    coarsen_detailed,
+)
 
 __all__ = [
     "CONTACT_M",
     "MIN_TOLERANCE_M",
+    "OBSTACLE_FACTOR",
+    "RELABEL_FACTOR",
     "BudgetResult",
     "Coarsening",
     "cdr_nbytes",

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fencesctl.coarsening.size import cdr_nbytes
-from fencesctl.coarsening.vertex_removal import Coarsening, coarsen_detailed
+from fencesctl.coarsening.vertex_removal import OBSTACLE_FACTOR, Coarsening, coarsen_detailed
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import Fences
 
@@ -50,6 +50,7 @@ class BudgetResult:
         met: whether ``nbytes <= max_bytes``.
         coarsenings: how many coarsenings the search ran.
         frozen_polygons: free-space polygons left untouched (see :mod:`.vertex_removal`).
+        obstacle_tolerance_m: tolerance of the obstacle contours (``obstacle_factor * tolerance_m``).
     """
 
     fences: Fences
@@ -62,6 +63,7 @@ class BudgetResult:
     met: bool
     coarsenings: int
     frozen_polygons: int
+    obstacle_tolerance_m: float = 0.0
 
 
 def _diagonal(fences: Fences) -> float:
@@ -71,7 +73,9 @@ def _diagonal(fences: Fences) -> float:
     return float(np.hypot(span[0], span[1]))
 
 
-def coarsen_to_budget(fences: Fences, max_bytes: int, *, relative_precision: float = 0.02) -> BudgetResult:
+def coarsen_to_budget(
+    fences: Fences, max_bytes: int, *, relative_precision: float = 0.02, obstacle_factor: float = OBSTACLE_FACTOR
+) -> BudgetResult:
     """The least coarsened version of ``fences`` that fits in ``max_bytes`` (see the module docstring).
 
     Args:
@@ -79,6 +83,8 @@ def coarsen_to_budget(fences: Fences, max_bytes: int, *, relative_precision: flo
         max_bytes: budget in bytes of one Fences message.
         relative_precision: the search stops when the tolerance bracket ``hi / lo`` is within
             ``1 + relative_precision``.
+        obstacle_factor: obstacle contours are coarsened at this multiple of the tolerance
+            searched (:func:`~fencesctl.coarsening.coarsen`).
 
     Returns:
         The coarse set with its tolerance and size; ``met`` is False when no tolerance fits.
@@ -100,7 +106,7 @@ def coarsen_to_budget(fences: Fences, max_bytes: int, *, relative_precision: flo
         )
     hi_tol = max(_diagonal(fences), MIN_TOLERANCE_M)
     runs = 1
-    best: Coarsening = coarsen_detailed(fences, hi_tol)
+    best: Coarsening = coarsen_detailed(fences, hi_tol, obstacle_factor=obstacle_factor)
     best_nbytes = cdr_nbytes(best.fences)
     if best_nbytes > max_bytes:
         return BudgetResult(
@@ -114,16 +120,17 @@ def coarsen_to_budget(fences: Fences, max_bytes: int, *, relative_precision: flo
             False,
             runs,
             best.frozen_polygons,
+            best.obstacle_tolerance_m,
         )
     lo_tol = MIN_TOLERANCE_M
-    trial = coarsen_detailed(fences, lo_tol)
+    trial = coarsen_detailed(fences, lo_tol, obstacle_factor=obstacle_factor)
     runs += 1
     if cdr_nbytes(trial.fences) <= max_bytes:
         best, best_nbytes = trial, cdr_nbytes(trial.fences)
     else:
         while hi_tol / lo_tol > 1.0 + relative_precision:
             mid = math.sqrt(lo_tol * hi_tol)
-            trial = coarsen_detailed(fences, mid)
+            trial = coarsen_detailed(fences, mid, obstacle_factor=obstacle_factor)
             runs += 1
             size = cdr_nbytes(trial.fences)
             if size <= max_bytes:
@@ -141,4 +148,5 @@ def coarsen_to_budget(fences: Fences, max_bytes: int, *, relative_precision: flo
         True,
         runs,
         best.frozen_polygons,
+        best.obstacle_tolerance_m,
     )

@@ -157,7 +157,14 @@ def _absorbed_bad(fine: Fences, coarse: Fences, keep_contour: NDArray[np.bool_],
     return int(np.count_nonzero(~covered))
 
 
-def check_coarsening(fine: Fences, coarse: Fences, kept: ArrayLike, *, tolerance_m: float | None = None) -> Violations:
+def check_coarsening(
+    fine: Fences,
+    coarse: Fences,
+    kept: ArrayLike,
+    *,
+    tolerance_m: float | None = None,
+    obstacle_tolerance_m: float | None = None,
+) -> Violations:
     """Count violations of the safe-coarsening rules (see the module docstring).
 
     Args:
@@ -165,6 +172,7 @@ def check_coarsening(fine: Fences, coarse: Fences, kept: ArrayLike, *, tolerance
         coarse: the set after.
         kept: ``(N,)`` bool over the fine vertices, those ``coarse`` keeps.
         tolerance_m: if given, also count removed vertices farther than this from the coarse contour.
+        obstacle_tolerance_m: the tolerance of obstacle contours, if it differs (default ``tolerance_m``).
 
     Raises:
         FencesValidationError: if ``coarse`` is not ``fine`` restricted to ``kept``.
@@ -197,7 +205,13 @@ def check_coarsening(fine: Fences, coarse: Fences, kept: ArrayLike, *, tolerance
     label_bad = int(
         np.count_nonzero((fine.label[removed] == Label.OBSTACLE) & ~(obstacle[coarse_pos[a]] & obstacle[coarse_pos[b]]))
     )
-    tol_bad = 0 if tolerance_m is None else int(np.count_nonzero(d > tolerance_m + VALUE_SLACK))
+    obstacle_tol = tolerance_m if obstacle_tolerance_m is None else obstacle_tolerance_m
+    tol_bad = 0
+    if tolerance_m is not None and obstacle_tol is not None:
+        tol_u = np.where(
+            fine.contour_class[fine.vertex_contour[removed]] == ContourClass.OBSTACLE, obstacle_tol, tolerance_m
+        )
+        tol_bad = int(np.count_nonzero(d > tol_u + VALUE_SLACK))
 
     # free space: every coarse polygon inside its fine polygon
     fine_outer, fine_polys = free_polygons(fine)
@@ -223,7 +237,7 @@ def check_coarsening(fine: Fences, coarse: Fences, kept: ArrayLike, *, tolerance
         untouched = shapely.equals_exact(coarse_polys[changed], fine_polys[changed], 0.0)
         containment = int(np.count_nonzero(outside > slack)) + int(np.count_nonzero(~untouched))
     return Violations(
-        absorbed=_absorbed_bad(fine, coarse, keep_contour, tolerance_m),
+        absorbed=_absorbed_bad(fine, coarse, keep_contour, obstacle_tol),
         containment=containment,
         invalid=invalid,
         sigma_cover=sigma_bad,

@@ -9,7 +9,11 @@ geometry as the metrics (:mod:`fencesctl.metrics.geometry`), no ground truth nee
 * ``obstacle_chamfer_m``: ½ (length-weighted mean distance from the coarse obstacle contours to
   the fine ones + the reverse), ``obstacle_hausdorff_m`` the larger directed maximum;
 * ``sigma_mean_m``: length-weighted mean ``sigma_m`` along the coarse obstacle contours;
-  ``sigma_growth_m`` the same minus the fine set's (the accuracy moved into the uncertainty).
+  ``sigma_growth_m`` the same minus the fine set's (the accuracy moved into the uncertainty);
+* ``boundary_obstacle_share``: share of the free-space boundary length labelled obstacle (a
+  segment counts by the share of its two ends that are obstacle), and ``fine_...`` of the fine
+  set: coarsening may only raise it (field of view turned obstacle, never the reverse);
+* ``obstacle_contours``: obstacle contours in the coarse set (joined and absorbed ones go).
 """
 
 from __future__ import annotations
@@ -17,10 +21,12 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+import numpy as np
 import shapely
 
 from fencesctl.coarsening.size import cdr_nbytes
-from fencesctl.core.fences import Fences
+from fencesctl.core.fences import ContourClass, ContourKind, Fences, Label
+from fencesctl.core.interpolation import segments
 from fencesctl.metrics.geometry import free_space_geometry, obstacle_samples, path_distance, weighted_mean
 
 __all__ = ["CoarseComparison", "compare_coarse"]
@@ -44,10 +50,27 @@ class CoarseComparison:
     obstacle_hausdorff_m: float
     sigma_mean_m: float
     sigma_growth_m: float
+    boundary_obstacle_share: float
+    fine_boundary_obstacle_share: float
+    obstacle_contours: int
+    fine_obstacle_contours: int
 
     def as_dict(self) -> dict[str, float | int]:
         """Plain ``{key: value}``."""
         return asdict(self)
+
+
+def _boundary_obstacle_share(fences: Fences) -> float:
+    """Share of the free-space boundary length labelled obstacle (NaN without free space)."""
+    start, end, contour = segments(fences)
+    free = (fences.kind[contour] == ContourKind.POLYGON) & (fences.contour_class[contour] == ContourClass.FREE_SPACE)
+    start, end = start[free], end[free]
+    length = np.hypot(*(fences.coords[end] - fences.coords[start]).T)
+    total = float(length.sum())
+    if total <= 0.0:
+        return math.nan
+    obstacle = (fences.label == Label.OBSTACLE).astype(np.float64)
+    return float(np.sum(length * 0.5 * (obstacle[start] + obstacle[end])) / total)
 
 
 def compare_coarse(fine: Fences, coarse: Fences, *, sample_step_m: float = 0.05) -> CoarseComparison:
@@ -74,6 +97,7 @@ def compare_coarse(fine: Fences, coarse: Fences, *, sample_step_m: float = 0.05)
         sigma_mean = weighted_mean(b.sigma_m, b.weights)
         sigma_growth = sigma_mean - weighted_mean(a.sigma_m, a.weights)
     nbytes, fine_nbytes = cdr_nbytes(coarse), cdr_nbytes(fine)
+    obstacle_class = ContourClass.OBSTACLE
     return CoarseComparison(
         nbytes=nbytes,
         fine_nbytes=fine_nbytes,
@@ -89,4 +113,8 @@ def compare_coarse(fine: Fences, coarse: Fences, *, sample_step_m: float = 0.05)
         obstacle_hausdorff_m=float(hausdorff),
         sigma_mean_m=float(sigma_mean),
         sigma_growth_m=float(sigma_growth),
+        boundary_obstacle_share=_boundary_obstacle_share(coarse),
+        fine_boundary_obstacle_share=_boundary_obstacle_share(fine),
+        obstacle_contours=int(np.count_nonzero(coarse.contour_class == obstacle_class)),
+        fine_obstacle_contours=int(np.count_nonzero(fine.contour_class == obstacle_class)),
     )

@@ -33,6 +33,13 @@ one to :data:`MAX_RUN` consecutive vertices ``v1..vs`` between their kept neighb
    of one round share no vertex and each stays valid next to the others (each was checked
    against the vertices before the round). Rounds repeat until nothing can go.
 
+**Two tolerances.** Contours of class obstacle use ``obstacle_factor`` (default
+:data:`OBSTACLE_FACTOR`) times the tolerance of the free-space polygons. The error of an
+obstacle stretch is not lost: it moves into ``sigma_m``, which every consumer reads (fusion,
+metrics, functions); free space cut off is lost for good. So, per byte, coarsening obstacles
+harder is the cheaper trade, and a byte budget spends obstacle accuracy first. Everything
+said below of "the tolerance" of an obstacle contour means its own.
+
 Four steps come before the rounds:
 
 * **Repair.** A free-space polygon that shapely finds invalid (self-touching rings, as
@@ -88,7 +95,7 @@ from fencesctl.coarsening.repair import repair_free_polygons
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
 
-__all__ = ["CONTACT_M", "Coarsening", "coarsen", "coarsen_detailed"]
+__all__ = ["CONTACT_M", "OBSTACLE_FACTOR", "RELABEL_FACTOR", "Coarsening", "coarsen", "coarsen_detailed"]
 
 CONTACT_M = 1e-7
 """Distance (metres) within which a vertex counts as touching a removal triangle (and blocks it)."""
@@ -100,6 +107,9 @@ _INF_RANK = np.iinfo(np.int64).max
 
 MAX_RUN = 4
 """Most consecutive vertices one removal replaces by a single chord."""
+
+OBSTACLE_FACTOR = 4.0
+"""Default tolerance of obstacle contours as a multiple of the free-space one (see the module docstring)."""
 
 RELABEL_FACTOR = 2.0
 """Default ``relabel_m`` as a multiple of the tolerance (see the module docstring, rule 2)."""
@@ -114,7 +124,8 @@ class Coarsening:
         base: the fine set with invalid free-space polygons repaired (:mod:`.repair`); it is
             the input itself when nothing needed repair.
         kept: ``(N,)`` bool over the vertices of ``base``: which of them the coarse set keeps.
-        tolerance_m: the tolerance used.
+        tolerance_m: the tolerance used (free space; obstacle contours: ``obstacle_factor`` times it).
+        obstacle_tolerance_m: the tolerance of the obstacle contours.
         rounds: removal rounds run.
         frozen_polygons: free-space polygons (outer ring + holes) left untouched (see module).
         repaired_polygons: invalid free-space polygons replaced by their valid rings first.
@@ -135,6 +146,7 @@ class Coarsening:
     merged_holes: int
     joined_polylines: int = 0
     absorbed_polylines: int = 0
+    obstacle_tolerance_m: float = math.nan
 
 
 def _ring_areas(coords: NDArray[np.float64], offsets: NDArray[np.int64], vc: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -390,7 +402,9 @@ def _candidates(
     return np.asarray(chain[np.all(chain >= 0, axis=1)], dtype=np.int64)
 
 
-def coarsen_detailed(fences: Fences, tolerance_m: float, *, relabel_m: float | None = None) -> Coarsening:
+def coarsen_detailed(
+    fences: Fences, tolerance_m: float, *, relabel_m: float | None = None, obstacle_factor: float = OBSTACLE_FACTOR
+) -> Coarsening:
     """:func:`coarsen`, with the kept-vertex mask and counters.
 
     Raises:
@@ -399,14 +413,19 @@ def coarsen_detailed(fences: Fences, tolerance_m: float, *, relabel_m: float | N
     _check_tolerance(tolerance_m)
     relabel = RELABEL_FACTOR * tolerance_m if relabel_m is None else relabel_m
     _check_tolerance(relabel)
+    obstacle_tolerance_m = obstacle_factor * tolerance_m
+    if not (math.isfinite(obstacle_factor) and obstacle_factor >= 1.0):
+        msg = f"coarsen: obstacle_factor must be a finite number >= 1, got {obstacle_factor!r}"
+        raise FencesValidationError(msg)
     fences, repaired = repair_free_polygons(fences)
     fences, merged = merge_holes(fences, tolerance_m)
-    fences, joined = join_polylines(fences, tolerance_m)
+    fences, joined = join_polylines(fences, obstacle_tolerance_m)
     n = fences.n_vertices
     sigma = fences.sigma_m.copy()
     exist = fences.existence.copy()
     label = fences.label.copy()
     rings = _Rings(fences)
+    tol_c = np.where(fences.contour_class == ContourClass.OBSTACLE, obstacle_tolerance_m, tolerance_m)
     dropped = _droppable(fences, rings, tolerance_m)
     kept = ~dropped[rings.vc] if n else np.ones(0, dtype=bool)
     coords = fences.coords
@@ -435,7 +454,7 @@ def coarsen_detailed(fences: Fences, tolerance_m: float, *, relabel_m: float | N
             # the chord is obstacle (at an end, or at both once an obstacle vertex goes): it may turn
             # at most ``relabel`` metres of field of view into obstacle
             obstacle_chord = np.any(label[fine] == Label.OBSTACLE, axis=1)
-            ok = (error <= tolerance_m) & (~obstacle_chord | (fov_m <= relabel))
+            ok = (error <= tol_c[rings.vc[fine[:, 0]]]) & (~obstacle_chord | (fov_m <= relabel))
             chain, fine, error, cover, least = chain[ok], fine[ok], error[ok], cover[ok], least[ok]
             is_free = rings.side_c[rings.vc[fine[:, 0]]] != 0
             ok = np.ones(chain.shape[0], dtype=bool)
@@ -488,7 +507,7 @@ def coarsen_detailed(fences: Fences, tolerance_m: float, *, relabel_m: float | N
         source=fences.source,
         viewpoint=fences.viewpoint,
     )
-    coarse, vmask, absorbed = absorb_polylines(coarse, fences, vmask, tolerance_m)
+    coarse, vmask, absorbed = absorb_polylines(coarse, fences, vmask, obstacle_tolerance_m)
     return Coarsening(
         coarse,
         fences,
@@ -501,10 +520,11 @@ def coarsen_detailed(fences: Fences, tolerance_m: float, *, relabel_m: float | N
         merged,
         joined,
         absorbed,
+        obstacle_tolerance_m,
     )
 
 
-def coarsen(fences: Fences, tolerance_m: float) -> Fences:
+def coarsen(fences: Fences, tolerance_m: float, *, obstacle_factor: float = OBSTACLE_FACTOR) -> Fences:
     """Remove vertices of ``fences`` in the safe direction, every removed vertex within ``tolerance_m``.
 
     See the module docstring for the rules: free-space polygons only shrink (holes only
@@ -515,13 +535,14 @@ def coarsen(fences: Fences, tolerance_m: float) -> Fences:
 
     Args:
         fences: the fine set, any frame and source.
-        tolerance_m: largest distance, metres, of a removed vertex from the coarse contour.
+        tolerance_m: largest distance, metres, of a removed vertex from the coarse free-space contour.
+        obstacle_factor: obstacle contours use ``obstacle_factor * tolerance_m`` (>= 1).
 
     Returns:
         The coarse set: a subset of the vertices of ``fences`` with updated ``sigma_m`` and
         existence.
 
     Raises:
-        FencesValidationError: if ``tolerance_m`` is negative or not finite.
+        FencesValidationError: if ``tolerance_m`` is negative or not finite, or ``obstacle_factor < 1``.
     """
-    return coarsen_detailed(fences, tolerance_m).fences
+    return coarsen_detailed(fences, tolerance_m, obstacle_factor=obstacle_factor).fences

@@ -21,17 +21,23 @@ from typing import Any
 
 import cv2
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
-from fencesctl.coarsening import BudgetResult, Coarsening, cdr_nbytes, coarsen_detailed, coarsen_to_budget
+from fencesctl.coarsening import (
+    OBSTACLE_FACTOR,
+    BudgetResult,
+    Coarsening,
+    cdr_nbytes,
+    coarsen_detailed,
+    coarsen_to_budget,
+)
 from fencesctl.coarsening.checks import Violations, check_coarsening
 from fencesctl.coarsening.compare import compare_coarse
 from fencesctl.core.errors import LogReadError, OutputError
 from fencesctl.core.fences import Fences
 from fencesctl.core.truth import GroundTruth
 from fencesctl.io.atomic import atomic_path
+from fencesctl.io.coarsening_table import write_curve_table
 from fencesctl.io.fences_files import FencesOutputs, read_fences
 from fencesctl.io.fences_mcap import FUSED_SOURCE
 from fencesctl.io.grid_files import read_grid
@@ -62,17 +68,26 @@ class CoarsenedSet:
     nbytes: int
     fine_nbytes: int
     met: bool
+    obstacle_tolerance_m: float = 0.0
 
 
-def coarsen_set(fences: Fences, config: CoarsenConfig) -> CoarsenedSet:
-    """Coarsen one set to ``config.tolerance_m`` or to ``config.max_bytes`` (unchanged when both are off)."""
+def coarsen_set(fences: Fences, config: CoarsenConfig, *, obstacle_factor: float = OBSTACLE_FACTOR) -> CoarsenedSet:
+    """Coarsen one set to ``config.tolerance_m`` or to ``config.max_bytes`` (unchanged when both are off).
+
+    Obstacle contours use ``obstacle_factor`` times the tolerance (:func:`~fencesctl.coarsening.coarsen`).
+    """
     fine_nbytes = cdr_nbytes(fences)
     if config.max_bytes is not None:
-        r = coarsen_to_budget(fences, config.max_bytes)
-        return CoarsenedSet(r.fences, r.base, r.kept, r.tolerance_m, r.nbytes, fine_nbytes, r.met)
+        r = coarsen_to_budget(fences, config.max_bytes, obstacle_factor=obstacle_factor)
+        return CoarsenedSet(
+            r.fences, r.base, r.kept, r.tolerance_m, r.nbytes, fine_nbytes, r.met, r.obstacle_tolerance_m
+        )
     if config.tolerance_m is not None:
-        c = coarsen_detailed(fences, config.tolerance_m)
-        return CoarsenedSet(c.fences, c.base, c.kept, config.tolerance_m, cdr_nbytes(c.fences), fine_nbytes, True)
+        c = coarsen_detailed(fences, config.tolerance_m, obstacle_factor=obstacle_factor)
+        nbytes = cdr_nbytes(c.fences)
+        return CoarsenedSet(
+            c.fences, c.base, c.kept, config.tolerance_m, nbytes, fine_nbytes, True, c.obstacle_tolerance_m
+        )
     return CoarsenedSet(fences, fences, np.ones(fences.n_vertices, dtype=bool), 0.0, fine_nbytes, fine_nbytes, True)
 
 
@@ -96,6 +111,7 @@ def coarsen_folder(
     sources: Sequence[str] | None = None,
     check: bool = True,
     foxglove: bool = True,
+    obstacle_factor: float = OBSTACLE_FACTOR,
     progress: Callable[[int], None] = lambda _: None,
 ) -> dict[str, Any]:
     """Coarsen every Fences set of ``src`` into ``dst`` (same files); returns the summary.
@@ -107,6 +123,7 @@ def coarsen_folder(
         sources: only sets of these sources (``None``: all).
         check: verify every set with :func:`~fencesctl.coarsening.checks.check_coarsening`.
         foxglove: also write the Foxglove views.
+        obstacle_factor: obstacle contours use this multiple of the tolerance.
         progress: called with 1 per set.
 
     Raises:
@@ -126,10 +143,16 @@ def coarsen_folder(
     over_budget = 0
     with FencesOutputs(dst, foxglove=foxglove) as out:
         for fences in read_fences(src, sources):
-            result = coarsen_set(fences, config)
+            result = coarsen_set(fences, config, obstacle_factor=obstacle_factor)
             out.write(result.fences)
             if check:
-                found = check_coarsening(result.base, result.fences, result.kept, tolerance_m=config.tolerance_m)
+                found = check_coarsening(
+                    result.base,
+                    result.fences,
+                    result.kept,
+                    tolerance_m=config.tolerance_m,
+                    obstacle_tolerance_m=None if config.tolerance_m is None else result.obstacle_tolerance_m,
+                )
                 for key, value in found.as_dict().items():
                     violations[key] += value
             over_budget += not result.met
@@ -155,6 +178,7 @@ def coarsen_folder(
         "output": str(dst),
         "tolerance_m": config.tolerance_m,
         "max_bytes": config.max_bytes,
+        "obstacle_factor": obstacle_factor,
         "sets": sum(s["sets"] for s in per_source.values()),
         "sets_over_budget": over_budget,
         "fine_bytes": fine_total,
@@ -206,10 +230,18 @@ def _grid_bytes(src: Path) -> int | None:
 
 
 def _curve_row(fine: Fences, result: Coarsening | BudgetResult, truth: GroundTruth | None) -> dict[str, Any]:
+    found = check_coarsening(
+        result.base,
+        result.fences,
+        result.kept,
+        tolerance_m=result.tolerance_m,
+        obstacle_tolerance_m=result.obstacle_tolerance_m,
+    )
     row: dict[str, Any] = {
         "tolerance_m": result.tolerance_m,
+        "obstacle_tolerance_m": result.obstacle_tolerance_m,
         **compare_coarse(fine, result.fences).as_dict(),
-        "violations": check_coarsening(result.base, result.fences, result.kept, tolerance_m=result.tolerance_m).total,
+        "violations": found.total,
     }
     if truth is not None:
         m = truth_metrics(result.fences, truth)
@@ -230,6 +262,7 @@ def coarsening_curve(
     truth_log: Path | None = None,
     tolerances_m: Sequence[float] = CURVE_TOLERANCES_M,
     budget_shares: Sequence[float] = CURVE_BUDGET_SHARES,
+    obstacle_factor: float = OBSTACLE_FACTOR,
     progress: Callable[[int], None] = lambda _: None,
 ) -> list[dict[str, Any]]:
     """Error against bytes for the latest fused set of ``src``; writes the table and the picture into ``dst``.
@@ -242,7 +275,8 @@ def coarsening_curve(
     chamfer to the fine set, sigma growth), the rule violations (``violations``, 0 for a safe
     coarsening), ``grid_bytes`` and, with ground truth (``truth_log``, or the log named in
     ``src/summary.json`` when it has a truth channel), ``false_free_ratio``, ``false_free_m2``,
-    ``completeness``, ``free_iou`` and ``chamfer_m`` of ``metrics truth``.
+    ``completeness``, ``free_iou`` and ``chamfer_m`` of ``metrics truth``. Obstacle contours are
+    coarsened at ``obstacle_factor`` times each tolerance (column ``obstacle_tolerance_m``).
 
     Raises:
         LogReadError: if ``src`` holds no fused set, or ``truth_log`` has no ground truth.
@@ -254,32 +288,22 @@ def coarsening_curve(
     grid_bytes = _grid_bytes(src)
     rows: list[dict[str, Any]] = []
     for tolerance in tolerances_m:
-        row = _curve_row(fine, coarsen_detailed(fine, tolerance), truth)
+        row = _curve_row(fine, coarsen_detailed(fine, tolerance, obstacle_factor=obstacle_factor), truth)
         rows.append({"kind": "tolerance", "max_bytes": None, "met": None, **row, "grid_bytes": grid_bytes})
         progress(1)
     budgets = sorted({max(1, round(share * fine_nbytes)) for share in budget_shares}, reverse=True)
     if fine_nbytes > BUS_BUDGET_BYTES:
         budgets = sorted({*budgets, BUS_BUDGET_BYTES}, reverse=True)
     for budget in budgets:
-        result = coarsen_to_budget(fine, budget)
+        result = coarsen_to_budget(fine, budget, obstacle_factor=obstacle_factor)
         row = _curve_row(fine, result, truth)
         rows.append({"kind": "budget", "max_bytes": budget, "met": result.met, **row, "grid_bytes": grid_bytes})
         progress(1)
     dst.mkdir(parents=True, exist_ok=True)
-    _write_rows(dst / CURVE_TABLE, rows)
+    write_curve_table(dst / CURVE_TABLE, rows)
     curve_rows = [r for r in rows if r["kind"] == "tolerance"]
     write_png(dst / CURVE_PNG, render_curve(curve_rows, title=f"{fine.source} set of {src}"))
     return rows
-
-
-def _write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
-    table = pa.Table.from_pylist(rows)
-    try:
-        with atomic_path(path) as tmp:
-            pq.write_table(table, tmp)
-    except OSError as err:
-        msg = f"{path}: cannot write Parquet: {err}"
-        raise OutputError(msg) from err
 
 
 # -- the picture ----------------------------------------------------------------------------

@@ -8,7 +8,7 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fencesctl.coarsening import cdr_nbytes, coarsen, coarsen_to_budget
+from fencesctl.coarsening import OBSTACLE_FACTOR, cdr_nbytes, coarsen, coarsen_to_budget
 from fencesctl.coarsening.checks import check_coarsening
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.truth import GroundTruth, PolygonSet
@@ -29,9 +29,17 @@ def test_a_met_budget_fits_and_is_coarsen_at_the_reported_tolerance(seed: int, s
         assert result.nbytes <= budget
     else:
         assert result.nbytes > budget
-    again = coarsen(fine, result.tolerance_m) if result.tolerance_m > 0 else fine
+    again = coarsen(fine, result.tolerance_m, obstacle_factor=OBSTACLE_FACTOR) if result.tolerance_m > 0 else fine
     assert np.array_equal(again.coords, result.fences.coords)
-    assert check_coarsening(result.base, result.fences, result.kept, tolerance_m=result.tolerance_m).total == 0
+    assert result.obstacle_tolerance_m == pytest.approx(OBSTACLE_FACTOR * result.tolerance_m)
+    found = check_coarsening(
+        result.base,
+        result.fences,
+        result.kept,
+        tolerance_m=result.tolerance_m,
+        obstacle_tolerance_m=result.obstacle_tolerance_m,
+    )
+    assert found.total == 0
 
 
 def test_a_set_that_fits_comes_back_unchanged() -> None:

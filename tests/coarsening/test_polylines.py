@@ -33,7 +33,7 @@ def test_two_collinear_pieces_with_a_small_gap_become_one_segment() -> None:
     assert joined.contour_id.tolist() == [1, 2]
     assert joined.coords.tolist() == [[0.0, 0.0], [1.0, 0.0], [1.1, 0.0], [2.0, 0.0], [9.0, 9.0], [9.0, 10.0]]
     assert join_polylines(fine, 0.09)[1] == 0  # the gap is 0.1 m
-    result = coarsen_detailed(fine, 0.2)
+    result = coarsen_detailed(fine, 0.2, obstacle_factor=1.0)
     assert result.joined_polylines == 1
     assert result.fences.coords.tolist() == [[0.0, 0.0], [2.0, 0.0], [9.0, 9.0], [9.0, 10.0]]
     assert check_coarsening(result.base, result.fences, result.kept, tolerance_m=0.2).total == 0
@@ -43,8 +43,8 @@ def test_a_parallel_fragment_is_absorbed_and_the_absorber_sigma_covers_it() -> N
     long = line([(0.0, 0.0), (4.0, 0.0)], 1, sigma_m=np.array([0.01, 0.01]), existence=np.array([0.9, 0.9]))
     short = line([(1.0, 0.3), (2.0, 0.3)], 2, sigma_m=np.array([0.04, 0.04]), existence=np.array([0.5, 0.6]))
     fine = Fences.from_contours([long, short])
-    assert coarsen_detailed(fine, 0.29).absorbed_polylines == 0  # 0.3 m away
-    result = coarsen_detailed(fine, 0.3)
+    assert coarsen_detailed(fine, 0.29, obstacle_factor=1.0).absorbed_polylines == 0  # 0.3 m away
+    result = coarsen_detailed(fine, 0.3, obstacle_factor=1.0)
     assert result.absorbed_polylines == 1
     assert result.fences.contour_id.tolist() == [1]
     assert result.fences.sigma_m == pytest.approx([math.hypot(0.04, 0.3)] * 2)
@@ -55,7 +55,7 @@ def test_a_parallel_fragment_is_absorbed_and_the_absorber_sigma_covers_it() -> N
 def test_an_obstacle_fragment_is_not_absorbed_by_a_field_of_view_stretch() -> None:
     fov = np.full(2, Label.FIELD_OF_VIEW, dtype=np.int8)
     fine = Fences.from_contours([line([(0.0, 0.0), (4.0, 0.0)], 1, label=fov), line([(1.0, 0.1), (2.0, 0.1)], 2)])
-    result = coarsen_detailed(fine, 0.5)
+    result = coarsen_detailed(fine, 0.5, obstacle_factor=1.0)
     assert result.absorbed_polylines == 0
     assert result.fences.n_contours == 2
 
@@ -82,7 +82,7 @@ def test_property_many_random_lines_coarsen_safely(seed: int, tolerance_m: float
             Contour(xy - xy[0] + rng.normal(size=2), LINE, OBS, c.sigma_m, c.existence, c.label, c.contour_id)
         )
     fine = Fences.from_contours(shifted)
-    result = coarsen_detailed(fine, tolerance_m)
+    result = coarsen_detailed(fine, tolerance_m, obstacle_factor=1.0)
     assert check_coarsening(result.base, result.fences, result.kept, tolerance_m=tolerance_m).total == 0
     # the joins keep every fine vertex: the base is a reordering of the fine set
     assert result.base.n_vertices == fine.n_vertices

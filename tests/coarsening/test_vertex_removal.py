@@ -152,8 +152,8 @@ def test_polyline_sigma_covers_the_displacement_and_existence_is_the_minimum() -
         existence=np.array([0.9, 0.4, 0.8]),
     )
     fine = Fences.from_contours([line])
-    assert coarsen(fine, 0.0999).n_vertices == 3
-    coarse = coarsen(fine, 0.1)
+    assert coarsen(fine, 0.0999, obstacle_factor=1.0).n_vertices == 3
+    coarse = coarsen(fine, 0.1, obstacle_factor=1.0)
     assert coarse.coords.tolist() == [[0.0, 0.0], [2.0, 0.0]]
     cover = math.hypot(0.05, 0.1)
     assert coarse.sigma_m == pytest.approx([cover, cover])
@@ -210,11 +210,24 @@ def test_empty_set() -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), tolerance_m=st.sampled_from([0.0, 0.01, 0.1, 0.5, 2.0, 1e6]))
-def test_property_safe_direction_holds_on_random_polygons_with_holes(seed: int, tolerance_m: float) -> None:
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    tolerance_m=st.sampled_from([0.0, 0.01, 0.1, 0.5, 2.0, 1e6]),
+    obstacle_factor=st.sampled_from([1.0, 4.0]),
+)
+def test_property_safe_direction_holds_on_random_polygons_with_holes(
+    seed: int, tolerance_m: float, obstacle_factor: float
+) -> None:
     fine = random_set(seed)
-    result = coarsen_detailed(fine, tolerance_m)
-    violations = check_coarsening(result.base, result.fences, result.kept, tolerance_m=tolerance_m)
+    result = coarsen_detailed(fine, tolerance_m, obstacle_factor=obstacle_factor)
+    assert result.obstacle_tolerance_m == obstacle_factor * tolerance_m
+    violations = check_coarsening(
+        result.base,
+        result.fences,
+        result.kept,
+        tolerance_m=tolerance_m,
+        obstacle_tolerance_m=result.obstacle_tolerance_m,
+    )
     assert violations.total == 0, violations
     # and the union of free space, as the metrics see it, only shrinks
     fine_free = free_space_geometry(fine)
@@ -239,3 +252,23 @@ def test_property_larger_tolerance_removes_at_least_as_many_vertices_of_open_lin
     assert sizes[-1] == 2 * coarse[-1].n_contours
     assert min(1, lines.n_contours) <= coarse[-1].n_contours <= lines.n_contours
     assert all(s >= sizes[-1] for s in sizes)
+
+
+def test_obstacle_contours_use_the_obstacle_factor_and_free_space_the_tolerance() -> None:
+    bump = Contour(np.array([[0.0, 0.0], [1.0, 0.3], [2.0, 0.0]]), ContourKind.POLYLINE, ContourClass.OBSTACLE)
+    free = ring([(0.0, 10.0), (2.0, 9.7), (4.0, 10.0), (4.0, 14.0), (0.0, 14.0)])  # convex vertex 0.3 m deep
+    fine = Fences.from_contours([bump, free])
+    for factor, line_vertices in ((1.0, 3), (2.9, 3), (3.0, 2), (4.0, 2)):
+        result = coarsen_detailed(fine, 0.1, obstacle_factor=factor)
+        assert np.diff(result.fences.offsets).tolist() == [line_vertices, 5]
+        assert (
+            check_coarsening(
+                result.base, result.fences, result.kept, tolerance_m=0.1, obstacle_tolerance_m=0.1 * factor
+            ).total
+            == 0
+        )
+    # the checker counts an obstacle removal beyond the free-space tolerance when told only that one
+    result = coarsen_detailed(fine, 0.1, obstacle_factor=4.0)
+    assert check_coarsening(result.base, result.fences, result.kept, tolerance_m=0.1).tolerance == 1
+    with pytest.raises(FencesValidationError, match="obstacle_factor"):
+        coarsen(fine, 0.1, obstacle_factor=0.5)
