@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fencesctl.coarsening.size import cdr_nbytes
-from fencesctl.coarsening.vertex_removal import OBSTACLE_FACTOR, Coarsening, coarsen_detailed
+from fencesctl.coarsening.vertex_removal import OBSTACLE_FACTOR, RELABEL_FACTOR, Coarsening, coarsen_detailed
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import Fences
 
@@ -74,7 +74,12 @@ def _diagonal(fences: Fences) -> float:
 
 
 def coarsen_to_budget(
-    fences: Fences, max_bytes: int, *, relative_precision: float = 0.02, obstacle_factor: float = OBSTACLE_FACTOR
+    fences: Fences,
+    max_bytes: int,
+    *,
+    relative_precision: float = 0.02,
+    obstacle_factor: float = OBSTACLE_FACTOR,
+    relabel_factor: float = RELABEL_FACTOR,
 ) -> BudgetResult:
     """The least coarsened version of ``fences`` that fits in ``max_bytes`` (see the module docstring).
 
@@ -85,6 +90,7 @@ def coarsen_to_budget(
             ``1 + relative_precision``.
         obstacle_factor: obstacle contours are coarsened at this multiple of the tolerance
             searched (:func:`~fencesctl.coarsening.coarsen`).
+        relabel_factor: field of view a chord may turn into obstacle, as a multiple of the tolerance.
 
     Returns:
         The coarse set with its tolerance and size; ``met`` is False when no tolerance fits.
@@ -106,7 +112,7 @@ def coarsen_to_budget(
         )
     hi_tol = max(_diagonal(fences), MIN_TOLERANCE_M)
     runs = 1
-    best: Coarsening = coarsen_detailed(fences, hi_tol, obstacle_factor=obstacle_factor)
+    best: Coarsening = coarsen_detailed(fences, hi_tol, obstacle_factor=obstacle_factor, relabel_factor=relabel_factor)
     best_nbytes = cdr_nbytes(best.fences)
     if best_nbytes > max_bytes:
         return BudgetResult(
@@ -123,14 +129,14 @@ def coarsen_to_budget(
             best.obstacle_tolerance_m,
         )
     lo_tol = MIN_TOLERANCE_M
-    trial = coarsen_detailed(fences, lo_tol, obstacle_factor=obstacle_factor)
+    trial = coarsen_detailed(fences, lo_tol, obstacle_factor=obstacle_factor, relabel_factor=relabel_factor)
     runs += 1
     if cdr_nbytes(trial.fences) <= max_bytes:
         best, best_nbytes = trial, cdr_nbytes(trial.fences)
     else:
         while hi_tol / lo_tol > 1.0 + relative_precision:
             mid = math.sqrt(lo_tol * hi_tol)
-            trial = coarsen_detailed(fences, mid, obstacle_factor=obstacle_factor)
+            trial = coarsen_detailed(fences, mid, obstacle_factor=obstacle_factor, relabel_factor=relabel_factor)
             runs += 1
             size = cdr_nbytes(trial.fences)
             if size <= max_bytes:

@@ -111,7 +111,7 @@ MAX_RUN = 4
 OBSTACLE_FACTOR = 4.0
 """Default tolerance of obstacle contours as a multiple of the free-space one (see the module docstring)."""
 
-RELABEL_FACTOR = 2.0
+RELABEL_FACTOR = 10.0
 """Default ``relabel_m`` as a multiple of the tolerance (see the module docstring, rule 2)."""
 
 
@@ -403,15 +403,28 @@ def _candidates(
 
 
 def coarsen_detailed(
-    fences: Fences, tolerance_m: float, *, relabel_m: float | None = None, obstacle_factor: float = OBSTACLE_FACTOR
+    fences: Fences,
+    tolerance_m: float,
+    *,
+    relabel_m: float | None = None,
+    relabel_factor: float = RELABEL_FACTOR,
+    obstacle_factor: float = OBSTACLE_FACTOR,
 ) -> Coarsening:
     """:func:`coarsen`, with the kept-vertex mask and counters.
+
+    Args:
+        fences: the fine set.
+        tolerance_m: the free-space tolerance, metres.
+        relabel_m: most field-of-view length one chord may turn into obstacle, metres
+            (default ``relabel_factor * tolerance_m``; 0 keeps every label change).
+        relabel_factor: the default of ``relabel_m`` as a multiple of the tolerance.
+        obstacle_factor: obstacle contours use ``obstacle_factor * tolerance_m`` (>= 1).
 
     Raises:
         FencesValidationError: if ``tolerance_m`` is negative or not finite.
     """
     _check_tolerance(tolerance_m)
-    relabel = RELABEL_FACTOR * tolerance_m if relabel_m is None else relabel_m
+    relabel = relabel_factor * tolerance_m if relabel_m is None else relabel_m
     _check_tolerance(relabel)
     obstacle_tolerance_m = obstacle_factor * tolerance_m
     if not (math.isfinite(obstacle_factor) and obstacle_factor >= 1.0):
