@@ -77,10 +77,10 @@ def main() -> None:
             _, spec, _, _ = read_grid(grid_path)
             gb = grid_nbytes(spec.shape)
             print(
-                f"dense float32 grid {gb:,} B: {gb / fine_nbytes:.1f}x the fine set; 64 KiB bus budget: "
-                f"{fine_nbytes / BUS_BYTES:.2f}x the fine set"
+                f"dense float32 grid {gb:,} B: {gb / fine_nbytes:.1f}x the fine set, "
+                f"which is {fine_nbytes / BUS_BYTES:.2f}x a 64 KiB bus budget"
             )
-        head = f"{'coarsening':>22} {'bytes':>8} {'share':>6} {'free':>7} {'chamf':>7} {'sigma+':>7} {'obst%':>6} {'viol':>4}"
+        head = f"{'coarsening':>22} {'bytes':>8} {'share':>6} {'free':>7} {'chamf':>7} {'sigma+':>7} {'obst':>6} {'viol':>4}"
         print(head + (" ffr     compl" if truth is not None else ""))
         print(row("fine", fine, fine, 0, truth))
         for t in TOLERANCES_M:
