@@ -80,3 +80,5 @@ def test_false_free_space_cannot_increase(seed: int, tolerance_m: float) -> None
     after = truth_metrics(coarsen(fine, tolerance_m), truth)
     assert after.false_free_m2 <= before.false_free_m2 + 1e-9 * max(1.0, shapely.area(free_space_geometry(fine)))
     assert after.extracted_free_m2 <= before.extracted_free_m2 + 1e-9 * max(1.0, before.extracted_free_m2)
+    # the ratio's denominator (observed occupied area) does not depend on the Fences
+    assert after.false_free_ratio <= before.false_free_ratio * (1 + 1e-9) + 1e-12
