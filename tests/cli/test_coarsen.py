@@ -79,6 +79,23 @@ def test_max_bytes_every_set_fits_its_serialised_message(outdir: Path, tmp_path:
     assert all(s < cdr_nbytes(f) for s, f in zip(sizes, fine, strict=True))
 
 
+def test_obstacle_factor_sets_the_tolerance_of_obstacle_contours(outdir: Path, tmp_path: Path) -> None:
+    dst = tmp_path / "factor1"
+    result = runner.invoke(
+        app, ["coarsen", str(outdir), "-o", str(dst), "--tolerance-m", "0.3", "--obstacle-factor", "1", "--json", "-q"]
+    )
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["obstacle_factor"] == 1.0
+    assert set(summary["violations"].values()) == {0}
+    for f, c in zip(read_fences(outdir), read_fences(dst), strict=True):
+        assert np.array_equal(c.coords, coarsen(f, 0.3, obstacle_factor=1.0).coords)
+    bad = runner.invoke(
+        app, ["coarsen", str(outdir), "-o", str(dst), "--tolerance-m", "0.3", "--obstacle-factor", "0.5"]
+    )
+    assert bad.exit_code == 2  # a usage error: below the minimum of 1
+
+
 def test_an_unreachable_budget_exits_3_with_a_warning(outdir: Path, tmp_path: Path) -> None:
     # below the smallest possible message (an empty set is ~70 bytes): no set can fit
     result = runner.invoke(app, ["coarsen", str(outdir), "-o", str(tmp_path / "x"), "--max-bytes", "20", "-q"])
