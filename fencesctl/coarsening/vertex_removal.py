@@ -71,7 +71,7 @@ vertices strictly between ``p`` and ``n``, with their fine ``sigma_m`` and exist
 The raised ends also raise (or lower) the attributes of the stretches on their other side:
 that only errs in the safe direction. Both rules apply to every contour class (the free-space
 boundary also keeps its accuracy in ``sigma_m``). Obstacle contours have no containment rule;
-their polyline ends are always kept and they are never dropped.
+vertex removal keeps their polyline ends (only joins and absorption below change them).
 
 After the rounds, an obstacle polyline wholly within the tolerance of a longer one is absorbed
 by it, the absorber's sigma raised to cover it (:func:`.polylines.absorb_polylines`).
@@ -542,9 +542,10 @@ def coarsen(fences: Fences, tolerance_m: float, *, obstacle_factor: float = OBST
 
     See the module docstring for the rules: free-space polygons only shrink (holes only
     grow), labels survive, ``sigma_m`` of the kept vertices grows to cover what they absorb
-    and existence of a merged stretch is the minimum of what it merged. Contours, their ids,
-    order, kinds and classes are unchanged; ``tolerance_m = 0`` removes only vertices that
-    lie exactly on their neighbours' segment.
+    and existence of a merged stretch is the minimum of what it merged. Contours keep their
+    ids, kinds and classes, except that thin free polygons are dropped, nearby holes merged and
+    obstacle polylines joined end to end or absorbed by a longer one (the survivor keeps its
+    id); ``tolerance_m = 0`` removes only vertices that lie exactly on their neighbours' segment.
 
     Args:
         fences: the fine set, any frame and source.
@@ -552,8 +553,8 @@ def coarsen(fences: Fences, tolerance_m: float, *, obstacle_factor: float = OBST
         obstacle_factor: obstacle contours use ``obstacle_factor * tolerance_m`` (>= 1).
 
     Returns:
-        The coarse set: a subset of the vertices of ``fences`` with updated ``sigma_m`` and
-        existence.
+        The coarse set: a subset of the vertices of ``fences`` with updated ``sigma_m``,
+        existence and labels (field of view -> obstacle only).
 
     Raises:
         FencesValidationError: if ``tolerance_m`` is negative or not finite, or ``obstacle_factor < 1``.
