@@ -49,7 +49,7 @@ def coarsen(
         None, "--truth", help="Log with ground truth for the curve (default: the log in summary.json, if it has truth)."
     ),
     obstacle_factor: float = typer.Option(
-        coarsen_stage.OBSTACLE_FACTOR,
+        coarsen_stage.DEFAULT_OBSTACLE_FACTOR,
         "--obstacle-factor",
         min=1.0,
         help="Obstacle contours use this multiple of the tolerance (their error moves into sigma_m; "

@@ -53,6 +53,8 @@ CURVE_TOLERANCES_M = (0.0, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0, 2.0, 5.0)
 """Tolerances the curve sweeps, metres."""
 CURVE_BUDGET_SHARES = (0.5, 0.25)
 """Budgets (shares of the fine set's bytes) the curve adds as rows of their own."""
+DEFAULT_OBSTACLE_FACTOR = OBSTACLE_FACTOR
+"""Obstacle contours' tolerance as a multiple of the free-space one, unless told otherwise."""
 BUS_BUDGET_BYTES = 64 * 1024
 """A bus budget per set (the paper's motivation): added to the curve when the fine set exceeds it."""
 

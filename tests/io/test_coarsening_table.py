@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import pyarrow.parquet as pq
 import pytest
@@ -13,7 +14,7 @@ from fencesctl.io.coarsening_table import COARSENING_SCHEMA_VERSION, read_curve_
 
 
 def test_rows_round_trip_with_one_type_per_column(tmp_path: Path) -> None:
-    rows = [
+    rows: list[dict[str, Any]] = [
         {"kind": "tolerance", "max_bytes": None, "met": None, "tolerance_m": 0.0, "nbytes": 100, "x": math.nan},
         {"kind": "budget", "max_bytes": 50, "met": True, "tolerance_m": 0.25, "nbytes": 48, "x": 1.5},
     ]
