@@ -106,7 +106,7 @@ def coarsen(
         if (tolerance_m is None) == (max_bytes is None):
             msg = "give exactly one of --tolerance-m T and --max-bytes B"
             raise PipelineConfigError(msg)
-        config = CoarsenConfig(tolerance_m=tolerance_m, max_bytes=max_bytes)
+        config = CoarsenConfig(tolerance_m=tolerance_m, max_bytes=max_bytes, obstacle_factor=obstacle_factor)
         with progress_bar("coarsen", None, quiet=quiet or json_out) as bar:
             summary = coarsen_stage.coarsen_folder(
                 src,
@@ -115,7 +115,6 @@ def coarsen(
                 sources=source or None,
                 check=check,
                 foxglove=foxglove,
-                obstacle_factor=obstacle_factor,
                 progress=bar.advance,
             )
         if json_out:

@@ -73,11 +73,12 @@ class CoarsenedSet:
     obstacle_tolerance_m: float = 0.0
 
 
-def coarsen_set(fences: Fences, config: CoarsenConfig, *, obstacle_factor: float = OBSTACLE_FACTOR) -> CoarsenedSet:
+def coarsen_set(fences: Fences, config: CoarsenConfig) -> CoarsenedSet:
     """Coarsen one set to ``config.tolerance_m`` or to ``config.max_bytes`` (unchanged when both are off).
 
-    Obstacle contours use ``obstacle_factor`` times the tolerance (:func:`~fencesctl.coarsening.coarsen`).
+    Obstacle contours use ``config.obstacle_factor`` times the tolerance (:func:`~fencesctl.coarsening.coarsen`).
     """
+    obstacle_factor = config.obstacle_factor
     fine_nbytes = cdr_nbytes(fences)
     if config.max_bytes is not None:
         r = coarsen_to_budget(fences, config.max_bytes, obstacle_factor=obstacle_factor)
@@ -113,7 +114,6 @@ def coarsen_folder(
     sources: Sequence[str] | None = None,
     check: bool = True,
     foxglove: bool = True,
-    obstacle_factor: float = OBSTACLE_FACTOR,
     progress: Callable[[int], None] = lambda _: None,
 ) -> dict[str, Any]:
     """Coarsen every Fences set of ``src`` into ``dst`` (same files); returns the summary.
@@ -121,11 +121,10 @@ def coarsen_folder(
     Args:
         src: an output folder (or ``fences.mcap``) of any stage.
         dst: the folder to write; must not be ``src``.
-        config: the tolerance or the byte budget (one of them).
+        config: the tolerance or the byte budget (one of them), and the obstacle factor.
         sources: only sets of these sources (``None``: all).
         check: verify every set with :func:`~fencesctl.coarsening.checks.check_coarsening`.
         foxglove: also write the Foxglove views.
-        obstacle_factor: obstacle contours use this multiple of the tolerance.
         progress: called with 1 per set.
 
     Raises:
@@ -145,7 +144,7 @@ def coarsen_folder(
     over_budget = 0
     with FencesOutputs(dst, foxglove=foxglove) as out:
         for fences in read_fences(src, sources):
-            result = coarsen_set(fences, config, obstacle_factor=obstacle_factor)
+            result = coarsen_set(fences, config)
             out.write(result.fences)
             if check:
                 found = check_coarsening(
@@ -180,7 +179,7 @@ def coarsen_folder(
         "output": str(dst),
         "tolerance_m": config.tolerance_m,
         "max_bytes": config.max_bytes,
-        "obstacle_factor": obstacle_factor,
+        "obstacle_factor": config.obstacle_factor,
         "sets": sum(s["sets"] for s in per_source.values()),
         "sets_over_budget": over_budget,
         "fine_bytes": fine_total,

@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from fencesctl.coarsening.vertex_removal import OBSTACLE_FACTOR
 from fencesctl.core.config import from_mapping, load_yaml, to_mapping
 from fencesctl.core.errors import PipelineConfigError
 from fencesctl.extraction.params import ExtractionParams
@@ -142,10 +143,12 @@ class CoarsenConfig:
     Attributes:
         tolerance_m: remove vertices up to this distance from the coarse contour, metres.
         max_bytes: or: the least coarsening that fits this many bytes per Fences message.
+        obstacle_factor: obstacle contours use this multiple of the tolerance (>= 1).
     """
 
     tolerance_m: float | None = None
     max_bytes: int | None = None
+    obstacle_factor: float = OBSTACLE_FACTOR
 
     def __post_init__(self) -> None:
         if self.tolerance_m is not None and self.max_bytes is not None:
@@ -153,6 +156,9 @@ class CoarsenConfig:
             raise PipelineConfigError(msg)
         if self.tolerance_m is not None and not (math.isfinite(self.tolerance_m) and self.tolerance_m >= 0):
             msg = f"outputs.coarsen.tolerance_m: got {self.tolerance_m!r}, expected null or a number of metres >= 0"
+            raise PipelineConfigError(msg)
+        if not (math.isfinite(self.obstacle_factor) and self.obstacle_factor >= 1):
+            msg = f"outputs.coarsen.obstacle_factor: got {self.obstacle_factor!r}, expected a number >= 1"
             raise PipelineConfigError(msg)
         if self.max_bytes is not None and self.max_bytes < 1:
             msg = f"outputs.coarsen.max_bytes: got {self.max_bytes!r}, expected null or a number of bytes >= 1"

@@ -171,3 +171,7 @@ def test_outputs_coarsen_config_is_validated(tmp_path: Path) -> None:
     result = runner.invoke(app, ["pipeline", "validate", str(pipeline)])
     assert result.exit_code == 1
     assert "not both" in result.output
+    pipeline.write_text(yaml.safe_dump({"outputs": {"coarsen": {"tolerance_m": 0.2, "obstacle_factor": 0.5}}}))
+    result = runner.invoke(app, ["pipeline", "validate", str(pipeline)])
+    assert result.exit_code == 1
+    assert "outputs.coarsen.obstacle_factor" in result.output
