@@ -10,10 +10,16 @@ one to :data:`MAX_RUN` consecutive vertices ``v1..vs`` between their kept neighb
    in the fine contour: the run and all vertices removed earlier) lies within ``tolerance_m``
    of the segment ``p-n``. So the fine contour stays within ``tolerance_m`` of the coarse one
    (the distance to a segment is convex, so the fine edges between such vertices do too).
-2. **Labels survive.** ``p``, the run and ``n`` all carry the same label: a stretch is only
-   ever merged with stretches of its own label, so an obstacle stretch of a free-space boundary
-   is never relabelled field of view (nor the reverse); both vertices of every label change
-   along a contour stay.
+2. **Labels survive, in the safe direction.** A label may change only from field of view to
+   obstacle (the conservative reading: the free space is bounded there), never the reverse.
+   When the run holds an obstacle vertex, both ends of the chord become obstacle, so a stretch
+   labelled obstacle is always stood for by an obstacle chord; a field-of-view vertex may go
+   into a chord of any label. A chord with an obstacle end turns the field of view it stands
+   for into obstacle, so the fine segments with a field-of-view end between ``p`` and ``n`` may
+   then total at most ``relabel_m`` (default :data:`RELABEL_FACTOR` x the tolerance): the teeth
+   of a wall extracted as alternating obstacle and field-of-view cells merge into one obstacle
+   stretch, while a long field-of-view boundary keeps its label. (A relabelled end also turns
+   its segment on the other side half obstacle: at most one more fine segment.)
 3. **Free space only shrinks** (polygons of class free space). Each ring is taken with free
    space on its left (outer rings counter-clockwise, holes clockwise). The chord cuts off the
    piece ``S = (p, v1, ..., vs, n)``. It must be a simple polygon lying on the free side
@@ -27,7 +33,14 @@ one to :data:`MAX_RUN` consecutive vertices ``v1..vs`` between their kept neighb
    of one round share no vertex and each stays valid next to the others (each was checked
    against the vertices before the round). Rounds repeat until nothing can go.
 
-Three steps come before the rounds:
+**Two tolerances.** Contours of class obstacle use ``obstacle_factor`` (default
+:data:`OBSTACLE_FACTOR`) times the tolerance of the free-space polygons. The error of an
+obstacle stretch is not lost: it moves into ``sigma_m``, which every consumer reads (fusion,
+metrics, functions); free space cut off is lost for good. So, per byte, coarsening obstacles
+harder is the cheaper trade, and a byte budget spends obstacle accuracy first. Everything
+said below of "the tolerance" of an obstacle contour means its own.
+
+Four steps come before the rounds:
 
 * **Repair.** A free-space polygon that shapely finds invalid (self-touching rings, as
   Douglas-Peucker may leave them) is replaced by its ``make_valid`` rings
@@ -36,6 +49,8 @@ Three steps come before the rounds:
 * **Holes merged.** Holes of one polygon chained by gaps within the tolerance, of one label,
   become the convex hull of their vertices when that hull stays within the tolerance of them
   and clear of the other rings (:mod:`.holes`): the hole grows, the free space shrinks.
+* **Polylines joined.** Obstacle polylines whose ends lie within the tolerance of each other
+  become one, the gap bridged (:func:`.polylines.join_polylines`); the joined ends may then go.
 * **Thin polygons.** An outer free-space polygon (with its holes) whose largest inscribed
   circle has a radius within ``tolerance_m`` is dropped whole: no point of it lies farther
   than the tolerance from its boundary, so dropping it loses free space within the tolerance,
@@ -56,7 +71,10 @@ vertices strictly between ``p`` and ``n``, with their fine ``sigma_m`` and exist
 The raised ends also raise (or lower) the attributes of the stretches on their other side:
 that only errs in the safe direction. Both rules apply to every contour class (the free-space
 boundary also keeps its accuracy in ``sigma_m``). Obstacle contours have no containment rule;
-their polyline ends are always kept and they are never dropped.
+vertex removal keeps their polyline ends (only joins and absorption below change them).
+
+After the rounds, an obstacle polyline wholly within the tolerance of a longer one is absorbed
+by it, the absorber's sigma raised to cover it (:func:`.polylines.absorb_polylines`).
 
 A hole whose parent is not a free-space polygon of the set, and a free ring without area,
 are left as they are (:attr:`Coarsening.frozen_polygons`).
@@ -72,11 +90,12 @@ import shapely
 from numpy.typing import NDArray
 
 from fencesctl.coarsening.holes import merge_holes
+from fencesctl.coarsening.polylines import absorb_polylines, join_polylines
 from fencesctl.coarsening.repair import repair_free_polygons
 from fencesctl.core.errors import FencesValidationError
-from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
+from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
 
-__all__ = ["CONTACT_M", "Coarsening", "coarsen", "coarsen_detailed"]
+__all__ = ["CONTACT_M", "OBSTACLE_FACTOR", "RELABEL_FACTOR", "Coarsening", "coarsen", "coarsen_detailed"]
 
 CONTACT_M = 1e-7
 """Distance (metres) within which a vertex counts as touching a removal triangle (and blocks it)."""
@@ -89,6 +108,12 @@ _INF_RANK = np.iinfo(np.int64).max
 MAX_RUN = 4
 """Most consecutive vertices one removal replaces by a single chord."""
 
+OBSTACLE_FACTOR = 4.0
+"""Default tolerance of obstacle contours as a multiple of the free-space one (see the module docstring)."""
+
+RELABEL_FACTOR = 10.0
+"""Default ``relabel_m`` as a multiple of the tolerance (see the module docstring, rule 2)."""
+
 
 @dataclass(frozen=True, eq=False)
 class Coarsening:
@@ -99,12 +124,15 @@ class Coarsening:
         base: the fine set with invalid free-space polygons repaired (:mod:`.repair`); it is
             the input itself when nothing needed repair.
         kept: ``(N,)`` bool over the vertices of ``base``: which of them the coarse set keeps.
-        tolerance_m: the tolerance used.
+        tolerance_m: the tolerance used (free space; obstacle contours: ``obstacle_factor`` times it).
+        obstacle_tolerance_m: the tolerance of the obstacle contours.
         rounds: removal rounds run.
         frozen_polygons: free-space polygons (outer ring + holes) left untouched (see module).
         repaired_polygons: invalid free-space polygons replaced by their valid rings first.
         dropped_contours: contours of free-space polygons dropped whole (see module).
         merged_holes: holes merged into convex hulls before the rounds (:mod:`.holes`).
+        joined_polylines: joins of polyline ends before the rounds (:mod:`.polylines`).
+        absorbed_polylines: polylines absorbed by a longer one after the rounds (:mod:`.polylines`).
     """
 
     fences: Fences
@@ -116,6 +144,9 @@ class Coarsening:
     repaired_polygons: int
     dropped_contours: int
     merged_holes: int
+    joined_polylines: int = 0
+    absorbed_polylines: int = 0
+    obstacle_tolerance_m: float = math.nan
 
 
 def _ring_areas(coords: NDArray[np.float64], offsets: NDArray[np.int64], vc: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -241,11 +272,13 @@ def _span_values(
     b_idx: NDArray[np.int64],
     sigma0: NDArray[np.float64],
     exist0: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Over the fine vertices strictly between ``a_idx[i]`` and ``b_idx[i]`` (forward along the contour).
 
-    Returns ``(max distance to segment a-b, max sqrt(sigma^2 + d^2), min existence)``; every
-    span holds at least one vertex.
+    Returns ``(max distance to segment a-b, max sqrt(sigma^2 + d^2), min existence, field-of-view
+    length)``, the last being the summed length of the fine segments from ``a`` to ``b`` with a
+    field-of-view end (what a chord with an obstacle end relabels); every span holds at least
+    one vertex.
     """
     start = rings.start[a_idx]
     length = rings.length[a_idx]
@@ -254,13 +287,20 @@ def _span_values(
     first = np.cumsum(inner) - inner
     step = np.arange(owner.size, dtype=np.int64) - first[owner] + 1
     u = start[owner] + (a_idx[owner] - start[owner] + step) % length[owner]
+    before = start[owner] + (a_idx[owner] - start[owner] + step - 1) % length[owner]
     coords = rings.fences.coords
     d = _segment_distance(coords[u], coords[a_idx][owner], coords[b_idx][owner])
     cover = np.hypot(sigma0[u], d)
+    fov = rings.fences.label == Label.FIELD_OF_VIEW
+    # the fine segments of the span: (before u, u) for every inner u, then (last inner, b)
+    into_u = np.where(fov[u] | fov[before], np.hypot(*(coords[u] - coords[before]).T), 0.0)
+    last = u[first + inner - 1]
+    into_b = np.where(fov[last] | fov[b_idx], np.hypot(*(coords[b_idx] - coords[last]).T), 0.0)
     return (
         np.maximum.reduceat(d, first),
         np.maximum.reduceat(cover, first),
         np.minimum.reduceat(exist0[u], first),
+        np.add.reduceat(into_u, first) + into_b,
     )
 
 
@@ -350,7 +390,7 @@ def _candidates(
     count: NDArray[np.int64],
     run: int,
 ) -> NDArray[np.int64]:
-    """``(M, run + 2)`` kept positions ``p, v1..v_run, n`` of every run of ``run`` vertices that may go (labels, counts)."""
+    """``(M, run + 2)`` kept positions ``p, v1..v_run, n`` of every run of ``run`` vertices that may go (counts)."""
     c = rings.vc[kept_idx]
     start = np.flatnonzero((count >= rings.min_c[c] + run) & ~rings.frozen_c[c])
     chain = np.empty((start.size, run + 2), dtype=np.int64)
@@ -359,24 +399,46 @@ def _candidates(
     for k in range(2, run + 2):
         before = chain[:, k - 1]
         chain[:, k] = np.where(before >= 0, nxt[np.maximum(before, 0)], -1)
-    chain = chain[np.all(chain >= 0, axis=1)]
-    lab = rings.fences.label[kept_idx[chain]]
-    return chain[np.all(lab == lab[:, :1], axis=1)]
+    return np.asarray(chain[np.all(chain >= 0, axis=1)], dtype=np.int64)
 
 
-def coarsen_detailed(fences: Fences, tolerance_m: float) -> Coarsening:
+def coarsen_detailed(
+    fences: Fences,
+    tolerance_m: float,
+    *,
+    relabel_m: float | None = None,
+    relabel_factor: float = RELABEL_FACTOR,
+    obstacle_factor: float = OBSTACLE_FACTOR,
+) -> Coarsening:
     """:func:`coarsen`, with the kept-vertex mask and counters.
+
+    Args:
+        fences: the fine set.
+        tolerance_m: the free-space tolerance, metres.
+        relabel_m: most field-of-view length one chord may turn into obstacle, metres
+            (default ``relabel_factor * tolerance_m``; 0 keeps every label change).
+        relabel_factor: the default of ``relabel_m`` as a multiple of the tolerance.
+        obstacle_factor: obstacle contours use ``obstacle_factor * tolerance_m`` (>= 1).
 
     Raises:
         FencesValidationError: if ``tolerance_m`` is negative or not finite.
     """
     _check_tolerance(tolerance_m)
+    relabel = relabel_factor * tolerance_m if relabel_m is None else relabel_m
+    _check_tolerance(relabel)
+    obstacle_tolerance_m = obstacle_factor * tolerance_m
+    if not (math.isfinite(obstacle_factor) and obstacle_factor >= 1.0):
+        msg = f"coarsen: obstacle_factor must be a finite number >= 1, got {obstacle_factor!r}"
+        raise FencesValidationError(msg)
     fences, repaired = repair_free_polygons(fences)
     fences, merged = merge_holes(fences, tolerance_m)
+    fences, joined = join_polylines(fences, obstacle_tolerance_m)
     n = fences.n_vertices
     sigma = fences.sigma_m.copy()
     exist = fences.existence.copy()
+    label = fences.label.copy()
     rings = _Rings(fences)
+    tol_c = np.where(fences.contour_class == ContourClass.OBSTACLE, obstacle_tolerance_m, tolerance_m)
     dropped = _droppable(fences, rings, tolerance_m)
     kept = ~dropped[rings.vc] if n else np.ones(0, dtype=bool)
     coords = fences.coords
@@ -401,8 +463,11 @@ def coarsen_detailed(fences: Fences, tolerance_m: float) -> Coarsening:
                 free = ~shape_ok
                 shape_ok[free] = _run_cut_ok(coords, fine[free], side[free])
             chain, fine = chain[shape_ok], fine[shape_ok]
-            error, cover, least = _span_values(rings, fine[:, 0], fine[:, -1], fences.sigma_m, fences.existence)
-            ok = error <= tolerance_m
+            error, cover, least, fov_m = _span_values(rings, fine[:, 0], fine[:, -1], fences.sigma_m, fences.existence)
+            # the chord is obstacle (at an end, or at both once an obstacle vertex goes): it may turn
+            # at most ``relabel`` metres of field of view into obstacle
+            obstacle_chord = np.any(label[fine] == Label.OBSTACLE, axis=1)
+            ok = (error <= tol_c[rings.vc[fine[:, 0]]]) & (~obstacle_chord | (fov_m <= relabel))
             chain, fine, error, cover, least = chain[ok], fine[ok], error[ok], cover[ok], least[ok]
             is_free = rings.side_c[rings.vc[fine[:, 0]]] != 0
             ok = np.ones(chain.shape[0], dtype=bool)
@@ -431,9 +496,12 @@ def coarsen_detailed(fences: Fences, tolerance_m: float) -> Coarsening:
         ends_n = kept_idx[chain[go, run_length[go] + 1]]
         inner = chain[go, 1:-1]
         kept[kept_idx[inner[(inner >= 0) & (np.arange(MAX_RUN)[None, :] < run_length[go, None])]]] = False
+        # an obstacle vertex goes only into a chord that is obstacle at both ends
+        run_obstacle = np.any((label[kept_idx[np.maximum(inner, 0)]] == Label.OBSTACLE) & (inner >= 0), axis=1)
         for end in (ends_p, ends_n):
             np.maximum.at(sigma, end, cover[go])
             np.minimum.at(exist, end, least[go])
+            label[end[run_obstacle]] = Label.OBSTACLE
     keep_contour = ~dropped
     vmask = kept & keep_contour[rings.vc] if n else kept
     counts = np.bincount(rings.vc[vmask], minlength=fences.n_contours)[keep_contour]
@@ -442,7 +510,7 @@ def coarsen_detailed(fences: Fences, tolerance_m: float) -> Coarsening:
         offsets=np.concatenate([[0], np.cumsum(counts)]),
         sigma_m=sigma[vmask],
         existence=exist[vmask],
-        label=fences.label[vmask],
+        label=label[vmask],
         kind=fences.kind[keep_contour],
         contour_class=fences.contour_class[keep_contour],
         contour_id=fences.contour_id[keep_contour],
@@ -452,29 +520,43 @@ def coarsen_detailed(fences: Fences, tolerance_m: float) -> Coarsening:
         source=fences.source,
         viewpoint=fences.viewpoint,
     )
+    coarse, vmask, absorbed = absorb_polylines(coarse, fences, vmask, obstacle_tolerance_m)
     return Coarsening(
-        coarse, fences, vmask, float(tolerance_m), rounds, rings.frozen_polygons, repaired, int(dropped.sum()), merged
+        coarse,
+        fences,
+        vmask,
+        float(tolerance_m),
+        rounds,
+        rings.frozen_polygons,
+        repaired,
+        int(dropped.sum()),
+        merged,
+        joined,
+        absorbed,
+        obstacle_tolerance_m,
     )
 
 
-def coarsen(fences: Fences, tolerance_m: float) -> Fences:
+def coarsen(fences: Fences, tolerance_m: float, *, obstacle_factor: float = OBSTACLE_FACTOR) -> Fences:
     """Remove vertices of ``fences`` in the safe direction, every removed vertex within ``tolerance_m``.
 
     See the module docstring for the rules: free-space polygons only shrink (holes only
     grow), labels survive, ``sigma_m`` of the kept vertices grows to cover what they absorb
-    and existence of a merged stretch is the minimum of what it merged. Contours, their ids,
-    order, kinds and classes are unchanged; ``tolerance_m = 0`` removes only vertices that
-    lie exactly on their neighbours' segment.
+    and existence of a merged stretch is the minimum of what it merged. Contours keep their
+    ids, kinds and classes, except that thin free polygons are dropped, nearby holes merged and
+    obstacle polylines joined end to end or absorbed by a longer one (the survivor keeps its
+    id); ``tolerance_m = 0`` removes only vertices that lie exactly on their neighbours' segment.
 
     Args:
         fences: the fine set, any frame and source.
-        tolerance_m: largest distance, metres, of a removed vertex from the coarse contour.
+        tolerance_m: largest distance, metres, of a removed vertex from the coarse free-space contour.
+        obstacle_factor: obstacle contours use ``obstacle_factor * tolerance_m`` (>= 1).
 
     Returns:
-        The coarse set: a subset of the vertices of ``fences`` with updated ``sigma_m`` and
-        existence.
+        The coarse set: a subset of the vertices of ``fences`` with updated ``sigma_m``,
+        existence and labels (field of view -> obstacle only).
 
     Raises:
-        FencesValidationError: if ``tolerance_m`` is negative or not finite.
+        FencesValidationError: if ``tolerance_m`` is negative or not finite, or ``obstacle_factor < 1``.
     """
-    return coarsen_detailed(fences, tolerance_m).fences
+    return coarsen_detailed(fences, tolerance_m, obstacle_factor=obstacle_factor).fences

@@ -8,7 +8,7 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fencesctl.coarsening import cdr_nbytes, coarsen, coarsen_to_budget
+from fencesctl.coarsening import OBSTACLE_FACTOR, cdr_nbytes, coarsen, coarsen_to_budget
 from fencesctl.coarsening.checks import check_coarsening
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.truth import GroundTruth, PolygonSet
@@ -29,9 +29,17 @@ def test_a_met_budget_fits_and_is_coarsen_at_the_reported_tolerance(seed: int, s
         assert result.nbytes <= budget
     else:
         assert result.nbytes > budget
-    again = coarsen(fine, result.tolerance_m) if result.tolerance_m > 0 else fine
+    again = coarsen(fine, result.tolerance_m, obstacle_factor=OBSTACLE_FACTOR) if result.tolerance_m > 0 else fine
     assert np.array_equal(again.coords, result.fences.coords)
-    assert check_coarsening(result.base, result.fences, result.kept, tolerance_m=result.tolerance_m).total == 0
+    assert result.obstacle_tolerance_m == pytest.approx(OBSTACLE_FACTOR * result.tolerance_m)
+    found = check_coarsening(
+        result.base,
+        result.fences,
+        result.kept,
+        tolerance_m=result.tolerance_m,
+        obstacle_tolerance_m=result.obstacle_tolerance_m,
+    )
+    assert found.total == 0
 
 
 def test_a_set_that_fits_comes_back_unchanged() -> None:
@@ -46,8 +54,9 @@ def test_an_unreachable_budget_is_reported_not_forced() -> None:
     result = coarsen_to_budget(fine, 50)  # below the message header: nothing fits
     assert not result.met
     assert result.nbytes > 50
-    # the smallest safe set still keeps every obstacle polyline with both ends
-    assert np.count_nonzero(result.fences.kind == 1) == np.count_nonzero(fine.kind == 1)
+    # the smallest safe set still keeps an obstacle polyline, whose sigma covers all the others
+    assert np.count_nonzero(result.fences.kind == 1) >= 1
+    assert check_coarsening(result.base, result.fences, result.kept).total == 0
 
 
 def test_bad_budget_is_one_clear_error() -> None:
@@ -71,3 +80,5 @@ def test_false_free_space_cannot_increase(seed: int, tolerance_m: float) -> None
     after = truth_metrics(coarsen(fine, tolerance_m), truth)
     assert after.false_free_m2 <= before.false_free_m2 + 1e-9 * max(1.0, shapely.area(free_space_geometry(fine)))
     assert after.extracted_free_m2 <= before.extracted_free_m2 + 1e-9 * max(1.0, before.extracted_free_m2)
+    # the ratio's denominator (observed occupied area) does not depend on the Fences
+    assert after.false_free_ratio <= before.false_free_ratio * (1 + 1e-9) + 1e-12

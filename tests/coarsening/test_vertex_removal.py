@@ -83,7 +83,10 @@ def test_a_vertex_inside_the_removal_triangle_blocks_it() -> None:
     assert shapely.is_valid(free_space_geometry(coarse))
 
 
-def test_labels_survive_an_obstacle_stretch_is_never_merged_into_field_of_view() -> None:
+@pytest.mark.parametrize(("relabel_m", "relabelled"), [(0.9, False), (2.1, True)])
+def test_labels_survive_an_obstacle_stretch_is_never_merged_into_field_of_view(
+    relabel_m: float, relabelled: bool
+) -> None:
     xy = [(0.0, 0.0), (1.0, -0.01), (2.0, -0.01), (3.0, 0.0), (3.0, 3.0), (0.0, 3.0)]
     lab = [
         Label.FIELD_OF_VIEW,
@@ -93,11 +96,51 @@ def test_labels_survive_an_obstacle_stretch_is_never_merged_into_field_of_view()
         Label.FIELD_OF_VIEW,
         Label.FIELD_OF_VIEW,
     ]
-    coarse = coarsen(free_set(ring(xy, label=np.array(lab))), 1.0)  # inradius 1.5 m: kept whole
-    kept = {tuple(p): int(lab_) for p, lab_ in zip(coarse.coords.tolist(), coarse.label, strict=True)}
-    # both obstacle vertices border field-of-view vertices, so they and their neighbours stay
-    assert {(1.0, -0.01), (2.0, -0.01), (0.0, 0.0), (3.0, 0.0)} <= set(kept)
-    assert kept[(1.0, -0.01)] == Label.OBSTACLE
+    fine = free_set(ring(xy, label=np.array(lab)))  # inradius 1.5 m: kept whole
+    result = coarsen_detailed(fine, 1.0, relabel_m=relabel_m)
+    assert check_coarsening(result.base, result.fences, result.kept, tolerance_m=1.0).total == 0
+    kept = {tuple(p): int(lab_) for p, lab_ in zip(result.fences.coords.tolist(), result.fences.label, strict=True)}
+    if relabelled:
+        # the obstacle vertices went into the chord (0, 0)-(3, 0), which became obstacle at both ends:
+        # the two field-of-view segments (1.00005 m each) it turned into obstacle fit relabel_m
+        assert (1.0, -0.01) not in kept
+        assert kept[(0.0, 0.0)] == kept[(3.0, 0.0)] == Label.OBSTACLE
+        assert kept[(3.0, 3.0)] == kept[(0.0, 3.0)] == Label.FIELD_OF_VIEW
+    else:
+        # both obstacle vertices border field-of-view vertices, so they and their neighbours stay
+        assert {(1.0, -0.01), (2.0, -0.01), (0.0, 0.0), (3.0, 0.0)} <= set(kept)
+        assert kept[(1.0, -0.01)] == Label.OBSTACLE
+        assert kept[(0.0, 0.0)] == Label.FIELD_OF_VIEW
+
+
+def test_the_checker_catches_an_obstacle_vertex_removed_into_a_field_of_view_chord() -> None:
+    xy = [(0.0, 0.0), (1.0, -0.01), (3.0, 0.0), (3.0, 3.0), (0.0, 3.0)]
+    lab = np.array([Label.FIELD_OF_VIEW, Label.OBSTACLE, *[Label.FIELD_OF_VIEW] * 3])
+    fine = free_set(ring(xy, label=lab))
+    kept = np.array([True, False, True, True, True])
+    coarse = free_set(ring([xy[0], *xy[2:]], label=lab[kept], sigma_m=0.01))
+    assert check_coarsening(fine, coarse, kept).label == 1
+    relabelled = lab[kept].copy()
+    relabelled[:2] = Label.OBSTACLE
+    assert check_coarsening(fine, free_set(ring([xy[0], *xy[2:]], label=relabelled, sigma_m=0.01)), kept).label == 0
+
+
+@pytest.mark.parametrize(("relabel_m", "merged"), [(1.9, False), (2.0, True)])
+def test_a_field_of_view_flicker_between_obstacle_vertices_merges_into_obstacle_up_to_relabel_m(
+    relabel_m: float, merged: bool
+) -> None:
+    # a wall along y = 0 (bulging out by 1 cm) labelled obstacle, but for one field-of-view vertex
+    bottom = [(float(x), 0.0 if x in (0, 10) else -0.01) for x in range(11)]
+    xy = [*bottom, (10.0, 10.0), (0.0, 10.0)]
+    lab = [Label.OBSTACLE] * 11 + [Label.FIELD_OF_VIEW] * 2
+    lab[5] = Label.FIELD_OF_VIEW  # its two segments with a field-of-view end total 2 m
+    fine = free_set(ring(xy, label=np.array(lab)))
+    result = coarsen_detailed(fine, 0.05, relabel_m=relabel_m)
+    assert check_coarsening(result.base, result.fences, result.kept, tolerance_m=0.05).total == 0
+    kept = set(map(tuple, result.fences.coords.tolist()))
+    assert ((5.0, -0.01) not in kept) is merged
+    if merged:
+        assert kept == {(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)}
 
 
 def test_polyline_sigma_covers_the_displacement_and_existence_is_the_minimum() -> None:
@@ -109,8 +152,8 @@ def test_polyline_sigma_covers_the_displacement_and_existence_is_the_minimum() -
         existence=np.array([0.9, 0.4, 0.8]),
     )
     fine = Fences.from_contours([line])
-    assert coarsen(fine, 0.0999).n_vertices == 3
-    coarse = coarsen(fine, 0.1)
+    assert coarsen(fine, 0.0999, obstacle_factor=1.0).n_vertices == 3
+    coarse = coarsen(fine, 0.1, obstacle_factor=1.0)
     assert coarse.coords.tolist() == [[0.0, 0.0], [2.0, 0.0]]
     cover = math.hypot(0.05, 0.1)
     assert coarse.sigma_m == pytest.approx([cover, cover])
@@ -167,11 +210,24 @@ def test_empty_set() -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), tolerance_m=st.sampled_from([0.0, 0.01, 0.1, 0.5, 2.0, 1e6]))
-def test_property_safe_direction_holds_on_random_polygons_with_holes(seed: int, tolerance_m: float) -> None:
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    tolerance_m=st.sampled_from([0.0, 0.01, 0.1, 0.5, 2.0, 1e6]),
+    obstacle_factor=st.sampled_from([1.0, 4.0]),
+)
+def test_property_safe_direction_holds_on_random_polygons_with_holes(
+    seed: int, tolerance_m: float, obstacle_factor: float
+) -> None:
     fine = random_set(seed)
-    result = coarsen_detailed(fine, tolerance_m)
-    violations = check_coarsening(result.base, result.fences, result.kept, tolerance_m=tolerance_m)
+    result = coarsen_detailed(fine, tolerance_m, obstacle_factor=obstacle_factor)
+    assert result.obstacle_tolerance_m == obstacle_factor * tolerance_m
+    violations = check_coarsening(
+        result.base,
+        result.fences,
+        result.kept,
+        tolerance_m=tolerance_m,
+        obstacle_tolerance_m=result.obstacle_tolerance_m,
+    )
     assert violations.total == 0, violations
     # and the union of free space, as the metrics see it, only shrinks
     fine_free = free_space_geometry(fine)
@@ -186,10 +242,33 @@ def test_property_safe_direction_holds_on_random_polygons_with_holes(seed: int, 
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
 def test_property_larger_tolerance_removes_at_least_as_many_vertices_of_open_lines(seed: int) -> None:
-    # polylines of one label have nothing to block a removal: an unbounded tolerance leaves their ends
+    # polylines of one label have nothing to block a removal
     fine = random_set(seed)
     lines = fine.select(fine.kind == ContourKind.POLYLINE)
     lines = Fences(**{**{k: getattr(lines, k) for k in FIELDS}, "label": np.zeros(lines.n_vertices, np.int8)})
-    sizes = [coarsen(lines, t).n_vertices for t in (0.0, 0.1, 1.0, 1e6)]
-    assert sizes[-1] == 2 * lines.n_contours
+    coarse = [coarsen(lines, t) for t in (0.0, 0.1, 1.0, 1e6)]
+    sizes = [c.n_vertices for c in coarse]
+    # unbounded: polylines joined end to end or absorbed, every one left is its two ends
+    assert sizes[-1] == 2 * coarse[-1].n_contours
+    assert min(1, lines.n_contours) <= coarse[-1].n_contours <= lines.n_contours
     assert all(s >= sizes[-1] for s in sizes)
+
+
+def test_obstacle_contours_use_the_obstacle_factor_and_free_space_the_tolerance() -> None:
+    bump = Contour(np.array([[0.0, 0.0], [1.0, 0.3], [2.0, 0.0]]), ContourKind.POLYLINE, ContourClass.OBSTACLE)
+    free = ring([(0.0, 10.0), (2.0, 9.7), (4.0, 10.0), (4.0, 14.0), (0.0, 14.0)])  # convex vertex 0.3 m deep
+    fine = Fences.from_contours([bump, free])
+    for factor, line_vertices in ((1.0, 3), (2.9, 3), (3.0, 2), (4.0, 2)):
+        result = coarsen_detailed(fine, 0.1, obstacle_factor=factor)
+        assert np.diff(result.fences.offsets).tolist() == [line_vertices, 5]
+        assert (
+            check_coarsening(
+                result.base, result.fences, result.kept, tolerance_m=0.1, obstacle_tolerance_m=0.1 * factor
+            ).total
+            == 0
+        )
+    # the checker counts an obstacle removal beyond the free-space tolerance when told only that one
+    result = coarsen_detailed(fine, 0.1, obstacle_factor=4.0)
+    assert check_coarsening(result.base, result.fences, result.kept, tolerance_m=0.1).tolerance == 1
+    with pytest.raises(FencesValidationError, match="obstacle_factor"):
+        coarsen(fine, 0.1, obstacle_factor=0.5)
