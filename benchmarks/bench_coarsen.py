@@ -67,6 +67,9 @@ def row(label: str, fine: Fences, coarse: Fences, violations: int, truth: Ground
 
 
 def main() -> None:
+    if len(sys.argv) < 2 or sys.argv[1] in {"-h", "--help"}:
+        print(__doc__)
+        return
     for out in map(Path, sys.argv[1:]):
         fine = latest_fused(out)
         truth = truth_of(out)
