@@ -1,14 +1,16 @@
 """Stage 1: a log's readings -> sensor Fences in the fixed frame (paper Fig. 3 per reading).
 
 Poses are read in a first streaming pass (they are small: three numbers per stamp), then the
-readings are streamed once; each reading is converted by its topic's sensor model and moved
-into the fixed frame with the sensor's interpolated pose. Readings without a pose are skipped
+readings are streamed once, in batches of :data:`BATCH_READINGS`: each reading is converted by
+its topic's sensor model, and the batch is moved into the fixed frame with one pose
+interpolation per sensor frame (no fixed cost per reading for the poses). Readings without a pose are skipped
 and counted by reason; when the log has no poses at all the sets stay in their sensor frames
 and the summary says so.
 """
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections import Counter
 from collections.abc import Iterator
@@ -29,6 +31,9 @@ from fencesctl.io.reader import LogSource
 from fencesctl.pipeline.config import PipelineConfig
 from fencesctl.sensors import get_model
 from fencesctl.sensors.base import SensorModel
+
+BATCH_READINGS = 256
+"""Readings decoded, converted and placed together (one pose interpolation per sensor frame each)."""
 
 
 @dataclass(frozen=True)
@@ -207,39 +212,71 @@ class SensorStage:
         return self.resolver.fixed_frame if self.resolver is not None else None
 
     def __iter__(self) -> Iterator[Fences]:
+        for batch in self.batches():
+            for fences, base in batch:
+                self._base = base
+                yield fences
+
+    def batches(self, size: int = BATCH_READINGS) -> Iterator[list[tuple[Fences, StampedPose | None]]]:
+        """Sets in log order, ``size`` readings at a time, each with the base frame's pose at its stamp.
+
+        Each batch is decoded, converted by the sensor models and then placed with one pose
+        interpolation per sensor frame (not one per reading); sets without a pose are skipped
+        and counted. Memory stays flat: one batch of readings is held at a time.
+        """
         topics = [p.topic for p in self.plans]
         if not topics:
             return
         readings = iter_readings(self.log, topics, stats=self.decode_stats, limits=self.config.limits)
-        t = time.perf_counter()
-        for reading in readings:
-            t = self.clock.add("read_decode", t)
-            topic = reading.topic
-            fences = self._convert(topic, reading)
-            t = self.clock.add("models", t)
-            if fences.n_vertices > self.config.limits.max_vertices_per_set:
-                self.size_skips[topic] += 1
-                continue
-            if self.resolver is not None:
-                poses, base, valid, status = self.resolver.sensor_and_base_poses(reading.frame_id, [reading.stamp_ns])
-                if not valid[0]:
-                    self.pose_skips[topic, PoseStatus(int(status[0])).name.lower()] += 1
-                    t = self.clock.add("poses", t)
-                    continue
-                x, y, yaw = (float(v) for v in poses[0])
-                fences = fences.transformed(SE2(x, y, yaw), self.resolver.fixed_frame)
-                if np.all(np.isfinite(base[0])):
-                    bx, by, byaw = (float(v) for v in base[0])
-                    self._base = StampedPose(
-                        reading.stamp_ns, self.resolver.fixed_frame, self.resolver.base_frame, bx, by, byaw
-                    )
-                t = self.clock.add("poses", t)
-            self.converted[topic] += 1
-            self.frames.add(fences.frame_id)
-            self.first_stamp_ns = fences.stamp_ns if self.first_stamp_ns is None else self.first_stamp_ns
-            self.last_stamp_ns = fences.stamp_ns
-            yield fences
+        while True:
             t = time.perf_counter()
+            chunk = list(itertools.islice(readings, size))
+            t = self.clock.add("read_decode", t)
+            if not chunk:
+                return
+            converted: list[tuple[str, str, int, Fences]] = []
+            for reading in chunk:
+                fences = self._convert(reading.topic, reading)
+                if fences.n_vertices > self.config.limits.max_vertices_per_set:
+                    self.size_skips[reading.topic] += 1
+                    continue
+                converted.append((reading.topic, reading.frame_id, reading.stamp_ns, fences))
+            t = self.clock.add("models", t)
+            placed = self._place(converted)
+            for topic, fences, _ in placed:
+                self.converted[topic] += 1
+                self.frames.add(fences.frame_id)
+                self.first_stamp_ns = fences.stamp_ns if self.first_stamp_ns is None else self.first_stamp_ns
+                self.last_stamp_ns = fences.stamp_ns
+            self.clock.add("poses", t)
+            yield [(fences, pose) for _, fences, pose in placed]
+
+    def _place(self, converted: list[tuple[str, str, int, Fences]]) -> list[tuple[str, Fences, StampedPose | None]]:
+        """Move converted sets into the fixed frame with one pose look-up per sensor frame of the batch."""
+        resolver = self.resolver
+        if resolver is None:
+            return [(topic, f, None) for topic, _, _, f in converted]
+        by_frame: dict[str, list[int]] = {}
+        for i, (_, frame, _, _) in enumerate(converted):
+            by_frame.setdefault(frame, []).append(i)
+        placed: list[tuple[str, Fences, StampedPose | None] | None] = [None] * len(converted)
+        for frame, rows in by_frame.items():
+            stamps = np.fromiter((converted[i][2] for i in rows), dtype=np.int64, count=len(rows))
+            poses, base, valid, status = resolver.sensor_and_base_poses(frame, stamps)
+            base_ok = np.all(np.isfinite(base), axis=1)
+            for j, i in enumerate(rows):
+                topic, _, stamp_ns, fences = converted[i]
+                if not valid[j]:
+                    self.pose_skips[topic, PoseStatus(int(status[j])).name.lower()] += 1
+                    continue
+                x, y, yaw = (float(v) for v in poses[j])
+                moved = fences.transformed(SE2(x, y, yaw), resolver.fixed_frame)
+                pose = None
+                if base_ok[j]:
+                    bx, by, byaw = (float(v) for v in base[j])
+                    pose = StampedPose(stamp_ns, resolver.fixed_frame, resolver.base_frame, bx, by, byaw)
+                placed[i] = (topic, moved, pose)
+        return [p for p in placed if p is not None]
 
     def _convert(self, topic: str, reading: Any) -> Fences:
         conversion = self.models[topic].convert_counted(reading, source=self.sources[topic])
