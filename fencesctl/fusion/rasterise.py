@@ -64,6 +64,7 @@ from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.interpolation import interpolate, segments
 from fencesctl.core.memory import check_allocation
+from fencesctl.fusion import kernels
 from fencesctl.fusion.evidence import free_probability, occupied_probability
 from fencesctl.fusion.params import FusionParams
 
@@ -297,7 +298,23 @@ def _fan_values(
         return None
     if step.sum() < 0:
         chain, chain_c, ang = chain[::-1], chain_c[::-1], ang[::-1]
-    rr, cc = np.divmod(flat, spec.cols)
+    c_apex = float(ring_c[apex])
+    if kernels.available():
+        return kernels.fan_into(flat, spec.cols, apex_uv, chain, chain_c, ang, c_apex)
+    return _fan_cells_numpy(flat, spec.cols, apex_uv, chain, chain_c, ang, c_apex)
+
+
+def _fan_cells_numpy(
+    flat: NDArray[np.intp],
+    cols: int,
+    apex_uv: NDArray[np.float64],
+    chain: NDArray[np.float64],
+    chain_c: NDArray[np.float64],
+    ang: NDArray[np.float64],
+    c_apex: float,
+) -> NDArray[np.float64]:
+    """The per-cell part of :func:`_fan_values` in numpy (the reference of :func:`kernels.fan_into`)."""
+    rr, cc = np.divmod(flat, cols)
     d = np.column_stack([cc, rr]).astype(np.float64) - apex_uv
     rho = np.hypot(d[:, 0], d[:, 1])
     theta = np.arctan2(d[:, 1], d[:, 0])
@@ -318,7 +335,6 @@ def _fan_values(
     c_b = interpolate(chain_c[e], chain_c[e + 1], sp)
     frac = np.where(ok & (t > 1e-12), np.minimum(1.0 / np.where(t > 1e-12, t, 1.0), 1.0), 1.0)
     frac = np.where(rho > 1e-12, frac, 0.0)
-    c_apex = float(ring_c[apex])
     return np.asarray(c_apex + (c_b - c_apex) * frac, dtype=np.float64)
 
 
@@ -481,6 +497,55 @@ def band_probability(
     c_hi = np.minimum(np.floor(np.maximum(p0[:, 0], p1[:, 0]) + reach), spec.cols - 1).astype(np.int64)
     r_lo = np.maximum(np.ceil(np.minimum(p0[:, 1], p1[:, 1]) - reach), 0).astype(np.int64)
     r_hi = np.minimum(np.floor(np.maximum(p0[:, 1], p1[:, 1]) + reach), spec.rows - 1).astype(np.int64)
+    if kernels.available():
+        kernels.band_into(
+            p0,
+            p1,
+            s0,
+            s1,
+            e0,
+            e1,
+            (c_lo, c_hi, r_lo, r_hi),
+            floor,
+            params.band_cutoff_sigmas,
+            spec.cols,
+            p_flat,
+            reach_flat,
+        )
+        return p_flat.reshape(shape), reach_flat.reshape(shape)
+    _band_pairs_numpy(
+        p0,
+        p1,
+        s0,
+        s1,
+        e0,
+        e1,
+        (c_lo, c_hi, r_lo, r_hi),
+        floor,
+        params.band_cutoff_sigmas,
+        spec.cols,
+        p_flat,
+        reach_flat,
+    )
+    return p_flat.reshape(shape), reach_flat.reshape(shape)
+
+
+def _band_pairs_numpy(
+    p0: NDArray[np.float64],
+    p1: NDArray[np.float64],
+    s0: NDArray[np.float64],
+    s1: NDArray[np.float64],
+    e0: NDArray[np.float64],
+    e1: NDArray[np.float64],
+    boxes: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]],
+    floor: float,
+    cutoff: float,
+    cols: int,
+    p_flat: NDArray[np.float64],
+    reach_flat: NDArray[np.bool_],
+) -> None:
+    """Every segment/cell pair of the boxes in numpy, in chunks (the reference of :func:`kernels.band_into`)."""
+    c_lo, c_hi, r_lo, r_hi = boxes
     n_cols = np.maximum(c_hi - c_lo + 1, 0)
     n_pairs = n_cols * np.maximum(r_hi - r_lo + 1, 0)
     bounds = np.concatenate([[0], np.cumsum(n_pairs)])
@@ -500,10 +565,9 @@ def band_probability(
         t = np.clip(along, 0.0, 1.0)
         dist2 = (rel_x - t * d[:, 0]) ** 2 + (rel_y - t * d[:, 1]) ** 2
         sigma = np.maximum(interpolate(s0[seg], s1[seg], t), floor)
-        keep = dist2 <= (params.band_cutoff_sigmas * sigma) ** 2
+        keep = dist2 <= (cutoff * sigma) ** 2
         cert = interpolate(e0[seg[keep]], e1[seg[keep]], t[keep])
         p = 0.5 + 0.5 * cert * np.exp(-dist2[keep] / (2.0 * sigma[keep] ** 2))
-        flat = row[keep] * spec.cols + col[keep]
+        flat = row[keep] * cols + col[keep]
         np.maximum.at(p_flat, flat, p)
         reach_flat[flat] = True
-    return p_flat.reshape(shape), reach_flat.reshape(shape)
