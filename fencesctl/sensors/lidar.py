@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -188,6 +189,35 @@ def _dropouts(
     dropout[idx] = True
     clear[idx] = np.repeat(np.minimum(ranges_m[starts - 1], ranges_m[ends]), lengths)
     return dropout, clear
+
+
+def _wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.asarray((angle + np.pi) % (2.0 * np.pi) - np.pi, dtype=np.float64)
+
+
+def _chord_range(
+    ra: NDArray[np.float64],
+    ta: NDArray[np.float64],
+    rb: NDArray[np.float64],
+    tb: NDArray[np.float64],
+    phi: NDArray[np.float64],
+    same: NDArray[np.bool_],
+) -> NDArray[np.float64]:
+    """Range along the ray at ``phi`` of the chord from ``(ra, ta)`` to ``(rb, tb)`` (polar equation of a line)."""
+    num = ra * rb * np.sin(tb - ta)
+    den = ra * np.sin(phi - ta) + rb * np.sin(tb - phi)
+    flat = same | (np.abs(den) < 1e-12)
+    return np.asarray(np.where(flat, np.minimum(ra, rb), num / np.where(den == 0, 1.0, den)), dtype=np.float64)
+
+
+def _insert_after(values: NDArray[Any], at: NDArray[np.intp], new: ArrayLike) -> NDArray[Any]:
+    """``np.insert(values, at, new, axis=0)`` for sorted ``at``, as two scatters (no copy per insertion)."""
+    n = values.shape[0]
+    m = at.size
+    out = np.empty((n + m, *values.shape[1:]), dtype=values.dtype)
+    out[np.arange(n) + np.searchsorted(at, np.arange(n), side="right")] = values
+    out[at + np.arange(m)] = new
+    return out
 
 
 def simplify_keep_mask(
@@ -325,8 +355,10 @@ class LidarModel:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Step 2: free and obstacle certainty at points of the sensor frame.
 
-        Free: ``c(r)`` inside the free polygons (the boundary between two valid beams is the
-        straight segment joining their vertices; wedges next to invalid beams are not free).
+        Free: ``c(r)`` inside the free polygons, with the same boundary as :meth:`convert`'s:
+        between two valid beams the straight segment joining their vertices, or, where the
+        beams break apart, the two segments through the shadow step vertex; dropouts clear to
+        the nearer neighbouring hit; wedges next to invalid beams are not free.
         Obstacle: for the nearest beam, if it is a hit, its polyline certainty times
         ``exp(-(r - r_hit)^2 / (2 sigma^2))``.
 
@@ -358,11 +390,26 @@ class LidarModel:
         j1 = (j0 + 1) % b.n if b.full else np.minimum(j0 + 1, b.n - 1)
         r0, r1 = free_r[j0], free_r[j1]
         t0, t1 = b.angles_rad[j0], b.angles_rad[j1]
-        # range of the chord P_j0 P_j1 along the ray at phi (polar equation of a line)
-        num = r0 * r1 * np.sin(t1 - t0)
-        den = r0 * np.sin(phi - t0) + r1 * np.sin(t1 - phi)
         same = j0 == j1
-        chord = np.where(same | (np.abs(den) < 1e-12), np.minimum(r0, r1), num / np.where(den == 0, 1.0, den))
+        # where the polygon has a shadow step between the two beams (see _shadow_steps), the ray
+        # meets the chord from the beam on its side of the half-way ray to the step vertex
+        turn = _wrap(t1 - t0)
+        near = np.minimum(r0, r1)
+        gap = np.hypot(r1 * np.cos(t1) - r0 * np.cos(t0), r1 * np.sin(t1) - r0 * np.sin(t0))
+        dmax = breakpoint_distance_m(
+            near,
+            np.abs(turn),
+            lambda_rad=math.radians(self.params.breakpoint_lambda_deg),
+            sigma_r_m=self.params.range_sigma_m,
+        )
+        step = ~same & (gap > dmax) & (np.abs(r0 - r1) > 1e-9)
+        mid = t0 + 0.5 * turn
+        before = _wrap(phi - mid) * turn < 0.0
+        ra = np.where(step & ~before, near, r0)
+        ta = np.where(step & ~before, mid, t0)
+        rb = np.where(step & before, near, r1)
+        tb = np.where(step & before, mid, t1)
+        chord = _chord_range(ra, ta, rb, tb, phi, same)
         free_ok = inside & valid[j0] & valid[j1] & (r <= chord)
         if not b.full and b.n < 2:
             free_ok[:] = False
@@ -569,12 +616,12 @@ class LidarModel:
         ring = np.searchsorted(offsets, k, side="right") - 1
         added = np.bincount(ring, minlength=offsets.size - 1)
         return (
-            np.insert(coords, at, new_xy, axis=0),
+            _insert_after(coords, at, new_xy),
             np.concatenate([[0], np.cumsum(np.diff(offsets) + added)]).astype(np.int64),
-            np.insert(sigma, at, 0.0),
-            np.insert(existence, at, self.free_certainty(near[k], b.vanish_range_m)),
-            np.insert(label, at, np.int8(Label.FIELD_OF_VIEW)).astype(np.int8),
-            np.insert(origin, at, False),
+            _insert_after(sigma, at, 0.0),
+            _insert_after(existence, at, self.free_certainty(near[k], b.vanish_range_m)),
+            _insert_after(label, at, np.int8(Label.FIELD_OF_VIEW)),
+            _insert_after(origin, at, False),
         )
 
     # -- obstacles --------------------------------------------------------------------------

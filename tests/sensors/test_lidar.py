@@ -315,7 +315,8 @@ def test_properties_of_any_scan(ranges: list[float], span: float, decimate: bool
     if np.any(steps):
         assert np.all(np.min(np.abs(r[steps][:, None] - rh[None, :]), axis=1) < 1e-9)
         assert np.allclose(f.existence[steps], 0.7 * (1 - r[steps] / 75.0))
-    if not decimate and rd.n_beams >= 2 and not np.any(rd.status == 2):
+    # (a scan whose free polygon has no area, e.g. two opposite no-return beams, has none)
+    if not decimate and rd.n_beams >= 2 and not np.any(rd.status == 2) and np.any(on_poly):
         dropouts = model.convert_counted(rd, source="lidar").counts["dropout_beams"]
         assert np.count_nonzero(fov & at_vanish) == np.count_nonzero(rd.status == 1) - dropouts
     obstacle_free = on_poly & (f.label == Label.OBSTACLE)
