@@ -235,8 +235,7 @@ class SensorStage:
             if not chunk:
                 return
             converted: list[tuple[str, str, int, Fences]] = []
-            for reading in chunk:
-                fences = self._convert(reading.topic, reading)
+            for reading, fences in zip(chunk, self._convert_batch(chunk), strict=True):
                 if fences.n_vertices > self.config.limits.max_vertices_per_set:
                     self.size_skips[reading.topic] += 1
                     continue
@@ -278,12 +277,25 @@ class SensorStage:
                 placed[i] = (topic, moved, pose)
         return [p for p in placed if p is not None]
 
-    def _convert(self, topic: str, reading: Any) -> Fences:
-        conversion = self.models[topic].convert_counted(reading, source=self.sources[topic])
-        for name, n in conversion.counts.items():
-            if n:
-                self.model_counts[topic, name] += int(n)
-        return conversion.fences
+    def _convert_batch(self, chunk: list[Any]) -> list[Fences]:
+        """The sets of ``chunk`` in order; a model with ``convert_many`` converts its topic's readings together."""
+        by_topic: dict[str, list[int]] = {}
+        for i, reading in enumerate(chunk):
+            by_topic.setdefault(reading.topic, []).append(i)
+        out: list[Fences | None] = [None] * len(chunk)
+        for topic, rows in by_topic.items():
+            model = self.models[topic]
+            many = getattr(model, "convert_many", None)
+            if many is not None and len(rows) > 1:
+                conversions = many([chunk[i] for i in rows], source=self.sources[topic])
+            else:
+                conversions = [model.convert_counted(chunk[i], source=self.sources[topic]) for i in rows]
+            for i, conversion in zip(rows, conversions, strict=True):
+                for name, n in conversion.counts.items():
+                    if n:
+                        self.model_counts[topic, name] += int(n)
+                out[i] = conversion.fences
+        return [f for f in out if f is not None]
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready per-topic counts (read, converted, skipped by reason), poses and timings."""

@@ -53,6 +53,7 @@ ends of each polyline: a vertex ``d`` vertices from the nearer end gets the fact
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -485,6 +486,15 @@ class LidarModel:
             "obstacle_polylines": n_line,
         }
         return Conversion(fences, counts)
+
+    def convert_many(self, readings: Sequence[LaserScanReading], *, source: str) -> list[Conversion]:
+        """:meth:`convert_counted` of every scan, vectorised over the scans of one beam geometry.
+
+        Same sets and counters as one scan at a time (:mod:`fencesctl.sensors.lidar_batch`).
+        """
+        from fencesctl.sensors.lidar_batch import convert_scans
+
+        return convert_scans(self, readings, source=source)
 
     # -- free space -------------------------------------------------------------------------
 
