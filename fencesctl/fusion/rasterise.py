@@ -216,7 +216,7 @@ def free_certainty(
     if outer.size == 0:
         return certainty, mask
     uv = spec.to_cell_coords(fences.coords)
-    seg_start, seg_end, seg_contour = segments(fences)
+    ring_segments: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None = None
     for k in outer.tolist():
         rings = [k, *np.flatnonzero(is_polygon & (fences.parent_id == fences.contour_id[k])).tolist()]
         ring_slices = [fences.contour_slice(r) for r in rings]
@@ -236,6 +236,9 @@ def free_certainty(
                 certainty.reshape(-1)[flat] = np.maximum(certainty.reshape(-1)[flat], values)
                 mask |= fill
                 continue
+        if ring_segments is None:  # only polygons that are not fans need the edges
+            ring_segments = segments(fences)
+        seg_start, seg_end, seg_contour = ring_segments
         in_group = np.isin(seg_contour, rings)
         values = _scanline_values(
             flat,
@@ -481,9 +484,11 @@ def band_probability(
     p_flat = np.full(spec.rows * spec.cols, 0.5, dtype=np.float64)
     reach_flat = np.zeros(spec.rows * spec.cols, dtype=bool)
     shape = spec.shape
+    if spec.rows == 0 or spec.cols == 0 or not np.any(fences.contour_class == ContourClass.OBSTACLE):
+        return p_flat.reshape(shape), reach_flat.reshape(shape)
     seg_start, seg_end, seg_contour = segments(fences)
     is_obstacle = fences.contour_class[seg_contour] == ContourClass.OBSTACLE
-    if spec.rows == 0 or spec.cols == 0 or not np.any(is_obstacle):
+    if not np.any(is_obstacle):
         return p_flat.reshape(shape), reach_flat.reshape(shape)
     i0, i1 = seg_start[is_obstacle], seg_end[is_obstacle]
     uv = spec.to_cell_coords(fences.coords)
