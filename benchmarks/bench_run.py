@@ -87,7 +87,7 @@ def stage_line(seconds: dict[str, float]) -> str:
 
 def fr079_scans(path: Path, limit: int | None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
     """``(origin_xyz, end points (N, 3), hit mask, max range)`` of every scan with a pose, world frame."""
-    from fencesctl.core.readings import BeamStatus
+    from fencesctl.core.readings import BeamStatus, LaserScanReading
     from fencesctl.io.decode import iter_readings
     from fencesctl.io.pose_source import read_pose_data, resolver_from_data
     from fencesctl.io.reader import open_log
@@ -97,8 +97,12 @@ def fr079_scans(path: Path, limit: int | None) -> list[tuple[np.ndarray, np.ndar
     out = []
     with open_log(path) as log:
         resolver = resolver_from_data(log, read_pose_data(log, config.pose), config.pose)
+        if resolver is None:
+            sys.exit(f"{path}: no poses")
         topics = [t.name for t in log.topics if t.msgtype.endswith("LaserScan")]
         for reading in iter_readings(log, topics):
+            if not isinstance(reading, LaserScanReading):
+                continue
             poses, _, valid, _ = resolver.sensor_and_base_poses(reading.frame_id, [reading.stamp_ns])
             if not valid[0]:
                 continue

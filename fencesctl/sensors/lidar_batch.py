@@ -88,9 +88,7 @@ def _dropouts_2d(
     return dropout, clear
 
 
-def _convert_group(
-    model: LidarModel, readings: list[LaserScanReading], source: str
-) -> list[Conversion | None]:
+def _convert_group(model: LidarModel, readings: list[LaserScanReading], source: str) -> list[Conversion | None]:
     """Scans of one beam geometry; ``None`` for a scan the batched path does not cover."""
     p = model.params
     first = readings[0]

@@ -124,7 +124,9 @@ def fan(ranges: list[float], span_rad: float, apex_c: float, edge_c: list[float]
     heading=st.floats(-math.pi, math.pi),
     apex_c=st.floats(0.0, 1.0),
 )
-def test_fans_equal_the_numpy_reference(data: st.DataObject, n: int, span: float, heading: float, apex_c: float) -> None:
+def test_fans_equal_the_numpy_reference(
+    data: st.DataObject, n: int, span: float, heading: float, apex_c: float
+) -> None:
     ranges = data.draw(st.lists(st.floats(0.3, 3.0), min_size=n, max_size=n))
     edge_c = data.draw(st.lists(st.floats(0.0, 1.0), min_size=n, max_size=n))
     fences = fan(ranges, span, apex_c, edge_c, heading)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 from typing import Any
 
@@ -103,3 +104,42 @@ def test_iteration_sets_the_vehicle_pose_of_each_set() -> None:
             if seen >= 20:
                 break
     assert seen == 20
+
+
+def fused_grid(stage: SensorStage, sets: list[Fences]) -> tuple[Any, Any]:
+    from fencesctl.pipeline.stages import _grid_for, _plan_from_stage
+
+    plan = _plan_from_stage(stage, stage.config)
+    grid = _grid_for(stage.log.path, stage.config, stage.frame_id or "", plan.layers)
+    for fences in sets:
+        plan.fuse(grid, fences)
+    logodds, spec, observed = grid.to_dense()
+    return (logodds, observed), spec
+
+
+def test_grid_and_fused_fences_equal_the_reference_path() -> None:
+    """Whole chain on a sample log: batched stage + compiled kernels against per-reading + numpy."""
+    from fencesctl.extraction.extractor import extract_fences
+    from fencesctl.fusion import kernels
+    from fencesctl.fusion.logodds import expit
+
+    config = load_config(PIPELINES_DIR / "indoor.yaml")
+    with open_log(SAMPLES / "indoor") as source:
+        stage = SensorStage(source, config)
+        fast_sets = list(itertools.islice(stage, 150))
+        (fast, fast_seen), fast_spec = fused_grid(stage, fast_sets)
+        previous = kernels.set_enabled(False)
+        try:
+            ref_sets = [f for f, _ in per_reading(stage, 150)]
+            (ref, ref_seen), ref_spec = fused_grid(stage, ref_sets)
+        finally:
+            kernels.set_enabled(previous)
+    assert len(fast_sets) == len(ref_sets) == 150
+    assert fast_spec == ref_spec
+    np.testing.assert_array_equal(fast_seen, ref_seen)
+    np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-5)
+    fused = [extract_fences(expit(g), fast_spec, config.extraction, observed=fast_seen) for g in (fast, ref)]
+    assert fused[0].n_contours == fused[1].n_contours > 0
+    np.testing.assert_array_equal(fused[0].offsets, fused[1].offsets)
+    np.testing.assert_allclose(fused[0].coords, fused[1].coords, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(fused[0].existence, fused[1].existence, rtol=0, atol=1e-5)
