@@ -44,6 +44,10 @@ frame becomes a window of log-odds increments on the world cell lattice:
   replaces the free value. Probabilities are clipped to ``[reading_min_p, reading_max_p]``
   and turned into log-odds; cells no contour reached get exactly 0 and ``observed = False``.
 
+The per-cell loops of the fans and the bands run compiled (:mod:`fencesctl.fusion.kernels`,
+numba) when numba imports; ``_fan_cells_numpy`` and ``_band_pairs_numpy`` are the same
+arithmetic in numpy, kept as the reference and the fallback.
+
 Cell convention: :class:`~fencesctl.core.grid.GridSpec`; continuous ``(col, row)`` from
 :meth:`GridSpec.to_cell_coords` put cell centres on integers, as OpenCV's pixel centres.
 """

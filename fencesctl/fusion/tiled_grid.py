@@ -25,6 +25,12 @@ space over a kerb that no ultrasonic lobe covered stays unknown, not free). With
 over kerbs nobody could see. With one layer (every sensor sees the same classes) both rules are
 the plain grid.
 
+**Update order.** Each reading's patch is added and clamped in log order, one reading at a
+time, as the Bayesian update defines it: clamping makes the result depend on the order, so
+summing a batch of readings per tile before one clamp would change the grid wherever a cell
+saturates (walls after two hits, floors after a few free readings). Speed comes from
+computing the patches faster (:mod:`fencesctl.fusion.rasterise`), not from reordering.
+
 **Repeated views.** Readings of one source from (almost) the same viewpoint repeat the same
 geometry; fusing them all would treat thousands of copies of one observation as independent
 evidence and drive a far, weakly observed region to certain free. A set whose viewpoint moved
