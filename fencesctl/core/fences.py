@@ -76,6 +76,7 @@ class ContourClass(IntEnum):
 
 
 MIN_VERTICES = {ContourKind.POLYGON: 3, ContourKind.POLYLINE: 2}
+_POLYGON_CODE = int(ContourKind.POLYGON)
 
 
 def _frozen(values: ArrayLike, dtype: type[Any], name: str, shape_tail: tuple[int, ...] = ()) -> NDArray[Any]:
@@ -177,7 +178,8 @@ class Fences:
             fail("offsets must have at least one entry (0)")
         if self.offsets[0] != 0 or self.offsets[-1] != n:
             fail(f"offsets must start at 0 and end at the vertex count {n}, got {self.offsets[0]}..{self.offsets[-1]}")
-        if np.any(np.diff(self.offsets) < 0):
+        counts = np.diff(self.offsets)
+        if counts.size and counts.min() < 0:
             fail("offsets must be non-decreasing")
         for name in ("sigma_m", "existence", "label"):
             if getattr(self, name).shape[0] != n:
@@ -185,31 +187,34 @@ class Fences:
         for name in ("kind", "contour_class", "contour_id", "parent_id"):
             if getattr(self, name).shape[0] != k:
                 fail(f"field {name!r} has {getattr(self, name).shape[0]} values for {k} contours")
-        if not np.all(np.isfinite(self.coords)):
+        if not np.isfinite(self.coords).all():
             bad = int(np.flatnonzero(~np.isfinite(self.coords).all(axis=1))[0])
             fail(f"field 'coords': vertex {bad} is not finite: {self.coords[bad].tolist()}")
-        if not np.all(np.isfinite(self.sigma_m)) or np.any(self.sigma_m < 0):
+        # one pass each: NaN fails both comparisons
+        if not ((self.sigma_m >= 0) & (self.sigma_m < np.inf)).all():
             bad = int(np.flatnonzero(~(self.sigma_m >= 0) | ~np.isfinite(self.sigma_m))[0])
             fail(f"field 'sigma_m': vertex {bad} has {self.sigma_m[bad]!r}, expected finite >= 0")
         ok = (self.existence >= 0.0) & (self.existence <= 1.0)
-        if not np.all(ok):
+        if not ok.all():
             bad = int(np.flatnonzero(~ok)[0])
             fail(f"field 'existence': vertex {bad} has {self.existence[bad]!r}, expected in [0, 1]")
-        # the enums are 0..n-1, so a range check is a membership check (and much cheaper)
+        # the enums are 0..n-1, so a range check is a membership check (and much cheaper); the
+        # codes are int8, so one unsigned view tests both ends
         for name, enum_type in (("label", Label), ("kind", ContourKind), ("contour_class", ContourClass)):
             codes = getattr(self, name)
-            if codes.size and (int(codes.min()) < 0 or int(codes.max()) >= len(enum_type)):
+            if codes.size and int(codes.view(np.uint8).max()) >= len(enum_type):
                 unknown = sorted(set(codes.tolist()) - {int(v) for v in enum_type})
                 fail(f"field {name!r}: unknown codes {unknown}")
-        counts = np.diff(self.offsets)
-        need = np.where(self.kind == ContourKind.POLYGON, 3, 2)
-        if np.any(counts < need):
+        need = 2 + (self.kind == _POLYGON_CODE)
+        if k and (counts < need).any():
             bad = int(np.flatnonzero(counts < need)[0])
             what = ContourKind(int(self.kind[bad])).text
             fail(
                 f"contour {int(self.contour_id[bad])}: a {what} needs >= {int(need[bad])} vertices, has {int(counts[bad])}"
             )
-        if np.unique(self.contour_id).size != k:
+        ids = self.contour_id
+        # ids in increasing order (every producer numbers its contours) are unique without a sort
+        if k > 1 and not (ids[1:] > ids[:-1]).all() and np.unique(ids).size != k:
             fail("field 'contour_id': ids must be unique")
         holes = self.parent_id != NO_PARENT
         if np.any(holes):
