@@ -73,6 +73,7 @@ from numpy.typing import NDArray
 
 from fencesctl.coarsening.holes import merge_holes
 from fencesctl.coarsening.repair import repair_free_polygons
+from fencesctl.core.contours import ring_areas, segment_distance
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 
@@ -118,23 +119,6 @@ class Coarsening:
     merged_holes: int
 
 
-def _ring_areas(coords: NDArray[np.float64], offsets: NDArray[np.int64], vc: NDArray[np.int64]) -> NDArray[np.float64]:
-    """Signed shoelace area of every contour taken as a closed ring (counter-clockwise > 0)."""
-    n = coords.shape[0]
-    if n == 0:
-        return np.zeros(offsets.size - 1)
-    nxt = np.arange(1, n + 1, dtype=np.int64)
-    ends = offsets[1:]
-    nonempty = ends > offsets[:-1]
-    nxt[ends[nonempty] - 1] = offsets[:-1][nonempty]
-    x, y = coords[:, 0], coords[:, 1]
-    # centred on each contour's first vertex to keep the products small
-    x0 = x[offsets[:-1][vc]]
-    y0 = y[offsets[:-1][vc]]
-    term = (x - x0) * (y[nxt] - y0) - (x[nxt] - x0) * (y - y0)
-    return np.asarray(0.5 * np.bincount(vc, weights=term, minlength=offsets.size - 1), dtype=np.float64)
-
-
 def _polygon_groups(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[np.float64], int]:
     """Per contour: polygon group (outer ring position, -1 if none), frozen flag, free-side sign.
 
@@ -159,7 +143,7 @@ def _polygon_groups(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.bool_
     group[outer] = np.flatnonzero(outer)
     group[hole_ok] = parent_pos[hole_ok]
     frozen[free & is_hole & ~hole_ok] = True
-    area = _ring_areas(fences.coords, fences.offsets, fences.vertex_contour)
+    area = ring_areas(fences.coords, fences.offsets)
     side[outer] = np.sign(area[outer])
     side[hole_ok] = -np.sign(area[hole_ok])
     frozen[free & (side == 0)] = True  # a ring without area has no inside to keep
@@ -179,15 +163,6 @@ def _polygon_groups(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.bool_
         frozen |= np.isin(group, bad_outer) & (group >= 0)
     n_frozen = int(np.count_nonzero(frozen & outer)) + int(np.count_nonzero(frozen & free & is_hole & ~hole_ok))
     return group, frozen, side, n_frozen
-
-
-def _segment_distance(q: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Distance from each point ``q[i]`` to the segment ``a[i]-b[i]``."""
-    ab = b - a
-    length2 = np.einsum("ij,ij->i", ab, ab)
-    t = np.einsum("ij,ij->i", q - a, ab) / np.where(length2 > 0.0, length2, 1.0)
-    t = np.clip(t, 0.0, 1.0)
-    return np.asarray(np.hypot(*(q - (a + t[:, None] * ab)).T), dtype=np.float64)
 
 
 def _certain_left_turn(p: NDArray[np.float64], v: NDArray[np.float64], n: NDArray[np.float64]) -> NDArray[np.bool_]:
@@ -255,7 +230,7 @@ def _span_values(
     step = np.arange(owner.size, dtype=np.int64) - first[owner] + 1
     u = start[owner] + (a_idx[owner] - start[owner] + step) % length[owner]
     coords = rings.fences.coords
-    d = _segment_distance(coords[u], coords[a_idx][owner], coords[b_idx][owner])
+    d = segment_distance(coords[u], coords[a_idx][owner], coords[b_idx][owner])
     cover = np.hypot(sigma0[u], d)
     return (
         np.maximum.reduceat(d, first),

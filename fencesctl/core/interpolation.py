@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from fencesctl.core.contours import segments as contour_segments
 from fencesctl.core.fences import ContourKind
 
 if TYPE_CHECKING:
@@ -28,7 +29,7 @@ def interpolate(start: ArrayLike, end: ArrayLike, t: ArrayLike) -> NDArray[np.fl
 
 
 def segments(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
-    """All segments of all contours as vertex index pairs.
+    """All segments of all contours of ``fences`` as vertex index pairs (:func:`fencesctl.core.contours.segments`).
 
     Polygons include their closing segment (last vertex -> first vertex).
 
@@ -36,20 +37,7 @@ def segments(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.int64], NDAr
         ``(start, end, contour)``: ``(S,)`` vertex indices of each segment's ends and the
         contour position (0..K-1) it belongs to.
     """
-    starts_c = fences.offsets[:-1]
-    ends_c = fences.offsets[1:]
-    n = fences.n_vertices
-    idx = np.arange(n, dtype=np.int64)
-    vc = fences.vertex_contour
-    nxt = idx + 1
-    last = np.zeros(n, dtype=bool)
-    nonempty = ends_c > starts_c
-    last[ends_c[nonempty] - 1] = True
-    closed = fences.kind == ContourKind.POLYGON
-    # the last vertex of a polygon closes to its first vertex, of a polyline it starts nothing
-    nxt[last] = starts_c[vc[last]]
-    keep = ~last | closed[vc]
-    return idx[keep], nxt[keep], vc[keep]
+    return contour_segments(fences.offsets, fences.kind == ContourKind.POLYGON)
 
 
 def resample(

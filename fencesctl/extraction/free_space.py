@@ -35,6 +35,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from fencesctl.core.contours import ring_areas
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
 from fencesctl.core.grid import GridSpec
 from fencesctl.extraction.params import ExtractionParams
@@ -190,17 +191,6 @@ def _vertex_attributes(
     return existence, label
 
 
-def _ring_areas(coords: NDArray[np.float64], offsets: NDArray[np.int64]) -> NDArray[np.float64]:
-    """Unsigned shoelace area of each ring (stored open), vectorised over rings."""
-    n = coords.shape[0]
-    if n == 0:
-        return np.zeros(offsets.size - 1)
-    nxt = np.arange(1, n + 1)
-    nxt[offsets[1:] - 1] = offsets[:-1]
-    cross = coords[:, 0] * coords[nxt, 1] - coords[nxt, 0] * coords[:, 1]
-    return np.abs(np.add.reduceat(cross, offsets[:-1])) * 0.5
-
-
 def extract_free_space(
     prob: NDArray[np.float64],
     spec: GridSpec,
@@ -238,7 +228,7 @@ def extract_free_space(
     existence, label = _vertex_attributes(lattice_pts, prob, free, near)
     coords = spec.from_cell_coords(lattice_pts * 0.5 - 0.5)
 
-    areas = _ring_areas(coords, offsets)
+    areas = np.abs(ring_areas(coords, offsets))
     outer = parent < 0
     net = np.where(outer, areas, 0.0)
     np.subtract.at(net, parent[~outer], areas[~outer])
