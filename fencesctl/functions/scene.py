@@ -30,6 +30,7 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from fencesctl.core.contours import polygon_groups
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
 from fencesctl.core.interpolation import segments
 from fencesctl.metrics.geometry import free_space_polygons
@@ -63,13 +64,10 @@ def _free_rings(fences: Fences) -> _Rings:
     free_mask = (fences.kind == ContourKind.POLYGON) & (fences.contour_class == ContourClass.FREE_SPACE)
     free = fences.select(free_mask)
     start, end, contour = segments(free)
-    ids = free.contour_id
-    group_of_contour = np.arange(free.n_contours, dtype=np.int64)
-    holes = np.flatnonzero(free.parent_id != NO_PARENT)
-    if holes.size:
-        sorter = np.argsort(ids)
-        parent_pos = sorter[np.searchsorted(ids, free.parent_id[holes], sorter=sorter)]
-        group_of_contour[holes] = parent_pos
+    group_of_contour, _ = polygon_groups(free.contour_id, free.parent_id, NO_PARENT)
+    # a ring of no polygon (a hole of a hole) bounds nothing
+    usable = group_of_contour[contour] >= 0
+    start, end, contour = start[usable], end[usable], contour[usable]
     c = free.coords
     return _Rings(
         c[start, 0], c[start, 1], c[end, 0], c[end, 1],

@@ -22,6 +22,7 @@ import shapely
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from fencesctl.core.contours import polygon_groups, segment_distance_sq, successors
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 from fencesctl.core.interpolation import resample
 from fencesctl.core.truth import PolygonSet
@@ -111,16 +112,11 @@ def free_space_polygons(fences: Fences) -> NDArray[np.object_]:
     free = fences.select(keep)
     if free.n_contours == 0:
         return np.zeros(0, dtype=object)
-    ids = free.contour_id
-    is_hole = free.parent_id != NO_PARENT
-    sorter = np.argsort(ids)
-    parent_pos = sorter[np.searchsorted(ids, free.parent_id, sorter=sorter).clip(0, ids.size - 1)]
-    ring_polygon = np.where(is_hole, parent_pos, np.arange(ids.size, dtype=np.int64))
-    # a hole must belong to an outer ring; one whose parent is itself a hole is ignored
-    usable = ~is_hole | ~is_hole[parent_pos]
+    ring_polygon, is_hole = polygon_groups(free.contour_id, free.parent_id, NO_PARENT)
+    usable = ring_polygon >= 0
     if not np.all(usable):
         free = free.select(usable)
-        ring_polygon, is_hole = ring_polygon[usable], is_hole[usable]
+        ring_polygon, is_hole = polygon_groups(free.contour_id, free.parent_id, NO_PARENT)
     return _polygons_from_rings(free.coords, free.vertex_contour, ring_polygon, is_hole)
 
 
@@ -145,24 +141,17 @@ def _path_links(group: NDArray[np.int64], closed: NDArray[np.bool_]) -> tuple[ND
         closed: ``(G,)`` per path number, whether the last sample connects back to the first.
     """
     n = group.size
-    idx = np.arange(n, dtype=np.int64)
     if n == 0:
-        return idx, idx.copy()
-    is_first = np.ones(n, dtype=bool)
-    is_first[1:] = group[1:] != group[:-1]
-    is_last = np.ones(n, dtype=bool)
-    is_last[:-1] = group[1:] != group[:-1]
-    first_of = np.maximum.accumulate(np.where(is_first, idx, 0))
-    last_pos = np.flatnonzero(is_last)
-    last_of = last_pos[np.searchsorted(last_pos, idx)]
-    ring = closed[group]
-    nxt = np.where(is_last, np.where(ring, first_of, -1), idx + 1)
-    prv = np.where(is_first, np.where(ring, last_of, -1), idx - 1)
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    counts = np.bincount(group, minlength=closed.size)
+    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    nxt = successors(offsets, closed)
     # a one-sample path has no piece to walk along
-    single = is_first & is_last
-    nxt[single] = -1
-    prv[single] = -1
-    return nxt.astype(np.int64), prv.astype(np.int64)
+    nxt[np.repeat(counts == 1, counts)] = -1
+    prv = np.full(n, -1, dtype=np.int64)
+    has = nxt >= 0
+    prv[nxt[has]] = np.flatnonzero(has)
+    return nxt, prv
 
 
 def _trapezoid_weights(points: NDArray[np.float64], nxt: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -247,22 +236,12 @@ def _squared_distance_via_samples(
     pieces touching sample ``i`` are ``i`` and ``prev_index[i]``.
     """
     points = path.points
-    has_next = path.next_index >= 0
-    delta = np.zeros_like(points)
-    delta[has_next] = points[path.next_index[has_next]] - points[has_next]
-    length2 = np.einsum("ij,ij->i", delta, delta)
-    inv_length2 = np.divide(1.0, length2, out=np.zeros_like(length2), where=length2 > 0)
-    qx, qy = query[:, 0:1], query[:, 1:2]
-    best = np.full(nearest.shape, np.inf)
+    end = np.where(path.next_index >= 0, path.next_index, np.arange(path.size))
     before = path.prev_index[nearest]
+    q = query[:, None, :]
+    best = np.full(nearest.shape, np.inf)
     for piece in (nearest, np.where(before >= 0, before, nearest)):
-        px = qx - points[piece, 0]
-        py = qy - points[piece, 1]
-        dx, dy = delta[piece, 0], delta[piece, 1]
-        t = np.clip((px * dx + py * dy) * inv_length2[piece], 0.0, 1.0)
-        px -= t * dx
-        py -= t * dy
-        np.minimum(best, px * px + py * py, out=best)
+        np.minimum(best, segment_distance_sq(q, points[piece], points[end[piece]]), out=best)
     return np.asarray(best.min(axis=1), dtype=np.float64)
 
 

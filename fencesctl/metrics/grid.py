@@ -22,11 +22,11 @@ import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
-import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from fencesctl.core.contours import fill_polygons, polygon_groups
 from fencesctl.core.errors import FencesValidationError, PipelineConfigError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 from fencesctl.core.grid import GridSpec, check_probabilities
@@ -101,45 +101,24 @@ class GridMetrics:
 def rasterise_free_space(fences: Fences, spec: GridSpec) -> NDArray[np.bool_]:
     """Cells of ``spec`` covered by the free-space polygons of ``fences`` (holes cut).
 
-    Each outer polygon is filled together with its holes by one ``cv2.fillPoly`` call on the
-    window of cells it spans (OpenCV's even-odd rule cuts the holes; see the module docstring
-    for which cells count); different polygons are OR-ed, so overlapping polygons do not
-    cancel. Vertices are placed with ``_FILL_SHIFT`` fractional bits.
+    The shared fill :func:`fencesctl.core.contours.fill_polygons` under its hole rule: each
+    outer polygon with its holes is filled on the window of cells it spans (see the module
+    docstring for which cells count), polygons are OR-ed, so overlapping polygons do not
+    cancel, and a free island inside a hole is free. Vertices are placed with
+    ``_FILL_SHIFT`` fractional bits.
 
     Returns:
         ``(rows, cols)`` boolean mask on ``spec``.
     """
-    mask = np.zeros(spec.shape, dtype=np.uint8)
     keep = (fences.kind == ContourKind.POLYGON) & (fences.contour_class == ContourClass.FREE_SPACE)
     free = fences.select(keep)
-    if free.n_contours == 0 or mask.size == 0:
-        return mask.astype(bool)
-    scale = float(1 << _FILL_SHIFT)
-    fixed = np.round(spec.to_cell_coords(free.coords) * scale)
-    limit = float(np.iinfo(np.int32).max // 4)
-    fixed = np.clip(fixed, -limit, limit).astype(np.int64)
-    ids = free.contour_id
-    group = np.where(free.parent_id == NO_PARENT, ids, free.parent_id)
-    # cell window of each contour, in whole cells, with one cell of margin for the outline
-    starts, ends = free.offsets[:-1], free.offsets[1:]
-    lo = np.minimum.reduceat(fixed, starts, axis=0) >> _FILL_SHIFT
-    hi = (np.maximum.reduceat(fixed, starts, axis=0) >> _FILL_SHIFT) + 2
-    order = np.argsort(group, kind="stable")
-    uniq, first = np.unique(group[order], return_index=True)
-    bounds = np.append(first, order.size)
-    for g in range(uniq.size):
-        members = order[bounds[g] : bounds[g + 1]]
-        c0, r0 = np.maximum(lo[members].min(axis=0) - 1, 0)
-        c1 = min(int(hi[members, 0].max()), spec.cols)
-        r1 = min(int(hi[members, 1].max()), spec.rows)
-        if c1 <= c0 or r1 <= r0:
-            continue
-        window = np.zeros((r1 - r0, c1 - c0), dtype=np.uint8)
-        origin = np.array([c0, r0], dtype=np.int64) << _FILL_SHIFT
-        rings = [(fixed[starts[m] : ends[m]] - origin).astype(np.int32) for m in members]
-        cv2.fillPoly(window, rings, 1, lineType=cv2.LINE_8, shift=_FILL_SHIFT)
-        mask[r0:r1, c0:c1] |= window
-    return mask.astype(bool)
+    if free.n_contours == 0 or spec.rows == 0 or spec.cols == 0:
+        return np.zeros(spec.shape, dtype=bool)
+    # far-away vertices are pulled in to the fixed-point range: such a polygon covers the grid
+    limit = float(np.iinfo(np.int32).max // 4) / float(1 << _FILL_SHIFT)
+    cells = np.clip(spec.to_cell_coords(free.coords), -limit, limit)
+    group, _ = polygon_groups(free.contour_id, free.parent_id, NO_PARENT)
+    return fill_polygons(spec.shape, cells, free.offsets, group, shift=_FILL_SHIFT) > 0
 
 
 def _check_inputs(

@@ -3,9 +3,9 @@
 The grid is shown in grey levels ``255 (1 - P)``: white is free, black occupied, mid grey
 (``P = 0.5``, or a cell outside ``observed``) unknown. The picture has ``+y`` up and ``+x`` to the
 right: picture rows ``(rows - 1 - r) * scale .. (rows - r) * scale - 1`` show grid row ``r``.
-Fences are drawn as in the paper's figure: translucent cyan free space (all rings filled in
-one even-odd ``cv2.fillPoly``, so holes stay open and free islands inside holes are filled
-again) with a cyan outline, red obstacle polylines ``2 sigma_m`` wide (at least two pixels;
+Fences are drawn as in the paper's figure: translucent cyan free space (the shared fill
+:func:`fencesctl.core.contours.fill_polygons`: holes stay open, free islands inside holes are
+filled again, overlapping polygons unite) with a cyan outline, red obstacle polylines ``2 sigma_m`` wide (at least two pixels;
 one ``cv2.polylines`` call per distinct width), and yellow vertex dots (stamped at once).
 """
 
@@ -17,8 +17,9 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from fencesctl.core.contours import fill_polygons, polygon_groups
 from fencesctl.core.errors import OutputError
-from fencesctl.core.fences import ContourClass, ContourKind, Fences
+from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.interpolation import segments
 
@@ -56,8 +57,9 @@ def draw_fences_on_grid(
     free = (fences.kind == ContourKind.POLYGON) & (fences.contour_class == ContourClass.FREE_SPACE)
     free_rings = [rings[i] for i in np.flatnonzero(free)]
     if free_rings:
-        mask = np.zeros(out.shape[:2], dtype=np.uint8)
-        cv2.fillPoly(mask, free_rings, 255, lineType=cv2.LINE_8, shift=SHIFT_BITS)
+        group, _ = polygon_groups(fences.contour_id, fences.parent_id, NO_PARENT)
+        group = np.where(free, group, -1)
+        mask = fill_polygons(out.shape[:2], fixed / (1 << SHIFT_BITS), fences.offsets, group, shift=SHIFT_BITS)
         tint = np.empty_like(out)
         tint[...] = np.asarray(CYAN, dtype=np.uint8)
         blended = cv2.addWeighted(out, 1.0 - fill_alpha, tint, fill_alpha, 0.0)

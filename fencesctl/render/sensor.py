@@ -20,8 +20,9 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from fencesctl.core.contours import fill_polygons, polygon_groups
 from fencesctl.core.errors import OutputError
-from fencesctl.core.fences import ContourClass, ContourKind, Fences
+from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.interpolation import segments
 from fencesctl.sensors.base import SensorModel
@@ -139,7 +140,9 @@ def draw_fences(
     """Draw Fences over a picture of ``grid`` (fig. 8): cyan polygons, red polylines, yellow vertices.
 
     Polylines are drawn ``2 sigma_m`` wide (mean of the segment's two vertices, at least two
-    pixels); free polygons are filled translucently (holes left open) and outlined.
+    pixels); free polygons are filled translucently and outlined (the shared fill
+    :func:`fencesctl.core.contours.fill_polygons`: holes left open, free islands inside
+    holes filled, overlapping polygons united).
 
     Args:
         image: ``(grid.rows, grid.cols, 3)`` RGB picture with +y up (not modified).
@@ -164,10 +167,9 @@ def draw_fences(
     outer = [rings[i] for i in np.flatnonzero(is_free & (fences.parent_id < 0))]
     holes = [rings[i] for i in np.flatnonzero(is_free & (fences.parent_id >= 0))]
     if outer:
-        mask = np.zeros(grid.shape, dtype=np.uint8)
-        cv2.fillPoly(mask, outer, 255, lineType=cv2.LINE_AA, shift=_SHIFT)
-        if holes:
-            cv2.fillPoly(mask, holes, 0, lineType=cv2.LINE_AA, shift=_SHIFT)
+        group, _ = polygon_groups(fences.contour_id, fences.parent_id, NO_PARENT)
+        group = np.where(is_free, group, -1)
+        mask = fill_polygons(grid.shape, fx / (1 << _SHIFT), fences.offsets, group, shift=_SHIFT, line_type=cv2.LINE_AA)
         a = (mask.astype(np.float64) / 255.0 * fill_alpha)[..., None]
         out = np.rint(out * (1.0 - a) + np.asarray(CYAN, dtype=np.float64) * a).astype(np.uint8)
         cv2.polylines(out, outer + holes, True, CYAN, 1, lineType=cv2.LINE_AA, shift=_SHIFT)
