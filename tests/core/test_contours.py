@@ -87,11 +87,12 @@ def test_segment_distance_broadcasts_points_against_many_segments() -> None:
 
 
 def test_collinear_lattice_points_are_exactly_on_the_segment() -> None:
-    a, b = np.array([0.0, 0.0]), np.array([7.0, 3.0])
-    on = np.array([[7.0 * k / 10.0, 3.0 * k / 10.0] for k in (0, 10)] + [[14.0 / 3.0, 2.0]])
-    lattice = np.array([[i * 7.0, i * 3.0] for i in range(1, 4)]) / 4.0
-    assert np.all(segment_distance(np.vstack([on[:2], lattice * (4.0 / 4.0)]), a * 4, b * 4)[:2] == 0.0)
-    assert np.all(segment_distance(lattice * 4.0 / 4.0, a, b) == 0.0)
+    # through the reciprocal of |ab|^2, (0, 5) on (0, 0)-(0, 7) comes out 8.9e-16 off the axis
+    # (5 - (35 * (1 / 49)) * 7); the cross product makes it exactly 0
+    a, b = np.array([0.0, 0.0]), np.array([0.0, 7.0])
+    points = np.array([[0.0, 5.0], [0.0, 3.0], [0.0, 1.0]])
+    assert segment_distance(points, a, b).tolist() == [0.0, 0.0, 0.0]
+    assert segment_distance(points + 1e6, a + 1e6, b + 1e6).tolist() == [0.0, 0.0, 0.0]
 
 
 finite = st.floats(-100.0, 100.0, allow_nan=False).map(lambda v: round(v, 6))
@@ -200,7 +201,8 @@ def test_keep_mask_error_is_within_tolerance(seed: int, sizes: list[int], tol: f
     kept = np.add.reduceat(keep.astype(int), offsets[:-1])
     assert np.all(kept >= np.minimum(size, np.where(closed, 3, 2)))
     open_ = ~closed
-    assert np.all(keep[offsets[:-1][open_]]) and np.all(keep[offsets[1:][open_] - 1])
+    assert np.all(keep[offsets[:-1][open_]])
+    assert np.all(keep[offsets[1:][open_] - 1])
     assert _replacing_segment_error(coords, offsets, closed, keep) <= tol + 1e-9
 
 
@@ -240,7 +242,9 @@ def test_island_in_a_hole_is_filled_and_overlaps_unite() -> None:
     outline = shapely.intersects_xy(shapely.boundary(free), cols.ravel(), rows.ravel()).reshape(30, 30)
     # inside cells are filled, outside ones are not; cells on an outline are filled (OpenCV)
     assert np.array_equal(mask, inside | outline)
-    assert mask[10, 10] and mask[6, 6] is not True and not mask[6, 6] and mask[2, 21]
+    assert mask[10, 10]  # the island
+    assert not mask[6, 6]  # the hole around it
+    assert mask[2, 21]  # where the two outer rings overlap
 
 
 @settings(max_examples=30, deadline=None)
@@ -261,7 +265,7 @@ def test_fill_with_holes_matches_shapely_away_from_outlines(seed: int) -> None:
         parent.append(len(rings) - 2)
     coords = np.concatenate(rings)
     offsets = np.concatenate([[0], np.cumsum([r.shape[0] for r in rings])])
-    group, is_hole = polygon_groups(np.arange(len(rings)), np.array(parent), -1)
+    group, _ = polygon_groups(np.arange(len(rings)), np.array(parent), -1)
     shift = int(rng.integers(0, 9))
     mask = fill_polygons((64, 64), coords, offsets, group, shift=shift) > 0
     polys = [shapely.Polygon(rings[i], [rings[i + 1]]) for i in range(0, len(rings), 2)]
@@ -282,7 +286,8 @@ def test_fill_rings_is_one_polygon_and_anti_aliasing_grades_edges() -> None:
     hard = fill_rings((10, 10), coords, np.array([0, 4]), shift=4)
     soft = fill_rings((10, 10), coords, np.array([0, 4]), shift=4, line_type=cv2.LINE_AA)
     assert set(np.unique(hard).tolist()) == {0, 255}
-    assert hard[5, 5] == 255 and soft[5, 5] == 255
+    assert hard[5, 5] == 255
+    assert soft[5, 5] == 255
     assert np.any((soft > 0) & (soft < 255))
 
 
