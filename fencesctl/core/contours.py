@@ -15,7 +15,8 @@ the per-vertex columns they all need:
   and :func:`segments`, the same as ``(start, end, contour)`` pairs;
 * :func:`segment_lengths`, :func:`contour_lengths` - Euclidean lengths;
 * :func:`ring_areas` - signed shoelace area of each contour taken as a ring;
-* :func:`segment_distance_sq` / :func:`segment_distance` - distance from points to segments;
+* :func:`segment_projection`, :func:`segment_distance_sq`, :func:`segment_distance` - the
+  nearest point of segments to points (its parameter along the segment) and the distance;
 * :func:`simplify_keep_mask` - the bounded-error (Douglas-Peucker) simplification;
 * :func:`fill_polygons` - polygons with holes filled on a raster, with the one hole rule.
 
@@ -46,6 +47,7 @@ __all__ = [
     "segment_distance",
     "segment_distance_sq",
     "segment_lengths",
+    "segment_projection",
     "segments",
     "simplify_keep_mask",
     "successors",
@@ -140,9 +142,13 @@ def ring_areas(coords: NDArray[np.float64], offsets: NDArray[np.int64]) -> NDArr
     return np.asarray(0.5 * np.bincount(vc, weights=term, minlength=k), dtype=np.float64)
 
 
-def segment_distance_sq(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
-    """Squared distance from points to segments ``a``-``b``, broadcasting over leading axes.
+def segment_projection(
+    points: ArrayLike, a: ArrayLike, b: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Nearest point of segments ``a``-``b`` to points: its parameter ``t`` and the squared distance.
 
+    ``t`` in ``[0, 1]`` runs from ``a`` (0) to ``b`` (1), so an attribute at the nearest point
+    is :func:`fencesctl.core.interpolation.interpolate` of the segment's end values at ``t``.
     A point whose projection falls inside the segment is measured with the cross product
     (``cross^2 / |ab|^2``), so a point exactly on the segment's line is at distance exactly 0
     (what lets a zero-tolerance simplification drop collinear lattice vertices); one beyond an
@@ -154,7 +160,7 @@ def segment_distance_sq(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> NDArra
         b: ``(..., 2)`` segment ends, broadcasting against ``points``.
 
     Returns:
-        The broadcast shape without its last axis.
+        ``(t, distance_sq)``, both of the broadcast shape without its last axis.
     """
     p = np.asarray(points, dtype=np.float64)
     a = np.asarray(a, dtype=np.float64)
@@ -164,11 +170,19 @@ def segment_distance_sq(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> NDArra
     length2 = dx * dx + dy * dy
     dot = px * dx + py * dy
     cross = px * dy - py * dx
+    inside = (dot > 0) & (dot < length2)
+    zero = np.zeros(np.broadcast_shapes(dot.shape, length2.shape))
+    t = np.where(dot >= length2, 1.0, np.divide(dot, length2, out=zero.copy(), where=inside))
+    beside = np.divide(cross * cross, length2, out=zero, where=inside)
     to_a = px * px + py * py
     to_b = (px - dx) ** 2 + (py - dy) ** 2
-    inside = (dot > 0) & (dot < length2)
-    beside = np.divide(cross * cross, length2, out=np.zeros_like(to_a * length2), where=inside & (length2 > 0))
-    return np.asarray(np.where(inside, beside, np.where(dot <= 0, to_a, to_b)), dtype=np.float64)
+    distance_sq = np.where(inside, beside, np.where(dot <= 0, to_a, to_b))
+    return np.asarray(np.where(length2 > 0, t, 0.0), dtype=np.float64), np.asarray(distance_sq, dtype=np.float64)
+
+
+def segment_distance_sq(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
+    """Squared distance from points to segments ``a``-``b`` (see :func:`segment_projection`)."""
+    return segment_projection(points, a, b)[1]
 
 
 def segment_distance(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:

@@ -19,6 +19,7 @@ from fencesctl.core.contours import (
     segment_distance,
     segment_distance_sq,
     segment_lengths,
+    segment_projection,
     segments,
     simplify_keep_mask,
     successors,
@@ -30,6 +31,8 @@ SQUARE = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
 COORDS = np.array([*SQUARE, [0.0, 0.0], [3.0, 4.0], [10.0, 0.0], [10.0, 1.0], [10.0, 3.0]])
 OFFSETS = np.array([0, 4, 6, 9])
 CLOSED = np.array([True, False, False])
+
+finite = st.floats(-100.0, 100.0, allow_nan=False).map(lambda v: round(v, 6))
 
 
 def test_successors_close_rings_and_end_polylines() -> None:
@@ -95,9 +98,6 @@ def test_collinear_lattice_points_are_exactly_on_the_segment() -> None:
     assert segment_distance(points + 1e6, a + 1e6, b + 1e6).tolist() == [0.0, 0.0, 0.0]
 
 
-finite = st.floats(-100.0, 100.0, allow_nan=False).map(lambda v: round(v, 6))
-
-
 @settings(max_examples=200, deadline=None)
 @given(p=st.tuples(finite, finite), a=st.tuples(finite, finite), b=st.tuples(finite, finite))
 def test_segment_distance_matches_shapely(
@@ -106,6 +106,28 @@ def test_segment_distance_matches_shapely(
     reference = shapely.distance(shapely.Point(p), shapely.LineString([a, b]) if a != b else shapely.Point(a))
     got = float(segment_distance(np.array([p]), np.array(a), np.array(b))[0])
     assert got == pytest.approx(reference, rel=1e-9, abs=1e-9)
+
+
+def test_segment_projection_hand_values() -> None:
+    a, b = np.array([0.0, 0.0]), np.array([4.0, 0.0])
+    t, d2 = segment_projection(np.array([[1.0, 2.0], [-3.0, 4.0], [6.0, 0.0], [4.0, 1.0]]), a, b)
+    assert t.tolist() == [0.25, 0.0, 1.0, 1.0]
+    assert d2.tolist() == [4.0, 25.0, 4.0, 1.0]
+    t, d2 = segment_projection(np.array([[1.0, 1.0]]), a, a)
+    assert t.tolist() == [0.0]
+    assert d2.tolist() == [2.0]
+
+
+@settings(max_examples=200, deadline=None)
+@given(p=st.tuples(finite, finite), a=st.tuples(finite, finite), b=st.tuples(finite, finite))
+def test_segment_projection_parameter_gives_the_nearest_point(
+    p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]
+) -> None:
+    pa, aa, bb = np.array(p), np.array(a), np.array(b)
+    t, d2 = segment_projection(pa[None], aa, bb)
+    assert 0.0 <= t[0] <= 1.0
+    nearest = aa + t[0] * (bb - aa)
+    assert float(np.sum((pa - nearest) ** 2)) == pytest.approx(float(d2[0]), rel=1e-7, abs=1e-7)
 
 
 # -- simplification ---------------------------------------------------------------------------
