@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import map_coordinates
 
+from fencesctl.core.contours import contour_lengths
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
 from fencesctl.core.grid import GridSpec
 from fencesctl.extraction.params import ExtractionParams
@@ -340,16 +341,6 @@ def _refine_junctions(
     return drop
 
 
-def _lengths(points: NDArray[np.float64], offsets: NDArray[np.int64]) -> NDArray[np.float64]:
-    counts = np.diff(offsets)
-    if points.shape[0] == 0:
-        return np.zeros(counts.size)
-    seg = np.hypot(*np.diff(points, axis=0).T)
-    contour = np.repeat(np.arange(counts.size), counts)
-    same = contour[1:] == contour[:-1]
-    return np.bincount(contour[1:][same], weights=seg[same], minlength=counts.size).astype(np.float64)
-
-
 def _widen_points(
     coords: NDArray[np.float64],
     offsets: NDArray[np.int64],
@@ -365,7 +356,7 @@ def _widen_points(
     (x when the ends coincide), with the largest ``sigma_m`` and existence of its vertices, so
     the obstacle is neither lost nor made less certain. Vectorised over polylines.
     """
-    lengths = _lengths(coords, offsets)
+    lengths = contour_lengths(coords, offsets, np.zeros(offsets.size - 1, dtype=bool))
     short = lengths < min_length_m
     if not short.any():
         return coords, offsets, sigma_m, existence
@@ -449,7 +440,7 @@ def extract_obstacles(
     coords, offsets, sigma_m, existence = _widen_points(
         coords, offsets, sigma_m, existence, max(params.tolerance_m(res), 0.5 * res)
     )
-    keep = _lengths(coords, offsets) >= params.min_obstacle_length_m
+    keep = contour_lengths(coords, offsets, np.zeros(offsets.size - 1, dtype=bool)) >= params.min_obstacle_length_m
     counts = np.diff(offsets)
     vmask = np.repeat(keep, counts)
     offsets = np.concatenate([[0], np.cumsum(counts[keep])]).astype(np.int64)

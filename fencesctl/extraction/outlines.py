@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from fencesctl.core.contours import contour_lengths
 from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.extraction.obstacles import fused_polylines
@@ -74,9 +75,7 @@ def extract_outlines(
     index, offsets = simplify_ragged(points, offsets, np.zeros(counts.size, dtype=bool), params.tolerance_m(res) / res)
     # an outline shorter than the tolerance says nothing its medial axis does not (and every
     # fused polyline is at least that long)
-    seg = np.hypot(*np.diff(points[index], axis=0).T) * res
-    seg[offsets[1:-1] - 1] = 0.0  # no segment joins two outlines
-    length = np.add.reduceat(np.append(seg, 0.0), offsets[:-1])
+    length = contour_lengths(points[index], offsets, np.zeros(offsets.size - 1, dtype=bool)) * res
     keep = length >= max(params.tolerance_m(res), 0.5 * res)
     if not keep.any():
         return empty
