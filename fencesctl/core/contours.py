@@ -162,6 +162,15 @@ def segment_projection(
     Returns:
         ``(t, distance_sq)``, both of the broadcast shape without its last axis.
     """
+    dot, length2, inside, distance_sq = _project(points, a, b)
+    t = np.where(dot <= 0, 0.0, np.divide(dot, length2, out=np.ones_like(dot), where=inside))
+    return np.asarray(t, dtype=np.float64), distance_sq
+
+
+def _project(
+    points: ArrayLike, a: ArrayLike, b: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]]:
+    """``(dot, |ab|^2, inside, distance_sq)`` of :func:`segment_projection`."""
     p = np.asarray(points, dtype=np.float64)
     a = np.asarray(a, dtype=np.float64)
     ab = np.asarray(b, dtype=np.float64) - a
@@ -169,20 +178,20 @@ def segment_projection(
     dx, dy = ab[..., 0], ab[..., 1]
     length2 = dx * dx + dy * dy
     dot = px * dx + py * dy
-    cross = px * dy - py * dx
     inside = (dot > 0) & (dot < length2)
-    zero = np.zeros(np.broadcast_shapes(dot.shape, length2.shape))
-    t = np.where(dot >= length2, 1.0, np.divide(dot, length2, out=zero.copy(), where=inside))
-    beside = np.divide(cross * cross, length2, out=zero, where=inside)
-    to_a = px * px + py * py
-    to_b = (px - dx) ** 2 + (py - dy) ** 2
-    distance_sq = np.where(inside, beside, np.where(dot <= 0, to_a, to_b))
-    return np.asarray(np.where(length2 > 0, t, 0.0), dtype=np.float64), np.asarray(distance_sq, dtype=np.float64)
+    cross = px * dy - py * dx
+    beside = np.divide(cross * cross, length2, out=np.zeros_like(cross), where=inside)
+    before = dot <= 0
+    # beyond an end: the distance to that end (to a where dot <= 0, else to b)
+    ex = np.where(before, px, px - dx)
+    ey = np.where(before, py, py - dy)
+    distance_sq = np.asarray(np.where(inside, beside, ex * ex + ey * ey), dtype=np.float64)
+    return dot, np.broadcast_to(length2, dot.shape), inside, distance_sq
 
 
 def segment_distance_sq(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
     """Squared distance from points to segments ``a``-``b`` (see :func:`segment_projection`)."""
-    return segment_projection(points, a, b)[1]
+    return _project(points, a, b)[3]
 
 
 def segment_distance(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
@@ -194,26 +203,30 @@ def segment_distance(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> NDArray[n
 
 
 def _spans(
-    keep: NDArray[np.bool_], idx: NDArray[np.int64], vc: NDArray[np.int64], starts: NDArray[np.int64]
+    keep: NDArray[np.bool_], idx: NDArray[np.int64], vc: NDArray[np.int64], starts: NDArray[np.int64], *, rings: bool
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Kept vertices before and after each vertex ``idx`` along its contour (wrapping in rings).
 
-    Every contour's first vertex must be kept, so the one before is always in the contour; a
-    ring vertex after its last kept vertex is followed by the ring's first vertex.
+    Every contour's first vertex must be kept, so the one before is always in the contour; an
+    open contour's last vertex is kept too, and a ring vertex after its ring's last kept vertex
+    is followed by the ring's first vertex (only looked for when ``rings``).
     """
     kept = np.flatnonzero(keep)
     j = np.searchsorted(kept, idx, side="right")
     before = kept[j - 1]
+    if not rings:
+        return before, kept[j]
     after = kept[np.minimum(j, kept.size - 1)]
     wrap = (j >= kept.size) | (vc[after] != vc[idx])
     return before, np.where(wrap, starts[vc[idx]], after)
 
 
-def _first_max(values: NDArray[np.float64], group_start: NDArray[np.bool_]) -> tuple[NDArray[Any], NDArray[Any]]:
-    """Per run of equal group (``group_start`` marks each run's first element): max and first arg."""
+def _first_max(
+    values: NDArray[np.float64], group_start: NDArray[np.bool_], group: NDArray[np.int64]
+) -> tuple[NDArray[Any], NDArray[Any]]:
+    """Per run of one group (``group_start`` marks each run's first element): max and first arg."""
     firsts = np.flatnonzero(group_start)
     top = np.maximum.reduceat(values, firsts)
-    group = np.cumsum(group_start) - 1
     pos = np.arange(values.size)
     arg = np.minimum.reduceat(np.where(values == top[group], pos, values.size), firsts)
     return top, arg
@@ -225,6 +238,8 @@ def _douglas_peucker(
     vc: NDArray[np.int64],
     starts: NDArray[np.int64],
     tolerance: float,
+    *,
+    rings: bool,
 ) -> None:
     """Split, for all contours at once, every span whose farthest vertex is beyond ``tolerance``.
 
@@ -233,15 +248,18 @@ def _douglas_peucker(
     the tolerance. Spans within tolerance drop out. ``keep`` is updated in place.
     """
     active = ~keep
+    tolerance_sq = tolerance * tolerance
     while active.any():
         idx = np.flatnonzero(active)
-        before, after = _spans(keep, idx, vc, starts)
-        dist = segment_distance(pts[idx], pts[before], pts[after])
-        new_span = np.concatenate([[True], before[1:] != before[:-1]])
-        top, arg = _first_max(dist, new_span)
-        split = top > tolerance
-        keep[idx[arg[split]]] = True
+        before, after = _spans(keep, idx, vc, starts, rings=rings)
+        dist_sq = segment_distance_sq(pts[idx], pts[before], pts[after])
+        new_span = np.empty(idx.size, dtype=bool)
+        new_span[0] = True
+        np.not_equal(before[1:], before[:-1], out=new_span[1:])
         group = np.cumsum(new_span) - 1
+        top, arg = _first_max(dist_sq, new_span, group)
+        split = top > tolerance_sq
+        keep[idx[arg[split]]] = True
         active[idx[~split[group]]] = False
         active[idx[arg[split]]] = False
 
@@ -345,10 +363,11 @@ def simplify_keep_mask(
         member = np.repeat(rings, size[rings])
         vertex = np.flatnonzero(np.isin(vc, rings))
         d2 = np.sum((pts[vertex] - pts[starts[member]]) ** 2, axis=1)
-        _, arg = _first_max(d2, np.concatenate([[True], member[1:] != member[:-1]]))
+        first = np.concatenate([[True], member[1:] != member[:-1]])
+        _, arg = _first_max(d2, first, np.cumsum(first) - 1)
         far = vertex[arg]
         keep[far] = True
-    _douglas_peucker(pts, keep, vc, starts, float(tolerance))
+    _douglas_peucker(pts, keep, vc, starts, float(tolerance), rings=bool(np.any(closed & (size > 3))))
     if rings.size:
         movable = np.ones(n, dtype=bool) if fixed is None else ~np.asarray(fixed, dtype=bool)
         for cut in (starts[rings], far[far != starts[rings]]):

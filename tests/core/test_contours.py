@@ -66,11 +66,13 @@ def test_ring_areas_are_signed_and_exact_far_from_the_origin() -> None:
 @given(seed=st.integers(0, 2**31), n=st.integers(3, 40))
 def test_ring_areas_match_shapely(seed: int, n: int) -> None:
     rng = np.random.default_rng(seed)
-    angle = np.sort(rng.uniform(0, 2 * np.pi, n))
+    # angles less than pi apart around the centre: a simple, counter-clockwise star
+    angle = np.linspace(0, 2 * np.pi, n, endpoint=False) + rng.uniform(0, 0.9 * 2 * np.pi / n, n)
     ring = np.column_stack([np.cos(angle), np.sin(angle)]) * rng.uniform(1, 5, (n, 1)) + rng.uniform(-100, 100, 2)
-    sign = 1.0 if shapely.is_ccw(shapely.LinearRing(ring)) else -1.0
-    expected = sign * shapely.area(shapely.Polygon(ring))
-    assert ring_areas(ring, np.array([0, n]))[0] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+    expected = shapely.area(shapely.Polygon(ring))
+    areas = ring_areas(np.vstack([ring, ring[::-1]]), np.array([0, n, 2 * n]))
+    assert areas[0] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+    assert areas[1] == pytest.approx(-expected, rel=1e-9, abs=1e-9)
 
 
 def test_segment_distance_hand_values() -> None:
