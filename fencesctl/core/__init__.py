@@ -1,4 +1,4 @@
-"""Core model: Fences, grid geometry, transforms and typed readings (numpy only)."""
+"""Core model: Fences, grids, transforms, readings and the contour kernel (numpy; OpenCV for its fill)."""
 
 from fencesctl.core.errors import (
     FencesError,

@@ -18,7 +18,8 @@ the per-vertex columns they all need:
 * :func:`segment_projection`, :func:`segment_distance_sq`, :func:`segment_distance` - the
   nearest point of segments to points (its parameter along the segment) and the distance;
 * :func:`simplify_keep_mask` - the bounded-error (Douglas-Peucker) simplification;
-* :func:`fill_polygons` - polygons with holes filled on a raster, with the one hole rule.
+* :func:`fill_polygons` - polygons with holes filled on a raster, with the one hole rule
+  (``cv2.fillPoly``: the one OpenCV call in ``core``; everything else here is numpy).
 
 **The hole rule** (Fences free space, DESIGN.md "The Fences model"): a polygon is an *outer*
 ring (``parent_id == NO_PARENT``) together with the rings whose ``parent_id`` names it (its
