@@ -1,4 +1,4 @@
-"""Core model: Fences, grids, transforms, readings and the contour kernel (numpy; OpenCV for its fill)."""
+"""Core model: Fences, grids, transforms, readings, the contour kernel (numpy; OpenCV, shapely there)."""
 
 from fencesctl.core.errors import (
     FencesError,

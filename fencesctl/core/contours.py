@@ -17,9 +17,11 @@ the per-vertex columns they all need:
 * :func:`ring_areas` - signed shoelace area of each contour taken as a ring;
 * :func:`segment_projection`, :func:`segment_distance_sq`, :func:`segment_distance` - the
   nearest point of segments to points (its parameter along the segment) and the distance;
-* :func:`simplify_keep_mask` - the bounded-error (Douglas-Peucker) simplification;
+* :func:`simplify_keep_mask` - the bounded-error (Douglas-Peucker) simplification, GEOS'
+  Douglas-Peucker through shapely with what GEOS lacks added around it (kept *indices*,
+  fixed vertices, ring cuts);
 * :func:`fill_polygons` - polygons with holes filled on a raster, with the one hole rule
-  (``cv2.fillPoly``: the one OpenCV call in ``core``; everything else here is numpy).
+  (``cv2.fillPoly``: with ``shapely.simplify`` the only library calls in ``core``).
 
 **The hole rule** (Fences free space, DESIGN.md "The Fences model"): a polygon is an *outer*
 ring (``parent_id == NO_PARENT``) together with the rings whose ``parent_id`` names it (its
@@ -35,6 +37,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from fencesctl.core.errors import FencesValidationError
@@ -203,25 +206,6 @@ def segment_distance(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> NDArray[n
 # -- simplification ---------------------------------------------------------------------------
 
 
-def _spans(
-    keep: NDArray[np.bool_], idx: NDArray[np.int64], vc: NDArray[np.int64], starts: NDArray[np.int64], *, rings: bool
-) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Kept vertices before and after each vertex ``idx`` along its contour (wrapping in rings).
-
-    Every contour's first vertex must be kept, so the one before is always in the contour; an
-    open contour's last vertex is kept too, and a ring vertex after its ring's last kept vertex
-    is followed by the ring's first vertex (only looked for when ``rings``).
-    """
-    kept = np.flatnonzero(keep)
-    j = np.searchsorted(kept, idx, side="right")
-    before = kept[j - 1]
-    if not rings:
-        return before, kept[j]
-    after = kept[np.minimum(j, kept.size - 1)]
-    wrap = (j >= kept.size) | (vc[after] != vc[idx])
-    return before, np.where(wrap, starts[vc[idx]], after)
-
-
 def _first_max(
     values: NDArray[np.float64], group_start: NDArray[np.bool_], group: NDArray[np.int64]
 ) -> tuple[NDArray[Any], NDArray[Any]]:
@@ -237,32 +221,45 @@ def _douglas_peucker(
     pts: NDArray[np.float64],
     keep: NDArray[np.bool_],
     vc: NDArray[np.int64],
-    starts: NDArray[np.int64],
+    offsets: NDArray[np.int64],
+    closed: NDArray[np.bool_],
     tolerance: float,
-    *,
-    rings: bool,
 ) -> None:
-    """Split, for all contours at once, every span whose farthest vertex is beyond ``tolerance``.
+    """Douglas-Peucker of every chain between consecutive kept vertices, for all contours at once.
 
-    A span runs between two consecutive kept vertices; its farthest interior vertex (distance
-    to the span's *segment*, the first one on ties) becomes kept while that distance exceeds
-    the tolerance. Spans within tolerance drop out. ``keep`` is updated in place.
+    Each chain (a ring's last kept vertex runs on to its first) is one GEOS line in a single
+    ``shapely.simplify`` call: GEOS splits a chain at its farthest vertex from the chain's
+    *segment* (the first one on ties) while that lies beyond the tolerance, exactly the rule
+    documented in :func:`simplify_keep_mask`. The vertex index rides along as the Z
+    coordinate, which GEOS carries through but ignores in its 2D distances, so the kept
+    vertices come back as indices. ``keep`` is updated in place.
     """
-    active = ~keep
-    tolerance_sq = tolerance * tolerance
-    while active.any():
-        idx = np.flatnonzero(active)
-        before, after = _spans(keep, idx, vc, starts, rings=rings)
-        dist_sq = segment_distance_sq(pts[idx], pts[before], pts[after])
-        new_span = np.empty(idx.size, dtype=bool)
-        new_span[0] = True
-        np.not_equal(before[1:], before[:-1], out=new_span[1:])
-        group = np.cumsum(new_span) - 1
-        top, arg = _first_max(dist_sq, new_span, group)
-        split = top > tolerance_sq
-        keep[idx[arg[split]]] = True
-        active[idx[~split[group]]] = False
-        active[idx[arg[split]]] = False
+    kept = np.flatnonzero(keep)
+    if kept.size == 0:
+        return
+    contour = vc[kept]
+    starts, size = offsets[:-1], np.diff(offsets)
+    last = np.ones(kept.size, dtype=bool)
+    last[:-1] = contour[1:] != contour[:-1]
+    first = np.ones(kept.size, dtype=bool)
+    first[1:] = last[:-1]
+    nxt = np.empty_like(kept)
+    nxt[:-1] = kept[1:]
+    nxt[last] = kept[first]  # a ring's last kept vertex runs on to its first
+    count = np.mod(nxt - kept, size[contour]) + 1  # vertices of the chain, both ends included
+    count[last & ~closed[contour]] = 0  # an open contour's last vertex starts no chain
+    count[count < 3] = 0  # adjacent kept vertices: nothing to remove
+    if not np.any(count):
+        return
+    chain = np.repeat(np.arange(kept.size), count)
+    step = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+    local = np.mod(kept[chain] - starts[contour[chain]] + step, size[contour[chain]])
+    vertex = starts[contour[chain]] + local
+    line = np.repeat(np.arange(np.count_nonzero(count)), count[count > 0])  # shapely wants 0..L-1
+    lines = shapely.linestrings(np.column_stack([pts[vertex], vertex.astype(np.float64)]), indices=line)
+    simple = shapely.simplify(lines, tolerance, preserve_topology=False)
+    index = shapely.get_coordinates(simple, include_z=True)[:, 2]
+    keep[index.astype(np.int64)] = True
 
 
 def _drop_cuts(
@@ -320,7 +317,8 @@ def simplify_keep_mask(
     Anchors, kept from the start: both ends of an open contour; ``fixed`` vertices; for a ring,
     its first vertex and the vertex farthest from it. Each span between consecutive kept
     vertices is split at its farthest vertex (the first one on ties) while that lies beyond the
-    tolerance, for all spans of all contours in one vectorised step per level. A ring's two
+    tolerance: GEOS' Douglas-Peucker (``shapely.simplify``) on all spans of all contours in one
+    call, the vertex indices carried through as Z (no loop per contour or vertex). A ring's two
     anchors were kept only because the ring had to be cut somewhere: afterwards each (first
     vertex, then the far one) is removed again, unless ``fixed``, when its neighbours' segment
     holds the vertices in between within the tolerance and the ring keeps more than three.
@@ -368,7 +366,7 @@ def simplify_keep_mask(
         _, arg = _first_max(d2, first, np.cumsum(first) - 1)
         far = vertex[arg]
         keep[far] = True
-    _douglas_peucker(pts, keep, vc, starts, float(tolerance), rings=bool(np.any(closed & (size > 3))))
+    _douglas_peucker(pts, keep, vc, offsets, closed, float(tolerance))
     if rings.size:
         movable = np.ones(n, dtype=bool) if fixed is None else ~np.asarray(fixed, dtype=bool)
         for cut in (starts[rings], far[far != starts[rings]]):
