@@ -59,6 +59,8 @@ __all__ = [
 ]
 
 _INT32_LIMIT = float(2**31 - 1)
+_DISTANCE_SLACK = 1e-12
+"""Relative slack on the simplification tolerance for the round-off of GEOS' distances."""
 
 
 def vertex_contour(offsets: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -257,7 +259,10 @@ def _douglas_peucker(
     vertex = starts[contour[chain]] + local
     line = np.repeat(np.arange(np.count_nonzero(count)), count[count > 0])  # shapely wants 0..L-1
     lines = shapely.linestrings(np.column_stack([pts[vertex], vertex.astype(np.float64)]), indices=line)
-    simple = shapely.simplify(lines, tolerance, preserve_topology=False)
+    # GEOS rounds a distance twice (|cross| / |ab|^2 * |ab|): one equal to the tolerance on a
+    # lattice may come out an ulp above it; the slack keeps such a vertex removable, as exact
+    # arithmetic would
+    simple = shapely.simplify(lines, tolerance * (1.0 + _DISTANCE_SLACK), preserve_topology=False)
     index = shapely.get_coordinates(simple, include_z=True)[:, 2]
     keep[index.astype(np.int64)] = True
 
