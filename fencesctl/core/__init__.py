@@ -1,4 +1,4 @@
-"""Core model: Fences, grid geometry, transforms and typed readings (numpy only)."""
+"""Core model: Fences, grids, transforms, readings, the contour kernel (numpy; OpenCV, shapely there)."""
 
 from fencesctl.core.errors import (
     FencesError,
