@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from fencesctl.coarsening.polylines import polyline_segments
 from fencesctl.coarsening.repair import free_polygons
+from fencesctl.core.contours import segment_projection
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import ContourClass, ContourKind, Fences, Label
 
@@ -139,10 +140,8 @@ def _absorbed_bad(fine: Fences, coarse: Fences, keep_contour: NDArray[np.bool_],
     a, b = s0[seg], s1[seg]
     pa, pb = coarse.coords[a], coarse.coords[b]
     q = fine.coords[u[which]]
-    ab = pb - pa
-    length2 = np.einsum("ij,ij->i", ab, ab)
-    t = np.clip(np.einsum("ij,ij->i", q - pa, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
-    d = np.hypot(*(q - (pa + t[:, None] * ab)).T)
+    t, d2 = segment_projection(q, pa, pb)
+    d = np.sqrt(d2)
     sigma_q = coarse.sigma_m[a] + (coarse.sigma_m[b] - coarse.sigma_m[a]) * t
     exist_q = coarse.existence[a] + (coarse.existence[b] - coarse.existence[a]) * t
     obstacle = coarse.label == Label.OBSTACLE

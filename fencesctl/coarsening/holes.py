@@ -28,6 +28,7 @@ import shapely
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from fencesctl.core.contours import polygon_groups
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 
 __all__ = ["merge_holes"]
@@ -37,17 +38,10 @@ _CONTACT_M = 1e-7  # the same contact distance as vertex_removal.CONTACT_M (kept
 
 def _hole_rings(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Positions of the free-space holes whose parent is an outer free-space polygon, and that parent's position."""
-    free = (fences.kind == ContourKind.POLYGON) & (fences.contour_class == ContourClass.FREE_SPACE)
-    outer = free & (fences.parent_id == NO_PARENT)
-    outer_pos = np.flatnonzero(outer)
-    holes = np.flatnonzero(free & (fences.parent_id != NO_PARENT))
-    if holes.size == 0 or outer_pos.size == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    ids = fences.contour_id[outer_pos]
-    order = np.argsort(ids)
-    at = np.clip(np.searchsorted(ids, fences.parent_id[holes], sorter=order), 0, ids.size - 1)
-    ok = ids[order[at]] == fences.parent_id[holes]
-    return holes[ok], outer_pos[order[at[ok]]]
+    free = np.flatnonzero((fences.kind == ContourKind.POLYGON) & (fences.contour_class == ContourClass.FREE_SPACE))
+    group, is_hole = polygon_groups(fences.contour_id[free], fences.parent_id[free], NO_PARENT)
+    ok = is_hole & (group >= 0)
+    return free[ok], free[group[ok]]
 
 
 def merge_holes(fences: Fences, tolerance_m: float, *, max_rounds: int = 16) -> tuple[Fences, int]:

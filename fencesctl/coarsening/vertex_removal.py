@@ -92,7 +92,7 @@ from numpy.typing import NDArray
 from fencesctl.coarsening.holes import merge_holes
 from fencesctl.coarsening.polylines import absorb_polylines, join_polylines
 from fencesctl.coarsening.repair import repair_free_polygons
-from fencesctl.core.contours import ring_areas, segment_distance
+from fencesctl.core.contours import polygon_groups, ring_areas, segment_distance
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
 
@@ -163,14 +163,9 @@ def _polygon_groups(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.bool_
     free = (fences.kind == ContourKind.POLYGON) & (fences.contour_class == ContourClass.FREE_SPACE)
     if not np.any(free):
         return group, frozen, side, 0
-    ids = fences.contour_id
-    is_hole = fences.parent_id != NO_PARENT
-    sorter = np.argsort(ids)
-    found = np.searchsorted(ids, fences.parent_id, sorter=sorter).clip(0, max(k - 1, 0))
-    parent_pos = sorter[found]
-    parent_ok = ids[parent_pos] == fences.parent_id
+    parent_pos, is_hole = polygon_groups(fences.contour_id, fences.parent_id, NO_PARENT)
     outer = free & ~is_hole
-    hole_ok = free & is_hole & parent_ok & outer[parent_pos]
+    hole_ok = free & is_hole & (parent_pos >= 0) & outer[np.maximum(parent_pos, 0)]
     group[outer] = np.flatnonzero(outer)
     group[hole_ok] = parent_pos[hole_ok]
     frozen[free & is_hole & ~hole_ok] = True

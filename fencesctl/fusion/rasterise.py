@@ -57,13 +57,12 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 from scipy import special
 from scipy.spatial import cKDTree
 
-from fencesctl.core.errors import FencesValidationError
+from fencesctl.core.contours import fill_rings
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.interpolation import interpolate, segments
@@ -228,7 +227,8 @@ def free_certainty(
         lo, hi = ring_uv.min(axis=0), ring_uv.max(axis=0)
         if hi[0] < -1 or hi[1] < -1 or lo[0] > spec.cols or lo[1] > spec.rows:
             continue
-        fill = _fill_rings([uv[s] for s in ring_slices], spec, params.polygon_shift_bits)
+        ring_offsets = np.concatenate([[0], np.cumsum([sl.stop - sl.start for sl in ring_slices])])
+        fill = fill_rings(spec.shape, ring_uv, ring_offsets, shift=params.polygon_shift_bits) > 0
         flat = np.flatnonzero(fill)
         if flat.size == 0:
             continue
@@ -343,24 +343,6 @@ def _fan_cells_numpy(
     frac = np.where(ok & (t > 1e-12), np.minimum(1.0 / np.where(t > 1e-12, t, 1.0), 1.0), 1.0)
     frac = np.where(rho > 1e-12, frac, 0.0)
     return np.asarray(c_apex + (c_b - c_apex) * frac, dtype=np.float64)
-
-
-def _fill_rings(rings_uv: list[NDArray[np.float64]], spec: GridSpec, shift: int) -> NDArray[np.bool_]:
-    scale = float(1 << shift)
-    limit = float(2**31 - 1)
-    fixed = []
-    for ring in rings_uv:
-        scaled = np.rint(ring * scale)
-        if np.any(np.abs(scaled) > limit):
-            msg = (
-                f"rasterise: polygon vertex at cell coordinates {ring[np.abs(scaled).max(axis=1).argmax()].tolist()} "
-                f"is too far from the window {spec} for cv2.fillPoly with shift={shift}"
-            )
-            raise FencesValidationError(msg)
-        fixed.append(scaled.astype(np.int32).reshape(-1, 1, 2))
-    image = np.zeros(spec.shape, dtype=np.uint8)
-    cv2.fillPoly(image, fixed, 1, lineType=cv2.LINE_8, shift=shift)
-    return image.astype(bool)
 
 
 def _scanline_values(
@@ -566,6 +548,9 @@ def _band_pairs_numpy(
         local = np.arange(seg.size) - (np.repeat(bounds[a:b], n_pairs[sel]) - bounds[a])
         col = c_lo[seg] + local % n_cols[seg]
         row = r_lo[seg] + local // n_cols[seg]
+        # the same clamped projection as the compiled loop it is the reference of (kernels.band_into),
+        # step for step, so that cells at the cutoff agree exactly (core.contours.segment_projection
+        # measures inside a segment by the cross product and differs there by round-off)
         d = p1[seg] - p0[seg]
         length2 = np.einsum("ij,ij->i", d, d)
         rel_x = col - p0[seg, 0]

@@ -7,7 +7,7 @@ Importing this package registers the built-in models ``"lidar"`` and ``"ultrason
 from fencesctl.sensors.acoustics import PistonRadiator
 from fencesctl.sensors.base import Conversion, SensorModel, params_of_type, params_to_mapping
 from fencesctl.sensors.breakpoints import adaptive_breakpoints, breakpoint_distance_m, cluster_offsets
-from fencesctl.sensors.lidar import LidarModel, LidarParams, simplify_keep_mask
+from fencesctl.sensors.lidar import LidarModel, LidarParams
 from fencesctl.sensors.registry import (
     ModelEntry,
     default_params,
@@ -39,6 +39,5 @@ __all__ = [
     "params_of_type",
     "params_to_mapping",
     "register_model",
-    "simplify_keep_mask",
     "unregister_model",
 ]

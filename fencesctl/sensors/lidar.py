@@ -60,13 +60,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from fencesctl.core.contours import ring_areas, simplify_keep_mask, successors
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
 from fencesctl.core.readings import BeamStatus, LaserScanReading
 from fencesctl.sensors.base import Conversion, require
 from fencesctl.sensors.breakpoints import adaptive_breakpoints, breakpoint_distance_m, cluster_offsets
 from fencesctl.sensors.registry import register_model
 
-__all__ = ["LidarModel", "LidarParams", "simplify_keep_mask"]
+__all__ = ["LidarModel", "LidarParams"]
 
 _FULL_TURN = 2.0 * math.pi
 
@@ -219,54 +220,6 @@ def _insert_after(values: NDArray[Any], at: NDArray[np.intp], new: ArrayLike) ->
     out[np.arange(n) + np.searchsorted(at, np.arange(n), side="right")] = values
     out[at + np.arange(m)] = new
     return out
-
-
-def simplify_keep_mask(
-    coords: NDArray[np.float64], offsets: NDArray[np.int64], fixed: NDArray[np.bool_], tolerance_m: float
-) -> NDArray[np.bool_]:
-    """Douglas-Peucker on many contours at once: which vertices to keep.
-
-    Each contour is simplified as an open chain between its first and last vertex (for
-    polygons the implied closing segment joins two kept vertices and is exact). Every
-    iteration splits all segments whose farthest interior vertex lies more than
-    ``tolerance_m`` from the chord, for all contours together; vertices of segments already
-    within tolerance drop out of later iterations.
-
-    Args:
-        coords: ``(N, 2)`` vertices, metres.
-        offsets: ``(K + 1,)`` contour offsets.
-        fixed: ``(N,)`` vertices that must stay (label changes, origin, ...).
-        tolerance_m: maximum distance of a removed vertex from the simplified contour.
-
-    Returns:
-        ``(N,)`` keep mask; contour ends and ``fixed`` vertices are always kept.
-    """
-    n = coords.shape[0]
-    keep = np.asarray(fixed, dtype=bool).copy()
-    if n == 0:
-        return keep
-    nonempty = offsets[1:] > offsets[:-1]
-    keep[offsets[:-1][nonempty]] = True
-    keep[offsets[1:][nonempty] - 1] = True
-    active = ~keep  # interior vertices of segments not yet within tolerance
-    while active.any():
-        idx = np.flatnonzero(active)
-        kept = np.flatnonzero(keep)
-        seg = np.searchsorted(kept, idx, side="right") - 1
-        a = coords[kept[seg]]
-        ab = coords[kept[seg + 1]] - a  # an interior vertex always has a kept vertex after it
-        length2 = np.einsum("ij,ij->i", ab, ab)
-        rel = coords[idx] - a
-        t = np.clip(np.einsum("ij,ij->i", rel, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
-        dist = np.hypot(*(rel - ab * t[:, None]).T)
-        starts = np.concatenate([[True], seg[1:] != seg[:-1]])
-        group = np.cumsum(starts) - 1
-        seg_max = np.maximum.reduceat(dist, np.flatnonzero(starts))
-        over = seg_max[group] > tolerance_m
-        new = over & (dist == seg_max[group])
-        keep[idx[new]] = True
-        active[idx[~over | new]] = False
-    return keep
 
 
 class LidarModel:
@@ -454,7 +407,9 @@ class LidarModel:
             change = label[1:] != label[:-1]
             fixed[1:] |= change
             fixed[:-1] |= change
-            keep = simplify_keep_mask(coords, offsets, fixed, self.params.max_error_m)
+            # open chains between their ends: a polygon's closing segment joins two kept vertices
+            open_chains = np.zeros(offsets.size - 1, dtype=bool)
+            keep = simplify_keep_mask(coords, offsets, open_chains, self.params.max_error_m, fixed)
             counts_k = np.add.reduceat(keep.astype(np.int64), offsets[:-1]) if offsets.size > 1 else np.zeros(0)
             offsets = np.concatenate([[0], np.cumsum(counts_k)]).astype(np.int64)
             coords, sigma, existence, label = coords[keep], sigma[keep], existence[keep], label[keep]
@@ -546,12 +501,7 @@ class LidarModel:
         )
         # drop polygons without area (e.g. two opposite beams): they claim nothing
         if offsets.size > 1:
-            x, y = coords[:, 0], coords[:, 1]
-            nxt = np.arange(coords.shape[0]) + 1
-            nxt[offsets[1:] - 1] = offsets[:-1]
-            cross = x * y[nxt] - x[nxt] * y
-            area = 0.5 * np.abs(np.add.reduceat(cross, offsets[:-1]))
-            good = area > 1e-12
+            good = np.abs(ring_areas(coords, offsets)) > 1e-12
             if not good.all():
                 vmask = np.repeat(good, np.diff(offsets))
                 offsets = np.concatenate([[0], np.cumsum(np.diff(offsets)[good])]).astype(np.int64)
@@ -603,8 +553,7 @@ class LidarModel:
         n = coords.shape[0]
         if n == 0 or offsets.size < 2:
             return coords, offsets, sigma, existence, label, origin
-        nxt = np.arange(n) + 1
-        nxt[offsets[1:] - 1] = offsets[:-1]
+        nxt = successors(offsets, np.ones(offsets.size - 1, dtype=bool))
         r = np.hypot(coords[:, 0], coords[:, 1])
         ang = np.arctan2(coords[:, 1], coords[:, 0])
         dphi = np.abs((ang[nxt] - ang + np.pi) % (2.0 * np.pi) - np.pi)

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from fencesctl.core.contours import ring_areas
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
 from fencesctl.core.readings import BeamStatus, LaserScanReading
 from fencesctl.sensors.base import Conversion
@@ -161,11 +162,7 @@ def _convert_group(model: LidarModel, readings: list[LaserScanReading], source: 
     py[at] = snear * np.sin(smid)
     pe[at] = model.free_certainty(snear, vanish)
     pl[at] = _FOV
-    nxt = np.arange(total) + 1
-    nxt[poly_offsets[1:] - 1] = poly_offsets[:-1]
-    cross = px * py[nxt] - px[nxt] * py
-    area = 0.5 * np.abs(np.add.reduceat(cross, poly_offsets[:-1]))
-    usable &= area > 1e-12
+    usable &= np.abs(ring_areas(np.column_stack([px, py]), poly_offsets)) > 1e-12
     # -- obstacles: clusters of consecutive hits ------------------------------------------------
     hb, hj = np.nonzero(hit)
     m = hb.size

@@ -16,6 +16,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from fencesctl.core.contours import segment_projection
 from fencesctl.core.errors import FencesValidationError
 
 NO_EDGE = -1
@@ -173,10 +174,9 @@ def _fan_chunk(
     o = origins[fans]
     rel_a = edges[None, :, 0, :] - o[:, None, :]  # (F, E, 2)
     e = edges[:, 1, :] - edges[:, 0, :]  # (E, 2)
-    ee = np.einsum("ij,ij->i", e, e)
-    u = np.clip(-np.einsum("fej,ej->fe", rel_a, e) / np.where(ee > 0, ee, 1.0), 0.0, 1.0)
-    closest = rel_a + u[..., None] * e[None]
-    near = np.hypot(closest[..., 0], closest[..., 1]) <= max_range_m
+    # edges that pass within range of each fan's origin (the origin's distance to each edge)
+    _, d2 = segment_projection(np.zeros(2), rel_a, rel_a + e[None])
+    near = d2 <= max_range_m**2
     f_idx, e_idx = np.nonzero(near)
     if f_idx.size == 0:
         return

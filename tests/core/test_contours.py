@@ -297,9 +297,10 @@ def test_fill_with_holes_matches_shapely_away_from_outlines(seed: int) -> None:
     rows, cols = np.mgrid[0:64, 0:64]
     x, y = cols.ravel().astype(float), rows.ravel().astype(float)
     inside = shapely.contains_xy(free, x, y).reshape(64, 64)
-    # OpenCV paints the outline's pixels (up to ~0.7 px from it) and rounds vertices to 2**-shift
+    # OpenCV paints the outline's pixels (~0.7 px from a straight edge, slightly over 1 px at a
+    # sharp vertex: seed 2897 paints a pixel 1.0056 px out) and rounds vertices to 2**-shift
     distance = shapely.distance(shapely.boundary(free), shapely.points(x, y)).reshape(64, 64)
-    near = distance <= 1.0 + 2.0**-shift
+    near = distance <= 1.5 + 2.0**-shift
     assert np.array_equal(mask[~near], inside[~near])
     # OpenCV's scanlines may leave a pixel whose centre is inside by less than half a pixel
     assert np.all(mask[inside & (distance > 0.5)])
