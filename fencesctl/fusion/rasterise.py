@@ -488,23 +488,8 @@ def band_probability(
     c_hi = np.minimum(np.floor(np.maximum(p0[:, 0], p1[:, 0]) + reach), spec.cols - 1).astype(np.int64)
     r_lo = np.maximum(np.ceil(np.minimum(p0[:, 1], p1[:, 1]) - reach), 0).astype(np.int64)
     r_hi = np.minimum(np.floor(np.maximum(p0[:, 1], p1[:, 1]) + reach), spec.rows - 1).astype(np.int64)
-    if kernels.available():
-        kernels.band_into(
-            p0,
-            p1,
-            s0,
-            s1,
-            e0,
-            e1,
-            (c_lo, c_hi, r_lo, r_hi),
-            floor,
-            params.band_cutoff_sigmas,
-            spec.cols,
-            p_flat,
-            reach_flat,
-        )
-        return p_flat.reshape(shape), reach_flat.reshape(shape)
-    _band_pairs_numpy(
+    band_into = kernels.band_into if kernels.available() else _band_pairs_numpy
+    band_into(
         p0,
         p1,
         s0,
