@@ -30,6 +30,8 @@ Attributes of each vertex (paper section V): ``sigma_m = 0``; ``existence`` = th
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import cv2
 import numpy as np
 import shapely
@@ -143,13 +145,22 @@ def _polygons(
 
 
 def _simplify_valid(
-    lattice_pts: NDArray[np.int64], offsets: NDArray[np.int64], parent: NDArray[np.int64], tol_lattice: float
+    lattice_pts: NDArray[np.int64],
+    offsets: NDArray[np.int64],
+    parent: NDArray[np.int64],
+    tol_lattice: float,
+    to_coords: Callable[[NDArray[np.int64]], NDArray[np.float64]],
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Simplified rings (kept indices + offsets) whose polygons are valid; invalid ones stay as traced."""
+    """Simplified rings (kept indices + offsets) whose polygons are valid; invalid ones stay as traced.
+
+    Validity is checked on the output coordinates (``to_coords`` of the lattice points), not on
+    the lattice: a vertex that the simplification leaves exactly on another edge of the lattice
+    ring can cross it after the round-off of the map to metres.
+    """
     index, new_offsets = simplify_ragged(
         lattice_pts.astype(np.float64), offsets, np.ones(parent.size, dtype=bool), tol_lattice
     )
-    polygons = _polygons(lattice_pts[index].astype(np.float64), new_offsets, parent)
+    polygons = _polygons(to_coords(lattice_pts[index]), new_offsets, parent)
     outer = parent < 0
     bad_outer = np.zeros(parent.size, dtype=bool)
     bad_outer[outer] = ~shapely.is_valid(polygons[outer])
@@ -223,10 +234,14 @@ def extract_free_space(
     if parent.size == 0:
         return Fences.empty(stamp_ns=stamp_ns, frame_id=spec.frame_id, source="fused")
     tol_lattice = 2.0 * params.tolerance_m(spec.resolution_m) / spec.resolution_m
-    index, offsets = _simplify_valid(lattice_pts, offsets, parent, tol_lattice)
+
+    def to_coords(lattice: NDArray[np.int64]) -> NDArray[np.float64]:
+        return np.asarray(spec.from_cell_coords(lattice * 0.5 - 0.5), dtype=np.float64)
+
+    index, offsets = _simplify_valid(lattice_pts, offsets, parent, tol_lattice, to_coords)
     lattice_pts = lattice_pts[index]
     existence, label = _vertex_attributes(lattice_pts, prob, free, near)
-    coords = spec.from_cell_coords(lattice_pts * 0.5 - 0.5)
+    coords = to_coords(lattice_pts)
 
     areas = np.abs(ring_areas(coords, offsets))
     outer = parent < 0
