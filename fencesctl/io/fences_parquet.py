@@ -98,6 +98,7 @@ _ARROW_TYPES: dict[str, pa.DataType] = {
     "int64": pa.int64(),
     "int32": pa.int32(),
     "float64": pa.float64(),
+    "bool": pa.bool_(),
     "string": pa.string(),
     "binary": pa.binary(),
     "bbox": pa.struct([pa.field(name, pa.float64(), nullable=False) for name in BBOX_FIELDS]),
@@ -121,13 +122,12 @@ def geo_metadata() -> dict[str, Any]:
     }
 
 
-def arrow_schema(table: str) -> pa.Schema:
-    """The Arrow schema of table ``table`` (``vertices`` | ``contours``), built from its JSON.
+def table_fields(table: str, definition: dict[str, Any]) -> list[pa.Field]:
+    """The Arrow fields of a ``schemas/tables`` JSON definition (type, nullability, doc, encoding).
 
     Raises:
-        SchemaError: for an unknown table or column type.
+        SchemaError: for a column type without an Arrow type here.
     """
-    definition = table_definition(table)
     fields = []
     for column in definition["columns"]:
         try:
@@ -139,6 +139,17 @@ def arrow_schema(table: str) -> pa.Schema:
         if "encoding" in column:
             meta["encoding"] = str(column["encoding"])
         fields.append(pa.field(column["name"], arrow_type, nullable=bool(column["nullable"]), metadata=meta))
+    return fields
+
+
+def arrow_schema(table: str) -> pa.Schema:
+    """The Arrow schema of table ``table`` (``vertices`` | ``contours``), built from its JSON.
+
+    Raises:
+        SchemaError: for an unknown table or column type.
+    """
+    definition = table_definition(table)
+    fields = table_fields(table, definition)
     metadata = {SCHEMA_VERSION_KEY: str(definition["schema_version"]).encode(), TABLE_KEY: table.encode()}
     nullable_ints = [
         {

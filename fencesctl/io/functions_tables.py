@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from fencesctl.core.errors import LogReadError, OutputError, SchemaError
 from fencesctl.io.atomic import atomic_path
+from fencesctl.io.fences_parquet import table_fields
 from fencesctl.io.schemas import table_definition
 
 __all__ = ["CORRIDOR_TABLE", "PARKING_TABLE", "functions_schema", "read_functions_table", "write_functions_table"]
@@ -36,14 +37,6 @@ CORRIDOR_TABLE = "corridor"
 _TABLES = (PARKING_TABLE, CORRIDOR_TABLE)
 _TABLE_KEY = b"fencesctl.table"
 _VERSION_KEY = b"fencesctl.schema_version"
-_TYPES: dict[str, pa.DataType] = {
-    "int64": pa.int64(),
-    "int32": pa.int32(),
-    "float64": pa.float64(),
-    "bool": pa.bool_(),
-    "string": pa.string(),
-    "binary": pa.binary(),
-}
 
 
 def _definition(table: str) -> dict[str, Any]:
@@ -60,16 +53,7 @@ def functions_schema(table: str) -> pa.Schema:
         SchemaError: for an unknown table or column type.
     """
     definition = _definition(table)
-    fields = []
-    for column in definition["columns"]:
-        try:
-            arrow_type = _TYPES[column["type"]]
-        except KeyError as err:
-            msg = f"schemas/tables/{table}.json: column {column.get('name')!r} has unsupported type {column.get('type')!r}"
-            raise SchemaError(msg) from err
-        fields.append(
-            pa.field(column["name"], arrow_type, nullable=bool(column["nullable"]), metadata={"doc": column["doc"]})
-        )
+    fields = table_fields(table, definition)
     meta = {_TABLE_KEY: table.encode(), _VERSION_KEY: str(definition["schema_version"]).encode()}
     geometry_types = definition.get("geometry_types")
     if geometry_types:
