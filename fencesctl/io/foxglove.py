@@ -124,6 +124,27 @@ def contour_thickness_m(fences: Fences) -> NDArray[np.float64]:
 _IDENTITY = fm.Pose(position=fm.Vector3(x=0.0, y=0.0, z=0.0), orientation=fm.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
 
 
+def _vertex_color_objects(code: NDArray[np.int64], alpha: NDArray[np.float64]) -> list[Any]:
+    """One ``Color`` per vertex, built once per distinct (palette code, alpha step) and shared.
+
+    Alphas are multiples of ``1 / ALPHA_STEPS``, so a set has at most ``len(PALETTE) *
+    (ALPHA_STEPS + 1)`` distinct colours, and typically a few dozen for thousands of vertices.
+    """
+    if code.size == 0:
+        return []
+    key = code * (ALPHA_STEPS + 1) + np.rint(alpha * ALPHA_STEPS).astype(np.int64)
+    unique, inverse = np.unique(key, return_inverse=True)
+    palette = np.asarray(PALETTE)
+    table = np.empty(unique.size, dtype=object)
+    for i, (c, a) in enumerate(
+        zip((unique // (ALPHA_STEPS + 1)).tolist(), (unique % (ALPHA_STEPS + 1)).tolist(), strict=True)
+    ):
+        r, g, b = palette[c].tolist()
+        table[i] = fm.Color(r=r, g=g, b=b, a=a / ALPHA_STEPS)
+    colors: list[Any] = table[inverse.reshape(-1)].tolist()
+    return colors
+
+
 def scene_update(fences: Fences) -> bytes:
     """A ``foxglove.SceneUpdate`` (protobuf) showing one Fences set (module docstring for the look).
 
@@ -136,18 +157,19 @@ def scene_update(fences: Fences) -> bytes:
     counts = np.diff(fences.offsets)
     mean_alpha = (np.add.reduceat(alpha, fences.offsets[:-1]) / counts).tolist() if fences.n_contours else []
     xy = (np.round(fences.coords / VIEW_GRID_M) * VIEW_GRID_M).tolist()
-    rgba = np.column_stack([np.asarray(PALETTE)[code], alpha]).tolist() if fences.n_vertices else []
     points = [fm.Point3(x=x, y=y, z=0.0) for x, y in xy]
-    colors = [fm.Color(r=r, g=g, b=b, a=a) for r, g, b, a in rgba]
+    colors = _vertex_color_objects(code, alpha)
     offsets = fences.offsets.tolist()
+    klass = fences.contour_class.tolist()
+    polygon = (fences.kind == ContourKind.POLYGON).tolist()
+    loop, strip = fm.LinePrimitiveLineType.LineLoop, fm.LinePrimitiveLineType.LineStrip
     lines = []
     for k in range(fences.n_contours):  # one primitive per contour, slicing the per-vertex objects
         lo, hi = offsets[k], offsets[k + 1]
-        r, g, b = PALETTE[2 * int(fences.contour_class[k])]
-        polygon = fences.kind[k] == ContourKind.POLYGON
+        r, g, b = PALETTE[2 * klass[k]]
         lines.append(
             fm.LinePrimitive(
-                type=fm.LinePrimitiveLineType.LineLoop if polygon else fm.LinePrimitiveLineType.LineStrip,
+                type=loop if polygon[k] else strip,
                 pose=_IDENTITY,
                 thickness=thickness[k],
                 scale_invariant=False,
