@@ -47,6 +47,11 @@ class FusionParams:
         free_needs_every_class: with several visibility layers (sensors that see different
             obstacle classes), a cell is free only where every class was seen free (default);
             ``false``: where any sensor saw it free and no class holds obstacle evidence.
+        explain_away_lag_s: log time for which the obstacle evidence of a sensor that
+            ``explains_away`` (``sensors.visibility``; default: ultrasonic) is held before it is
+            fused, scaled by what the readings of that time saw
+            (:mod:`fencesctl.fusion.explain_away`). 2 s: a car passing a 6 m parking gap at
+            walking pace has faced all of it; 0 scales by what was seen before the echo only.
 
     Raises:
         PipelineConfigError: naming the ``fusion.<field>`` and the bad value.
@@ -65,6 +70,7 @@ class FusionParams:
     repeat_view_distance_m: float = 0.05
     repeat_view_angle_deg: float = 1.0
     free_needs_every_class: bool = True
+    explain_away_lag_s: float = 2.0
 
     def __post_init__(self) -> None:
         def fail(name: str, value: object, want: str) -> None:
@@ -94,6 +100,9 @@ class FusionParams:
         ):
             fail("decay_half_life_s", self.decay_half_life_s, "None or a finite number of seconds > 0")
         self._check_repeat_view(fail)
+        lag = self.explain_away_lag_s
+        if not (isinstance(lag, int | float) and math.isfinite(lag) and 0 <= lag <= 3600):
+            fail("explain_away_lag_s", lag, "a number of seconds in [0, 3600]")
         if not (isinstance(self.polygon_shift_bits, int) and 0 <= self.polygon_shift_bits <= 16):
             fail("polygon_shift_bits", self.polygon_shift_bits, "an integer in 0..16")
 

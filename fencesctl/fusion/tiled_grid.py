@@ -29,7 +29,11 @@ the plain grid.
 time, as the Bayesian update defines it: clamping makes the result depend on the order, so
 summing a batch of readings per tile before one clamp would change the grid wherever a cell
 saturates (walls after two hits, floors after a few free readings). Speed comes from
-computing the patches faster (:mod:`fencesctl.fusion.rasterise`), not from reordering.
+computing the patches faster (:mod:`fencesctl.fusion.rasterise`), not from reordering. The
+one deliberate exception: the obstacle evidence of a sensor that ``explains_away`` (wide-beam
+echoes) is held for ``fusion.explain_away_lag_s`` and fused after the readings of that time,
+scaled by what they saw (:mod:`fencesctl.fusion.explain_away`); :meth:`TiledGrid.flush` fuses
+what is still held before the grid is read for the final map.
 
 **Repeated views.** Readings of one source from (almost) the same viewpoint repeat the same
 geometry; fusing them all would treat thousands of copies of one observation as independent
@@ -42,7 +46,7 @@ skipped (Cartographer's motion filter makes the same choice for its range data).
 from __future__ import annotations
 
 import math
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
@@ -53,6 +57,7 @@ from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.memory import check_allocation
+from fencesctl.fusion.explain_away import HeldEchoes, explained, split_patch
 from fencesctl.fusion.logodds import clamp_bounds, decay_factor, expit, update
 from fencesctl.fusion.params import FusionParams
 from fencesctl.fusion.rasterise import Patch, rasterise
@@ -131,6 +136,9 @@ class TiledGrid:
         self.repeat_views: Counter[str] = Counter()
         """Sets skipped per source because they repeat the previous view (see the module doc)."""
         self._last_view: dict[str, tuple[float, float, float]] = {}
+        self._held: deque[HeldEchoes] = deque()
+        self.echoes_explained = 0
+        """Readings whose obstacle evidence was fused explained away (see :mod:`fencesctl.fusion.explain_away`)."""
 
     # -- sizes -----------------------------------------------------------------------------
 
@@ -158,7 +166,13 @@ class TiledGrid:
     # -- fusion ----------------------------------------------------------------------------
 
     def fuse(
-        self, fences: Fences, *, sees: Collection[str] | None = None, clears: bool = True, marks: bool = True
+        self,
+        fences: Fences,
+        *,
+        sees: Collection[str] | None = None,
+        clears: bool = True,
+        marks: bool = True,
+        explains_away: bool = False,
     ) -> int:
         """Rasterise one set (already in the grid's frame) and fuse it into the grid.
 
@@ -167,9 +181,11 @@ class TiledGrid:
             sees: layers (obstacle classes) the sensor can see; ``None``: every layer.
             clears: whether its free space is evidence (``False``: marking only).
             marks: whether its obstacles are evidence (``False``: clearing only).
+            explains_away: hold the set's obstacle evidence for ``explain_away_lag_s`` and
+                scale it by what other readings saw (:mod:`fencesctl.fusion.explain_away`).
 
         Returns:
-            Number of cells the set updated (0 for a skipped repeated view).
+            Number of cells the set updated now (0 for a skipped repeated view).
 
         Raises:
             FencesValidationError: if the set's frame differs from the grid's, or ``sees``
@@ -184,6 +200,7 @@ class TiledGrid:
         if not self.frame_id:
             self.frame_id = fences.frame_id
         planes = self._planes(sees)
+        self.flush(until_ns=fences.stamp_ns)
         if self._repeats_view(fences):
             self.repeat_views[fences.source] += 1
             return 0
@@ -191,7 +208,61 @@ class TiledGrid:
         if patch is None:
             self._count(fences.stamp_ns, 0)
             return 0
+        if explains_away and marks:
+            patch, obstacle = split_patch(patch)
+            if obstacle is not None:
+                due = fences.stamp_ns + round(self.params.explain_away_lag_s * 1e9)
+                self._held.append(HeldEchoes(due, fences.stamp_ns, obstacle, planes))
         return self.fuse_patch(patch, fences.stamp_ns, planes=planes, clears=clears, marks=marks)
+
+    @property
+    def n_held(self) -> int:
+        """Readings whose obstacle evidence is held, waiting to be explained away."""
+        return len(self._held)
+
+    def flush(self, until_ns: int | None = None) -> int:
+        """Fuse held obstacle evidence due at ``until_ns`` (``None``: all of it), in stamp order.
+
+        Returns:
+            Number of readings fused.
+        """
+        done = 0
+        while self._held and (until_ns is None or self._held[0].due_ns <= until_ns):
+            held = self._held.popleft()
+            belief = self._window_logodds(held.patch, held.planes)
+            patch = explained(held.patch, belief, self.params)
+            self.fuse_patch(patch, held.stamp_ns, planes=held.planes, clears=False, counts=False)
+            self.echoes_explained += 1
+            done += 1
+        return done
+
+    def _window_logodds(self, patch: Patch, planes: Sequence[int]) -> NDArray[np.float32]:
+        """Largest log-odds over ``planes`` on the patch's window (0 where no tile is allocated)."""
+        rows, cols = patch.logodds.shape
+        out = np.zeros((rows, cols), dtype=np.float32)
+        index = list(planes)
+        for tile_row, tile_col, src, dst in self._tile_windows(patch.row0, patch.col0, rows, cols):
+            tile = self._tiles.get((tile_row, tile_col))
+            if tile is not None:
+                out[src] = tile.logodds[index][(slice(None), *dst)].max(axis=0)
+        return out
+
+    def _tile_windows(
+        self, row0: int, col0: int, rows: int, cols: int
+    ) -> list[tuple[int, int, tuple[slice, slice], tuple[slice, slice]]]:
+        """``(tile_row, tile_col, window slices, tile slices)`` of the tiles a lattice window spans."""
+        t = self.tile_cells
+        out = []
+        for tile_row in range(row0 // t, (row0 + rows - 1) // t + 1):
+            r_lo = max(row0, tile_row * t)
+            r_hi = min(row0 + rows, (tile_row + 1) * t)
+            for tile_col in range(col0 // t, (col0 + cols - 1) // t + 1):
+                c_lo = max(col0, tile_col * t)
+                c_hi = min(col0 + cols, (tile_col + 1) * t)
+                src = (slice(r_lo - row0, r_hi - row0), slice(c_lo - col0, c_hi - col0))
+                dst = (slice(r_lo - tile_row * t, r_hi - tile_row * t), slice(c_lo - tile_col * t, c_hi - tile_col * t))
+                out.append((tile_row, tile_col, src, dst))
+        return out
 
     def _planes(self, sees: Collection[str] | None) -> tuple[int, ...]:
         if sees is None:
@@ -224,6 +295,7 @@ class TiledGrid:
         planes: Sequence[int] | None = None,
         clears: bool = True,
         marks: bool = True,
+        counts: bool = True,
     ) -> int:
         """Fuse a patch already rasterised on this grid's lattice, splitting it across tiles.
 
@@ -234,6 +306,8 @@ class TiledGrid:
             planes: indices of the layers to update (``None``: all).
             clears: apply the patch's free evidence (negative increments).
             marks: apply the patch's obstacle evidence (positive increments).
+            counts: count the patch as a fused set (``False`` for held evidence of a set
+                already counted).
 
         Returns:
             Number of cells the patch updated.
@@ -244,7 +318,6 @@ class TiledGrid:
         if not math.isclose(patch.spec.resolution_m, self.resolution_m, rel_tol=1e-9):
             msg = f"TiledGrid.fuse_patch: patch resolution {patch.spec.resolution_m} m, grid {self.resolution_m} m"
             raise FencesValidationError(msg)
-        t = self.tile_cells
         rows, cols = patch.logodds.shape
         half_life = self.params.decay_half_life_s
         increments = patch.logodds
@@ -253,29 +326,23 @@ class TiledGrid:
         if not marks:
             increments = np.minimum(increments, np.float32(0.0))
         layer_index = list(range(len(self.layers))) if planes is None else list(planes)
-        for tile_row in range(patch.row0 // t, (patch.row0 + rows - 1) // t + 1):
-            r_lo = max(patch.row0, tile_row * t)
-            r_hi = min(patch.row0 + rows, (tile_row + 1) * t)
-            for tile_col in range(patch.col0 // t, (patch.col0 + cols - 1) // t + 1):
-                c_lo = max(patch.col0, tile_col * t)
-                c_hi = min(patch.col0 + cols, (tile_col + 1) * t)
-                src = (slice(r_lo - patch.row0, r_hi - patch.row0), slice(c_lo - patch.col0, c_hi - patch.col0))
-                seen = patch.observed[src]
-                if not seen.any():
-                    continue
-                tile = self._tile((tile_row, tile_col))
-                dst = (slice(r_lo - tile_row * t, r_hi - tile_row * t), slice(c_lo - tile_col * t, c_hi - tile_col * t))
-                if tile.last_seen_ns is not None:
-                    last = tile.last_seen_ns[dst]
-                    factor = decay_factor(stamp_ns - last[seen], half_life).astype(np.float32)
-                    for plane in tile.logodds:  # every layer ages with the cell, seen or not by this sensor
-                        plane[dst][seen] *= factor
-                    last[seen] = stamp_ns
-                for index in layer_index:
-                    update(tile.logodds[index][dst], increments[src], self._bounds)
-                tile.observed[dst] |= seen
+        for tile_row, tile_col, src, dst in self._tile_windows(patch.row0, patch.col0, rows, cols):
+            seen = patch.observed[src]
+            if not seen.any():
+                continue
+            tile = self._tile((tile_row, tile_col))
+            if tile.last_seen_ns is not None:
+                last = tile.last_seen_ns[dst]
+                factor = decay_factor(stamp_ns - last[seen], half_life).astype(np.float32)
+                for plane in tile.logodds:  # every layer ages with the cell, seen or not by this sensor
+                    plane[dst][seen] *= factor
+                last[seen] = np.maximum(last[seen], stamp_ns)
+            for index in layer_index:
+                update(tile.logodds[index][dst], increments[src], self._bounds)
+            tile.observed[dst] |= seen
         cells = patch.cells_observed
-        self._count(stamp_ns, cells)
+        if counts:
+            self._count(stamp_ns, cells)
         return cells
 
     def _count(self, stamp_ns: int, cells: int) -> None:

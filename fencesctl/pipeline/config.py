@@ -8,6 +8,7 @@ configuration with every default filled in. Any unknown key or bad value is one
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.resources
 import math
 import re
@@ -36,6 +37,9 @@ DEFAULT_SEES: dict[str, tuple[str, ...]] = {"lidar": ("tall",), "ultrasonic": ("
 """Obstacle classes each sensor model sees by default: a LiDAR plane passes over kerbs
 (``low``), ultrasound reflects off them."""
 
+DEFAULT_EXPLAINS_AWAY: frozenset[str] = frozenset({"ultrasonic"})
+"""Models whose echo arcs are explained away by default (:mod:`fencesctl.fusion.explain_away`)."""
+
 
 @dataclass(frozen=True)
 class VisibilityConfig:
@@ -49,15 +53,22 @@ class VisibilityConfig:
             every class in use).
         clears: its free space is evidence (``false``: a marking-only sensor).
         marks: its obstacles are evidence (``false``: a clearing-only sensor).
+        explains_away: its obstacle evidence is a wide echo arc whose source is scaled by
+            what other readings saw (:mod:`fencesctl.fusion.explain_away`). ``null``: the
+            model's default (``ultrasonic``: ``true``, any other model ``false``).
     """
 
     sees: tuple[str, ...] | None = None
     clears: bool = True
     marks: bool = True
+    explains_away: bool | None = None
 
     def __post_init__(self) -> None:
         if self.sees is not None and (not self.sees or any(not isinstance(c, str) or not c for c in self.sees)):
             msg = f"sees: got {list(self.sees)!r}, expected a non-empty list of class names"
+            raise PipelineConfigError(msg)
+        if self.explains_away is not None and not isinstance(self.explains_away, bool):
+            msg = f"explains_away: got {self.explains_away!r}, expected true, false or null"
             raise PipelineConfigError(msg)
 
 
@@ -250,7 +261,9 @@ class PipelineConfig:
         tc = self.sensors.topics.get(topic, TopicConfig()) if topic is not None else TopicConfig()
         chosen = tc.visibility or self.sensors.visibility.get(model) or VisibilityConfig()
         if chosen.sees is None and model in DEFAULT_SEES:
-            chosen = VisibilityConfig(DEFAULT_SEES[model], chosen.clears, chosen.marks)
+            chosen = dataclasses.replace(chosen, sees=DEFAULT_SEES[model])
+        if chosen.explains_away is None:
+            chosen = dataclasses.replace(chosen, explains_away=model in DEFAULT_EXPLAINS_AWAY)
         return chosen
 
     def source_name(self, topic: str) -> str:

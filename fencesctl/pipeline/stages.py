@@ -163,7 +163,7 @@ class FusionPlan:
         v = self.sources.get(fences.source)
         if v is None:
             return grid.fuse(fences)
-        return grid.fuse(fences, sees=v.sees, clears=v.clears, marks=v.marks)
+        return grid.fuse(fences, sees=v.sees, clears=v.clears, marks=v.marks, explains_away=bool(v.explains_away))
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary of the plan."""
@@ -337,6 +337,7 @@ def fuse(
     if grid.n_fused - skipped_fused <= 0 and not sources:
         msg = f"{fences_path}: no sensor Fences to fuse (only {skipped_fused} fused sets)"
         raise NothingUsableError(msg)
+    grid.flush()
     fuse_s = time.perf_counter() - start
     state = _snapshot(grid)
     _require_observed(state, f"{fences_path}: {sum(sources.values())} sensor sets")
@@ -365,6 +366,7 @@ def _grid_summary(grid: TiledGrid, state: FusedState) -> dict[str, Any]:
         "tile_bytes": grid.nbytes,
         "observed_cells": int(state.observed.sum()),
         "cells_updated": grid.cells_updated_total,
+        "echoes_explained": grid.echoes_explained,
         "grid_bytes": grid_nbytes(state.spec.shape),  # dense float32, as a map message carries it
     }
 
@@ -501,6 +503,8 @@ def run(
             if non_empty == 0:
                 raise _nothing_converted(log_path, stage)
             t = time.perf_counter()
+            grid.flush()
+            t = clock.add("fuse", t)
             state = _snapshot(grid)
             _require_observed(state, f"{log_path}: {n_sets} sensor sets")
             last = stage.last_stamp_ns or 0

@@ -18,7 +18,7 @@ sensors:
       normalisation: db          # dB between the threshold and the level 3 dB above it (1/sqrt(2) of the range)
   visibility:                    # what each sensor sees: the LiDAR plane passes over kerbs
     lidar: {sees: [tall]}
-    ultrasonic: {sees: [low, tall]}
+    ultrasonic: {sees: [low, tall], explains_away: true}   # echo arcs scaled by what other readings saw free
 grid:
   resolution_m: 0.1
 fusion:
@@ -26,6 +26,7 @@ fusion:
   clamp_max_p: 0.97
   hit_p: 0.9                     # a free observation is weaker evidence than a hit
   miss_p: 0.4
+  explain_away_lag_s: 2.0        # echo arcs wait for the readings of the next 2 s (a gap passed at walking pace)
 extraction:
   method: refined
   p_free: 0.3

@@ -98,10 +98,15 @@ def test_visibility_defaults_and_overrides() -> None:
             }
         }
     )
-    assert cfg.visibility("/scan", "lidar") == VisibilityConfig(("tall",), True, True)
-    assert cfg.visibility("/us", "ultrasonic") == VisibilityConfig(("low", "tall"), False, True)
-    assert cfg.visibility("/front", "lidar") == VisibilityConfig(("tall", "glass"), True, False)
+    assert cfg.visibility("/scan", "lidar") == VisibilityConfig(("tall",), True, True, False)
+    assert cfg.visibility("/us", "ultrasonic") == VisibilityConfig(("low", "tall"), False, True, True)
+    assert cfg.visibility("/front", "lidar") == VisibilityConfig(("tall", "glass"), True, False, False)
     assert cfg.visibility("/radar", "radar").sees is None  # an unknown model sees every layer
+    assert cfg.visibility("/radar", "radar").explains_away is False
+    off = parse_config({"sensors": {"visibility": {"ultrasonic": {"explains_away": False}}}})
+    assert off.visibility("/us", "ultrasonic").explains_away is False
+    with pytest.raises(PipelineConfigError, match="explains_away"):
+        parse_config({"sensors": {"visibility": {"ultrasonic": {"explains_away": "yes"}}}})
     with pytest.raises(PipelineConfigError, match=r"sensors\.visibility\.lidar\.see"):
         parse_config({"sensors": {"visibility": {"lidar": {"see": ["tall"]}}}})
     with pytest.raises(PipelineConfigError, match="sees"):
