@@ -244,7 +244,7 @@ class TiledGrid:
         for tile_row, tile_col, src, dst in self._tile_windows(patch.row0, patch.col0, rows, cols):
             tile = self._tiles.get((tile_row, tile_col))
             if tile is not None:
-                out[src] = tile.logodds[index][(slice(None), *dst)].max(axis=0)
+                out[src] = tile.logodds[(slice(None), *dst)][index].max(axis=0)  # the window first, not whole planes
         return out
 
     def _tile_windows(
