@@ -10,8 +10,6 @@ from fencesctl.cli.app import app
 from fencesctl.cli.common import FORCE_HELP, handle_errors, print_json
 from fencesctl.cli.findings import STRICT_HELP, exit_if_strict
 from fencesctl.cli.stages import load_pipeline, print_outputs, print_sensor_summary, progress_bar
-from fencesctl.io.paths import check_output_folder
-from fencesctl.pipeline import stages
 
 
 @app.command()
@@ -40,6 +38,9 @@ def convert(
     in OUT are replaced only with --force; an input never is.
     """
     with handle_errors("convert"):
+        from fencesctl.io.paths import check_output_folder
+        from fencesctl.pipeline import stages
+
         config = load_pipeline(pipeline)
         inputs = [log] if pipeline is None else [log, pipeline]
         check_output_folder(out, stages.output_names("convert", config), inputs, force=force)

@@ -10,10 +10,6 @@ import typer
 from fencesctl.cli.app import app
 from fencesctl.cli.common import FORCE_HELP, handle_errors, print_json, stdout
 from fencesctl.cli.stages import load_pipeline, print_outputs
-from fencesctl.core.config import from_mapping, to_mapping
-from fencesctl.extraction.params import ExtractionParams
-from fencesctl.io.paths import check_output_folder
-from fencesctl.pipeline import stages
 
 
 @app.command()
@@ -32,6 +28,11 @@ def extract(
     vertices on the occupancy ridge to sub-cell accuracy and fits sigma_m to the band profile.
     """
     with handle_errors("extract"):
+        from fencesctl.core.config import from_mapping, to_mapping
+        from fencesctl.extraction.params import ExtractionParams
+        from fencesctl.io.paths import check_output_folder
+        from fencesctl.pipeline import stages
+
         config = load_pipeline(pipeline)
         if method is not None:
             data = {**to_mapping(config.extraction), "method": method}

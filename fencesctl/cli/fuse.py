@@ -9,8 +9,6 @@ import typer
 from fencesctl.cli.app import app
 from fencesctl.cli.common import FORCE_HELP, handle_errors, print_json, stdout
 from fencesctl.cli.stages import load_pipeline, print_outputs, progress_bar
-from fencesctl.io.paths import check_output_folder
-from fencesctl.pipeline import stages
 
 
 @app.command()
@@ -30,6 +28,9 @@ def fuse(
     its GridSpec, read by 'fencesctl extract'), grid.mcap (nav_msgs/OccupancyGrid) and grid.png.
     """
     with handle_errors("fuse"):
+        from fencesctl.io.paths import check_output_folder
+        from fencesctl.pipeline import stages
+
         config = load_pipeline(pipeline)
         inputs = stages.fences_input_files(fences) + ([] if pipeline is None else [pipeline])
         check_output_folder(out, stages.output_names("fuse", config), inputs, force=force)

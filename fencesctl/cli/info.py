@@ -6,9 +6,8 @@ import datetime as dt
 from array import array
 from collections import defaultdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import typer
 from rich.table import Table
 
@@ -17,13 +16,12 @@ from fencesctl.cli.common import handle_errors, print_json, stdout
 from fencesctl.cli.findings import STRICT_HELP, exit_if_strict, print_warnings
 from fencesctl.cli.stages import load_pipeline
 from fencesctl.core.errors import FencesError
-from fencesctl.core.findings import Findings
-from fencesctl.core.poses import status_counts
-from fencesctl.io.decode import DecodeStats, iter_readings, role_of
-from fencesctl.io.pose_source import PoseConfig, PoseData, no_poses_note, read_pose_data, resolver_from_data
-from fencesctl.io.reader import LogSource, open_log
-from fencesctl.pipeline.config import PipelineConfig
-from fencesctl.pipeline.sensor_stage import plan_topics
+
+if TYPE_CHECKING:  # the log libraries load when the command runs, not for its --help
+    from fencesctl.io.decode import DecodeStats
+    from fencesctl.io.pose_source import PoseConfig, PoseData
+    from fencesctl.io.reader import LogSource
+    from fencesctl.pipeline.config import PipelineConfig
 
 
 def _iso(stamp_ns: int | None) -> str | None:
@@ -35,6 +33,9 @@ def _iso(stamp_ns: int | None) -> str | None:
 
 def _roles(log: LogSource, pipeline: PipelineConfig, ignored: dict[str, str]) -> dict[str, str | None]:
     """Role of every topic: the sensor model ``run`` would use (:func:`plan_topics` decides), or pose / tf."""
+    from fencesctl.io.decode import role_of
+    from fencesctl.pipeline.sensor_stage import plan_topics
+
     models = {p.topic: p.model for p in plan_topics(log, pipeline, ignored)}
     out: dict[str, str | None] = {}
     for t in log.topics:
@@ -45,6 +46,11 @@ def _roles(log: LogSource, pipeline: PipelineConfig, ignored: dict[str, str]) ->
 
 def _coverage(log: LogSource, resolver: Any, stats: DecodeStats) -> dict[str, Any]:
     """Per reading topic: how many readings decode and how many get a pose (and why not)."""
+    import numpy as np
+
+    from fencesctl.core.poses import status_counts
+    from fencesctl.io.decode import iter_readings
+
     stamps: dict[tuple[str, str], array[int]] = defaultdict(lambda: array("q"))
     for reading in iter_readings(log, stats=stats):
         stamps[reading.topic, reading.frame_id].append(reading.stamp_ns)
@@ -65,6 +71,10 @@ def _coverage(log: LogSource, resolver: Any, stats: DecodeStats) -> dict[str, An
 def _summary(
     log: LogSource, data: PoseData, config: PoseConfig, pipeline: PipelineConfig, *, coverage: bool
 ) -> dict[str, Any]:
+    from fencesctl.core.findings import Findings
+    from fencesctl.io.decode import DecodeStats
+    from fencesctl.io.pose_source import no_poses_note, resolver_from_data
+
     ignored: dict[str, str] = {}
     roles = _roles(log, pipeline, ignored)
     usable: dict[str, list[str]] = {"lidar": [], "ultrasonic": [], "pose": [], "tf": []}
@@ -192,6 +202,9 @@ def info(
 ) -> None:
     """Show a log's format, topics, time span, TF frames and the pose source fencesctl would use."""
     with handle_errors("info"):
+        from fencesctl.io.pose_source import PoseConfig, read_pose_data
+        from fencesctl.io.reader import open_log
+
         config = PoseConfig(
             source=pose_source,  # type: ignore[arg-type]  # validated by PoseConfig
             fixed_frame=fixed_frame,

@@ -13,10 +13,6 @@ from fencesctl.cli.app import app
 from fencesctl.cli.common import EXIT_THRESHOLD, FORCE_HELP, handle_errors, print_json, stderr, stdout
 from fencesctl.cli.stages import load_pipeline
 from fencesctl.core.errors import PipelineConfigError
-from fencesctl.io.metrics_table import write_metrics_row
-from fencesctl.io.paths import check_output_path
-from fencesctl.metrics import METRIC_KEYS, failed, parse_fail_ifs
-from fencesctl.pipeline import metrics_stage, stages
 
 metrics_app = typer.Typer(
     no_args_is_help=True, help="Score fused Fences against ground truth, their grid, or the log's own returns."
@@ -36,6 +32,9 @@ def _report(
     known_keys: frozenset[str] | None = None,
 ) -> None:
     numbers = {k: v for k, v in data.items() if isinstance(v, int | float) and not isinstance(v, bool)}
+    from fencesctl.io.metrics_table import write_metrics_row
+    from fencesctl.metrics import METRIC_KEYS, failed, parse_fail_ifs
+
     thresholds = parse_fail_ifs(fail_if, known_keys=(known_keys or METRIC_KEYS) | numbers.keys())
     violated = failed(numbers, thresholds)
     data = {**data, "passed": not violated, "violations": violated}
@@ -79,6 +78,9 @@ def truth(
     distance of obstacles, completeness, sigma calibration, and bytes of Fences vs grid.
     """
     with handle_errors("metrics truth"):
+        from fencesctl.io.paths import check_output_path
+        from fencesctl.pipeline import metrics_stage, stages
+
         if parquet is not None:
             inputs = [*stages.fences_input_files(outdir), outdir / stages.GRID_FILE, truth_log]
             check_output_path(parquet, inputs, force=force, what="--parquet file")
@@ -98,6 +100,9 @@ def grid(
 ) -> None:
     """Fused Fences vs the grid they came from: the Fences rasterised again against the thresholded grid."""
     with handle_errors("metrics grid"):
+        from fencesctl.io.paths import check_output_path
+        from fencesctl.pipeline import metrics_stage, stages
+
         config = load_pipeline(pipeline)
         if parquet is not None:
             grid_file = stages.grid_input_file(grid_path or outdir)
@@ -133,6 +138,8 @@ def hits(
     given per LiDAR source; ultrasonic echoes (placed on the sensor axis) are reported beside them.
     """
     with handle_errors("metrics hits"):
+        from fencesctl.pipeline import metrics_stage
+
         if not (math.isfinite(tol_m) and tol_m > 0):
             msg = f"--tol-m: got {tol_m!r}, expected a finite number of metres > 0"
             raise PipelineConfigError(msg)
@@ -154,6 +161,7 @@ def functions(
     fail_if: list[str] = typer.Option([], "--fail-if", help=FAIL_IF_HELP),
 ) -> None:
     """Functions vs ground truth: parking precision / recall (IoU >= 0.5 inside a true gap), corridor boundary error."""
+    from fencesctl.metrics import parse_fail_ifs
     from fencesctl.metrics.functions import FUNCTION_METRIC_KEYS
     from fencesctl.pipeline.functions_stage import functions_report
 

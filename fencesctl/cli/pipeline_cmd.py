@@ -9,7 +9,6 @@ import typer
 from fencesctl.cli.app import app
 from fencesctl.cli.common import handle_errors, print_json
 from fencesctl.core.errors import PipelineConfigError
-from fencesctl.pipeline.config import PIPELINES_DIR, dump_config, load_config
 
 pipeline_app = typer.Typer(
     no_args_is_help=True,
@@ -22,6 +21,8 @@ def _resolve(file: Path | None) -> Path | None:
     """A bare name such as ``street`` means ``pipelines/street.yaml``."""
     if file is None or file.exists() or file.suffix:
         return file
+    from fencesctl.pipeline.config import PIPELINES_DIR
+
     candidate = PIPELINES_DIR / f"{file}.yaml"
     return candidate if candidate.exists() else file
 
@@ -35,6 +36,8 @@ def show(
 ) -> None:
     """Print the effective configuration, every default filled in."""
     with handle_errors("pipeline show"):
+        from fencesctl.pipeline.config import dump_config, load_config
+
         config = load_config(_resolve(file))
         if json_out:
             print_json(config.to_dict())
@@ -49,6 +52,8 @@ def validate(
 ) -> None:
     """Check a pipeline file: unknown keys and bad values are reported with their key path (exit 1)."""
     with handle_errors("pipeline validate"):
+        from fencesctl.pipeline.config import load_config
+
         path = _resolve(file)
         load_config(path)
         if json_out:
@@ -61,6 +66,8 @@ def validate(
 def list_pipelines() -> None:
     """List the ready-made pipeline configs shipped with fencesctl (use them by name: --pipeline street)."""
     with handle_errors("pipeline list"):
+        from fencesctl.pipeline.config import PIPELINES_DIR
+
         shipped = sorted(PIPELINES_DIR.glob("*.yaml"))
         if not shipped:  # a broken install: say so instead of printing nothing
             msg = f"no pipeline files in {PIPELINES_DIR}"

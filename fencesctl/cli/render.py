@@ -10,8 +10,6 @@ from fencesctl.cli.app import app
 from fencesctl.cli.common import FORCE_HELP, handle_errors, print_json, stdout
 from fencesctl.cli.stages import load_pipeline
 from fencesctl.core.errors import PipelineConfigError
-from fencesctl.io.paths import check_output_folder
-from fencesctl.pipeline.render_stage import render_readings
 
 
 @app.command()
@@ -41,6 +39,9 @@ def render(
     (cyan free polygons, red obstacle polylines as wide as 2 sigma, yellow vertices).
     """
     with handle_errors("render"):
+        from fencesctl.io.paths import check_output_folder
+        from fencesctl.pipeline.render_stage import render_readings
+
         if limit < 1 or (extent_m is not None and not extent_m > 0):
             msg = f"--limit must be >= 1 and --extent-m > 0, got {limit} and {extent_m}"
             raise PipelineConfigError(msg)

@@ -11,10 +11,6 @@ from fencesctl.cli.app import app
 from fencesctl.cli.common import FORCE_HELP, handle_errors, print_json, stdout
 from fencesctl.cli.findings import STRICT_HELP, exit_if_strict
 from fencesctl.cli.stages import load_pipeline, print_outputs, print_sensor_summary, progress_bar
-from fencesctl.core.config import from_mapping, to_mapping
-from fencesctl.extraction.params import ExtractionParams
-from fencesctl.io.paths import check_output_folder
-from fencesctl.pipeline import stages
 
 
 @app.command()
@@ -45,6 +41,11 @@ def run(
     never is.
     """
     with handle_errors("run"):
+        from fencesctl.core.config import from_mapping, to_mapping
+        from fencesctl.extraction.params import ExtractionParams
+        from fencesctl.io.paths import check_output_folder
+        from fencesctl.pipeline import stages
+
         config = load_pipeline(pipeline)
         if method is not None:
             data = {**to_mapping(config.extraction), "method": method}

@@ -5,18 +5,22 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rich.progress import Progress
 from rich.table import Table
 
 from fencesctl.cli.common import progress, stderr, stdout
 from fencesctl.cli.findings import print_warnings
-from fencesctl.pipeline.config import PIPELINES_DIR, PipelineConfig, load_config
+
+if TYPE_CHECKING:
+    from fencesctl.pipeline.config import PipelineConfig
 
 
 def load_pipeline(file: Path | None) -> PipelineConfig:
     """The pipeline file given on the command line (a bare name means ``pipelines/<name>.yaml``)."""
+    from fencesctl.pipeline.config import PIPELINES_DIR, load_config  # here, not at the top: keeps --help fast
+
     if file is not None and not file.exists() and not file.suffix and (PIPELINES_DIR / f"{file}.yaml").exists():
         file = PIPELINES_DIR / f"{file}.yaml"
     return load_config(file)

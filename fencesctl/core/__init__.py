@@ -1,4 +1,13 @@
-"""Core model: Fences, grids, transforms, readings, the contour kernel (numpy; OpenCV, shapely there)."""
+"""Core model: Fences, grids, transforms, readings, the contour kernel (numpy; OpenCV, shapely there).
+
+The errors import with the package; every other name loads its module on first use (PEP 562),
+so that a command's ``--help`` and the error types do not pull in numpy, OpenCV and shapely.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from fencesctl.core.errors import (
     FencesError,
@@ -9,11 +18,32 @@ from fencesctl.core.errors import (
     ReadingError,
     SchemaError,
 )
-from fencesctl.core.fences import NO_PARENT, Contour, ContourClass, ContourKind, Fences, Label
-from fencesctl.core.grid import GridSpec
-from fencesctl.core.interpolation import interpolate, resample, segments
-from fencesctl.core.readings import BeamStatus, LaserScanReading, StampedPose, UltrasonicReading
-from fencesctl.core.transforms import SE2, interpolate_poses, interpolate_se2, wrap_angle, yaw_from_quaternion
+
+if TYPE_CHECKING:
+    from fencesctl.core.fences import NO_PARENT, Contour, ContourClass, ContourKind, Fences, Label
+    from fencesctl.core.grid import GridSpec
+    from fencesctl.core.interpolation import interpolate, resample, segments
+    from fencesctl.core.readings import BeamStatus, LaserScanReading, StampedPose, UltrasonicReading
+    from fencesctl.core.transforms import SE2, interpolate_poses, interpolate_se2, wrap_angle, yaw_from_quaternion
+
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(("NO_PARENT", "Contour", "ContourClass", "ContourKind", "Fences", "Label"), "fences"),
+    "GridSpec": "grid",
+    **dict.fromkeys(("interpolate", "resample", "segments"), "interpolation"),
+    **dict.fromkeys(("BeamStatus", "LaserScanReading", "StampedPose", "UltrasonicReading"), "readings"),
+    **dict.fromkeys(("SE2", "interpolate_poses", "interpolate_se2", "wrap_angle", "yaw_from_quaternion"), "transforms"),
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        msg = f"module 'fencesctl.core' has no attribute {name!r}"
+        raise AttributeError(msg)
+    value = getattr(importlib.import_module(f"fencesctl.core.{module}"), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "NO_PARENT",

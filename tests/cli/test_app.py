@@ -34,6 +34,18 @@ def test_version_and_help_import_no_heavy_module(args: list[str]) -> None:
     assert (f"fencesctl {__version__}" in text) if args == ["--version"] else all(name in text for name in COMMANDS)
 
 
+@pytest.mark.parametrize(
+    "command",
+    [["run"], ["convert"], ["fuse"], ["extract"], ["info"], ["metrics"], ["metrics", "hits"], ["pipeline"], ["render"]],
+)
+def test_a_commands_help_imports_no_heavy_module(command: list[str]) -> None:
+    # the commands whose --help names values of the algorithm layer (scenario names, batch
+    # metrics, coarsening defaults, function kinds) still import it: simulate, batch, coarsen, functions
+    text, heavy = _imported_after([*command, "--help"])
+    assert heavy == []
+    assert "Usage" in text
+
+
 def test_listed_help_is_each_commands_own() -> None:
     for name, lazy in COMMANDS.items():
         command = load_command(name)
