@@ -9,8 +9,9 @@
   vehicle drives the aisle loop.
 - ``indoor``: a small robot in a building: rooms along the outer walls and a central block of
   rooms, doors (gaps in walls) to a ring corridor, furniture (a dark cabinet, a low shelf).
-- ``parking``: a parking search: a kerb-side row of parallel-parked cars with gaps of 7.0 m,
-  4.0 m (too short) and 6.0 m on the right, a row of perpendicular bays (one empty bay, one
+- ``parking``: a parking search: a kerb-side row of parallel-parked cars (0.5 m off the kerb,
+  in a 2.3 m lane from the kerb to their flanks) with gaps of 7.0 m, 4.0 m (too short) and
+  6.0 m on the right, a row of perpendicular bays (one empty bay, one
   double gap, one dark car) on the other side, driven past at 2.5 m/s (9 km/h) about 1.2 m
   from the parked cars' flanks, so that the side ultrasonic sensors see them; the vehicle
   drives east along the parallel row, turns and drives back west along the bays.
@@ -277,13 +278,14 @@ def indoor(*, lidar_beams: int = 321) -> Scenario:
 def parking(*, lidar_beams: int = 321) -> Scenario:
     """A parking search past a kerb-side row and a row of bays, at 2.5 m/s (see module doc)."""
     objs: list[WorldObject] = [
-        _strip("kerb_south", (-10.0, -4.075), (80.0, -4.075), 0.15, "kerb", low=True),
+        _strip("kerb_south", (-10.0, -4.475), (80.0, -4.475), 0.15, "kerb", low=True),
         _strip("wall_south", (-10.0, -6.15), (80.0, -6.15), 0.3, "wall"),
         _strip("wall_north", (-10.0, 12.9), (80.0, 12.9), 0.3, "wall"),
         _strip("wall_west", (-10.15, -6.3), (-10.15, 13.05), 0.3, "wall"),
         _strip("wall_east", (80.15, -6.3), (80.15, 13.05), 0.3, "wall"),
     ]
-    # parallel row, 0.1 m from the kerb: 1 m between bumpers, gaps of 7.0, 4.0 and 6.0 m
+    # parallel row, 0.5 m off the kerb (face y = -4.4): a 2.3 m lane from the kerb to the cars'
+    # flanks (y = -2.1), deep enough for a 2.2 m space; 1 m between bumpers, gaps of 7.0, 4.0, 6.0 m
     parallel = [5.0, 10.5, 16.0, 27.5, 33.0, 41.5, 47.0, 57.5, 63.0]
     objs.extend(_car(f"car_parallel_{i}", x, -3.0, 0.0) for i, x in enumerate(parallel))
     # perpendicular bays 2.5 m wide from x = 5 to 65, cars' fronts at y = 8 towards the aisle
@@ -295,7 +297,7 @@ def parking(*, lidar_beams: int = 321) -> Scenario:
     )
     path = Path(SE2(0.0, 0.0, 0.0), (line(70.0), arc(3.0, HALF_TURN), line(70.0), arc(3.0, HALF_TURN)))
     rows = (
-        ParkingRow("parallel", ParkingKind.PARALLEL, (-10.0, -4.0), (80.0, -4.0), 1.9, "kerb_south"),
+        ParkingRow("parallel", ParkingKind.PARALLEL, (-10.0, -4.4), (80.0, -4.4), 2.3, "kerb_south"),
         ParkingRow("bays", ParkingKind.PERPENDICULAR, (65.0, 12.75), (5.0, 12.75), 4.75, "wall_north"),
     )
     return Scenario(

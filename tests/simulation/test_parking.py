@@ -130,6 +130,25 @@ def test_the_parking_scene_names_its_gaps_and_they_are_free() -> None:
             assert shapely.distance(boxes[i], by_name[name]) < 1e-6
 
 
+def test_the_parking_scenes_kerb_side_lane_holds_a_parallel_space() -> None:
+    sc = scenario("parking")  # the map frame: the kerb face at y = -4.4, the cars' flanks at -2.1
+    gaps = parking_gaps(sc.parking_rows, sc.world)
+    parallel = gaps.select(np.array([k == ParkingKind.PARALLEL for k in gaps.kinds]))
+    np.testing.assert_allclose(parallel.depth_m, 2.3)
+    np.testing.assert_allclose(parallel.centre_y_m, -4.4 + 1.15)
+    by_name = {o.name: o.polygon for o in sc.world.objects}
+    kerb, cars = by_name["kerb_south"], [p for n, p in by_name.items() if n.startswith("car_parallel")]
+    assert kerb.bounds[3] == pytest.approx(-4.4)  # the back line is the kerb's face
+    assert {round(c.bounds[1] - kerb.bounds[3], 9) for c in cars} == {0.5}  # cars 0.5 m off the kerb
+    assert {round(c.bounds[3], 9) for c in cars} == {-2.1}  # the aisle line
+    # a default 5.5 m x 2.2 m space fits inside the 7.0 m gap with 0.1 m to spare across it
+    i = int(np.argmin(np.abs(parallel.length_m - 7.0)))
+    x = float(parallel.centre_x_m[i])
+    space = shapely.box(x - 2.75, -4.35, x + 2.75, -2.15)
+    assert shapely.polygons(parallel.corners_m()[i]).contains(space)
+    assert not space.intersects(shapely.union_all([kerb, *cars]))
+
+
 def test_street_gaps_match_its_layout() -> None:
     sc = scenario("street")
     gaps = parking_gaps(sc.parking_rows, sc.world)  # in the map frame
