@@ -1,14 +1,31 @@
 """Scores of the functions on Fences against a simulated scene's ground truth (pure functions).
 
-**Parking** (issue #15): a found space *matches* a true gap of its kind when it lies inside
-the gap - at least ``inside_share`` (0.9) of its area, the gap being open towards the aisle
-(its rectangle extended by ``aisle_m``, 3 m, on the side a car enters from, since a 2.2 m deep
-space sticks out of a 1.9 m deep kerb-side gap, as a parked car does) - and its IoU with the
-gap's rectangle (the truth stores each gap as its best-fitting rectangle) is at least
-``min_iou`` (0.5). Precision = matched spaces / found spaces; recall = gaps with a match / gaps *large
-enough* (at least the kind's minimum length, and, where the truth knows it, at least half
-observed by the drive). ``spaces_on_obstacles`` counts found spaces that overlap a true
-object (car, kerb, wall...) by more than ``overlap_tolerance_m2`` (0.01 m2): the safety count.
+**Parking** (issue #15): a found space *matches* a true gap of its kind when all of these hold:
+
+* it lies *in* the gap: at least ``inside_share`` (0.95) of its area inside the gap's rectangle
+  opened by ``aisle_m`` (0.5 m) towards the aisle - the side a car enters from, where nothing
+  stands; the ends (the neighbouring cars) and the back line (kerb, wall) are not opened;
+* it lies on no true object: its overlap with the truth's objects (cars, kerbs, walls) is at
+  most ``overlap_tolerance_m2`` (0.01 m2). A space on a car or a kerb never matches;
+* its IoU with the gap's *best-fitting rectangle* is at least ``min_iou`` (0.5).
+
+The best-fitting rectangle is the rectangle a correct space of the found one's size would be in
+that gap: axis-aligned in the gap's frame, as long as the found space (capped at the gap's
+length) and as deep (capped at the gap's depth), placed inside the gap where it overlaps the
+found space most (its centre is the found space's centre clamped to where the rectangle stays
+inside the gap; for an axis-aligned space that is the exact optimum, the overlap being a product
+of two 1-D overlaps). Why not the gap's whole rectangle: a gap is often longer than one space
+(the end of a row, a double gap) and a finder reports the largest rectangle *the map* shows, so
+IoU against the whole gap would reject a correct single-car space in any gap longer than about
+twice its length, and reward one that sprawls over the neighbouring cars. Against the fitted
+rectangle the IoU measures what is left: position across the row (a space pushed out into the
+aisle, or half onto the kerb) and orientation (a turned space leaves its rectangle); the two
+conditions above catch a space that is too long (it overlaps the cars or leaves the gap).
+
+Precision = matched spaces / found spaces; recall = gaps with a match / gaps *large enough* (at
+least the kind's minimum length, and, where the truth knows it, at least half observed by the
+drive). ``spaces_on_obstacles`` counts found spaces that overlap a true object by more than
+``overlap_tolerance_m2``: the safety count.
 
 **Corridor**: the distance of every obstacle-bounded boundary point of the found corridor to
 the true corridor boundary (the truth's left and right boundary polylines, broken where a side
@@ -17,8 +34,8 @@ at the field of view claim no obstacle and are not scored.
 
 **Room in each gap** (:func:`gap_room`, the diagnosis when a gap is missed): the share of the
 gap's rectangle inside the given free space, and the longest rectangle of the kind's depth,
-parallel to the row, with its far side inside the gap, that the free space holds (sampled in
-0.1 m cells in the gap's frame). A gap whose room is below the kind's minimum length cannot be
+parallel to the row, inside the gap opened by ``aisle_m`` towards the aisle (where a matching
+space may lie), that the free space holds (sampled in 0.1 m cells in the gap's frame). A gap whose room is below the kind's minimum length cannot be
 found from that free space, whatever the finder does. Both include odometry drift when the
 log has it: the Fences and the truth share the frame the drive started in.
 """
@@ -32,7 +49,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from fencesctl.core.truth import GroundTruth
+from fencesctl.core.truth import GroundTruth, ParkingGaps
 from fencesctl.functions.params import SpaceSize
 from fencesctl.metrics.geometry import polygon_set_geometry
 
@@ -76,6 +93,60 @@ def _iou(a: NDArray[np.object_], b: NDArray[np.object_]) -> NDArray[np.float64]:
     return np.asarray(np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0), dtype=np.float64)
 
 
+def _gap_frames(gaps: ParkingGaps) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``(G, 2)`` back-start corner, unit vector along the row and unit vector towards the aisle."""
+    corners = gaps.corners_m()
+    along = np.column_stack([np.cos(gaps.yaw_rad), np.sin(gaps.yaw_rad)])
+    aisle = np.column_stack([-along[:, 1], along[:, 0]])
+    return corners[:, 0], along, aisle
+
+
+def best_fitting_rectangles(
+    spaces: NDArray[np.object_], gaps: ParkingGaps, gap_index: NDArray[np.int64]
+) -> NDArray[np.object_]:
+    """For each space and the gap ``gap_index`` it is scored against: the gap's best-fitting rectangle.
+
+    The rectangle lies in the gap, axis-aligned in the gap's frame, as long as the space (at
+    most the gap's length) and as deep (at most the gap's depth), its centre the space's
+    centre clamped to where it stays inside the gap (see the module docstring).
+
+    Args:
+        spaces: ``(P,)`` polygons (rectangles; any polygon is measured by its oriented envelope).
+        gaps: the true gaps.
+        gap_index: ``(P,)`` index of the gap each space is scored against.
+    """
+    gi = np.asarray(gap_index, dtype=np.int64)
+    if gi.size == 0:
+        return np.zeros(0, dtype=object)
+    origin, along, aisle = _gap_frames(gaps)
+    o, u, v = origin[gi], along[gi], aisle[gi]
+    env = shapely.oriented_envelope(np.asarray(spaces, dtype=object))
+    ring = shapely.get_coordinates(shapely.get_exterior_ring(env)).reshape(gi.size, 5, 2)[:, :4]
+    side_a, side_b = ring[:, 1] - ring[:, 0], ring[:, 2] - ring[:, 1]
+    # which side of the space runs along the row: the one more parallel to the gap's axis
+    a_along = np.abs(np.einsum("ij,ij->i", side_a, u)) >= np.abs(np.einsum("ij,ij->i", side_b, u))
+    len_a, len_b = np.hypot(*side_a.T), np.hypot(*side_b.T)
+    length = np.minimum(np.where(a_along, len_a, len_b), gaps.length_m[gi])
+    depth = np.minimum(np.where(a_along, len_b, len_a), gaps.depth_m[gi])
+    rel = ring.mean(axis=1) - o
+    cu = np.clip(np.einsum("ij,ij->i", rel, u), 0.5 * length, gaps.length_m[gi] - 0.5 * length)
+    cv = np.clip(np.einsum("ij,ij->i", rel, v), 0.5 * depth, gaps.depth_m[gi] - 0.5 * depth)
+    su = np.array([-0.5, 0.5, 0.5, -0.5])[None, :] * length[:, None]
+    sv = np.array([-0.5, -0.5, 0.5, 0.5])[None, :] * depth[:, None]
+    pts = o[:, None, :] + (cu[:, None] + su)[..., None] * u[:, None, :] + (cv[:, None] + sv)[..., None] * v[:, None, :]
+    return np.asarray(shapely.polygons(pts), dtype=object)
+
+
+def open_gap_rectangles(gaps: ParkingGaps, aisle_m: float) -> NDArray[np.object_]:
+    """``(G,)`` the gaps' rectangles extended by ``aisle_m`` towards the aisle (where a space may lie)."""
+    if not len(gaps):
+        return np.zeros(0, dtype=object)
+    corners = gaps.corners_m().copy()
+    _, _, aisle = _gap_frames(gaps)
+    corners[:, 2:] += aisle_m * aisle[:, None, :]
+    return np.asarray(shapely.polygons(corners), dtype=object)
+
+
 def parking_metrics(
     spaces: NDArray[np.object_],
     kinds: Sequence[str],
@@ -83,8 +154,8 @@ def parking_metrics(
     sizes: Mapping[str, SpaceSize],
     *,
     min_iou: float = 0.5,
-    inside_share: float = 0.9,
-    aisle_m: float = 3.0,
+    inside_share: float = 0.95,
+    aisle_m: float = 0.5,
     overlap_tolerance_m2: float = 0.01,
 ) -> ParkingMetrics:
     """Score found spaces (shapely polygons and their kinds) against ``truth.parking_gaps``.
@@ -95,45 +166,44 @@ def parking_metrics(
         truth: the scene's truth (gaps and obstacles).
         sizes: minimum size per kind: a gap shorter than its kind's ``along_m`` is not
             expected to be found.
-        min_iou: least IoU of a match with the gap's rectangle.
-        inside_share: least share of a matching space's area inside the gap.
-        aisle_m: how far the gap counts as open towards the aisle for ``inside_share``.
+        min_iou: least IoU of a match with the gap's best-fitting rectangle.
+        inside_share: least share of a matching space's area inside the gap opened towards the aisle.
+        aisle_m: how far the gap counts as open towards the aisle, metres.
         overlap_tolerance_m2: overlap with true objects up to this area is not counted.
     """
     gaps = truth.parking_gaps
     g = len(gaps)
-    c = int(np.asarray(spaces).size)
-    corners = gaps.corners_m() if g else np.zeros((0, 4, 2))
-    gap_polys = np.asarray(shapely.polygons(corners), dtype=object) if g else np.zeros(0, dtype=object)
-    towards_aisle = (corners[:, 3] - corners[:, 0]) / np.maximum(gaps.depth_m, 1e-12)[:, None] if g else corners[:, 0]
-    open_corners = corners.copy()
-    open_corners[:, 2:] += aisle_m * towards_aisle[:, None, :]
-    open_polys = np.asarray(shapely.polygons(open_corners), dtype=object) if g else gap_polys
+    spaces = np.asarray(spaces, dtype=object).reshape(-1)
+    c = int(spaces.size)
+    gap_polys = np.asarray(shapely.polygons(gaps.corners_m()), dtype=object) if g else np.zeros(0, dtype=object)
+    open_polys = open_gap_rectangles(gaps, aisle_m)
     gap_kinds = np.array([k.value for k in gaps.kinds], dtype=object)
     found_kinds = np.array(list(kinds), dtype=object)
     min_len = np.array([sizes[k].along_m if k in sizes else np.inf for k in gap_kinds], dtype=np.float64)
     observed = np.nan_to_num(gaps.observed_fraction, nan=1.0) >= 0.5 if g else np.zeros(0, dtype=bool)
     large = (gaps.length_m >= min_len) & observed if g else np.zeros(0, dtype=bool)
+    overlap = np.zeros(c)
+    if c and truth.obstacles.n_polygons:
+        solid = polygon_set_geometry(truth.obstacles)
+        overlap = np.asarray(shapely.area(shapely.intersection(spaces, solid)), dtype=np.float64)
+    on_object = overlap > overlap_tolerance_m2
     matched_space = np.zeros(c, dtype=bool)
     found_gap = np.zeros(g, dtype=bool)
     ious: list[float] = []
     if c and g:
         si = np.repeat(np.arange(c), g)
         gi = np.tile(np.arange(g), c)
-        same = found_kinds[si] == gap_kinds[gi]
-        si, gi = si[same], gi[same]
-        a, b = np.asarray(spaces, dtype=object)[si], gap_polys[gi]
+        keep = (found_kinds[si] == gap_kinds[gi]) & ~on_object[si]
+        si, gi = si[keep], gi[keep]
+        near = shapely.intersects(spaces[si], gap_polys[gi])
+        si, gi = si[near], gi[near]
+        a = spaces[si]
         share = shapely.area(shapely.intersection(a, open_polys[gi])) / np.maximum(shapely.area(a), 1e-12)
-        iou = _iou(a, b)
+        iou = _iou(a, best_fitting_rectangles(a, gaps, gi))
         good = (share >= inside_share) & (iou >= min_iou)
         matched_space[si[good]] = True
         found_gap[gi[good]] = True
         ious = iou[good].tolist()
-    on_obstacles = 0
-    if c and truth.obstacles.n_polygons:
-        solid = polygon_set_geometry(truth.obstacles)
-        overlap = shapely.area(shapely.intersection(np.asarray(spaces, dtype=object), solid))
-        on_obstacles = int(np.count_nonzero(overlap > overlap_tolerance_m2))
     n_large = int(large.sum())
     return ParkingMetrics(
         parking_spaces_found=c,
@@ -143,7 +213,7 @@ def parking_metrics(
         parking_found_gaps=int((found_gap & large).sum()),
         parking_precision=float(matched_space.mean()) if c else float("nan"),
         parking_recall=float((found_gap & large).sum() / n_large) if n_large else float("nan"),
-        spaces_on_obstacles=on_obstacles,
+        spaces_on_obstacles=int(on_object.sum()),
         parking_mean_iou=float(np.mean(ious)) if ious else float("nan"),
     )
 
@@ -203,7 +273,7 @@ def gap_room(
     sizes: Mapping[str, SpaceSize],
     *,
     cell_m: float = 0.1,
-    aisle_m: float = 3.0,
+    aisle_m: float = 0.5,
 ) -> list[GapRoom]:
     """Per true gap: free share of its rectangle and the longest kind-deep rectangle ``free`` holds in it.
 
@@ -212,8 +282,8 @@ def gap_room(
         truth: the scene's truth (its parking gaps).
         sizes: depth per kind (``depth_m``); a kind not in ``sizes`` is skipped.
         cell_m: sampling cell, metres.
-        aisle_m: how far beyond the gap's aisle line the rectangle may reach (a 2.2 m deep
-            parallel space sticks out of a 1.9 m deep gap).
+        aisle_m: how far beyond the gap's aisle line the rectangle may reach (as far as a
+            matching space may: :func:`parking_metrics`' ``aisle_m``).
 
     Returns:
         One :class:`GapRoom` per gap; ``room_far_side_m`` is how far from the back line the far

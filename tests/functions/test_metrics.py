@@ -5,32 +5,47 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
+import shapely.affinity
 
 from fencesctl.core.truth import Corridor, GroundTruth, ParkingGaps, ParkingKind, PolygonSet
 from fencesctl.functions import DEFAULT_SIZES
-from fencesctl.metrics.functions import corridor_metrics, gap_room, parking_metrics
+from fencesctl.metrics.functions import (
+    ParkingMetrics,
+    best_fitting_rectangles,
+    corridor_metrics,
+    gap_room,
+    parking_metrics,
+)
 
 SIZES = {k.value: v for k, v in DEFAULT_SIZES.items()}
 
 
-def truth(gap_lengths: list[float]) -> GroundTruth:
-    # gaps along y in [-4, -2] (back line at -4, aisle above), cars between them
+KERB_Y = -4.0
+AISLE_Y = -1.7
+"""The hand-built row: back line (kerb face) at y = -4, aisle line (cars' flanks) at y = -1.7: 2.3 m deep."""
+
+
+def truth(gap_lengths: list[float], *, kerb: bool = True) -> GroundTruth:
+    # gaps along y in [-4, -1.7] (back line at -4, aisle above), 5 m cars before each gap, a
+    # 0.15 m kerb behind the back line
     x = 0.0
     centres = []
     cars = []
     for length in gap_lengths:
-        cars.append([[(x - 5.0, -4.0), (x, -4.0), (x, -2.0), (x - 5.0, -2.0)]])
+        cars.append([[(x - 5.0, KERB_Y), (x, KERB_Y), (x, AISLE_Y), (x - 5.0, AISLE_Y)]])
         centres.append(x + 0.5 * length)
         x += length + 5.0
+    if kerb:
+        cars.append([[(-5.0, KERB_Y - 0.15), (x, KERB_Y - 0.15), (x, KERB_Y), (-5.0, KERB_Y)]])
     n = len(gap_lengths)
     gaps = ParkingGaps(
         names=tuple(f"g{i}" for i in range(n)),
         kinds=(ParkingKind.PARALLEL,) * n,
         centre_x_m=np.array(centres),
-        centre_y_m=np.full(n, -3.0),
+        centre_y_m=np.full(n, 0.5 * (KERB_Y + AISLE_Y)),
         yaw_rad=np.zeros(n),
         length_m=np.array(gap_lengths),
-        depth_m=np.full(n, 2.0),
+        depth_m=np.full(n, AISLE_Y - KERB_Y),
     )
     s = np.arange(0.0, 10.0, 1.0)
     corridor = Corridor(s, s, np.zeros_like(s), np.zeros_like(s), np.full_like(s, 3.0), np.full_like(s, np.nan), 20.0)
@@ -38,29 +53,73 @@ def truth(gap_lengths: list[float]) -> GroundTruth:
     return GroundTruth("odom", PolygonSet.from_rings(cars), empty, parking_gaps=gaps, corridor=corridor)
 
 
-def test_a_space_inside_a_gap_with_enough_overlap_matches() -> None:
-    t = truth([7.0, 4.0])  # the 4 m gap is too short for a parallel space
-    # 6.5 x 2.2 m in the 7 x 2 m gap at x 0..7, sticking 0.2 m into the aisle
-    inside = shapely.box(0.25, -3.95, 6.75, -1.75)
-    m = parking_metrics(np.array([inside], dtype=object), ["parallel"], t, SIZES)
-    assert m.parking_gaps_large_enough == 1
-    assert m.parking_precision == 1.0
-    assert m.parking_recall == 1.0
-    inter = 6.5 * 1.95
-    assert m.parking_mean_iou == pytest.approx(inter / (6.5 * 2.2 + 14.0 - inter))
+def score(t: GroundTruth, spaces: list[shapely.Polygon], kind: str = "parallel") -> ParkingMetrics:
+    return parking_metrics(np.array(spaces, dtype=object), [kind] * len(spaces), t, SIZES)
+
+
+def test_a_correct_single_car_space_in_a_long_gap_matches_its_best_fitting_rectangle() -> None:
+    t = truth([14.75, 4.0])  # an end-of-row gap x 0..14.75; the 4 m gap is too short
+    space = shapely.box(1.0, -3.9, 6.5, -1.7)  # 5.5 x 2.2 m, 0.1 m off the kerb
+    whole_gap = shapely.box(0.0, KERB_Y, 14.75, AISLE_Y)
+    assert space.intersection(whole_gap).area / space.union(whole_gap).area < 0.4  # the old rule missed it
+    m = score(t, [space])
+    assert (m.parking_gaps_large_enough, m.parking_matched_spaces, m.parking_found_gaps) == (1, 1, 1)
+    assert (m.parking_precision, m.parking_recall) == (1.0, 1.0)
+    assert m.parking_mean_iou == pytest.approx(1.0)  # the fitted rectangle is the space itself
     assert m.spaces_on_obstacles == 0
 
 
-def test_a_space_over_a_car_or_of_another_kind_does_not_match() -> None:
+def test_two_spaces_in_a_double_gap_both_count_and_the_gap_once() -> None:
+    t = truth([12.0])
+    m = score(t, [shapely.box(0.3, -3.9, 5.8, -1.7), shapely.box(6.2, -3.9, 11.7, -1.7)])
+    assert (m.parking_matched_spaces, m.parking_found_gaps, m.parking_precision, m.parking_recall) == (2, 1, 1.0, 1.0)
+
+
+def test_the_best_fitting_rectangle_is_clamped_into_the_gap() -> None:
+    t = truth([7.0, 9.0])  # g0 x 0..7, g1 x 12..21
+    spaces = np.array(
+        [
+            shapely.box(-1.0, -3.6, 8.0, -1.4),  # 9 m long, 0.3 m into the aisle: length -> 7, pushed back
+            shapely.box(18.0, -3.9, 23.5, -1.7),  # runs 2.5 m past g1's end: slid back inside
+        ],
+        dtype=object,
+    )
+    fitted = best_fitting_rectangles(spaces, t.parking_gaps, np.array([0, 1]))
+    assert fitted[0].normalize().equals_exact(shapely.box(0.0, -3.9, 7.0, -1.7).normalize(), 1e-9)
+    assert fitted[1].normalize().equals_exact(shapely.box(15.5, -3.9, 21.0, -1.7).normalize(), 1e-9)
+    # a row running towards -x (aisle at y < 10): the clamp works in the gap's own frame
+    gaps = ParkingGaps(("n",), (ParkingKind.PERPENDICULAR,), np.array([10.0]), np.array([7.5]), np.array([np.pi]),
+                       np.array([4.0]), np.array([5.0]))  # fmt: skip
+    bay = shapely.box(11.0, 4.0, 13.5, 9.0)  # 2.5 wide, 1 m into the aisle and 1 m past the +x end
+    got = best_fitting_rectangles(np.array([bay], dtype=object), gaps, np.array([0]))[0]
+    assert got.normalize().equals_exact(shapely.box(9.5, 5.0, 12.0, 10.0).normalize(), 1e-9)
+
+
+def test_a_space_slightly_into_the_aisle_counts_one_far_into_it_does_not() -> None:
     t = truth([7.0])
-    over_car = shapely.box(-2.0, -3.95, 4.5, -1.75)  # 2 m of it on the car at x -5..0
-    m = parking_metrics(np.array([over_car], dtype=object), ["parallel"], t, SIZES)
-    assert m.parking_precision == 0.0
-    assert m.parking_recall == 0.0
-    assert m.spaces_on_obstacles == 1
-    other_kind = shapely.box(0.25, -3.95, 6.75, -1.75)
-    m = parking_metrics(np.array([other_kind], dtype=object), ["perpendicular"], t, SIZES)
-    assert m.parking_matched_spaces == 0
+    slight = shapely.box(0.75, -3.6, 6.25, -1.4)  # 0.3 m beyond the aisle line
+    m = score(t, [slight])
+    assert m.parking_precision == 1.0
+    assert m.parking_mean_iou == pytest.approx(1.9 / 2.5)  # fitted y -3.9 .. -1.7: overlap 1.9 of 2.5 m
+    far = shapely.box(0.75, -2.9, 6.25, -0.7)  # 1 m beyond: 0.5 m of its 2.2 m depth outside the open gap
+    assert score(t, [far]).parking_matched_spaces == 0
+
+
+def test_a_space_on_a_car_or_the_kerb_or_of_another_kind_never_matches() -> None:
+    t = truth([14.75])
+    on_car = shapely.box(-0.5, -3.9, 5.0, -1.7)  # 0.5 m onto the car at x -5..0 (1.1 m2)
+    on_kerb = shapely.box(3.0, -4.1, 8.5, -1.9)  # 0.1 m onto the kerb (0.55 m2)
+    m = score(t, [on_car, on_kerb])
+    assert (m.parking_matched_spaces, m.parking_precision, m.parking_recall) == (0, 0.0, 0.0)
+    assert m.spaces_on_obstacles == 2
+    assert score(t, [shapely.box(1.0, -3.9, 6.5, -1.7)], "perpendicular").parking_matched_spaces == 0
+    # a space turned 45 deg: its fitted rectangle is straight, the IoU below 0.5
+    turned = np.array([shapely.affinity.rotate(shapely.box(4.0, -3.95, 9.5, -1.75), 45.0)], dtype=object)
+    fitted = best_fitting_rectangles(turned, t.parking_gaps, np.array([0]))
+    assert fitted[0].normalize().equals_exact(shapely.box(4.0, -3.95, 9.5, -1.75).normalize(), 1e-9)
+    inter = shapely.area(shapely.intersection(turned, fitted))
+    assert inter / shapely.area(shapely.union(turned, fitted)) < 0.4
+    assert score(truth([14.75], kerb=False), list(turned)).parking_matched_spaces == 0
     none = parking_metrics(np.zeros(0, dtype=object), [], t, SIZES)
     assert np.isnan(none.parking_precision)
     assert none.parking_recall == 0.0
@@ -77,15 +136,20 @@ def test_corridor_error_is_the_distance_to_the_true_boundary() -> None:
 
 
 def test_gap_room_measures_the_longest_kind_deep_rectangle_the_free_space_holds() -> None:
-    t = truth([7.0, 6.0])  # gaps x 0..7 and 12..18, back line y = -4, aisle line y = -2
+    t = truth([7.0, 6.0, 6.0])  # gaps x 0..7, 12..18 and 23..29, back line y = -4, aisle line y = -1.7
     # free: the first gap whole up to 1 m beyond the aisle line; the second 0.8 m short of each
-    # car and only from y = -3.5 up (0.5 m short of the kerb)
-    free = shapely.union_all([shapely.box(0.0, -4.0, 7.0, 1.0), shapely.box(12.8, -3.5, 17.2, 1.0)])
+    # car and only from y = -3.5 up (0.5 m short of the kerb); the third from y = -3.3 up, where
+    # a 2.2 m deep rectangle would reach 0.6 m into the aisle, beyond the 0.5 m a space may
+    free = shapely.union_all(
+        [shapely.box(0.0, -4.0, 7.0, 1.0), shapely.box(12.8, -3.5, 17.2, 1.0), shapely.box(23.0, -3.3, 29.0, 1.0)]
+    )
     rooms = gap_room(free, t, SIZES)
-    assert [r.name for r in rooms] == ["g0", "g1"]
+    assert [r.name for r in rooms] == ["g0", "g1", "g2"]
     assert rooms[0].free_share == pytest.approx(1.0)
     assert rooms[0].room_length_m == pytest.approx(7.0, abs=0.1 + 1e-9)
     assert rooms[0].room_far_side_m == pytest.approx(0.0)
-    assert rooms[1].free_share == pytest.approx(4.4 * 1.5 / (6.0 * 2.0))
+    assert rooms[1].free_share == pytest.approx(4.4 * 1.8 / (6.0 * 2.3))
     assert rooms[1].room_length_m == pytest.approx(4.4, abs=0.1 + 1e-9)  # < 5.5 m: cannot be found
     assert rooms[1].room_far_side_m == pytest.approx(0.5, abs=0.1 + 1e-9)
+    assert rooms[2].room_length_m == 0.0
+    assert np.isnan(rooms[2].room_far_side_m)
