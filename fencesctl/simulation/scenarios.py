@@ -298,7 +298,9 @@ def parking(*, lidar_beams: int = 321) -> Scenario:
     path = Path(SE2(0.0, 0.0, 0.0), (line(70.0), arc(3.0, HALF_TURN), line(70.0), arc(3.0, HALF_TURN)))
     rows = (
         ParkingRow("parallel", ParkingKind.PARALLEL, (-10.0, -4.4), (80.0, -4.4), 2.3, "kerb_south"),
-        ParkingRow("bays", ParkingKind.PERPENDICULAR, (65.0, 12.75), (5.0, 12.75), 4.75, "wall_north"),
+        # the bays' row runs wall to wall like the kerb-side row: the free ground against the
+        # north wall beyond the outer bays (x -10..5 and 65..80) is a gap of the row too
+        ParkingRow("bays", ParkingKind.PERPENDICULAR, (80.0, 12.75), (-10.0, 12.75), 4.75, "wall_north"),
     )
     return Scenario(
         "parking",
