@@ -49,11 +49,12 @@ def parking(
     window_s: float = typer.Option(4.0, "--window-s", help="Window of sensor sets joined for --sensor-only, seconds."),
     min_existence: float = typer.Option(0.3, "--min-existence", help="Least free-space existence inside a space."),
     vehicle_width_m: float = typer.Option(1.9, "--vehicle-width-m", help=WIDTH_HELP),
-    obstacle_ends: int = typer.Option(
+    obstacle_sides: int = typer.Option(
         2,
-        "--obstacle-ends",
-        help="How many ends of a space an obstacle (car, wall) must bound: 2 measures gaps between two objects; "
-        "1 also accepts a stretch that ends at the field of view at one end.",
+        "--obstacle-sides",
+        help="How many of a space's far side and two ends an obstacle must bound (none may be open): 2 accepts a "
+        "gap between two cars, or against a kerb or wall beside one car (the other end at the field of view); "
+        "3 asks for all three.",
     ),
     log: Path | None = typer.Option(None, "--log", help=LOG_HELP),
     json_out: bool = typer.Option(False, "--json", help="Print the spaces and a summary as JSON."),
@@ -72,7 +73,7 @@ def parking(
             kinds=tuple(dict.fromkeys(kind)) if kind else (SpaceKind.PARALLEL, SpaceKind.PERPENDICULAR),
             min_existence=min_existence,
             vehicle=VehicleParams(width_m=vehicle_width_m),
-            obstacle_ends=obstacle_ends,
+            obstacle_sides=obstacle_sides,
         )
         start = time.perf_counter()
         run = stage.find_in_output(outdir, params, log=log, sensor_only=sensor_only, window_s=window_s)

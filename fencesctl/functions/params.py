@@ -105,9 +105,13 @@ class ParkingParams:
             polyline lies within this distance straight beyond it (1.0 m): fused free space
             stops short of a car's end by the obstacle's uncertain band (about 0.8 m on the
             simulated parking scene), so the car that delimits a gap lies beyond the free edge.
-        obstacle_ends: how many of a space's two ends must be bounded by an obstacle (2): a
-            gap is measured between two objects (cars, walls); with 1, a stretch that ends at
-            the field of view at one end counts too (its length is then what was seen).
+        obstacle_sides: how many of a space's three outer sides (far, front, back) must be
+            bounded by an obstacle (2); none may be open. A gap is delimited by objects: two
+            cars (whatever bounds the far side), or the kerb or wall behind it and one car (the
+            other end at the field of view: its length is then what was seen, which is free
+            all the same). With 2, free ground beside the last car of a row with nothing seen
+            behind it, a stretch of kerb between two ends the sensors did not see, and the lane
+            beside parked cars are no gaps; 3 asks for the far side and both ends.
         nms_iou: spaces of one kind overlapping a larger one by more than this IoU are merged (0.2).
     """
 
@@ -125,7 +129,7 @@ class ParkingParams:
     align_max_deg: float = 20.0
     bound_probe_m: float = 0.3
     obstacle_reach_m: float = 1.0
-    obstacle_ends: int = 2
+    obstacle_sides: int = 2
     nms_iou: float = 0.2
 
     def __post_init__(self) -> None:
@@ -150,8 +154,8 @@ class ParkingParams:
             "obstacle_reach_m",
         ):
             _non_negative(name, getattr(self, name))
-        if self.obstacle_ends not in (0, 1, 2):
-            msg = f"obstacle_ends: expected 0, 1 or 2, got {self.obstacle_ends!r}"
+        if self.obstacle_sides not in (0, 1, 2, 3):
+            msg = f"obstacle_sides: expected 0, 1, 2 or 3, got {self.obstacle_sides!r}"
             raise PipelineConfigError(msg)
         if not (0.0 < self.nms_iou < 1.0):
             msg = f"nms_iou: expected a number in (0, 1), got {self.nms_iou!r}"

@@ -34,10 +34,11 @@ Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
    (``bound_probe_m``): an obstacle (line or grown zone), else the label of the nearest
    free-space edge (``obstacle`` / ``field_of_view``), else nothing (``open``); an obstacle
    polyline within ``obstacle_reach_m`` straight out also bounds the side (fused free space
-   stops short of a car by its uncertain band). A space lies in a *gap*: its far side bounded,
-   and ``obstacle_ends`` (default both) of its ends bounded by an obstacle (a car, a wall): a
-   gap is measured between two objects. Free ground beside the end car of a row, the lane in
-   front of parked cars, a stretch only the field of view delimits are not gaps.
+   stops short of a car by its uncertain band). A space lies in a *gap*: no outer side (far,
+   front, back) open, and ``obstacle_sides`` (default 2) of them bounded by an obstacle: two
+   cars, or the kerb (wall) behind it and one car, the other end at the field of view. Free
+   ground beside the end car of a row with nothing seen behind it, the lane in front of parked
+   cars, a stretch of kerb that only the field of view delimits are not gaps.
 6. Overlapping candidates of one kind (the path may pass a gap twice) are merged: the larger
    space wins, others overlapping it by IoU > ``nms_iou`` are dropped.
 
@@ -531,12 +532,11 @@ def _candidates(
     core = shapely.buffer(shapely.polygons(final), -(half_w - 1e-3), quad_segs=1, join_style="mitre")
     keep &= ~shapely.is_empty(core) & shapely.intersects(region, core)
     width_available = d_far - d_free
-    # 5. bounds: a gap is delimited by obstacles at both ends, its far side by an obstacle or the field of view
+    # 5. bounds: a gap is delimited on its far side and both ends (obstacle or field of view),
+    # by obstacles on at least obstacle_sides of them
     bounds = _bounds(scene, final, params.bound_probe_m, params.obstacle_reach_m)
-    front, back = bounds[:, EDGES.index("front")], bounds[:, EDGES.index("back")]
-    n_obstacle_ends = (front == _OBSTACLE).astype(np.int64) + (back == _OBSTACLE)
-    keep &= (front != _OPEN) & (back != _OPEN) & (n_obstacle_ends >= params.obstacle_ends)
-    keep &= bounds[:, EDGES.index("far")] != _OPEN
+    outer = bounds[:, [EDGES.index("far"), EDGES.index("front"), EDGES.index("back")]]
+    keep &= (outer != _OPEN).all(axis=1) & ((outer == _OBSTACLE).sum(axis=1) >= params.obstacle_sides)
     # 4. existence, on the survivors only (the costly check)
     min_ex = np.full(final.shape[0], -np.inf)
     if np.any(keep):

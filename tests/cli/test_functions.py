@@ -164,9 +164,9 @@ def test_sensor_only_joins_the_sensor_sets_of_a_window(folder: tuple[Path, Path]
     assert right[0]["source"] == "sensor_windows"
 
 
-def test_a_bad_obstacle_ends_is_one_clear_line(folder: tuple[Path, Path]) -> None:
+def test_a_bad_obstacle_sides_is_one_clear_line(folder: tuple[Path, Path]) -> None:
     out, log = folder
-    result = runner.invoke(app, ["functions", "parking", str(out), "--log", str(log), "--obstacle-ends", "3"])
+    result = runner.invoke(app, ["functions", "parking", str(out), "--log", str(log), "--obstacle-sides", "4"])
     assert result.exit_code != 0
-    assert "obstacle_ends: expected 0, 1 or 2, got 3" in result.output
+    assert "obstacle_sides: expected 0, 1, 2 or 3, got 4" in result.output
     assert "Traceback" not in result.output

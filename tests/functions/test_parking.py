@@ -111,11 +111,17 @@ def test_perpendicular_bay_between_cars_parked_across_the_road() -> None:
     obstacles = [outline(c) for c in cars] + [[(0.0, -7.0), (20.0, -7.0)]]
     params = ParkingParams(kinds=(SpaceKind.PERPENDICULAR,))
     spaces = right_side(find_parking_spaces(build(free, obstacles), straight(20.0), params))
-    # the bay only: the open ground beyond the outer cars (x < 6 and x > 13) ends where the
-    # sensors stopped seeing (x = 0, x = 20), so no object delimits its length
+    # the bay, and the open ground against the wall beyond each outer car (x < 6, x > 13), whose
+    # other end is where the sensors stopped seeing (x = 0, x = 20): the ends of the row
     in_bay = [i for i in range(spaces.size) if shapely.covered_by(spaces.polygons[i], box(8.0, -7.0, 11.0, 0.0))]
     assert len(in_bay) == 1
-    assert spaces.size == 1
+    assert spaces.size == 3
+    row_ends = sorted(
+        (float(spaces.corners[i, :, 0].min()), float(spaces.corners[i, :, 0].max())) for i in range(3) if i != in_bay[0]
+    )
+    assert row_ends == [pytest.approx((0.0, 6.0 - 0.15), abs=0.1), pytest.approx((13.0 + 0.15, 20.0), abs=0.1)]
+    strict = ParkingParams(kinds=(SpaceKind.PERPENDICULAR,), obstacle_sides=3)
+    assert right_side(find_parking_spaces(build(free, obstacles), straight(20.0), strict)).size == 1
     i = in_bay[0]
     assert spaces.kind[i] == SpaceKind.PERPENDICULAR
     assert spaces.length_m[i] == pytest.approx(3.0 - 0.3, abs=0.1 + 1e-9)
@@ -150,8 +156,8 @@ def test_params_are_validated() -> None:
         ParkingParams(min_existence=1.5)
     with pytest.raises(PipelineConfigError, match="kinds"):
         ParkingParams(kinds=())
-    with pytest.raises(PipelineConfigError, match="obstacle_ends"):
-        ParkingParams(obstacle_ends=3)
+    with pytest.raises(PipelineConfigError, match="obstacle_sides"):
+        ParkingParams(obstacle_sides=4)
 
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -190,22 +196,30 @@ def test_found_space_never_meets_an_obstacle_grown_by_its_sigma(
             assert any(hit), (spans, sigma, depth)
 
 
-def test_a_stretch_only_the_field_of_view_delimits_is_no_gap() -> None:
-    # 8 m of free space against a kerb, ending unseen at both ends: no car or wall delimits it
+def test_a_gap_needs_two_obstacle_sides_of_its_far_side_and_ends() -> None:
+    # 8 m of free space against a kerb, ending unseen at both ends: only the kerb delimits it
+    kerb: ArrayLike = [(0.0, -5.0), (12.0, -5.0)]
     fences = build(box(0.0, -5.0, 8.0, 5.0), [[(0.0, -5.0), (8.0, -5.0)]])
-    spaces = right_side(find_parking_spaces(fences, straight(8.0), PARALLEL))
-    assert spaces.size == 0
-    # with a car at one end it is still no gap by default (its length is only what was seen) ...
+    assert right_side(find_parking_spaces(fences, straight(8.0), PARALLEL)).size == 0
+    # the kerb behind it and a car at one end (the end of a row): a gap, its other end unseen
     car = box(8.0, -5.0, 12.0, -3.0)
-    free = shapely.difference(box(0.0, -5.0, 12.0, 5.0), car)
-    fences = build(free, [[(0.0, -5.0), (12.0, -5.0)], outline(car)])
-    assert right_side(find_parking_spaces(fences, straight(12.0), PARALLEL)).size == 0
-    # ... and a gap bounded by the field of view at the other end when one obstacle end is enough
-    one_end = ParkingParams(kinds=(SpaceKind.PARALLEL,), obstacle_ends=1)
-    spaces = right_side(find_parking_spaces(fences, straight(12.0), one_end))
+    fences = build(shapely.difference(box(0.0, -5.0, 12.0, 5.0), car), [kerb, outline(car)])
+    spaces = right_side(find_parking_spaces(fences, straight(12.0), PARALLEL))
     assert spaces.size == 1
-    ends = {BOUND_CODES[spaces.bounds[0, EDGES.index(e)]] for e in ("front", "back")}
-    assert ends == {"obstacle", "field_of_view"}
+    bound = {e: BOUND_CODES[spaces.bounds[0, EDGES.index(e)]] for e in EDGES}
+    assert (bound["far"], bound["front"], bound["back"]) == ("obstacle", "obstacle", "field_of_view")
+    assert spaces.length_m[0] == pytest.approx(8.0 - 0.15, abs=0.1 + 1e-9)  # all the free length seen
+    # ... not when all three outer sides must be obstacles
+    three = ParkingParams(kinds=(SpaceKind.PARALLEL,), obstacle_sides=3)
+    assert right_side(find_parking_spaces(fences, straight(12.0), three)).size == 0
+    # free ground beside the end car with nothing seen behind it (no kerb, free space ends at
+    # the field of view at y = -4.6): no gap, unless one obstacle side is enough
+    fences = build(shapely.difference(box(0.0, -4.6, 12.0, 5.0), car), [outline(car)])
+    assert right_side(find_parking_spaces(fences, straight(12.0), PARALLEL)).size == 0
+    one = ParkingParams(kinds=(SpaceKind.PARALLEL,), obstacle_sides=1)
+    spaces = right_side(find_parking_spaces(fences, straight(12.0), one))
+    assert spaces.size == 1
+    assert BOUND_CODES[spaces.bounds[0, EDGES.index("far")]] == "field_of_view"
 
 
 def test_cars_beyond_the_uncertain_band_still_delimit_the_gap() -> None:
