@@ -17,14 +17,17 @@ Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
 2. **Gaps**: a run of consecutive stations whose reach holds the kind's depth and ends
    within ``max_lateral_m`` + depth (something bounds it), split where the reach jumps by
    more than 3 cells between neighbours (a car's end: the lane beside a row of cars is not
-   merged into the gap after it), at least the kind's length long. Its rectangle spans the run
-   (the largest that fits along the path) with its far side at the run's smallest reach:
-   pushed against what bounds the gap.
+   merged into the gap after it), at least the kind's length long. Its rectangle is pushed
+   against what bounds the gap: its far side at the deepest reach that the stations of at
+   least the kind's length hold side by side, its length all the consecutive stations that
+   reach that deep (the largest that fits along the path at that depth). Not the run's
+   smallest reach: where free space shallows out towards an end seen only at the field of
+   view, that would pull the whole space out of the gap into the aisle.
 3. **Exact refinement**: each end and the far side grow by up to 1.5 cells while the
    rectangle stays in the safe free space (shapely); then the rectangle is turned onto the
    obstacle boundary beyond its far side when that is within ``align_max_deg`` (turned about
    the middle of its far side, pushed out and shortened as needed, kept only if it still fits
-   at the kind's length).
+   at the kind's length, then grown again exactly as above); a turn under 1 deg is not made.
 4. **Checks**: every point of the space (a 0.25 m lattice and the corners) has free-space
    existence >= ``min_existence``; the space is reachable: the space shrunk by half the
    vehicle width meets the component of the safe free space shrunk by half the vehicle width
@@ -68,9 +71,11 @@ EDGES = ("near", "far", "front", "back")
 """The four sides of a space: towards the lane, away from it, ahead (driving direction), behind."""
 _EXISTENCE_STEP_M = 0.25
 _MAX_JUMP_CELLS = 3
+"""A far bound moving by more than 3 cells between neighbouring stations (a slope of 72 deg) ends a run."""
 _LABEL_STEP_M = 0.1
 _EDGE_INSET_M = 0.01
-"""A far bound moving by more than 3 cells between neighbouring stations (a slope of 72 deg) ends a run."""
+_MIN_TURN_RAD = math.radians(1.0)
+"""Turns below 1 deg are not made: they move a 5.5 m space's corners by < 0.1 m (one search cell)."""
 _OPEN = BOUND_CODES.index("open")
 _OBSTACLE = BOUND_CODES.index("obstacle")
 
@@ -309,6 +314,35 @@ def _runs(ok: NDArray[np.bool_], cut: NDArray[np.bool_]) -> tuple[NDArray[np.int
     return np.flatnonzero(ok & ~prev_ok).astype(np.int64), np.flatnonzero(ok & ~next_ok).astype(np.int64)
 
 
+def _longest_true(mask: NDArray[np.bool_]) -> tuple[int, int]:
+    """First index and length of the longest run of True in ``mask`` (1-D); ``(0, 0)`` if none."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    if edges.size == 0:
+        return 0, 0
+    lengths = edges[1::2] - edges[::2]
+    k = int(np.argmax(lengths))
+    return int(edges[2 * k]), int(lengths[k])
+
+
+def _deepest_span(reach: NDArray[np.int64], min_cells: int, min_stations: int) -> tuple[int, int, int]:
+    """The deepest level of ``reach`` (cells) held by at least ``min_stations`` consecutive stations.
+
+    ``reach`` is one run (every value >= ``min_cells``, at least ``min_stations`` long), so the
+    level ``min_cells`` always qualifies; a level qualifies if any deeper one does, so a binary
+    search over levels finds the deepest. Returns the first and last station (inclusive) of the
+    longest stretch at that level, and the level.
+    """
+    lo, hi = min_cells, int(reach.max())
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if _longest_true(reach >= mid)[1] >= min_stations:
+            lo = mid
+        else:
+            hi = mid - 1
+    start, length = _longest_true(reach >= lo)
+    return start, start + length - 1, lo
+
+
 def _extended(st: Stations, lookahead_m: float, step_m: float) -> Stations:
     """``st`` with stations ``lookahead_m`` beyond both ends, straight along the end headings.
 
@@ -428,7 +462,7 @@ def _align(
     if np.any(seen):
         med[seen] = np.nanmedian(turn[seen], axis=1)
     limit = math.radians(params.align_max_deg)
-    todo = np.flatnonzero(seen & (np.abs(med) > 1e-6) & (np.abs(med) <= limit))
+    todo = np.flatnonzero(seen & (np.abs(med) >= _MIN_TURN_RAD) & (np.abs(med) <= limit))
     if todo.size == 0:
         return o, u, n, a0, a1, d_far
     o, u, n, a0, a1, d_far = o.copy(), u.copy(), n.copy(), a0.copy(), a1.copy(), d_far.copy()
@@ -498,8 +532,9 @@ def _candidates(
             ok = (reach >= n_depth) & (reach < n_lateral)
             first, last = _runs(ok, np.abs(np.diff(reach)) > _MAX_JUMP_CELLS)
             long_run = (last - first + 1) >= n_length
-            for i0, i1 in zip(first[long_run].tolist(), last[long_run].tolist(), strict=True):
-                far_cells = int(reach[i0 : i1 + 1].min())  # pushed against the nearest far bound
+            for r0, r1 in zip(first[long_run].tolist(), last[long_run].tolist(), strict=True):
+                k0, k1, far_cells = _deepest_span(reach[r0 : r1 + 1], n_depth, n_length)
+                i0, i1 = r0 + k0, r0 + k1
                 p0, p1 = st.points[i0], st.points[i1]
                 chord = p1 - p0
                 u = chord / max(float(np.hypot(*chord)), 1e-12)
@@ -521,10 +556,15 @@ def _candidates(
     s_side = np.array([q[6][0] for q in parts]).astype(np.int8)
     s_station = np.array([q[7][0] for q in parts])
     # 3. exact: grow the ends and push the far side to the bound (the cells are conservative)
-    a0, a1, d_far = _refine(
-        scene, o, uu, nn, a0, a1, d_far, size.depth_m, np.arange(1, 4, dtype=np.float64) * (0.5 * step)
-    )
-    o, uu, nn, a0, a1, d_far = _align(scene, o, uu, nn, a0, a1, d_far, size.depth_m, size.along_m, params)
+    shifts = np.arange(1, 4, dtype=np.float64) * (0.5 * step)
+    a0, a1, d_far = _refine(scene, o, uu, nn, a0, a1, d_far, size.depth_m, shifts)
+    turned = _align(scene, o, uu, nn, a0, a1, d_far, size.depth_m, size.along_m, params)
+    moved = np.flatnonzero(np.any(turned[1] != uu, axis=1))
+    o, uu, nn, a0, a1, d_far = turned
+    if moved.size:  # a turned space was pushed and shortened in whole steps: grow it back exactly
+        a0[moved], a1[moved], d_far[moved] = _refine(
+            scene, o[moved], uu[moved], nn[moved], a0[moved], a1[moved], d_far[moved], size.depth_m, shifts
+        )
     final = _rect_corners(o, uu, nn, a0, a1, d_far - size.depth_m, d_far)
     length = a1 - a0
     keep = _fits(scene, final) & (length >= size.along_m - 1e-9)

@@ -222,6 +222,23 @@ def test_a_gap_needs_two_obstacle_sides_of_its_far_side_and_ends() -> None:
     assert BOUND_CODES[spaces.bounds[0, EDGES.index("far")]] == "field_of_view"
 
 
+def test_a_space_is_pushed_to_the_kerb_where_the_free_space_shallows_out_towards_an_unseen_end() -> None:
+    # the end of a row: kerb at y = -5, a car at x 8..12; towards x = 0 the free space's lower
+    # edge rises (field of view) from the kerb at x = 3 to y = -3.4 at x = 0
+    car = box(8.0, -5.0, 12.0, -3.0)
+    seen = shapely.Polygon([(0.0, -3.4), (3.0, -5.0), (12.0, -5.0), (12.0, 5.0), (0.0, 5.0)])
+    fences = build(shapely.difference(seen, car), [[(0.0, -5.0), (12.0, -5.0)], outline(car)])
+    spaces = right_side(find_parking_spaces(fences, straight(12.0), PARALLEL))
+    assert spaces.size == 1
+    y, x = spaces.corners[0, :, 1], spaces.corners[0, :, 0]
+    # deepest where 5.5 m of stations reach side by side: x >= 8 - 0.15 - 5.5 + 0.2 (refined),
+    # where the field-of-view edge is below y = -4.6; not out at the shallowest station (-3.4)
+    assert y.min() < -4.6
+    assert spaces.length_m[0] >= 5.5
+    assert x.max() == pytest.approx(8.0 - 0.15, abs=0.1 + 1e-9)
+    assert shapely.covered_by(spaces.polygons[0], seen)
+
+
 def test_cars_beyond_the_uncertain_band_still_delimit_the_gap() -> None:
     # fused free space stops 0.8 m short of each car's end (the band fusion leaves neither free
     # nor occupied): the cars' polylines lie beyond the free edge and still bound the gap
