@@ -21,7 +21,7 @@ from fencesctl.functions.parking import (
     first_complete,
     suppress_overlaps,
 )
-from fencesctl.functions.scene import BOUND_CODES, FencesScene
+from fencesctl.functions.scene import BOUND_CODES, FencesScene, SceneGeometry
 from fencesctl.functions.trajectory import Stations, Trajectory
 
 __all__ = [
@@ -34,6 +34,7 @@ __all__ = [
     "FencesScene",
     "ParkingParams",
     "ParkingSpaces",
+    "SceneGeometry",
     "SpaceKind",
     "SpaceSize",
     "Stations",

@@ -62,7 +62,7 @@ from numpy.typing import NDArray
 from fencesctl.core.fences import Fences
 from fencesctl.core.transforms import wrap_angle
 from fencesctl.functions.params import ParkingParams, SpaceKind
-from fencesctl.functions.scene import BOUND_CODES, FencesScene
+from fencesctl.functions.scene import BOUND_CODES, FencesScene, SceneGeometry
 from fencesctl.functions.trajectory import Stations, Trajectory
 
 SIDES = ("left", "right")
@@ -388,8 +388,7 @@ def _free_reach(
     free when its centre lies in the safe free space shrunk by half the cell diagonal, so the
     whole cell lies in the safe free space.
     """
-    inset = shapely.buffer(scene.safe, -step * math.sqrt(0.5), quad_segs=2) if not scene.safe.is_empty else scene.safe
-    shapely.prepare(inset)
+    inset = scene.safe_inset(step * math.sqrt(0.5))
     d = d_first + (np.arange(n_lateral) + 0.5) * step
     normal = st.left * sign
     pts = st.points[:, None, :] + d[None, :, None] * normal[:, None, :]
@@ -611,7 +610,13 @@ def _candidates(
     )
 
 
-def find_parking_spaces(fences: Fences, trajectory: Trajectory, params: ParkingParams | None = None) -> ParkingSpaces:
+def find_parking_spaces(
+    fences: Fences,
+    trajectory: Trajectory,
+    params: ParkingParams | None = None,
+    *,
+    geometry: SceneGeometry | None = None,
+) -> ParkingSpaces:
     """Parking spaces in one Fences set, reachable from the driven trajectory (see the module docstring).
 
     Args:
@@ -619,13 +624,16 @@ def find_parking_spaces(fences: Fences, trajectory: Trajectory, params: ParkingP
             trajectory's frame.
         trajectory: the driven ``base_link`` poses in ``fences.frame_id``.
         params: sizes, thresholds and search steps (defaults :class:`ParkingParams`).
+        geometry: the free space and grown obstacles of ``fences`` made with ``params``'
+            ``sigma_factor`` and ``clearance_m`` (:meth:`SceneGeometry.of`), when the caller
+            has them already; computed here otherwise.
 
     Returns:
         The spaces whose far side is bounded (by an obstacle or the field of view), with
         ``first_complete_ns = fences.stamp_ns`` (see :func:`first_complete` for a series of sets).
     """
     params = params or ParkingParams()
-    scene = FencesScene(fences, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m)
+    scene = FencesScene(fences, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m, geometry=geometry)
     region = _reachable_region(scene, trajectory, 0.5 * params.vehicle.width_m)
     parts = [
         _candidates(scene, trajectory, kind, params, region, fences.stamp_ns, fences.frame_id) for kind in params.kinds

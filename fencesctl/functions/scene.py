@@ -6,7 +6,7 @@ window of sensor sets joined into one) into shapely 2 geometry once:
 * ``free`` - the union of the free-space polygons (holes subtracted; overlapping sensor
   polygons united);
 * ``obstacles`` - every obstacle contour as a line (polylines as they are, obstacle polygons by
-  their ring), and ``obstacle_zone`` - each grown by ``sigma_factor * max(sigma_m) +
+  their ring; one collection, not noded), and ``obstacle_zone`` - each grown by ``sigma_factor * max(sigma_m) +
   clearance_m`` of its own vertices (the largest sigma of a contour, so the zone covers the
   band of every vertex and of every point between them, where sigma is interpolated linearly);
 * ``safe`` = ``free - obstacle_zone``: where a rectangle may lie;
@@ -76,6 +76,56 @@ def _free_rings(fences: Fences) -> _Rings:
     )  # fmt: skip
 
 
+def _obstacle_lines(
+    fences: Fences, sigma_factor: float, clearance_m: float
+) -> tuple[NDArray[np.object_], NDArray[np.float64], NDArray[np.float64]]:
+    """Every obstacle contour as a shapely line, its largest sigma and how far it is grown."""
+    idx = np.flatnonzero(fences.contour_class == ContourClass.OBSTACLE)
+    lines = np.empty(idx.size, dtype=object)
+    sigma = np.zeros(idx.size)
+    for j, k in enumerate(idx):  # one shapely object per contour, not per vertex
+        sl = fences.contour_slice(int(k))
+        xy = fences.coords[sl]
+        if fences.kind[k] == ContourKind.POLYGON:
+            xy = np.vstack([xy, xy[:1]])
+        lines[j] = shapely.linestrings(xy)
+        sigma[j] = float(fences.sigma_m[sl].max())
+    return lines, sigma, sigma_factor * sigma + clearance_m
+
+
+@dataclass(frozen=True, eq=False)
+class SceneGeometry:
+    """The two unions a :class:`FencesScene` is made of: free space and grown obstacles.
+
+    They are the costly part of a scene of many sensor sets (GEOS unions of hundreds of
+    overlapping polygons). Both are unions, so the geometry of a set joined from two parts is
+    the union of the parts' geometries: windows of sensor sets that overlap by half share
+    their halves' geometry (:meth:`united`) instead of uniting every set twice.
+
+    Args:
+        free: the union of the free-space polygons (holes subtracted).
+        zone: the union of the obstacles grown by ``sigma_factor * max(sigma_m) + clearance_m``.
+    """
+
+    free: shapely.Geometry
+    zone: shapely.Geometry
+
+    @classmethod
+    def of(cls, fences: Fences, *, sigma_factor: float = 1.0, clearance_m: float = 0.0) -> SceneGeometry:
+        """The geometry of ``fences`` (see :class:`FencesScene` for the arguments)."""
+        polygons = free_space_polygons(fences)
+        free = shapely.union_all(polygons) if polygons.size else shapely.Polygon()
+        lines, _, grow = _obstacle_lines(fences, sigma_factor, clearance_m)
+        if lines.size == 0:
+            return cls(free, shapely.Polygon())
+        zones = shapely.buffer(lines, np.maximum(grow, 1e-6), quad_segs=4)
+        return cls(free, shapely.union_all(zones))
+
+    def united(self, other: SceneGeometry) -> SceneGeometry:
+        """The geometry of the two sets joined (same ``sigma_factor`` and ``clearance_m``)."""
+        return SceneGeometry(shapely.union(self.free, other.free), shapely.union(self.zone, other.zone))
+
+
 class FencesScene:
     """Geometry of one Fences set for the functions (see the module docstring).
 
@@ -83,36 +133,44 @@ class FencesScene:
         fences: the set (fused, or several sensor sets of a window joined into one).
         sigma_factor: obstacles are grown by ``sigma_factor * sigma_m`` ...
         clearance_m: ... plus this, metres.
+        geometry: the set's :class:`SceneGeometry` made with the same ``sigma_factor`` and
+            ``clearance_m``, if the caller has it already (default: computed here).
     """
 
-    def __init__(self, fences: Fences, *, sigma_factor: float = 1.0, clearance_m: float = 0.0) -> None:
+    def __init__(
+        self,
+        fences: Fences,
+        *,
+        sigma_factor: float = 1.0,
+        clearance_m: float = 0.0,
+        geometry: SceneGeometry | None = None,
+    ) -> None:
         self.fences = fences
-        polygons = free_space_polygons(fences)
-        self.free: shapely.Geometry = shapely.union_all(polygons) if polygons.size else shapely.Polygon()
-        obstacle = fences.contour_class == ContourClass.OBSTACLE
-        idx = np.flatnonzero(obstacle)
-        lines = np.empty(idx.size, dtype=object)
-        grow = np.zeros(idx.size)
-        self.obstacle_sigma_m = np.zeros(idx.size)
-        for j, k in enumerate(idx):  # one shapely object per contour, not per vertex
-            sl = fences.contour_slice(int(k))
-            xy = fences.coords[sl]
-            if fences.kind[k] == ContourKind.POLYGON:
-                xy = np.vstack([xy, xy[:1]])
-            lines[j] = shapely.linestrings(xy)
-            self.obstacle_sigma_m[j] = float(fences.sigma_m[sl].max())
-            grow[j] = sigma_factor * self.obstacle_sigma_m[j] + clearance_m
-        self.obstacle_lines: NDArray[np.object_] = lines
-        self.obstacles: shapely.Geometry = shapely.union_all(lines) if idx.size else shapely.LineString()
-        zones = shapely.buffer(lines, np.maximum(grow, 1e-6), quad_segs=4) if idx.size else lines
-        self.obstacle_zone: shapely.Geometry = shapely.union_all(zones) if idx.size else shapely.Polygon()
+        geometry = geometry or SceneGeometry.of(fences, sigma_factor=sigma_factor, clearance_m=clearance_m)
+        self.free: shapely.Geometry = geometry.free
+        self.obstacle_lines, self.obstacle_sigma_m, _ = _obstacle_lines(fences, sigma_factor, clearance_m)
+        # a collection, not a union: noding hundreds of overlapping sensor polylines costs
+        # seconds per window of sensor sets, and nothing here needs them noded
+        lines = self.obstacle_lines
+        self.obstacles: shapely.Geometry = shapely.geometrycollections(lines) if lines.size else shapely.LineString()
+        self.obstacle_zone: shapely.Geometry = geometry.zone
         self.safe: shapely.Geometry = shapely.difference(self.free, self.obstacle_zone)
         shapely.prepare(self.safe)
+        self._insets: dict[float, shapely.Geometry] = {}
         shapely.prepare(self.free)
         shapely.prepare(self.obstacle_zone)
         self._rings = _free_rings(fences)
         self._label_tree, self._label_values = self._boundary_samples(fences)
         self._obstacle_tree, self._obstacle_sigma, self._obstacle_dir = self._obstacle_samples(fences)
+
+    def safe_inset(self, distance_m: float) -> shapely.Geometry:
+        """The safe free space shrunk by ``distance_m`` (prepared; computed once per distance)."""
+        key = round(distance_m, 9)
+        if key not in self._insets:
+            inset = shapely.buffer(self.safe, -distance_m, quad_segs=2) if not self.safe.is_empty else self.safe
+            shapely.prepare(inset)
+            self._insets[key] = inset
+        return self._insets[key]
 
     # -- existence -------------------------------------------------------------------------
 

@@ -20,7 +20,6 @@ written next to the Fences (each to a temporary name, renamed when complete):
 from __future__ import annotations
 
 import json
-from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +43,7 @@ from fencesctl.functions import (
     CorridorParams,
     ParkingParams,
     ParkingSpaces,
+    SceneGeometry,
     SpaceKind,
     Trajectory,
     driving_corridor,
@@ -180,42 +180,62 @@ def join_sets(sets: Sequence[Fences], *, stamp_ns: int, source: str) -> Fences:
 
 @dataclass(frozen=True)
 class Window:
-    """Sensor sets of ``[start_ns, end_ns]`` joined into one set."""
+    """Sensor sets of ``[start_ns, end_ns)`` joined into one set, and the two halves it is made of.
+
+    ``halves`` holds ``(start_ns, sets joined)`` of each non-empty half window: consecutive
+    windows share a half, so what is computed from a half (its free-space union) is reused.
+    """
 
     start_ns: int
     end_ns: int
     fences: Fences
     n_sets: int
+    halves: tuple[tuple[int, Fences], ...] = ()
+
+
+def _sensor_halves(outdir: Path, step_ns: int) -> Iterator[tuple[int, list[Fences]]]:
+    """``(start_ns, sets)`` of every half window ``[start, start + step)`` from the first sensor set on, in time order."""
+    t0: int | None = None
+    j = 0
+    current: list[Fences] = []
+    for f in read_fences(outdir):
+        if f.source == FUSED_SOURCE or f.n_contours == 0:
+            continue
+        if t0 is None:
+            t0 = f.stamp_ns
+        while f.stamp_ns >= t0 + (j + 1) * step_ns:
+            yield t0 + j * step_ns, current
+            current, j = [], j + 1
+        current.append(f)
+    if t0 is not None:
+        yield t0 + j * step_ns, current
 
 
 def sensor_windows(outdir: Path, window_s: float) -> Iterator[Window]:
     """Windows of ``window_s`` of log time over the sensor sets, every half window, streaming.
 
-    Memory holds one window of sets. The last, partial window is included.
+    A window is two consecutive half windows (the last one may be partial; a log shorter than
+    half a window gives one window of its one half). Memory holds one window of sets. Windows
+    without sets are skipped; a window's stamp is that of its latest set.
     """
-    width = round(window_s * 1e9)
-    step = max(1, width // 2)
-    held: deque[Fences] = deque()
-    next_end: int | None = None
-    for f in read_fences(outdir):
-        if f.source == FUSED_SOURCE or f.n_contours == 0:
-            continue
-        if next_end is None:
-            next_end = f.stamp_ns + width
-        while f.stamp_ns > next_end:
-            while held and held[0].stamp_ns < next_end - width:
-                held.popleft()
-            if held:
-                yield Window(
-                    next_end - width, next_end, join_sets(list(held), stamp_ns=next_end, source="window"), len(held)
-                )
-            next_end += step
-        held.append(f)
-    if held and next_end is not None:
-        while held and held[0].stamp_ns < next_end - width:
-            held.popleft()
-        last = held[-1].stamp_ns
-        yield Window(last - width, last, join_sets(list(held), stamp_ns=last, source="window"), len(held))
+    step = max(1, round(window_s * 1e9) // 2)
+    previous: tuple[int, list[Fences], Fences] | None = None
+    paired = False
+    for start, sets in _sensor_halves(outdir, step):
+        joined = join_sets(sets, stamp_ns=max((f.stamp_ns for f in sets), default=start), source="window")
+        if previous is not None:
+            paired = True
+            p_start, p_sets, p_joined = previous
+            both = [*p_sets, *sets]
+            if both:
+                parts = ((p_start, p_sets, p_joined), (start, sets, joined))
+                halves = tuple((t, fences) for t, members, fences in parts if members)
+                stamp = max(f.stamp_ns for f in both)
+                yield Window(p_start, start + step, join_sets(both, stamp_ns=stamp, source="window"), len(both), halves)
+        previous = (start, sets, joined)
+    if previous is not None and not paired and previous[1]:
+        start, sets, joined = previous
+        yield Window(start, start + step, joined, len(sets), ((start, joined),))
 
 
 # -- running -------------------------------------------------------------------------------
@@ -255,13 +275,22 @@ def find_in_output(
         trajectory: Trajectory | None = None
         last: Fences | None = None
         n = 0
+        # each half window's free-space and obstacle unions are made once and shared by the
+        # two windows that hold it (the costly part of a window of hundreds of sensor sets)
+        held: dict[int, SceneGeometry] = {}
         for window in sensor_windows(outdir, window_s):
             if trajectory is None:
                 frame = window.fences.frame_id
                 trajectory = load_trajectory(log_path, frame, pose)
-            results.append(
-                find_parking_spaces(window.fences, trajectory.between(window.start_ns, window.end_ns), params)
-            )
+            held = {
+                start: held.get(start)
+                or SceneGeometry.of(part, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m)
+                for start, part in window.halves
+            }
+            parts = list(held.values())
+            geometry = parts[0] if len(parts) == 1 else parts[0].united(parts[1])
+            between = trajectory.between(window.start_ns, window.end_ns)
+            results.append(find_parking_spaces(window.fences, between, params, geometry=geometry))
             last = window.fences
             n += 1
         if trajectory is None or last is None:

@@ -14,9 +14,11 @@ from typer.testing import CliRunner
 
 from fencesctl.cli.app import app
 from fencesctl.core.truth import Corridor, GroundTruth, ParkingGaps, ParkingKind, PolygonSet
+from fencesctl.functions import SceneGeometry
 from fencesctl.io.fences_files import FencesOutputs, read_fences
 from fencesctl.io.ground_truth import TRUTH_TOPIC, ground_truth_to_message
 from fencesctl.io.schemas import GROUND_TRUTH_MSGTYPE
+from fencesctl.pipeline import functions_stage as stage
 from fencesctl.testing_logs import ODOMETRY, odometry, write_log
 from tests.functions.scenes import build, street
 
@@ -170,3 +172,27 @@ def test_a_bad_obstacle_sides_is_one_clear_line(folder: tuple[Path, Path]) -> No
     assert result.exit_code != 0
     assert "obstacle_sides: expected 0, 1, 2 or 3, got 4" in result.output
     assert "Traceback" not in result.output
+
+
+def test_sensor_windows_pair_half_windows_and_share_their_geometry(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    with FencesOutputs(out, foxglove=False) as writer:
+        for k in range(10):  # a sensor set every second, each seeing its own 3 m of street
+            free = shapely.box(1.5 * k, -2.0, 1.5 * k + 3.0, 2.0)
+            wall = [(1.5 * k, -2.0), (1.5 * k + 3.0, -2.0)]
+            writer.write(build(free, [wall], stamp_ns=T0 + k * 10**9, source="lidar"))
+    windows = list(stage.sensor_windows(out, 4.0))
+    # half windows of 2 s from the first set: [0, 2), [2, 4), ... [8, 10); windows pair neighbours
+    assert [(w.start_ns - T0) // 10**9 for w in windows] == [0, 2, 4, 6]
+    assert [(w.end_ns - w.start_ns) // 10**9 for w in windows] == [4] * 4
+    assert [w.n_sets for w in windows] == [4] * 4
+    assert [w.fences.stamp_ns for w in windows] == [T0 + (2 * i + 3) * 10**9 for i in range(4)]
+    assert [[(t - T0) // 10**9 for t, _ in w.halves] for w in windows] == [[0, 2], [2, 4], [4, 6], [6, 8]]
+    # the geometry of a window is the union of its halves' geometries
+    w = windows[1]
+    whole = SceneGeometry.of(w.fences, sigma_factor=1.0, clearance_m=0.1)
+    a, b = (SceneGeometry.of(f, sigma_factor=1.0, clearance_m=0.1) for _, f in w.halves)
+    united = a.united(b)
+    assert shapely.symmetric_difference(united.free, whole.free).area < 1e-9
+    assert shapely.symmetric_difference(united.zone, whole.zone).area < 1e-9
+    assert whole.free.area == pytest.approx(shapely.box(3.0, -2.0, 10.5, 2.0).area)  # sets 2..5: x 3 .. 10.5
