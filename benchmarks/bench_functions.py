@@ -20,7 +20,9 @@ ratio to the ``run`` that made its Fences (measured here, same machine, same loa
 
 ``--reuse`` keeps the logs and output folders already in ``--work`` (``<scene>_<drift|nodrift>.mcap``,
 ``out_<scene>_<drift|nodrift>/``) and reruns only what is missing, then the functions and
-metrics. A full run simulates and fuses six 64 s / 30 s drives: expect tens of minutes on a
+metrics; the ratio of a reused run is then to the time its ``summary.json`` recorded (said
+in the line). Per parking gap the bench also says whether a found space matched it, or why the
+best space touching it did not (on a true object, sticking out of the gap, IoU). A full run simulates and fuses six 64 s / 30 s drives: expect tens of minutes on a
 busy 2-core machine.
 """
 
@@ -41,8 +43,8 @@ import numpy as np
 
 from fencesctl.functions import DEFAULT_SIZES, FencesScene, ParkingParams
 from fencesctl.io.ground_truth import read_ground_truth
-from fencesctl.metrics.functions import gap_room
-from fencesctl.pipeline.functions_stage import fused_sets
+from fencesctl.metrics.functions import INSIDE_SHARE, MIN_IOU, SpaceGapPairs, gap_room, space_gap_pairs
+from fencesctl.pipeline.functions_stage import PARKING_FILE, fused_sets, read_spaces
 
 FENCESCTL = Path(sys.executable).with_name("fencesctl")
 TARGET_RECALL = 0.9
@@ -100,36 +102,67 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
             "--force",
         ]
         _run(*sim, *([] if drift else ["--no-drift"]))
-    run_s = float("nan")
+    run_s, run_from = float("nan"), "measured"
     if not (reuse and (out / "summary.json").is_file()):
         run_s, _ = _run("run", log, "-o", out, "--pipeline", "street", "--force")
+    else:  # reused: the time the run recorded itself (same machine, perhaps another load)
+        run_s = float(json.loads((out / "summary.json").read_text())["seconds"]["total"])
+        run_from = "summary.json"
     function_s, _ = _run("functions", scene.function, out, "--log", log, "--json")
     _, text = _run("metrics", "functions", out, "--truth", log, "--json")
-    result: dict[str, Any] = {"scene": scene.name, "drift": drift, "run_s": run_s, "function_s": function_s}
+    result: dict[str, Any] = {
+        "scene": scene.name,
+        "drift": drift,
+        "run_s": run_s,
+        "run_from": run_from,
+        "function_s": function_s,
+    }
     result.update(json.loads(text))
     if scene.function == "parking":
         fused = fused_sets(out)[-1]
         params = ParkingParams()
         fenced = FencesScene(fused, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m)
         sizes = {k.value: v for k, v in DEFAULT_SIZES.items()}
-        # the path runs 2.0-2.1 m from the scene's aisle lines and the finder keeps a space's near
-        # side 1.15 m off the path (half the vehicle + 0.2 m): a space may reach 0.85 m past the line
+        # room where a matching space may lie: in the gap, up to 0.5 m beyond its aisle line
         truth = read_ground_truth(log)
-        rooms = gap_room(fenced.safe, truth, sizes, aisle_m=0.85)
+        rooms = gap_room(fenced.safe, truth, sizes)
+        polygons, kinds = read_spaces(out / PARKING_FILE)
+        pairs = space_gap_pairs(polygons, kinds, truth)
         # is each end of the gap delimited in the map: a fused obstacle polyline within 1 m of
         # the middle of the gap's end (the finder's obstacle reach)
         corners = truth.parking_gaps.corners_m()
         ends = np.stack([0.5 * (corners[:, 0] + corners[:, 3]), 0.5 * (corners[:, 1] + corners[:, 2])], axis=1)
         dist, _ = fenced.nearest_obstacle(ends.reshape(-1, 2))
         seen = (dist.reshape(-1, 2) <= params.obstacle_reach_m).sum(axis=1)
-        result["gaps"] = [{**r.as_dict(), "ends_seen": int(k)} for r, k in zip(rooms, seen.tolist(), strict=True)]
+        result["gaps"] = [
+            {**r.as_dict(), "ends_seen": int(k), **_verdict(i, pairs, polygons)}
+            for i, (r, k) in enumerate(zip(rooms, seen.tolist(), strict=True))
+        ]
     return result
+
+
+def _verdict(gap: int, pairs: SpaceGapPairs, polygons: Any) -> dict[str, Any]:
+    """Whether a found space matched the gap, else why the best space touching it did not."""
+    mine = np.flatnonzero(pairs.gap == gap)
+    if mine.size == 0:
+        return {"found": False, "why": "no space found in it"}
+    best = mine[np.argmax(pairs.matched[mine] * 10.0 + pairs.iou[mine])]
+    x0, y0, x1, y1 = polygons[int(pairs.space[best])].bounds
+    where = f"space x {x0:.2f}..{x1:.2f} y {y0:.2f}..{y1:.2f}, IoU {pairs.iou[best]:.2f}, in gap {pairs.inside_share[best]:.2f}"
+    if pairs.matched[best]:
+        return {"found": True, "why": f"matched: {where}"}
+    reasons = [
+        *(["on a true object"] if pairs.on_object[best] else []),
+        *([f"sticks out of the gap (needs {INSIDE_SHARE})"] if pairs.inside_share[best] < INSIDE_SHARE else []),
+        *([f"IoU below {MIN_IOU}"] if pairs.iou[best] < MIN_IOU else []),
+    ]
+    return {"found": False, "why": f"unmatched ({', '.join(reasons)}): {where}"}
 
 
 def report(r: dict[str, Any]) -> None:
     drift = "drift" if r["drift"] else "no drift"
     ratio = r["function_s"] / r["run_s"] if math.isfinite(r["run_s"]) and r["run_s"] > 0 else float("nan")
-    timing = f"function {r['function_s']:.1f} s = {_fmt(ratio)} x its run ({_fmt(r['run_s'])} s)"
+    timing = f"function {r['function_s']:.1f} s = {_fmt(ratio)} x its run ({_fmt(r['run_s'])} s, {r['run_from']})"
     if "parking_recall" in r:
         recall, precision, on = r["parking_recall"], r["parking_precision"], r["spaces_on_obstacles"]
         ok_recall = recall >= TARGET_RECALL
@@ -150,6 +183,7 @@ def report(r: dict[str, Any]) -> None:
                 f"{'map too short' if short else 'fits'}, far side {_fmt(g['room_far_side_m'])} m off the back line)  "
                 f"ends delimited in the map {g['ends_seen']}/2"
             )
+            print(f"        {'FOUND' if g['found'] else 'not found'}: {g['why']}")
     else:
         median = r["corridor_boundary_error_median_m"]
         verdict = _mark(median <= TARGET_CORRIDOR_M) if not r["drift"] else "reported"

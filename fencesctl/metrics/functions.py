@@ -53,6 +53,15 @@ from fencesctl.core.truth import GroundTruth, ParkingGaps
 from fencesctl.functions.params import SpaceSize
 from fencesctl.metrics.geometry import polygon_set_geometry
 
+MIN_IOU = 0.5
+"""Least IoU of a match with the gap's best-fitting rectangle (issue #15)."""
+INSIDE_SHARE = 0.95
+"""Least share of a matching space inside the gap opened towards the aisle."""
+AISLE_OPEN_M = 0.5
+"""How far a gap counts as open towards the aisle, metres."""
+OVERLAP_TOLERANCE_M2 = 0.01
+"""Overlap of a space with true objects not counted, m2."""
+
 
 @dataclass(frozen=True)
 class ParkingMetrics:
@@ -147,16 +156,84 @@ def open_gap_rectangles(gaps: ParkingGaps, aisle_m: float) -> NDArray[np.object_
     return np.asarray(shapely.polygons(corners), dtype=object)
 
 
+@dataclass(frozen=True, eq=False)
+class SpaceGapPairs:
+    """Every (found space, true gap) pair of the same kind that intersect, scored (P pairs).
+
+    Args:
+        space: ``(P,)`` index of the found space.
+        gap: ``(P,)`` index of the gap.
+        inside_share: ``(P,)`` share of the space's area inside the gap opened towards the aisle.
+        iou: ``(P,)`` IoU of the space with the gap's best-fitting rectangle.
+        on_object: ``(P,)`` whether the space overlaps a true object beyond the tolerance.
+        matched: ``(P,)`` whether the pair is a match (see the module docstring).
+    """
+
+    space: NDArray[np.int64]
+    gap: NDArray[np.int64]
+    inside_share: NDArray[np.float64]
+    iou: NDArray[np.float64]
+    on_object: NDArray[np.bool_]
+    matched: NDArray[np.bool_]
+
+
+def space_overlap_m2(spaces: NDArray[np.object_], truth: GroundTruth) -> NDArray[np.float64]:
+    """``(C,)`` area of each found space on the truth's objects (cars, kerbs, walls), m2."""
+    spaces = np.asarray(spaces, dtype=object).reshape(-1)
+    if spaces.size == 0 or not truth.obstacles.n_polygons:
+        return np.zeros(spaces.size)
+    solid = polygon_set_geometry(truth.obstacles)
+    return np.asarray(shapely.area(shapely.intersection(spaces, solid)), dtype=np.float64)
+
+
+def space_gap_pairs(
+    spaces: NDArray[np.object_],
+    kinds: Sequence[str],
+    truth: GroundTruth,
+    *,
+    min_iou: float = MIN_IOU,
+    inside_share: float = INSIDE_SHARE,
+    aisle_m: float = AISLE_OPEN_M,
+    overlap_tolerance_m2: float = OVERLAP_TOLERANCE_M2,
+) -> SpaceGapPairs:
+    """Score every same-kind (space, gap) pair that intersect (arguments as :func:`parking_metrics`)."""
+    gaps = truth.parking_gaps
+    spaces = np.asarray(spaces, dtype=object).reshape(-1)
+    c, g = int(spaces.size), len(gaps)
+    none = np.zeros(0, dtype=np.int64)
+    if not (c and g):
+        z = np.zeros(0)
+        return SpaceGapPairs(none, none, z, z, np.zeros(0, dtype=bool), np.zeros(0, dtype=bool))
+    on_object = space_overlap_m2(spaces, truth) > overlap_tolerance_m2
+    gap_polys = np.asarray(shapely.polygons(gaps.corners_m()), dtype=object)
+    open_polys = open_gap_rectangles(gaps, aisle_m)
+    gap_kinds = np.array([k.value for k in gaps.kinds], dtype=object)
+    found_kinds = np.array(list(kinds), dtype=object)
+    si = np.repeat(np.arange(c), g)
+    gi = np.tile(np.arange(g), c)
+    same = found_kinds[si] == gap_kinds[gi]
+    si, gi = si[same], gi[same]
+    near = np.asarray(shapely.intersects(spaces[si], gap_polys[gi]), dtype=bool)
+    si, gi = si[near], gi[near]
+    a = spaces[si]
+    share = np.asarray(shapely.area(shapely.intersection(a, open_polys[gi])), dtype=np.float64) / np.maximum(
+        np.asarray(shapely.area(a), dtype=np.float64), 1e-12
+    )
+    iou = _iou(a, best_fitting_rectangles(a, gaps, gi))
+    matched = (share >= inside_share) & (iou >= min_iou) & ~on_object[si]
+    return SpaceGapPairs(si.astype(np.int64), gi.astype(np.int64), share, iou, on_object[si], matched)
+
+
 def parking_metrics(
     spaces: NDArray[np.object_],
     kinds: Sequence[str],
     truth: GroundTruth,
     sizes: Mapping[str, SpaceSize],
     *,
-    min_iou: float = 0.5,
-    inside_share: float = 0.95,
-    aisle_m: float = 0.5,
-    overlap_tolerance_m2: float = 0.01,
+    min_iou: float = MIN_IOU,
+    inside_share: float = INSIDE_SHARE,
+    aisle_m: float = AISLE_OPEN_M,
+    overlap_tolerance_m2: float = OVERLAP_TOLERANCE_M2,
 ) -> ParkingMetrics:
     """Score found spaces (shapely polygons and their kinds) against ``truth.parking_gaps``.
 
@@ -175,35 +252,20 @@ def parking_metrics(
     g = len(gaps)
     spaces = np.asarray(spaces, dtype=object).reshape(-1)
     c = int(spaces.size)
-    gap_polys = np.asarray(shapely.polygons(gaps.corners_m()), dtype=object) if g else np.zeros(0, dtype=object)
-    open_polys = open_gap_rectangles(gaps, aisle_m)
-    gap_kinds = np.array([k.value for k in gaps.kinds], dtype=object)
-    found_kinds = np.array(list(kinds), dtype=object)
+    gap_kinds = [k.value for k in gaps.kinds]
     min_len = np.array([sizes[k].along_m if k in sizes else np.inf for k in gap_kinds], dtype=np.float64)
     observed = np.nan_to_num(gaps.observed_fraction, nan=1.0) >= 0.5 if g else np.zeros(0, dtype=bool)
     large = (gaps.length_m >= min_len) & observed if g else np.zeros(0, dtype=bool)
-    overlap = np.zeros(c)
-    if c and truth.obstacles.n_polygons:
-        solid = polygon_set_geometry(truth.obstacles)
-        overlap = np.asarray(shapely.area(shapely.intersection(spaces, solid)), dtype=np.float64)
-    on_object = overlap > overlap_tolerance_m2
+    on_object = space_overlap_m2(spaces, truth) > overlap_tolerance_m2
+    pairs = space_gap_pairs(
+        spaces, kinds, truth,
+        min_iou=min_iou, inside_share=inside_share, aisle_m=aisle_m, overlap_tolerance_m2=overlap_tolerance_m2,
+    )  # fmt: skip
     matched_space = np.zeros(c, dtype=bool)
     found_gap = np.zeros(g, dtype=bool)
-    ious: list[float] = []
-    if c and g:
-        si = np.repeat(np.arange(c), g)
-        gi = np.tile(np.arange(g), c)
-        keep = (found_kinds[si] == gap_kinds[gi]) & ~on_object[si]
-        si, gi = si[keep], gi[keep]
-        near = shapely.intersects(spaces[si], gap_polys[gi])
-        si, gi = si[near], gi[near]
-        a = spaces[si]
-        share = shapely.area(shapely.intersection(a, open_polys[gi])) / np.maximum(shapely.area(a), 1e-12)
-        iou = _iou(a, best_fitting_rectangles(a, gaps, gi))
-        good = (share >= inside_share) & (iou >= min_iou)
-        matched_space[si[good]] = True
-        found_gap[gi[good]] = True
-        ious = iou[good].tolist()
+    matched_space[pairs.space[pairs.matched]] = True
+    found_gap[pairs.gap[pairs.matched]] = True
+    ious = pairs.iou[pairs.matched]
     n_large = int(large.sum())
     return ParkingMetrics(
         parking_spaces_found=c,
@@ -214,7 +276,7 @@ def parking_metrics(
         parking_precision=float(matched_space.mean()) if c else float("nan"),
         parking_recall=float((found_gap & large).sum() / n_large) if n_large else float("nan"),
         spaces_on_obstacles=int(on_object.sum()),
-        parking_mean_iou=float(np.mean(ious)) if ious else float("nan"),
+        parking_mean_iou=float(np.mean(ious)) if ious.size else float("nan"),
     )
 
 
@@ -273,7 +335,7 @@ def gap_room(
     sizes: Mapping[str, SpaceSize],
     *,
     cell_m: float = 0.1,
-    aisle_m: float = 0.5,
+    aisle_m: float = AISLE_OPEN_M,
 ) -> list[GapRoom]:
     """Per true gap: free share of its rectangle and the longest kind-deep rectangle ``free`` holds in it.
 
