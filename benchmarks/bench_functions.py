@@ -9,8 +9,9 @@ Simulates, with and without odometry drift (``fencesctl simulate --seed 4 [--no-
 * ``street`` - the street scene, for the corridor;
 
 runs ``fencesctl run --pipeline street`` on each, then ``fencesctl functions parking`` (parking
-scenes) or ``functions corridor`` (street) and ``fencesctl metrics functions --truth``, all as
-a user would, one subprocess each. Printed per scene: the scores against the targets (parking:
+scenes; also ``--sensor-only``, in a hard-linked copy ``out_<tag>_sensor_only/``) or
+``functions corridor`` (street) and ``fencesctl metrics functions --truth``, all as a user
+would, one subprocess each. Printed per scene: the scores against the targets (parking:
 recall >= 0.9, precision 1.0, no space on a true object; corridor: median boundary error <=
 0.3 m without drift, reported with drift) with ``ok`` / ``MISS``; per parking gap, the room the
 fused Fences leave in it (:func:`fencesctl.metrics.functions.gap_room` on the safe free space
@@ -31,6 +32,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -134,6 +137,14 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
         ends = np.stack([0.5 * (corners[:, 0] + corners[:, 3]), 0.5 * (corners[:, 1] + corners[:, 2])], axis=1)
         dist, _ = fenced.nearest_obstacle(ends.reshape(-1, 2))
         seen = (dist.reshape(-1, 2) <= params.obstacle_reach_m).sum(axis=1)
+        # the paper's "sensors plugged straight into functions": the same search on the sensor
+        # sets in 4 s windows, in a copy of the folder (hard links) so both results stay
+        sensor_out = work / f"out_{tag}_sensor_only"
+        shutil.rmtree(sensor_out, ignore_errors=True)
+        shutil.copytree(out, sensor_out, copy_function=os.link)
+        sensor_s, _ = _run("functions", "parking", sensor_out, "--log", log, "--sensor-only", "--json")
+        _, sensor_text = _run("metrics", "functions", sensor_out, "--truth", log, "--json")
+        result["sensor_only"] = {**json.loads(sensor_text), "function_s": sensor_s}
         result["gaps"] = [
             {**r.as_dict(), "ends_seen": int(k), **_verdict(i, pairs, polygons)}
             for i, (r, k) in enumerate(zip(rooms, seen.tolist(), strict=True))
@@ -174,6 +185,15 @@ def report(r: dict[str, Any]) -> None:
             f"precision {_fmt(precision)} (= 1: {_mark(ok_precision)})  "
             f"on objects {on} ({_mark(on == 0)})  {timing}"
         )
+        so = r.get("sensor_only")
+        if so:
+            print(
+                f"{'':<11} {'':<9} --sensor-only: spaces {so['parking_spaces_found']:>2}  "
+                f"gaps found {so['parking_found_gaps']}/{so['parking_gaps_large_enough']}  "
+                f"recall {_fmt(so['parking_recall'])}  precision {_fmt(so['parking_precision'])}  "
+                f"on objects {so['spaces_on_obstacles']}  function {so['function_s']:.1f} s = "
+                f"{_fmt(so['function_s'] / r['run_s'] if r['run_s'] > 0 else float('nan'))} x its run"
+            )
         need = {k.value: v.along_m for k, v in DEFAULT_SIZES.items()}
         for g in r.get("gaps", []):
             short = g["room_length_m"] < need[g["kind"]]

@@ -27,7 +27,8 @@ Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
    rectangle stays in the safe free space (shapely); then the rectangle is turned onto the
    obstacle boundary beyond its far side when that is within ``align_max_deg`` (turned about
    the middle of its far side, pushed out and shortened as needed, kept only if it still fits
-   at the kind's length, then grown again exactly as above); a turn under 1 deg is not made.
+   at the kind's length, then grown again exactly as above); a turn under 1 deg is not made,
+   nor one onto a boundary whose segments disagree in direction (a jagged LiDAR wall).
 4. **Checks**: every point of the space (a 0.25 m lattice and the corners) has free-space
    existence >= ``min_existence``; the space is reachable: the space shrunk by half the
    vehicle width meets the component of the safe free space shrunk by half the vehicle width
@@ -76,6 +77,8 @@ _LABEL_STEP_M = 0.1
 _EDGE_INSET_M = 0.01
 _MIN_TURN_RAD = math.radians(1.0)
 """Turns below 1 deg are not made: they move a 5.5 m space's corners by < 0.1 m (one search cell)."""
+_MAX_TURN_SPREAD_RAD = math.radians(3.0)
+"""The boundary directions beyond a far side must agree this well for a turn (median absolute deviation)."""
 _OPEN = BOUND_CODES.index("open")
 _OBSTACLE = BOUND_CODES.index("obstacle")
 
@@ -427,6 +430,25 @@ def _refine(
     return a0, a1, d_far
 
 
+def _boundary_turn(turn_rad: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """Whether the boundary beyond each space's far side gives it a direction, and the turn to it.
+
+    ``turn_rad`` is ``(C, K)``: per space, the angle (modulo 90 deg, in [-45, 45) deg) from its
+    axis to the obstacle segment nearest each of K probes (NaN: none within reach). The turn is
+    their median; it counts only when at least 3 probes found a segment and they agree (median
+    absolute deviation <= 3 deg): a boundary of short jagged segments, such as a wall a LiDAR
+    hit at grazing incidence from afar, has no direction to turn onto.
+    """
+    found = np.isfinite(turn_rad)
+    seen = found.sum(axis=1) >= 3
+    med = np.zeros(turn_rad.shape[0])
+    spread = np.full(turn_rad.shape[0], np.inf)
+    if np.any(seen):
+        med[seen] = np.nanmedian(turn_rad[seen], axis=1)
+        spread[seen] = np.nanmedian(np.abs(turn_rad[seen] - med[seen, None]), axis=1)
+    return seen & (spread <= _MAX_TURN_SPREAD_RAD), med
+
+
 def _align(
     scene: FencesScene,
     o: NDArray[np.float64],
@@ -456,12 +478,9 @@ def _align(
     yaw = np.arctan2(u[:, 1], u[:, 0])
     quarter = 0.5 * math.pi
     turn = (direction - yaw[:, None] + 0.5 * quarter) % quarter - 0.5 * quarter
-    seen = np.isfinite(turn).sum(axis=1) >= 3
-    med = np.zeros(c)
-    if np.any(seen):
-        med[seen] = np.nanmedian(turn[seen], axis=1)
+    agreed, med = _boundary_turn(turn)
     limit = math.radians(params.align_max_deg)
-    todo = np.flatnonzero(seen & (np.abs(med) >= _MIN_TURN_RAD) & (np.abs(med) <= limit))
+    todo = np.flatnonzero(agreed & (np.abs(med) >= _MIN_TURN_RAD) & (np.abs(med) <= limit))
     if todo.size == 0:
         return o, u, n, a0, a1, d_far
     o, u, n, a0, a1, d_far = o.copy(), u.copy(), n.copy(), a0.copy(), a1.copy(), d_far.copy()

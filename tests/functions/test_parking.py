@@ -23,6 +23,7 @@ from fencesctl.functions import (
     find_parking_spaces,
     first_complete,
 )
+from fencesctl.functions.parking import _boundary_turn
 from fencesctl.functions.scene import BOUND_CODES
 from tests.functions.scenes import box, build, outline, street
 
@@ -139,6 +140,21 @@ def test_space_is_turned_onto_a_slanted_kerb() -> None:
     assert len(in_gap) == 1
     edge = spaces.corners[in_gap[0], 1] - spaces.corners[in_gap[0], 0]
     assert np.arctan2(edge[1], edge[0]) == pytest.approx(angle, abs=1e-6)
+
+
+def test_a_space_turns_only_onto_a_boundary_whose_directions_agree() -> None:
+    deg = np.radians
+    nan = np.nan
+    turns = np.array(
+        [
+            deg([8.0, 8.0, 8.1, 7.9, 8.0, nan, nan, nan, nan]),  # a straight slanted kerb: 8 deg
+            deg([-13.0, 12.5, 15.0, 10.8, -44.1, -25.9, -18.0, 8.9, -16.4]),  # a jagged wall
+            deg([5.0, 5.0, nan, nan, nan, nan, nan, nan, nan]),  # two probes only
+        ]
+    )
+    agreed, med = _boundary_turn(turns)
+    assert agreed.tolist() == [True, False, False]
+    assert med[0] == pytest.approx(deg(8.0))
 
 
 def test_first_complete_takes_the_earliest_set_that_held_the_space() -> None:
