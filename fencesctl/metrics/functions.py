@@ -27,6 +27,12 @@ least the kind's minimum length, and, where the truth knows it, at least half ob
 drive). ``spaces_on_obstacles`` counts found spaces that overlap a true object by more than
 ``overlap_tolerance_m2``: the safety count.
 
+**Without drift** (:func:`placed_without_drift`, the ``local_*`` scores of a log with a true
+trajectory): each space moved by the odometry error at the time it was found, then scored the
+same way: a driver-assistance function works relative to the vehicle, and this separates its
+errors from the drift the map accumulated since the start (identical to the plain scores on a
+drift-free log).
+
 **Corridor**: the distance of every obstacle-bounded boundary point of the found corridor to
 the true corridor boundary (the truth's left and right boundary polylines, broken where a side
 has no obstacle): median, 90th percentile and mean, in metres. Found boundary points ending
@@ -280,6 +286,49 @@ def parking_metrics(
     )
 
 
+def _poses_at(stamp_ns: NDArray[np.int64], xyyaw: NDArray[np.float64], at_ns: NDArray[np.int64]) -> NDArray[np.float64]:
+    """``(N, 3)`` poses at ``at_ns``, linear between samples (yaw unwrapped), held beyond the ends."""
+    t = (np.asarray(stamp_ns, dtype=np.int64) - int(stamp_ns[0])).astype(np.float64)
+    q = (np.asarray(at_ns, dtype=np.int64) - int(stamp_ns[0])).astype(np.float64)
+    yaw = np.unwrap(xyyaw[:, 2])
+    return np.column_stack([np.interp(q, t, xyyaw[:, 0]), np.interp(q, t, xyyaw[:, 1]), np.interp(q, t, yaw)])
+
+
+def placed_without_drift(
+    spaces: NDArray[np.object_],
+    stamps_ns: NDArray[np.int64],
+    estimated: tuple[NDArray[np.int64], NDArray[np.float64]],
+    true: tuple[NDArray[np.int64], NDArray[np.float64]],
+) -> NDArray[np.object_]:
+    """Found spaces moved from the drifting odometry frame to where they lie relative to the true vehicle.
+
+    A driver-assistance function works near the vehicle: a space it finds at time ``t`` lies
+    relative to the vehicle's *estimated* pose then. Moving it by ``true(t) * estimated(t)^-1``
+    keeps that relation and removes the drift accumulated since the start, so the score asks
+    whether the function was right about the world around the vehicle, not whether odometry
+    was. Approximate where the map near the space was made at other times than ``t`` (a place
+    passed twice).
+
+    Args:
+        spaces: ``(C,)`` polygons in the estimated (odometry) frame.
+        stamps_ns: ``(C,)`` when each space was found (``first_complete_ns``).
+        estimated: stamps ``(M,)`` and ``(M, 3)`` poses ``x_m, y_m, yaw_rad`` the Fences were built with.
+        true: stamps ``(K,)`` and ``(K, 3)`` true poses in the truth's frame.
+    """
+    spaces = np.asarray(spaces, dtype=object).reshape(-1)
+    if spaces.size == 0:
+        return spaces
+    at = np.asarray(stamps_ns, dtype=np.int64)
+    est = _poses_at(estimated[0], np.asarray(estimated[1], dtype=np.float64), at)
+    tru = _poses_at(true[0], np.asarray(true[1], dtype=np.float64), at)
+    coords, owner = shapely.get_coordinates(spaces, return_index=True)
+    d_yaw = (tru[:, 2] - est[:, 2])[owner]
+    rel = coords - est[owner, :2]
+    c, s = np.cos(d_yaw), np.sin(d_yaw)
+    moved = np.column_stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]]) + tru[owner, :2]
+    return np.asarray(shapely.set_coordinates(spaces.copy(), moved), dtype=object)
+
+
 def _true_boundary(truth: GroundTruth) -> shapely.Geometry:
     lines = []
     for pts in (truth.corridor.left_points(), truth.corridor.right_points()):
@@ -390,5 +439,12 @@ def _longest_run(mask: NDArray[np.bool_]) -> int:
     return int((edges[1::2] - edges[::2]).max(initial=0))
 
 
-FUNCTION_METRIC_KEYS: frozenset[str] = frozenset(f.name for f in (*fields(ParkingMetrics), *fields(CorridorMetrics)))
+LOCAL_PREFIX = "local_"
+"""Prefix of the parking scores of the spaces placed without drift (:func:`placed_without_drift`)."""
+FUNCTION_METRIC_KEYS: frozenset[str] = frozenset(
+    [
+        *(f.name for f in (*fields(ParkingMetrics), *fields(CorridorMetrics))),
+        *(LOCAL_PREFIX + f.name for f in fields(ParkingMetrics)),
+    ]
+)
 """Every key ``fencesctl metrics functions`` reports (what ``--fail-if`` may test)."""

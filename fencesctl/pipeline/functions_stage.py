@@ -61,11 +61,11 @@ from fencesctl.io.functions_tables import (
     write_functions_table,
 )
 from fencesctl.io.grid_files import read_grid
-from fencesctl.io.ground_truth import read_ground_truth
+from fencesctl.io.ground_truth import read_ground_truth, read_true_trajectory
 from fencesctl.io.png import write_png
 from fencesctl.io.pose_source import PoseConfig, load_pose_resolver
 from fencesctl.io.reader import open_log
-from fencesctl.metrics.functions import corridor_metrics, parking_metrics
+from fencesctl.metrics.functions import LOCAL_PREFIX, corridor_metrics, parking_metrics, placed_without_drift
 from fencesctl.render.grid import MAX_AUTO_SIDE_PX, picture_pixels, render_grid
 
 PARKING_FILE = "parking_spaces.parquet"
@@ -518,6 +518,23 @@ def read_corridor_points(path: Path) -> tuple[NDArray[np.float64], NDArray[np.bo
     return pts[ok], obstacle[ok]
 
 
+def _placed_without_drift(
+    parking_path: Path, polygons: NDArray[np.object_], truth_log: Path, frame_id: str
+) -> NDArray[np.object_] | None:
+    """The spaces moved by the odometry error when each was found, or None if the log has no true trajectory."""
+    true = read_true_trajectory(truth_log)
+    if true.stamp_ns.size < 2:
+        return None
+    estimated = load_trajectory(truth_log, frame_id)
+    stamps = read_functions_table(parking_path, PARKING_TABLE, ("first_complete_ns",))["first_complete_ns"]
+    return placed_without_drift(
+        polygons,
+        np.asarray(stamps, dtype=np.int64),
+        (estimated.stamp_ns, np.column_stack([estimated.x_m, estimated.y_m, estimated.yaw_rad])),
+        (true.stamp_ns, np.column_stack([true.x_m, true.y_m, true.yaw_rad])),
+    )
+
+
 def functions_report(outdir: Path, truth_log: Path, params: ParkingParams | None = None) -> dict[str, Any]:
     """Parking precision / recall and corridor boundary error of ``outdir`` against a simulated log's truth.
 
@@ -532,7 +549,12 @@ def functions_report(outdir: Path, truth_log: Path, params: ParkingParams | None
         raise LogReadError(msg)
     if parking_path.is_file():
         polygons, kinds = read_spaces(parking_path)
-        out.update(parking_metrics(polygons, kinds, truth, {k.value: v for k, v in params.sizes.items()}).as_dict())
+        sizes = {k.value: v for k, v in params.sizes.items()}
+        out.update(parking_metrics(polygons, kinds, truth, sizes).as_dict())
+        local = _placed_without_drift(parking_path, polygons, truth_log, truth.frame_id)
+        if local is not None:
+            scores = parking_metrics(local, kinds, truth, sizes).as_dict()
+            out.update({LOCAL_PREFIX + k: v for k, v in scores.items()})
     if corridor_path.is_file():
         pts, obstacle = read_corridor_points(corridor_path)
         out.update(corridor_metrics(pts, obstacle, truth).as_dict())

@@ -16,7 +16,7 @@ from fencesctl.cli.app import app
 from fencesctl.core.truth import Corridor, GroundTruth, ParkingGaps, ParkingKind, PolygonSet
 from fencesctl.functions import SceneGeometry
 from fencesctl.io.fences_files import FencesOutputs, read_fences
-from fencesctl.io.ground_truth import TRUTH_TOPIC, ground_truth_to_message
+from fencesctl.io.ground_truth import TRUTH_TOPIC, TrueTrajectory, ground_truth_to_message
 from fencesctl.io.schemas import GROUND_TRUTH_MSGTYPE
 from fencesctl.pipeline import functions_stage as stage
 from fencesctl.testing_logs import ODOMETRY, odometry, write_log
@@ -27,13 +27,14 @@ runner = CliRunner()
 CARS = [(4.0, 10.0), (16.5, 22.0)]  # a 6.5 m gap at x 10..16.5, kerb at y = -5, cars 2 m deep
 
 
-def _truth(length_m: float) -> GroundTruth:
-    cars = [[[(x0, -5.0), (x1, -5.0), (x1, -3.0), (x0, -3.0)]] for x0, x1 in CARS]
+def _truth(length_m: float, dy_m: float = 0.0) -> GroundTruth:
+    """The hand-built street's truth, moved ``dy_m`` along y (as seen from a drifted odometry)."""
+    cars = [[[(x0, -5.0 + dy_m), (x1, -5.0 + dy_m), (x1, -3.0 + dy_m), (x0, -3.0 + dy_m)]] for x0, x1 in CARS]
     gaps = ParkingGaps(
         names=("gap_0",),
         kinds=(ParkingKind.PARALLEL,),
         centre_x_m=np.array([13.25]),
-        centre_y_m=np.array([-4.0]),
+        centre_y_m=np.array([-4.0 + dy_m]),
         yaw_rad=np.array([0.0]),
         length_m=np.array([6.5]),
         depth_m=np.array([2.0]),
@@ -116,6 +117,7 @@ def test_metrics_functions_scores_the_hand_built_gap(folder: tuple[Path, Path]) 
     assert data["parking_precision"] == 1.0
     assert data["parking_spaces_found"] == 1
     assert data["corridor_boundary_error_median_m"] == pytest.approx(0.0, abs=1e-6)
+    assert not any(k.startswith("local_") for k in data)  # the log has no true trajectory
     failing = runner.invoke(
         app, ["metrics", "functions", str(out), "--truth", str(log), "--fail-if", "parking_recall<1.1"]
     )
@@ -196,3 +198,26 @@ def test_sensor_windows_pair_half_windows_and_share_their_geometry(tmp_path: Pat
     assert shapely.symmetric_difference(united.free, whole.free).area < 1e-9
     assert shapely.symmetric_difference(united.zone, whole.zone).area < 1e-9
     assert whole.free.area == pytest.approx(shapely.box(3.0, -2.0, 10.5, 2.0).area)  # sets 2..5: x 3 .. 10.5
+
+
+def test_local_scores_remove_the_odometry_drift(folder: tuple[Path, Path], tmp_path: Path) -> None:
+    # the same drive, but the truth says the odometry was 3 m off to the right all along: the
+    # true vehicle (and the world) lie 3 m further left than the Fences put them
+    out, log = folder
+    entries = []
+    for k in range(27):
+        t = T0 + k * 10**9
+        entries.append(("/odom", ODOMETRY, t, odometry(t, float(k), 0.0, 0.0)))
+    stamps = T0 + np.arange(27, dtype=np.int64) * 10**9
+    true = TrueTrajectory(stamps, np.arange(27.0), np.full(27, 3.0), np.zeros(27))
+    message = ground_truth_to_message(_truth(26.0, dy_m=3.0), true)
+    entries.append((TRUTH_TOPIC, GROUND_TRUTH_MSGTYPE, T0 + 26 * 10**9, message))
+    drifted = write_log(tmp_path / "drifted.mcap", "mcap", entries)
+    assert runner.invoke(app, ["functions", "parking", str(out), "--log", str(log), "-k", "parallel"]).exit_code == 0
+    result = runner.invoke(app, ["metrics", "functions", str(out), "--truth", str(drifted), "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert data["parking_recall"] == 0.0  # 3 m off in the start frame
+    assert data["local_parking_recall"] == 1.0
+    assert data["local_parking_precision"] == 1.0
+    assert data["local_spaces_on_obstacles"] == 0

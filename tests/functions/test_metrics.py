@@ -15,6 +15,7 @@ from fencesctl.metrics.functions import (
     corridor_metrics,
     gap_room,
     parking_metrics,
+    placed_without_drift,
 )
 
 SIZES = {k.value: v for k, v in DEFAULT_SIZES.items()}
@@ -153,3 +154,20 @@ def test_gap_room_measures_the_longest_kind_deep_rectangle_the_free_space_holds(
     assert rooms[1].room_far_side_m == pytest.approx(0.5, abs=0.1 + 1e-9)
     assert rooms[2].room_length_m == 0.0
     assert np.isnan(rooms[2].room_far_side_m)
+
+
+def test_spaces_are_placed_without_drift_by_the_odometry_error_when_found() -> None:
+    spaces = np.array([shapely.box(10.0, -1.0, 15.5, 1.2), shapely.box(0.0, 0.0, 1.0, 1.0)], dtype=object)
+    # estimated poses run 1 m ahead and 0.1 rad left of the true ones from t = 10 s on
+    stamps = np.array([0, 10, 20], dtype=np.int64) * 10**9
+    true = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [20.0, 0.0, 0.0]])
+    est = true + np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.1], [1.0, 0.0, 0.1]])
+    found = np.array([15, 0], dtype=np.int64) * 10**9  # the first at 15 s, the second at the start
+    moved = placed_without_drift(spaces, found, (stamps, est), (stamps, true))
+    # at 15 s: estimated (16, 0, 0.1), true (15, 0, 0): p -> R(-0.1) (p - (16, 0)) + (15, 0)
+    corners = np.asarray(spaces[0].exterior.coords)
+    c, s = np.cos(-0.1), np.sin(-0.1)
+    rel = corners - np.array([16.0, 0.0])
+    expected = np.column_stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]]) + np.array([15.0, 0.0])
+    np.testing.assert_allclose(np.asarray(moved[0].exterior.coords), expected, atol=1e-12)
+    assert moved[1].equals_exact(spaces[1], 1e-12)  # no drift yet at the start
