@@ -16,7 +16,9 @@ recall >= 0.9, precision 1.0, no space on a true object; corridor: median bounda
 0.3 m without drift, reported with drift) with ``ok`` / ``MISS``; per parking gap, the room the
 fused Fences leave in it (:func:`fencesctl.metrics.functions.gap_room` on the safe free space
 the finder searches: free share of the gap, the longest rectangle of the kind's depth it holds)
-so that a miss says whether the map or the finder is short; and the time of each function as a
+so that a miss says whether the map or the finder is short; the ``local_*`` scores (each
+space moved by the odometry error when it was found: what the function got right around the
+vehicle, apart from the drift); and the time of each function as a
 ratio to the ``run`` that made its Fences (measured here, same machine, same load).
 
 ``--reuse`` keeps the logs and output folders already in ``--work`` (``<scene>_<drift|nodrift>.mcap``,
@@ -171,6 +173,7 @@ def _verdict(gap: int, pairs: SpaceGapPairs, polygons: Any) -> dict[str, Any]:
 
 
 def report(r: dict[str, Any]) -> None:
+    nan = float("nan")
     drift = "drift" if r["drift"] else "no drift"
     ratio = r["function_s"] / r["run_s"] if math.isfinite(r["run_s"]) and r["run_s"] > 0 else float("nan")
     timing = f"function {r['function_s']:.1f} s = {_fmt(ratio)} x its run ({_fmt(r['run_s'])} s, {r['run_from']})"
@@ -185,13 +188,22 @@ def report(r: dict[str, Any]) -> None:
             f"precision {_fmt(precision)} (= 1: {_mark(ok_precision)})  "
             f"on objects {on} ({_mark(on == 0)})  {timing}"
         )
+        if "local_parking_recall" in r:
+            print(
+                f"{'':<11} {'':<9} placed without drift (local_*): gaps found "
+                f"{r['local_parking_found_gaps']}/{r['local_parking_gaps_large_enough']}  "
+                f"recall {_fmt(r['local_parking_recall'])}  precision {_fmt(r['local_parking_precision'])}  "
+                f"on objects {r['local_spaces_on_obstacles']}"
+            )
         so = r.get("sensor_only")
         if so:
             print(
                 f"{'':<11} {'':<9} --sensor-only: spaces {so['parking_spaces_found']:>2}  "
                 f"gaps found {so['parking_found_gaps']}/{so['parking_gaps_large_enough']}  "
                 f"recall {_fmt(so['parking_recall'])}  precision {_fmt(so['parking_precision'])}  "
-                f"on objects {so['spaces_on_obstacles']}  function {so['function_s']:.1f} s = "
+                f"on objects {so['spaces_on_obstacles']}  (without drift: recall {_fmt(so.get('local_parking_recall', nan))}, "
+                f"precision {_fmt(so.get('local_parking_precision', nan))}, "
+                f"on objects {so.get('local_spaces_on_obstacles', '-')})  function {so['function_s']:.1f} s = "
                 f"{_fmt(so['function_s'] / r['run_s'] if r['run_s'] > 0 else float('nan'))} x its run"
             )
         need = {k.value: v.along_m for k, v in DEFAULT_SIZES.items()}
