@@ -46,7 +46,11 @@ def parking(
     sensor_only: bool = typer.Option(
         False, "--sensor-only", help="Search the sensor sets in windows of log time instead of the fused set."
     ),
-    window_s: float = typer.Option(4.0, "--window-s", help="Window of sensor sets joined for --sensor-only, seconds."),
+    window_s: float = typer.Option(
+        4.0,
+        "--window-s",
+        help="Window of sensor sets joined for --sensor-only, seconds; a new window starts every half window.",
+    ),
     min_existence: float = typer.Option(0.3, "--min-existence", help="Least free-space existence inside a space."),
     vehicle_width_m: float = typer.Option(1.9, "--vehicle-width-m", help=WIDTH_HELP),
     obstacle_sides: int = typer.Option(
