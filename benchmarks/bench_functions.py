@@ -9,18 +9,23 @@ Simulates, with and without odometry drift (``fencesctl simulate --seed 4 [--no-
 * ``street`` - the street scene, for the corridor;
 
 runs ``fencesctl run --pipeline street`` on each, then ``fencesctl functions parking`` (parking
-scenes) or ``functions corridor`` (street) and ``fencesctl metrics functions --truth``, all as
-a user would, one subprocess each. Printed per scene: the scores against the targets (parking:
+scenes; also ``--sensor-only``, in a hard-linked copy ``out_<tag>_sensor_only/``) or
+``functions corridor`` (street) and ``fencesctl metrics functions --truth``, all as a user
+would, one subprocess each. Printed per scene: the scores against the targets (parking:
 recall >= 0.9, precision 1.0, no space on a true object; corridor: median boundary error <=
 0.3 m without drift, reported with drift) with ``ok`` / ``MISS``; per parking gap, the room the
 fused Fences leave in it (:func:`fencesctl.metrics.functions.gap_room` on the safe free space
 the finder searches: free share of the gap, the longest rectangle of the kind's depth it holds)
-so that a miss says whether the map or the finder is short; and the time of each function as a
+so that a miss says whether the map or the finder is short; the ``local_*`` scores (each
+space moved by the odometry error when it was found: what the function got right around the
+vehicle, apart from the drift); and the time of each function as a
 ratio to the ``run`` that made its Fences (measured here, same machine, same load).
 
 ``--reuse`` keeps the logs and output folders already in ``--work`` (``<scene>_<drift|nodrift>.mcap``,
 ``out_<scene>_<drift|nodrift>/``) and reruns only what is missing, then the functions and
-metrics. A full run simulates and fuses six 64 s / 30 s drives: expect tens of minutes on a
+metrics; the ratio of a reused run is then to the time its ``summary.json`` recorded (said
+in the line). Per parking gap the bench also says whether a found space matched it, or why the
+best space touching it did not (on a true object, sticking out of the gap, IoU). A full run simulates and fuses six 64 s / 30 s drives: expect tens of minutes on a
 busy 2-core machine.
 """
 
@@ -29,6 +34,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -41,8 +48,8 @@ import numpy as np
 
 from fencesctl.functions import DEFAULT_SIZES, FencesScene, ParkingParams
 from fencesctl.io.ground_truth import read_ground_truth
-from fencesctl.metrics.functions import gap_room
-from fencesctl.pipeline.functions_stage import fused_sets
+from fencesctl.metrics.functions import INSIDE_SHARE, MIN_IOU, SpaceGapPairs, gap_room, space_gap_pairs
+from fencesctl.pipeline.functions_stage import PARKING_FILE, fused_sets, read_spaces
 
 FENCESCTL = Path(sys.executable).with_name("fencesctl")
 TARGET_RECALL = 0.9
@@ -100,36 +107,76 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
             "--force",
         ]
         _run(*sim, *([] if drift else ["--no-drift"]))
-    run_s = float("nan")
+    run_s, run_from = float("nan"), "measured"
     if not (reuse and (out / "summary.json").is_file()):
         run_s, _ = _run("run", log, "-o", out, "--pipeline", "street", "--force")
+    else:  # reused: the time the run recorded itself (same machine, perhaps another load)
+        run_s = float(json.loads((out / "summary.json").read_text())["seconds"]["total"])
+        run_from = "summary.json"
     function_s, _ = _run("functions", scene.function, out, "--log", log, "--json")
     _, text = _run("metrics", "functions", out, "--truth", log, "--json")
-    result: dict[str, Any] = {"scene": scene.name, "drift": drift, "run_s": run_s, "function_s": function_s}
+    result: dict[str, Any] = {
+        "scene": scene.name,
+        "drift": drift,
+        "run_s": run_s,
+        "run_from": run_from,
+        "function_s": function_s,
+    }
     result.update(json.loads(text))
     if scene.function == "parking":
         fused = fused_sets(out)[-1]
         params = ParkingParams()
         fenced = FencesScene(fused, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m)
         sizes = {k.value: v for k, v in DEFAULT_SIZES.items()}
-        # the path runs 2.0-2.1 m from the scene's aisle lines and the finder keeps a space's near
-        # side 1.15 m off the path (half the vehicle + 0.2 m): a space may reach 0.85 m past the line
+        # room where a matching space may lie: in the gap, up to 0.5 m beyond its aisle line
         truth = read_ground_truth(log)
-        rooms = gap_room(fenced.safe, truth, sizes, aisle_m=0.85)
+        rooms = gap_room(fenced.safe, truth, sizes)
+        polygons, kinds = read_spaces(out / PARKING_FILE)
+        pairs = space_gap_pairs(polygons, kinds, truth)
         # is each end of the gap delimited in the map: a fused obstacle polyline within 1 m of
         # the middle of the gap's end (the finder's obstacle reach)
         corners = truth.parking_gaps.corners_m()
         ends = np.stack([0.5 * (corners[:, 0] + corners[:, 3]), 0.5 * (corners[:, 1] + corners[:, 2])], axis=1)
         dist, _ = fenced.nearest_obstacle(ends.reshape(-1, 2))
         seen = (dist.reshape(-1, 2) <= params.obstacle_reach_m).sum(axis=1)
-        result["gaps"] = [{**r.as_dict(), "ends_seen": int(k)} for r, k in zip(rooms, seen.tolist(), strict=True)]
+        # the paper's "sensors plugged straight into functions": the same search on the sensor
+        # sets in 4 s windows, in a copy of the folder (hard links) so both results stay
+        sensor_out = work / f"out_{tag}_sensor_only"
+        shutil.rmtree(sensor_out, ignore_errors=True)
+        shutil.copytree(out, sensor_out, copy_function=os.link)
+        sensor_s, _ = _run("functions", "parking", sensor_out, "--log", log, "--sensor-only", "--json")
+        _, sensor_text = _run("metrics", "functions", sensor_out, "--truth", log, "--json")
+        result["sensor_only"] = {**json.loads(sensor_text), "function_s": sensor_s}
+        result["gaps"] = [
+            {**r.as_dict(), "ends_seen": int(k), **_verdict(i, pairs, polygons)}
+            for i, (r, k) in enumerate(zip(rooms, seen.tolist(), strict=True))
+        ]
     return result
 
 
+def _verdict(gap: int, pairs: SpaceGapPairs, polygons: Any) -> dict[str, Any]:
+    """Whether a found space matched the gap, else why the best space touching it did not."""
+    mine = np.flatnonzero(pairs.gap == gap)
+    if mine.size == 0:
+        return {"found": False, "why": "no space found in it"}
+    best = mine[np.argmax(pairs.matched[mine] * 10.0 + pairs.iou[mine])]
+    x0, y0, x1, y1 = polygons[int(pairs.space[best])].bounds
+    where = f"space x {x0:.2f}..{x1:.2f} y {y0:.2f}..{y1:.2f}, IoU {pairs.iou[best]:.2f}, in gap {pairs.inside_share[best]:.2f}"
+    if pairs.matched[best]:
+        return {"found": True, "why": f"matched: {where}"}
+    reasons = [
+        *(["on a true object"] if pairs.on_object[best] else []),
+        *([f"sticks out of the gap (needs {INSIDE_SHARE})"] if pairs.inside_share[best] < INSIDE_SHARE else []),
+        *([f"IoU below {MIN_IOU}"] if pairs.iou[best] < MIN_IOU else []),
+    ]
+    return {"found": False, "why": f"unmatched ({', '.join(reasons)}): {where}"}
+
+
 def report(r: dict[str, Any]) -> None:
+    nan = float("nan")
     drift = "drift" if r["drift"] else "no drift"
     ratio = r["function_s"] / r["run_s"] if math.isfinite(r["run_s"]) and r["run_s"] > 0 else float("nan")
-    timing = f"function {r['function_s']:.1f} s = {_fmt(ratio)} x its run ({_fmt(r['run_s'])} s)"
+    timing = f"function {r['function_s']:.1f} s = {_fmt(ratio)} x its run ({_fmt(r['run_s'])} s, {r['run_from']})"
     if "parking_recall" in r:
         recall, precision, on = r["parking_recall"], r["parking_precision"], r["spaces_on_obstacles"]
         ok_recall = recall >= TARGET_RECALL
@@ -141,6 +188,24 @@ def report(r: dict[str, Any]) -> None:
             f"precision {_fmt(precision)} (= 1: {_mark(ok_precision)})  "
             f"on objects {on} ({_mark(on == 0)})  {timing}"
         )
+        if "local_parking_recall" in r:
+            print(
+                f"{'':<11} {'':<9} placed without drift (local_*): gaps found "
+                f"{r['local_parking_found_gaps']}/{r['local_parking_gaps_large_enough']}  "
+                f"recall {_fmt(r['local_parking_recall'])}  precision {_fmt(r['local_parking_precision'])}  "
+                f"on objects {r['local_spaces_on_obstacles']}"
+            )
+        so = r.get("sensor_only")
+        if so:
+            print(
+                f"{'':<11} {'':<9} --sensor-only: spaces {so['parking_spaces_found']:>2}  "
+                f"gaps found {so['parking_found_gaps']}/{so['parking_gaps_large_enough']}  "
+                f"recall {_fmt(so['parking_recall'])}  precision {_fmt(so['parking_precision'])}  "
+                f"on objects {so['spaces_on_obstacles']}  (without drift: recall {_fmt(so.get('local_parking_recall', nan))}, "
+                f"precision {_fmt(so.get('local_parking_precision', nan))}, "
+                f"on objects {so.get('local_spaces_on_obstacles', '-')})  function {so['function_s']:.1f} s = "
+                f"{_fmt(so['function_s'] / r['run_s'] if r['run_s'] > 0 else float('nan'))} x its run"
+            )
         need = {k.value: v.along_m for k, v in DEFAULT_SIZES.items()}
         for g in r.get("gaps", []):
             short = g["room_length_m"] < need[g["kind"]]
@@ -150,6 +215,7 @@ def report(r: dict[str, Any]) -> None:
                 f"{'map too short' if short else 'fits'}, far side {_fmt(g['room_far_side_m'])} m off the back line)  "
                 f"ends delimited in the map {g['ends_seen']}/2"
             )
+            print(f"        {'FOUND' if g['found'] else 'not found'}: {g['why']}")
     else:
         median = r["corridor_boundary_error_median_m"]
         verdict = _mark(median <= TARGET_CORRIDOR_M) if not r["drift"] else "reported"

@@ -17,14 +17,18 @@ Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
 2. **Gaps**: a run of consecutive stations whose reach holds the kind's depth and ends
    within ``max_lateral_m`` + depth (something bounds it), split where the reach jumps by
    more than 3 cells between neighbours (a car's end: the lane beside a row of cars is not
-   merged into the gap after it), at least the kind's length long. Its rectangle spans the run
-   (the largest that fits along the path) with its far side at the run's smallest reach:
-   pushed against what bounds the gap.
+   merged into the gap after it), at least the kind's length long. Its rectangle is pushed
+   against what bounds the gap: its far side at the deepest reach that the stations of at
+   least the kind's length hold side by side, its length all the consecutive stations that
+   reach that deep (the largest that fits along the path at that depth). Not the run's
+   smallest reach: where free space shallows out towards an end seen only at the field of
+   view, that would pull the whole space out of the gap into the aisle.
 3. **Exact refinement**: each end and the far side grow by up to 1.5 cells while the
    rectangle stays in the safe free space (shapely); then the rectangle is turned onto the
    obstacle boundary beyond its far side when that is within ``align_max_deg`` (turned about
    the middle of its far side, pushed out and shortened as needed, kept only if it still fits
-   at the kind's length).
+   at the kind's length, then grown again exactly as above); a turn under 1 deg is not made,
+   nor one onto a boundary whose segments disagree in direction (a jagged LiDAR wall).
 4. **Checks**: every point of the space (a 0.25 m lattice and the corners) has free-space
    existence >= ``min_existence``; the space is reachable: the space shrunk by half the
    vehicle width meets the component of the safe free space shrunk by half the vehicle width
@@ -34,10 +38,11 @@ Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
    (``bound_probe_m``): an obstacle (line or grown zone), else the label of the nearest
    free-space edge (``obstacle`` / ``field_of_view``), else nothing (``open``); an obstacle
    polyline within ``obstacle_reach_m`` straight out also bounds the side (fused free space
-   stops short of a car by its uncertain band). A space lies in a *gap*: its far side bounded,
-   and ``obstacle_ends`` (default both) of its ends bounded by an obstacle (a car, a wall): a
-   gap is measured between two objects. Free ground beside the end car of a row, the lane in
-   front of parked cars, a stretch only the field of view delimits are not gaps.
+   stops short of a car by its uncertain band). A space lies in a *gap*: no outer side (far,
+   front, back) open, and ``obstacle_sides`` (default 2) of them bounded by an obstacle: two
+   cars, or the kerb (wall) behind it and one car, the other end at the field of view. Free
+   ground beside the end car of a row with nothing seen behind it, the lane in front of parked
+   cars, a stretch of kerb that only the field of view delimits are not gaps.
 6. Overlapping candidates of one kind (the path may pass a gap twice) are merged: the larger
    space wins, others overlapping it by IoU > ``nms_iou`` are dropped.
 
@@ -58,7 +63,7 @@ from numpy.typing import NDArray
 from fencesctl.core.fences import Fences
 from fencesctl.core.transforms import wrap_angle
 from fencesctl.functions.params import ParkingParams, SpaceKind
-from fencesctl.functions.scene import BOUND_CODES, FencesScene
+from fencesctl.functions.scene import BOUND_CODES, FencesScene, SceneGeometry
 from fencesctl.functions.trajectory import Stations, Trajectory
 
 SIDES = ("left", "right")
@@ -67,9 +72,13 @@ EDGES = ("near", "far", "front", "back")
 """The four sides of a space: towards the lane, away from it, ahead (driving direction), behind."""
 _EXISTENCE_STEP_M = 0.25
 _MAX_JUMP_CELLS = 3
+"""A far bound moving by more than 3 cells between neighbouring stations (a slope of 72 deg) ends a run."""
 _LABEL_STEP_M = 0.1
 _EDGE_INSET_M = 0.01
-"""A far bound moving by more than 3 cells between neighbouring stations (a slope of 72 deg) ends a run."""
+_MIN_TURN_RAD = math.radians(1.0)
+"""Turns below 1 deg are not made: they move a 5.5 m space's corners by < 0.1 m (one search cell)."""
+_MAX_TURN_SPREAD_RAD = math.radians(3.0)
+"""The boundary directions beyond a far side must agree this well for a turn (median absolute deviation)."""
 _OPEN = BOUND_CODES.index("open")
 _OBSTACLE = BOUND_CODES.index("obstacle")
 
@@ -308,6 +317,35 @@ def _runs(ok: NDArray[np.bool_], cut: NDArray[np.bool_]) -> tuple[NDArray[np.int
     return np.flatnonzero(ok & ~prev_ok).astype(np.int64), np.flatnonzero(ok & ~next_ok).astype(np.int64)
 
 
+def _longest_true(mask: NDArray[np.bool_]) -> tuple[int, int]:
+    """First index and length of the longest run of True in ``mask`` (1-D); ``(0, 0)`` if none."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    if edges.size == 0:
+        return 0, 0
+    lengths = edges[1::2] - edges[::2]
+    k = int(np.argmax(lengths))
+    return int(edges[2 * k]), int(lengths[k])
+
+
+def _deepest_span(reach: NDArray[np.int64], min_cells: int, min_stations: int) -> tuple[int, int, int]:
+    """The deepest level of ``reach`` (cells) held by at least ``min_stations`` consecutive stations.
+
+    ``reach`` is one run (every value >= ``min_cells``, at least ``min_stations`` long), so the
+    level ``min_cells`` always qualifies; a level qualifies if any deeper one does, so a binary
+    search over levels finds the deepest. Returns the first and last station (inclusive) of the
+    longest stretch at that level, and the level.
+    """
+    lo, hi = min_cells, int(reach.max())
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if _longest_true(reach >= mid)[1] >= min_stations:
+            lo = mid
+        else:
+            hi = mid - 1
+    start, length = _longest_true(reach >= lo)
+    return start, start + length - 1, lo
+
+
 def _extended(st: Stations, lookahead_m: float, step_m: float) -> Stations:
     """``st`` with stations ``lookahead_m`` beyond both ends, straight along the end headings.
 
@@ -353,8 +391,7 @@ def _free_reach(
     free when its centre lies in the safe free space shrunk by half the cell diagonal, so the
     whole cell lies in the safe free space.
     """
-    inset = shapely.buffer(scene.safe, -step * math.sqrt(0.5), quad_segs=2) if not scene.safe.is_empty else scene.safe
-    shapely.prepare(inset)
+    inset = scene.safe_inset(step * math.sqrt(0.5))
     d = d_first + (np.arange(n_lateral) + 0.5) * step
     normal = st.left * sign
     pts = st.points[:, None, :] + d[None, :, None] * normal[:, None, :]
@@ -393,6 +430,25 @@ def _refine(
     return a0, a1, d_far
 
 
+def _boundary_turn(turn_rad: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """Whether the boundary beyond each space's far side gives it a direction, and the turn to it.
+
+    ``turn_rad`` is ``(C, K)``: per space, the angle (modulo 90 deg, in [-45, 45) deg) from its
+    axis to the obstacle segment nearest each of K probes (NaN: none within reach). The turn is
+    their median; it counts only when at least 3 probes found a segment and they agree (median
+    absolute deviation <= 3 deg): a boundary of short jagged segments, such as a wall a LiDAR
+    hit at grazing incidence from afar, has no direction to turn onto.
+    """
+    found = np.isfinite(turn_rad)
+    seen = found.sum(axis=1) >= 3
+    med = np.zeros(turn_rad.shape[0])
+    spread = np.full(turn_rad.shape[0], np.inf)
+    if np.any(seen):
+        med[seen] = np.nanmedian(turn_rad[seen], axis=1)
+        spread[seen] = np.nanmedian(np.abs(turn_rad[seen] - med[seen, None]), axis=1)
+    return seen & (spread <= _MAX_TURN_SPREAD_RAD), med
+
+
 def _align(
     scene: FencesScene,
     o: NDArray[np.float64],
@@ -422,12 +478,9 @@ def _align(
     yaw = np.arctan2(u[:, 1], u[:, 0])
     quarter = 0.5 * math.pi
     turn = (direction - yaw[:, None] + 0.5 * quarter) % quarter - 0.5 * quarter
-    seen = np.isfinite(turn).sum(axis=1) >= 3
-    med = np.zeros(c)
-    if np.any(seen):
-        med[seen] = np.nanmedian(turn[seen], axis=1)
+    agreed, med = _boundary_turn(turn)
     limit = math.radians(params.align_max_deg)
-    todo = np.flatnonzero(seen & (np.abs(med) > 1e-6) & (np.abs(med) <= limit))
+    todo = np.flatnonzero(agreed & (np.abs(med) >= _MIN_TURN_RAD) & (np.abs(med) <= limit))
     if todo.size == 0:
         return o, u, n, a0, a1, d_far
     o, u, n, a0, a1, d_far = o.copy(), u.copy(), n.copy(), a0.copy(), a1.copy(), d_far.copy()
@@ -497,8 +550,9 @@ def _candidates(
             ok = (reach >= n_depth) & (reach < n_lateral)
             first, last = _runs(ok, np.abs(np.diff(reach)) > _MAX_JUMP_CELLS)
             long_run = (last - first + 1) >= n_length
-            for i0, i1 in zip(first[long_run].tolist(), last[long_run].tolist(), strict=True):
-                far_cells = int(reach[i0 : i1 + 1].min())  # pushed against the nearest far bound
+            for r0, r1 in zip(first[long_run].tolist(), last[long_run].tolist(), strict=True):
+                k0, k1, far_cells = _deepest_span(reach[r0 : r1 + 1], n_depth, n_length)
+                i0, i1 = r0 + k0, r0 + k1
                 p0, p1 = st.points[i0], st.points[i1]
                 chord = p1 - p0
                 u = chord / max(float(np.hypot(*chord)), 1e-12)
@@ -520,10 +574,15 @@ def _candidates(
     s_side = np.array([q[6][0] for q in parts]).astype(np.int8)
     s_station = np.array([q[7][0] for q in parts])
     # 3. exact: grow the ends and push the far side to the bound (the cells are conservative)
-    a0, a1, d_far = _refine(
-        scene, o, uu, nn, a0, a1, d_far, size.depth_m, np.arange(1, 4, dtype=np.float64) * (0.5 * step)
-    )
-    o, uu, nn, a0, a1, d_far = _align(scene, o, uu, nn, a0, a1, d_far, size.depth_m, size.along_m, params)
+    shifts = np.arange(1, 4, dtype=np.float64) * (0.5 * step)
+    a0, a1, d_far = _refine(scene, o, uu, nn, a0, a1, d_far, size.depth_m, shifts)
+    turned = _align(scene, o, uu, nn, a0, a1, d_far, size.depth_m, size.along_m, params)
+    moved = np.flatnonzero(np.any(turned[1] != uu, axis=1))
+    o, uu, nn, a0, a1, d_far = turned
+    if moved.size:  # a turned space was pushed and shortened in whole steps: grow it back exactly
+        a0[moved], a1[moved], d_far[moved] = _refine(
+            scene, o[moved], uu[moved], nn[moved], a0[moved], a1[moved], d_far[moved], size.depth_m, shifts
+        )
     final = _rect_corners(o, uu, nn, a0, a1, d_far - size.depth_m, d_far)
     length = a1 - a0
     keep = _fits(scene, final) & (length >= size.along_m - 1e-9)
@@ -531,12 +590,11 @@ def _candidates(
     core = shapely.buffer(shapely.polygons(final), -(half_w - 1e-3), quad_segs=1, join_style="mitre")
     keep &= ~shapely.is_empty(core) & shapely.intersects(region, core)
     width_available = d_far - d_free
-    # 5. bounds: a gap is delimited by obstacles at both ends, its far side by an obstacle or the field of view
+    # 5. bounds: a gap is delimited on its far side and both ends (obstacle or field of view),
+    # by obstacles on at least obstacle_sides of them
     bounds = _bounds(scene, final, params.bound_probe_m, params.obstacle_reach_m)
-    front, back = bounds[:, EDGES.index("front")], bounds[:, EDGES.index("back")]
-    n_obstacle_ends = (front == _OBSTACLE).astype(np.int64) + (back == _OBSTACLE)
-    keep &= (front != _OPEN) & (back != _OPEN) & (n_obstacle_ends >= params.obstacle_ends)
-    keep &= bounds[:, EDGES.index("far")] != _OPEN
+    outer = bounds[:, [EDGES.index("far"), EDGES.index("front"), EDGES.index("back")]]
+    keep &= (outer != _OPEN).all(axis=1) & ((outer == _OBSTACLE).sum(axis=1) >= params.obstacle_sides)
     # 4. existence, on the survivors only (the costly check)
     min_ex = np.full(final.shape[0], -np.inf)
     if np.any(keep):
@@ -571,7 +629,13 @@ def _candidates(
     )
 
 
-def find_parking_spaces(fences: Fences, trajectory: Trajectory, params: ParkingParams | None = None) -> ParkingSpaces:
+def find_parking_spaces(
+    fences: Fences,
+    trajectory: Trajectory,
+    params: ParkingParams | None = None,
+    *,
+    geometry: SceneGeometry | None = None,
+) -> ParkingSpaces:
     """Parking spaces in one Fences set, reachable from the driven trajectory (see the module docstring).
 
     Args:
@@ -579,13 +643,16 @@ def find_parking_spaces(fences: Fences, trajectory: Trajectory, params: ParkingP
             trajectory's frame.
         trajectory: the driven ``base_link`` poses in ``fences.frame_id``.
         params: sizes, thresholds and search steps (defaults :class:`ParkingParams`).
+        geometry: the free space and grown obstacles of ``fences`` made with ``params``'
+            ``sigma_factor`` and ``clearance_m`` (:meth:`SceneGeometry.of`), when the caller
+            has them already; computed here otherwise.
 
     Returns:
         The spaces whose far side is bounded (by an obstacle or the field of view), with
         ``first_complete_ns = fences.stamp_ns`` (see :func:`first_complete` for a series of sets).
     """
     params = params or ParkingParams()
-    scene = FencesScene(fences, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m)
+    scene = FencesScene(fences, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m, geometry=geometry)
     region = _reachable_region(scene, trajectory, 0.5 * params.vehicle.width_m)
     parts = [
         _candidates(scene, trajectory, kind, params, region, fences.stamp_ns, fences.frame_id) for kind in params.kinds
