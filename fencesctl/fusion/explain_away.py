@@ -34,7 +34,8 @@ A stronger rule, ``P_i / max_j P_j`` (every cell relative to the most likely one
 parking gaps 1-2 % further but took obstacle evidence from bumpers and car sides seen at
 grazing angles, whose arcs touch them at one point and otherwise cross free space: the car
 park's completeness fell from 0.901 to 0.893 and the parked cars' observed ends from 0.64 to
-0.47 of their outline in the ultrasonic-only drive (``benchmarks/bench_evidence.py``).
+0.47 of their outline in the ultrasonic-only drive (``benchmarks/bench_evidence.py``, the parking
+scene with its earlier 1.9 m lane).
 
 Held evidence is fused in stamp order when a later reading reaches its due time, and all of it
 by :meth:`~fencesctl.fusion.tiled_grid.TiledGrid.flush` (``run`` and ``fuse`` flush before the
