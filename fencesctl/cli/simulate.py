@@ -3,24 +3,27 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 
 from fencesctl.cli.app import app
 from fencesctl.cli.common import FORCE_HELP, handle_errors, print_json, progress, stdout
 from fencesctl.core.errors import FencesValidationError
-from fencesctl.io.logwriter import LogFormat
-from fencesctl.io.paths import check_output_path
-from fencesctl.pipeline.simulate import SENSOR_KINDS, SimulationConfig, SimulationSummary, format_for, simulate_log
-from fencesctl.simulation.scenarios import SCENARIOS
+
+if TYPE_CHECKING:
+    from fencesctl.pipeline.simulate import SimulationSummary
 
 _FORMATS = ("mcap", "ros1", "ros2")
+SCENARIO_NAMES = ("car_park", "indoor", "parking", "street")
+"""The scenarios' names for ``--help``, which must not import the simulator (a test checks them against it)."""
+SENSOR_KINDS = ("lidar", "ultrasonic")
+"""The simulated sensor kinds, likewise (``fencesctl.pipeline.simulate.SENSOR_KINDS``)."""
 
 
 @app.command()
 def simulate(
-    scenario: str = typer.Argument(..., help=f"Scenario: {', '.join(sorted(SCENARIOS))}."),
+    scenario: str = typer.Argument(..., help=f"Scenario: {', '.join(SCENARIO_NAMES)}."),
     output: Path = typer.Option(..., "-o", "--output", help="Log to write (file, or folder for ros2)."),
     fmt: str | None = typer.Option(
         None, "--format", "-f", help="mcap | ros1 | ros2 (default: from the suffix: .mcap, .bag, else ros2)."
@@ -56,6 +59,11 @@ def simulate(
     parallel-parked cars and perpendicular bays.
     """
     with handle_errors("simulate"):
+        from fencesctl.io.logwriter import LogFormat
+        from fencesctl.io.paths import check_output_path
+        from fencesctl.pipeline.simulate import SimulationConfig, format_for, simulate_log
+        from fencesctl.simulation.scenarios import SCENARIOS
+
         if fmt is not None and fmt not in _FORMATS:
             msg = f"unknown format {fmt!r}; expected one of {', '.join(_FORMATS)}"
             raise FencesValidationError(msg)

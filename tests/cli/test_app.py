@@ -36,14 +36,34 @@ def test_version_and_help_import_no_heavy_module(args: list[str]) -> None:
 
 @pytest.mark.parametrize(
     "command",
-    [["run"], ["convert"], ["fuse"], ["extract"], ["info"], ["metrics"], ["metrics", "hits"], ["pipeline"], ["render"]],
+    [
+        ["run"],
+        ["convert"],
+        ["fuse"],
+        ["extract"],
+        ["info"],
+        ["metrics"],
+        ["metrics", "hits"],
+        ["pipeline"],
+        ["render"],
+        ["simulate"],
+    ],
 )
 def test_a_commands_help_imports_no_heavy_module(command: list[str]) -> None:
-    # the commands whose --help names values of the algorithm layer (scenario names, batch
-    # metrics, coarsening defaults, function kinds) still import it: simulate, batch, coarsen, functions
+    # batch, coarsen and functions still import the algorithm layer for --help: their option
+    # defaults and help texts are read from it (batch metrics, coarsening defaults, function kinds)
     text, heavy = _imported_after([*command, "--help"])
     assert heavy == []
     assert "Usage" in text
+
+
+def test_simulate_help_names_the_simulators_scenarios_and_sensors() -> None:
+    from fencesctl.cli.simulate import SCENARIO_NAMES, SENSOR_KINDS
+    from fencesctl.pipeline.simulate import SENSOR_KINDS as SIMULATED
+    from fencesctl.simulation.scenarios import SCENARIOS
+
+    assert tuple(sorted(SCENARIOS)) == SCENARIO_NAMES
+    assert SENSOR_KINDS == SIMULATED
 
 
 def test_listed_help_is_each_commands_own() -> None:
