@@ -11,8 +11,7 @@ from rich.table import Table
 
 from fencesctl.cli.app import app
 from fencesctl.cli.common import handle_errors, print_json, stdout
-from fencesctl.functions import BOUND_CODES, EDGES, SIDES, CorridorParams, ParkingParams, SpaceKind, VehicleParams
-from fencesctl.pipeline import functions_stage as stage
+from fencesctl.functions.params import CorridorParams, ParkingParams, SpaceKind, VehicleParams
 
 functions_app = typer.Typer(
     no_args_is_help=True,
@@ -70,6 +69,9 @@ def parking(
     OUT/parking_spaces.mcap and OUT/parking_spaces.foxglove.mcap (open with fences.mcap in Foxglove).
     """
     with handle_errors("functions parking"):
+        from fencesctl.functions import BOUND_CODES, EDGES, SIDES
+        from fencesctl.pipeline import functions_stage as stage
+
         if not (math.isfinite(window_s) and window_s > 0):
             msg = f"--window-s: expected seconds > 0, got {window_s}"
             raise typer.BadParameter(msg)
@@ -154,6 +156,8 @@ def corridor(
     obstacle polylines in OUT/corridor.mcap (+ corridor.foxglove.mcap views).
     """
     with handle_errors("functions corridor"):
+        from fencesctl.pipeline import functions_stage as stage
+
         params = CorridorParams(
             vehicle=VehicleParams(width_m=vehicle_width_m), station_step_m=station_step_m, max_lateral_m=max_lateral_m
         )

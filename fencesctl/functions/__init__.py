@@ -4,25 +4,64 @@ They read Fences only, so they run on fused sets and straight on sensor sets (th
 "sensors plugged directly to functions").
 """
 
-from fencesctl.functions.corridor import Corridor, driving_corridor
-from fencesctl.functions.params import (
-    DEFAULT_SIZES,
-    CorridorParams,
-    ParkingParams,
-    SpaceKind,
-    SpaceSize,
-    VehicleParams,
-)
-from fencesctl.functions.parking import (
-    EDGES,
-    SIDES,
-    ParkingSpaces,
-    find_parking_spaces,
-    first_complete,
-    suppress_overlaps,
-)
-from fencesctl.functions.scene import BOUND_CODES, FencesScene, SceneGeometry
-from fencesctl.functions.trajectory import Stations, Trajectory
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # names load their module on first use (PEP 562): a command's --help stays light
+    from fencesctl.functions.corridor import Corridor, driving_corridor
+    from fencesctl.functions.params import (
+        DEFAULT_SIZES,
+        CorridorParams,
+        ParkingParams,
+        SpaceKind,
+        SpaceSize,
+        VehicleParams,
+    )
+    from fencesctl.functions.parking import (
+        EDGES,
+        SIDES,
+        ParkingSpaces,
+        find_parking_spaces,
+        first_complete,
+        suppress_overlaps,
+    )
+    from fencesctl.functions.scene import BOUND_CODES, FencesScene, SceneGeometry
+    from fencesctl.functions.trajectory import Stations, Trajectory
+
+_LAZY: dict[str, str] = {
+    "Corridor": "corridor",
+    "driving_corridor": "corridor",
+    "DEFAULT_SIZES": "params",
+    "CorridorParams": "params",
+    "ParkingParams": "params",
+    "SpaceKind": "params",
+    "SpaceSize": "params",
+    "VehicleParams": "params",
+    "EDGES": "parking",
+    "SIDES": "parking",
+    "ParkingSpaces": "parking",
+    "find_parking_spaces": "parking",
+    "first_complete": "parking",
+    "suppress_overlaps": "parking",
+    "BOUND_CODES": "scene",
+    "FencesScene": "scene",
+    "SceneGeometry": "scene",
+    "Stations": "trajectory",
+    "Trajectory": "trajectory",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        msg = f"module 'fencesctl.functions' has no attribute {name!r}"
+        raise AttributeError(msg)
+    value = getattr(importlib.import_module(f"fencesctl.functions.{module}"), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "BOUND_CODES",

@@ -47,11 +47,13 @@ def test_version_and_help_import_no_heavy_module(args: list[str]) -> None:
         ["pipeline"],
         ["render"],
         ["simulate"],
+        ["functions"],
+        ["functions", "parking"],
     ],
 )
 def test_a_commands_help_imports_no_heavy_module(command: list[str]) -> None:
-    # batch, coarsen and functions still import the algorithm layer for --help: their option
-    # defaults and help texts are read from it (batch metrics, coarsening defaults, function kinds)
+    # batch and coarsen still import the algorithm layer for --help: their option defaults and
+    # help texts are read from it (the batch metrics, the coarsening defaults)
     text, heavy = _imported_after([*command, "--help"])
     assert heavy == []
     assert "Usage" in text
