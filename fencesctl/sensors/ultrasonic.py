@@ -69,6 +69,7 @@ whose positions are exact by construction.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -380,6 +381,15 @@ class UltrasonicModel:
             viewpoint=(0.0, 0.0, 0.0),
         )
         return Conversion(fences, counts)
+
+    def convert_many(self, readings: Sequence[UltrasonicReading], *, source: str) -> list[Conversion]:
+        """:meth:`convert_counted` of every reading, the acoustics vectorised over all of them.
+
+        Same sets and counters as one reading at a time (:mod:`fencesctl.sensors.ultrasonic_batch`).
+        """
+        from fencesctl.sensors.ultrasonic_batch import convert_readings
+
+        return convert_readings(self, readings, source=source)
 
     # -- pieces -----------------------------------------------------------------------------
 
