@@ -159,6 +159,7 @@ def _fan_loop(  # pragma: no cover - compiled; run by the tests through numba
     m = ang.shape[0]
     a0 = ang[0]
     two_pi = 2.0 * np.pi
+    last = 0  # the previous cell's index: neighbouring cells see nearly the same angle
     for i in range(flat.shape[0]):
         rr = flat[i] // cols
         cc = flat[i] - rr * cols
@@ -172,16 +173,16 @@ def _fan_loop(  # pragma: no cover - compiled; run by the tests through numba
         theta = a0 + w - np.pi
         if theta < a0 - 1e-12:
             theta += two_pi
-        # searchsorted(ang, theta, side="right") - 1, clipped to [0, m - 2]
-        lo = 0
-        hi = m
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if ang[mid] <= theta:
-                lo = mid + 1
-            else:
-                hi = mid
-        e = min(max(lo - 1, 0), m - 2)
+        # searchsorted(ang, theta, side="right") - 1 (the last index with ang <= theta, -1 if
+        # none; ang is non-decreasing), walked to from the previous cell's index instead of
+        # bisected: cells come row by row, so the walk is a step or two; then clipped to [0, m - 2]
+        j = last
+        while j + 1 < m and ang[j + 1] <= theta:
+            j += 1
+        while j >= 0 and ang[j] > theta:
+            j -= 1
+        last = max(j, 0)
+        e = min(max(j, 0), m - 2)
         ax = chain[e, 0]
         ay = chain[e, 1]
         abx = chain[e + 1, 0] - ax
