@@ -136,6 +136,10 @@ def lattice_window(
 _BYTES_PER_CELL = 48
 """Bytes per patch cell of :func:`rasterise_into` (float64 certainty and band, masks, log-odds, temporaries)."""
 
+_CHECKED_CELLS = 1 << 20
+"""Windows above this many cells (48 MiB of patch) are checked against the memory budget first;
+smaller ones cannot exhaust it, and the check (two ``sysconf`` calls) was a fixed cost per reading."""
+
 
 def rasterise(fences: Fences, resolution_m: float, params: FusionParams | None = None) -> Patch | None:
     """Inverse-sensor-model patch of one set on the world lattice of ``resolution_m`` cells.
@@ -154,12 +158,13 @@ def rasterise(fences: Fences, resolution_m: float, params: FusionParams | None =
     if window is None:
         return None
     row0, col0, spec = window
-    check_allocation(
-        float(spec.rows) * float(spec.cols),
-        _BYTES_PER_CELL,
-        f"the evidence patch of one set ({spec.rows} x {spec.cols} cells)",
-        f"set from {fences.source!r} at stamp_ns {fences.stamp_ns} spans too far for grid.resolution_m {resolution_m} m",
-    )
+    if spec.rows * spec.cols > _CHECKED_CELLS:
+        check_allocation(
+            float(spec.rows) * float(spec.cols),
+            _BYTES_PER_CELL,
+            f"the evidence patch of one set ({spec.rows} x {spec.cols} cells)",
+            f"set from {fences.source!r} at stamp_ns {fences.stamp_ns} spans too far for grid.resolution_m {resolution_m} m",
+        )
     logodds, observed = rasterise_into(fences, spec, params)
     return Patch(spec=spec, row0=row0, col0=col0, logodds=logodds, observed=observed)
 
@@ -176,20 +181,20 @@ def rasterise_into(
         bool mask of the cells the set reached.
     """
     params = FusionParams() if params is None else params
-    certainty, free = free_certainty(fences, spec, params)
-    band, reach = band_probability(fences, spec, params)
+    uv = spec.to_cell_coords(fences.coords)  # once for both passes
+    certainty, free = _free_certainty(fences, spec, params, uv)
+    band, reach = _band_probability(fences, spec, params, uv)
     observed = free | reach
     hit = np.flatnonzero(observed)
     band_hit = band.reshape(-1)[hit]
-    # occupied wins over free inside one reading: a reading never clears its own hits' band
+    # occupied wins over free inside one reading: a reading never clears its own hits' band;
+    # each probability is computed only where it is used (elementwise, so the same values)
     occ = band_hit > 0.5
-    p_hit = np.where(
-        occ,
-        occupied_probability(2.0 * (band_hit - 0.5), params),
-        free_probability(certainty.reshape(-1)[hit], params),
-    )
+    occ_at = np.flatnonzero(occ)
+    p_hit = free_probability(certainty.reshape(-1)[hit], params)
+    p_hit[occ_at] = occupied_probability(2.0 * (band_hit[occ_at] - 0.5), params)
     logodds = np.zeros(spec.shape, dtype=np.float32)
-    p_hit32 = np.clip(p_hit, params.reading_min_p, params.reading_max_p).astype(np.float32)
+    p_hit32 = np.minimum(np.maximum(p_hit, params.reading_min_p), params.reading_max_p).astype(np.float32)
     logodds.reshape(-1)[hit] = special.logit(p_hit32)
     return logodds, observed
 
@@ -208,22 +213,30 @@ def free_certainty(
         the bool fill mask.
     """
     params = FusionParams() if params is None else params
+    return _free_certainty(fences, spec, params, spec.to_cell_coords(fences.coords))
+
+
+def _free_certainty(
+    fences: Fences, spec: GridSpec, params: FusionParams, uv: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """:func:`free_certainty` with the vertices already in cell coordinates ``uv``."""
     certainty = np.zeros(spec.shape, dtype=np.float64)
     mask = np.zeros(spec.shape, dtype=bool)
     if spec.rows == 0 or spec.cols == 0:
         return certainty, mask
     is_polygon = fences.kind == ContourKind.POLYGON
-    outer = np.flatnonzero(
-        is_polygon & (fences.contour_class == ContourClass.FREE_SPACE) & (fences.parent_id == NO_PARENT)
-    )
+    top = fences.parent_id == NO_PARENT
+    outer = np.flatnonzero(is_polygon & (fences.contour_class == ContourClass.FREE_SPACE) & top)
     if outer.size == 0:
         return certainty, mask
-    uv = spec.to_cell_coords(fences.coords)
+    has_holes = not top.all()
+    offsets = fences.offsets.tolist()
     ring_segments: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None = None
     for k in outer.tolist():
-        rings = [k, *np.flatnonzero(is_polygon & (fences.parent_id == fences.contour_id[k])).tolist()]
-        ring_slices = [fences.contour_slice(r) for r in rings]
-        ring_uv = np.concatenate([uv[s] for s in ring_slices])
+        holes = np.flatnonzero(is_polygon & (fences.parent_id == fences.contour_id[k])).tolist() if has_holes else []
+        rings = [k, *holes]
+        ring_slices = [slice(offsets[r], offsets[r + 1]) for r in rings]
+        ring_uv = uv[ring_slices[0]] if len(rings) == 1 else np.concatenate([uv[s] for s in ring_slices])
         lo, hi = ring_uv.min(axis=0), ring_uv.max(axis=0)
         if hi[0] < -1 or hi[1] < -1 or lo[0] > spec.cols or lo[1] > spec.rows:
             continue
@@ -299,8 +312,8 @@ def _fan_values(
     chain_c = ring_c[order]
     apex_uv = ring_uv[apex]
     rel = chain - apex_uv
-    ang = np.unwrap(np.arctan2(rel[:, 1], rel[:, 0]))
-    step = np.diff(ang)
+    ang = _unwrap(np.arctan2(rel[:, 1], rel[:, 0]))
+    step = ang[1:] - ang[:-1]
     if step.size == 0 or not (np.all(step >= -1e-9) or np.all(step <= 1e-9)):
         return None
     if step.sum() < 0:
@@ -309,6 +322,18 @@ def _fan_values(
     if kernels.available():
         return kernels.fan_into(flat, spec.cols, apex_uv, chain, chain_c, ang, c_apex)
     return _fan_cells_numpy(flat, spec.cols, apex_uv, chain, chain_c, ang, c_apex)
+
+
+def _unwrap(angles: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``np.unwrap(angles)`` of a 1-D array, step for step (its generic axis handling was a fixed cost per fan)."""
+    dd = angles[1:] - angles[:-1]
+    ddmod = np.mod(dd + np.pi, 2.0 * np.pi) - np.pi
+    ddmod[(ddmod == -np.pi) & (dd > 0)] = np.pi
+    correct = ddmod - dd
+    correct[np.abs(dd) < np.pi] = 0.0
+    out = angles.copy()
+    out[1:] = angles[1:] + np.cumsum(correct)
+    return out
 
 
 def _fan_cells_numpy(
@@ -467,6 +492,13 @@ def band_probability(
         the bool mask of cells within the cutoff of some segment.
     """
     params = FusionParams() if params is None else params
+    return _band_probability(fences, spec, params, spec.to_cell_coords(fences.coords))
+
+
+def _band_probability(
+    fences: Fences, spec: GridSpec, params: FusionParams, uv: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """:func:`band_probability` with the vertices already in cell coordinates ``uv``."""
     p_flat = np.full(spec.rows * spec.cols, 0.5, dtype=np.float64)
     reach_flat = np.zeros(spec.rows * spec.cols, dtype=bool)
     shape = spec.shape
@@ -477,7 +509,6 @@ def band_probability(
     if not np.any(is_obstacle):
         return p_flat.reshape(shape), reach_flat.reshape(shape)
     i0, i1 = seg_start[is_obstacle], seg_end[is_obstacle]
-    uv = spec.to_cell_coords(fences.coords)
     p0, p1 = uv[i0], uv[i1]
     floor = params.min_sigma_cells
     s0 = np.maximum(fences.sigma_m[i0] / spec.resolution_m, floor)
