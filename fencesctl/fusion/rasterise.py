@@ -232,6 +232,7 @@ def _free_certainty(
     has_holes = not top.all()
     offsets = fences.offsets.tolist()
     ring_segments: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None = None
+    filled = False
     for k in outer.tolist():
         holes = np.flatnonzero(is_polygon & (fences.parent_id == fences.contour_id[k])).tolist() if has_holes else []
         rings = [k, *holes]
@@ -250,8 +251,13 @@ def _free_certainty(
             sl = ring_slices[0]
             values = _fan_values(flat, spec, uv[sl], fences.existence[sl], fan)
             if values is not None:
-                certainty.reshape(-1)[flat] = np.maximum(certainty.reshape(-1)[flat], values)
-                mask |= fill
+                if filled:
+                    certainty.reshape(-1)[flat] = np.maximum(certainty.reshape(-1)[flat], values)
+                    mask |= fill
+                else:  # the first polygon filled: nothing to take the larger value of yet
+                    certainty.reshape(-1)[flat] = np.maximum(values, 0.0)
+                    mask = fill
+                filled = True
                 continue
         if ring_segments is None:  # only polygons that are not fans need the edges
             ring_segments = segments(fences)
@@ -269,6 +275,7 @@ def _free_certainty(
         )
         certainty.reshape(-1)[flat] = np.maximum(certainty.reshape(-1)[flat], values)
         mask |= fill
+        filled = True
     return certainty, mask
 
 
