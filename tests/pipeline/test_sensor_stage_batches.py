@@ -9,12 +9,13 @@ from typing import Any
 import numpy as np
 import pytest
 
+from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import Fences
 from fencesctl.core.transforms import SE2
 from fencesctl.io.decode import iter_readings
 from fencesctl.io.reader import open_log
 from fencesctl.pipeline.config import PIPELINES_DIR, PipelineConfig, load_config
-from fencesctl.pipeline.sensor_stage import SensorStage
+from fencesctl.pipeline.sensor_stage import SensorStage, _moved_sets
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 
@@ -143,3 +144,25 @@ def test_grid_and_fused_fences_equal_the_reference_path() -> None:
     np.testing.assert_array_equal(fused[0].offsets, fused[1].offsets)
     np.testing.assert_allclose(fused[0].coords, fused[1].coords, rtol=0, atol=1e-6)
     np.testing.assert_allclose(fused[0].existence, fused[1].existence, rtol=0, atol=1e-5)
+
+
+def test_sets_are_moved_exactly_as_one_at_a_time() -> None:
+    """``_moved_sets`` gives ``Fences.transformed`` bit for bit, viewpoint and frame included."""
+    config = load_config(PIPELINES_DIR / "street.yaml")
+    with open_log(SAMPLES / "street.mcap") as source:
+        stage = SensorStage(source, config)
+        readings = list(itertools.islice(iter_readings(source, [p.topic for p in stage.plans]), 30))
+        sets = [stage.models[r.topic].convert(r, source=stage.sources[r.topic]) for r in readings]
+    rng = np.random.default_rng(5)
+    poses = np.column_stack(
+        [rng.uniform(-500, 500, len(sets)), rng.uniform(-500, 500, len(sets)), rng.uniform(-7, 7, len(sets))]
+    )
+    moved = _moved_sets(sets, poses, "map")
+    for got, fences, (x, y, yaw) in zip(moved, sets, poses.tolist(), strict=True):
+        want = fences.transformed(SE2(x, y, yaw), "map")
+        np.testing.assert_array_equal(got.coords, want.coords)
+        assert got.viewpoint == want.viewpoint
+        assert (got.frame_id, got.stamp_ns, got.source) == (want.frame_id, want.stamp_ns, want.source)
+        assert not got.coords.flags.writeable
+    with pytest.raises(FencesValidationError, match="non-finite"):
+        _moved_sets(sets[:2], np.array([[0.0, 0.0, 0.0], [np.nan, 1.0, 0.0]]), "map")
