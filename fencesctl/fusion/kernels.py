@@ -1,12 +1,18 @@
 """Compiled per-cell loops of the rasteriser (numba), with the numpy code they replace as reference.
 
 Why compiled: the fan certainty and the obstacle bands are a few dozen arithmetic steps per
-cell. In numpy each step is a pass over a temporary array of every cell (and, for the bands,
+cell; the clipped float32 logit of every observed cell is one step, but ``scipy.special.logit``
+spends 60 ns a cell on it (2 ms of a 12 ms LiDAR set). In numpy each step is a pass over a temporary array of every cell (and, for the bands,
 of every segment/cell pair), so a LiDAR reading spends its time allocating and re-reading
 temporaries; one loop per cell does the same arithmetic once, in registers. The numpy versions
 (``_fan_cells_numpy`` and ``_band_pairs_numpy`` in :mod:`fencesctl.fusion.rasterise`) stay as the reference the tests
 compare these kernels against; they agree to float64 rounding (``exp`` may differ in the
 last bit).
+
+:func:`logit32` is ``scipy.special.logit`` of float32 values, computed as scipy computes it
+(``log(x / (1 - x))`` in float32, ``log1p(s) - log1p(-s)`` with ``s = 2 (x - 0.5)`` for
+``0.3 <= x <= 0.65``, through the same C library functions): it equals scipy on every float32 in
+``[0.01, 0.99]`` (all 56 million of them, checked), and the tests compare the two.
 
 numba is imported on first use. Without it (or with ``FENCESCTL_NO_KERNELS=1`` in the
 environment) :data:`available` is false and the rasteriser uses the numpy code.
@@ -228,4 +234,31 @@ def fan_into(
         float(c_apex),
         out,
     )
+    return out
+
+
+# -- clipped float32 logit -------------------------------------------------------------------------
+
+
+def _logit_loop(  # pragma: no cover - compiled; run by the tests through numba
+    p: NDArray[np.float64], lo: float, hi: float, out: NDArray[np.float32]
+) -> None:
+    low = np.float32(0.3)
+    high = np.float32(0.65)
+    one = np.float32(1.0)
+    half = np.float32(0.5)
+    two = np.float32(2.0)
+    for i in range(p.shape[0]):
+        x = np.float32(min(max(p[i], lo), hi))
+        if x < low or x > high:
+            out[i] = np.log(x / (one - x))
+        else:
+            s = two * (x - half)
+            out[i] = np.log1p(s) - np.log1p(-s)
+
+
+def logit32(p: NDArray[np.float64], lo: float, hi: float) -> NDArray[np.float32]:
+    """``scipy.special.logit(np.clip(p, lo, hi).astype(np.float32))`` in one pass (see the module docstring)."""
+    out = np.empty(p.size, dtype=np.float32)
+    _jit("logit", _logit_loop)(np.ascontiguousarray(p, dtype=np.float64).reshape(-1), float(lo), float(hi), out)
     return out

@@ -44,9 +44,10 @@ frame becomes a window of log-odds increments on the world cell lattice:
   replaces the free value. Probabilities are clipped to ``[reading_min_p, reading_max_p]``
   and turned into log-odds; cells no contour reached get exactly 0 and ``observed = False``.
 
-The per-cell loops of the fans and the bands run compiled (:mod:`fencesctl.fusion.kernels`,
-numba) when numba imports; ``_fan_cells_numpy`` and ``_band_pairs_numpy`` are the same
-arithmetic in numpy, kept as the reference and the fallback.
+The per-cell loops of the fans and the bands, and the clipped float32 logit of the observed
+cells, run compiled (:mod:`fencesctl.fusion.kernels`, numba) when numba imports;
+``_fan_cells_numpy``, ``_band_pairs_numpy`` and ``scipy.special.logit`` are the same arithmetic,
+kept as the reference and the fallback.
 
 Cell convention: :class:`~fencesctl.core.grid.GridSpec`; continuous ``(col, row)`` from
 :meth:`GridSpec.to_cell_coords` put cell centres on integers, as OpenCV's pixel centres.
@@ -194,8 +195,11 @@ def rasterise_into(
     p_hit = free_probability(certainty.reshape(-1)[hit], params)
     p_hit[occ_at] = occupied_probability(2.0 * (band_hit[occ_at] - 0.5), params)
     logodds = np.zeros(spec.shape, dtype=np.float32)
-    p_hit32 = np.minimum(np.maximum(p_hit, params.reading_min_p), params.reading_max_p).astype(np.float32)
-    logodds.reshape(-1)[hit] = special.logit(p_hit32)
+    if kernels.available():
+        logodds.reshape(-1)[hit] = kernels.logit32(p_hit, params.reading_min_p, params.reading_max_p)
+    else:
+        p_hit32 = np.minimum(np.maximum(p_hit, params.reading_min_p), params.reading_max_p).astype(np.float32)
+        logodds.reshape(-1)[hit] = special.logit(p_hit32)
     return logodds, observed
 
 

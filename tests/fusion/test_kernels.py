@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy import special
 
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
 from fencesctl.core.grid import GridSpec
@@ -165,3 +166,18 @@ def test_a_fan_with_linear_certainty_matches_the_analytic_value() -> None:
     assert inside.sum() > 500
     # the far boundary is a chord polygon of the arc: its range is within 4 (1 - cos(0.5 deg)) of 4 m
     np.testing.assert_allclose(certainty[rows[inside], cols[inside]], 0.8 * (1 - r[inside] / 4.0), atol=2e-4)
+
+
+def test_logit_equals_scipy_on_every_float32_near_the_branches_and_the_clip() -> None:
+    """Every float32 around scipy's branch points (0.3, 0.65), the clip bounds and 0.5, and a sweep."""
+    lo, hi = 0.12, 0.97
+    pieces = [np.linspace(0.0, 1.0, 200_001)]
+    for centre in (0.3, 0.65, 0.5, lo, hi):
+        bits = np.float32(centre).view(np.int32)
+        pieces.append(np.arange(bits - 5000, bits + 5000, dtype=np.int32).view(np.float32).astype(np.float64))
+    p = np.concatenate(pieces)
+    want = special.logit(np.clip(p, lo, hi).astype(np.float32))
+    np.testing.assert_array_equal(kernels.logit32(p, lo, hi), want)
+    # and without a clip that hides the extremes
+    q = p[(p > 1e-6) & (p < 1 - 1e-6)]
+    np.testing.assert_array_equal(kernels.logit32(q, 0.0, 1.0), special.logit(q.astype(np.float32)))
