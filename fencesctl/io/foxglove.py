@@ -124,24 +124,26 @@ def contour_thickness_m(fences: Fences) -> NDArray[np.float64]:
 _IDENTITY = fm.Pose(position=fm.Vector3(x=0.0, y=0.0, z=0.0), orientation=fm.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
 
 
-def _vertex_color_objects(code: NDArray[np.int64], alpha: NDArray[np.float64]) -> list[Any]:
-    """One ``Color`` per vertex, built once per distinct (palette code, alpha step) and shared.
+@functools.cache
+def _color_table() -> NDArray[np.object_]:
+    """Every vertex ``Color`` there can be, by key ``code * (ALPHA_STEPS + 1) + alpha step``, built once.
 
-    Alphas are multiples of ``1 / ALPHA_STEPS``, so a set has at most ``len(PALETTE) *
-    (ALPHA_STEPS + 1)`` distinct colours, and typically a few dozen for thousands of vertices.
+    Alphas are multiples of ``1 / ALPHA_STEPS``, so there are ``len(PALETTE) * (ALPHA_STEPS + 1)``
+    (1,028) distinct vertex colours in all; the sets share them.
     """
+    table = np.empty(len(PALETTE) * (ALPHA_STEPS + 1), dtype=object)
+    for code, (r, g, b) in enumerate(PALETTE):
+        for step in range(ALPHA_STEPS + 1):
+            table[code * (ALPHA_STEPS + 1) + step] = fm.Color(r=r, g=g, b=b, a=step / ALPHA_STEPS)
+    return table
+
+
+def _vertex_color_objects(code: NDArray[np.int64], alpha: NDArray[np.float64]) -> list[Any]:
+    """One ``Color`` per vertex, looked up in :func:`_color_table` (shared, not built per vertex or per set)."""
     if code.size == 0:
         return []
     key = code * (ALPHA_STEPS + 1) + np.rint(alpha * ALPHA_STEPS).astype(np.int64)
-    unique, inverse = np.unique(key, return_inverse=True)
-    palette = np.asarray(PALETTE)
-    table = np.empty(unique.size, dtype=object)
-    for i, (c, a) in enumerate(
-        zip((unique // (ALPHA_STEPS + 1)).tolist(), (unique % (ALPHA_STEPS + 1)).tolist(), strict=True)
-    ):
-        r, g, b = palette[c].tolist()
-        table[i] = fm.Color(r=r, g=g, b=b, a=a / ALPHA_STEPS)
-    colors: list[Any] = table[inverse.reshape(-1)].tolist()
+    colors: list[Any] = _color_table()[key].tolist()
     return colors
 
 
