@@ -34,6 +34,7 @@ from fencesctl.io.reader import LogSource
 from fencesctl.pipeline.config import PipelineConfig
 from fencesctl.sensors import get_model
 from fencesctl.sensors.base import SensorModel
+from fencesctl.sensors.ultrasonic import UltrasonicModel
 
 BATCH_READINGS = 256
 """Readings decoded, converted and placed together (one pose interpolation per sensor frame each)."""
@@ -326,23 +327,34 @@ class SensorStage:
                 placed[i] = (topic, fences, pose)
         return [p for p in placed if p is not None]
 
+    def _group_key(self, topic: str) -> Any:
+        """Topics converted together: ultrasonic sensors with equal parameters share one call, others go by topic."""
+        model = self.models[topic]
+        return ("ultrasonic", model.params) if isinstance(model, UltrasonicModel) else topic
+
     def _convert_batch(self, chunk: list[Any]) -> list[Fences]:
-        """The sets of ``chunk`` in order; a model with ``convert_many`` converts its topic's readings together."""
-        by_topic: dict[str, list[int]] = {}
+        """The sets of ``chunk`` in order; a model with ``convert_many`` converts its readings together.
+
+        A topic's readings form one call; the readings of all ultrasonic topics whose models
+        have equal parameters form one call as well (each set keeps its topic's source name).
+        """
+        keys = {topic: self._group_key(topic) for topic in self.models}
+        groups: dict[Any, list[int]] = {}
         for i, reading in enumerate(chunk):
-            by_topic.setdefault(reading.topic, []).append(i)
+            groups.setdefault(keys[reading.topic], []).append(i)
         out: list[Fences | None] = [None] * len(chunk)
-        for topic, rows in by_topic.items():
-            model = self.models[topic]
+        for key, rows in groups.items():
+            model = self.models[chunk[rows[0]].topic]
             many = getattr(model, "convert_many", None)
             if many is not None and len(rows) > 1:
-                conversions = many([chunk[i] for i in rows], source=self.sources[topic])
+                names = [self.sources[chunk[i].topic] for i in rows]
+                conversions = many([chunk[i] for i in rows], source=names if isinstance(key, tuple) else names[0])
             else:
-                conversions = [model.convert_counted(chunk[i], source=self.sources[topic]) for i in rows]
+                conversions = [model.convert_counted(chunk[i], source=self.sources[chunk[i].topic]) for i in rows]
             for i, conversion in zip(rows, conversions, strict=True):
                 for name, n in conversion.counts.items():
                     if n:
-                        self.model_counts[topic, name] += int(n)
+                        self.model_counts[chunk[i].topic, name] += int(n)
                 out[i] = conversion.fences
         return [f for f in out if f is not None]
 

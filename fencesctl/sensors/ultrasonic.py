@@ -382,10 +382,11 @@ class UltrasonicModel:
         )
         return Conversion(fences, counts)
 
-    def convert_many(self, readings: Sequence[UltrasonicReading], *, source: str) -> list[Conversion]:
+    def convert_many(self, readings: Sequence[UltrasonicReading], *, source: str | Sequence[str]) -> list[Conversion]:
         """:meth:`convert_counted` of every reading, the acoustics vectorised over all of them.
 
-        Same sets and counters as one reading at a time (:mod:`fencesctl.sensors.ultrasonic_batch`).
+        Same sets and counters as one reading at a time (:mod:`fencesctl.sensors.ultrasonic_batch`);
+        ``source`` is one name, or one per reading (sensors that share this model's parameters).
         """
         from fencesctl.sensors.ultrasonic_batch import convert_readings
 

@@ -42,8 +42,18 @@ _FREE = int(ContourClass.FREE_SPACE)
 _OBSTACLE_CLASS = int(ContourClass.OBSTACLE)
 
 
-def convert_readings(model: UltrasonicModel, readings: Sequence[UltrasonicReading], *, source: str) -> list[Conversion]:
-    """``[model.convert_counted(r, source=source) for r in readings]``, the acoustics batched."""
+def convert_readings(
+    model: UltrasonicModel, readings: Sequence[UltrasonicReading], *, source: str | Sequence[str]
+) -> list[Conversion]:
+    """``[model.convert_counted(r, source=source) for r in readings]``, the acoustics batched.
+
+    ``source`` is one name for all readings or one per reading (several sensors of one model
+    converted together: the per-call set-up is paid once).
+    """
+    sources = [source] * len(readings) if isinstance(source, str) else list(source)
+    if len(sources) != len(readings):
+        msg = f"convert_readings: {len(sources)} source names for {len(readings)} readings"
+        raise ValueError(msg)
     p = model.params
     groups: dict[float, list[int]] = {}
     for i, r in enumerate(readings):
@@ -54,15 +64,16 @@ def convert_readings(model: UltrasonicModel, readings: Sequence[UltrasonicReadin
             geometries[max_range] = model._geometry(readings[rows[0]])
     except ReadingError:
         # the reference raises for the first such reading in log order
-        return [model.convert_counted(r, source=source) for r in readings]
+        return [model.convert_counted(r, source=name) for r, name in zip(readings, sources, strict=True)]
     out: list[Conversion | None] = [None] * len(readings)
     for max_range, rows in groups.items():
         g = geometries[max_range]
         if g.edge_rad <= 0.0:
             for i in rows:
-                out[i] = model.convert_counted(readings[i], source=source)
+                out[i] = model.convert_counted(readings[i], source=sources[i])
             continue
-        for i, conversion in zip(rows, _convert_group(model, [readings[i] for i in rows], g, source), strict=True):
+        converted = _convert_group(model, [readings[i] for i in rows], g, [sources[i] for i in rows])
+        for i, conversion in zip(rows, converted, strict=True):
             out[i] = conversion
     return [c for c in out if c is not None]
 
@@ -85,7 +96,7 @@ def _step_counts(span: NDArray[np.float64], step: float, *, odd: bool) -> NDArra
 
 
 def _convert_group(
-    model: UltrasonicModel, readings: list[UltrasonicReading], g: _Geometry, source: str
+    model: UltrasonicModel, readings: list[UltrasonicReading], g: _Geometry, sources: list[str]
 ) -> list[Conversion]:
     """Readings of one maximum range (geometry ``g``, a non-empty field of view)."""
     p = model.params
@@ -141,6 +152,12 @@ def _convert_group(
 
     which_free = np.full(b, -1, dtype=np.int64)
     which_free[with_echo] = np.arange(with_echo.size)
+    # the per-contour columns of a set with k arcs, the same for every reading with k echoes
+    most = int(n_echoes.max(initial=0))
+    kinds = [np.array([_POLYGON] + [_POLYLINE] * k, dtype=np.int8) for k in range(most + 1)]
+    classes = [np.array([_FREE] + [_OBSTACLE_CLASS] * k, dtype=np.int8) for k in range(most + 1)]
+    ids = [np.arange(1 + k, dtype=np.int64) for k in range(most + 1)]
+    parents = [np.full(1 + k, NO_PARENT, dtype=np.int64) for k in range(most + 1)]
     out: list[Conversion] = []
     t_xy, t_sigma, t_label, t_ex = free_template
     for i, rd in enumerate(readings):
@@ -160,13 +177,13 @@ def _convert_group(
             sigma_m=np.concatenate([f_sigma, arc_sigma[v0:v1]]),
             existence=np.concatenate([f_ex, arc_ex[v0:v1]]),
             label=np.concatenate([f_label, np.full(v1 - v0, _OBSTACLE, dtype=np.int8)]),
-            kind=np.array([_POLYGON] + [_POLYLINE] * k, dtype=np.int8),
-            contour_class=np.array([_FREE] + [_OBSTACLE_CLASS] * k, dtype=np.int8),
-            contour_id=np.arange(1 + k, dtype=np.int64),
-            parent_id=np.full(1 + k, NO_PARENT, dtype=np.int64),
+            kind=kinds[k],
+            contour_class=classes[k],
+            contour_id=ids[k],
+            parent_id=parents[k],
             stamp_ns=rd.stamp_ns,
             frame_id=rd.frame_id,
-            source=source,
+            source=sources[i],
             viewpoint=(0.0, 0.0, 0.0),
         )
         counts = {

@@ -86,7 +86,7 @@ def test_the_group_path_runs_for_the_common_case() -> None:
     model = UltrasonicModel()
     rs = [reading(), reading(2.0)]
     g = model._geometry(rs[0])
-    assert len(_convert_group(model, rs, g, "us")) == 2
+    assert len(_convert_group(model, rs, g, ["us", "us2"])) == 2
 
 
 def test_a_reading_below_the_reference_range_fails_like_the_reference() -> None:
@@ -111,3 +111,14 @@ def test_a_reading_below_the_reference_range_fails_like_the_reference() -> None:
 def test_any_batch_equals_the_reference(specs: list[tuple[list[float], float]], step_deg: float) -> None:
     readings = [reading(*echoes, stamp=i, max_range=m, index=i) for i, (echoes, m) in enumerate(specs)]
     check(UltrasonicModel(UltrasonicParams(angle_step_deg=step_deg)), readings)
+
+
+def test_one_source_name_per_reading() -> None:
+    model = UltrasonicModel()
+    readings = [reading(2.0, stamp=1), reading(stamp=2), reading(1.0, 3.0, stamp=3)]
+    names = ["/us/front", "/us/left", "/us/front"]
+    got = model.convert_many(readings, source=names)
+    for conversion, r, name in zip(got, readings, names, strict=True):
+        assert_same(conversion.fences, model.convert(r, source=name))
+    with pytest.raises(ValueError, match="2 source names for 3 readings"):
+        model.convert_many(readings, source=names[:2])
