@@ -7,7 +7,8 @@ sigmas, split at invalid beams) and the same breakpoint clusters.
 
 Ultrasonic: :class:`fencesctl.sensors.UltrasonicModel` on single readings with 0, 1 and 3
 echoes, against a baseline that finds the field-of-view boundary by one scalar root search
-(``scipy.optimize.brentq``) per boundary angle.
+(``scipy.optimize.brentq``) per boundary angle; and ``convert_many`` on a batch of 252 readings
+of 12 sensors (rates in readings per second) against ``convert_counted`` one reading at a time.
 
 Run: ``.venv/bin/python benchmarks/bench_sensors.py [--seconds 1.0]``.
 """
@@ -183,6 +184,7 @@ def rate(fn: Callable[[], Any], seconds: float) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=1.0, help="measuring time per case")
+    parser.add_argument("--skip-lidar", action="store_true", help="only the ultrasonic cases")
     args = parser.parse_args()
     # the paper's semantics, which the naive loop implements: r_vanish at the maximum range,
     # every no-return beam clears; the model also inserts step vertices at range jumps, which
@@ -192,7 +194,7 @@ def main() -> None:
     default_model = LidarModel()
     decimating = LidarModel(LidarParams(max_error_m=0.05))
     print(f"{'case':<44}{'model /s':>12}{'baseline /s':>14}{'ratio':>9}")
-    for n, span in ((1081, 270.0), (1800, 360.0)):
+    for n, span in () if args.skip_lidar else ((1081, 270.0), (1800, 360.0)):
         rd = room_scan(n, span)
         ours, theirs = model.convert(rd, source="lidar"), naive_lidar(rd, params)
         # same free polygons (the naive loop does not join clusters across the 360 deg seam)
@@ -213,6 +215,16 @@ def main() -> None:
         a = rate(partial(us.convert, rd_us, source="us"), args.seconds)
         b = rate(partial(naive_ultrasonic, us, rd_us), args.seconds)
         print(f"{f'ultrasonic, {len(echoes)} echoes (baseline: FoV only)':<44}{a:>12.0f}{b:>14.0f}{a / b:>8.1f}x")
+    # the batched model against its per-reading reference: 12 sensors x 21 readings (one pipeline
+    # batch of 256), a third without echo, the others with one to three
+    rng = np.random.default_rng(1)
+    batch = [
+        UltrasonicReading(i, f"us{i % 12}", 0.5, 0.2, 5.0, np.sort(rng.uniform(0.3, 4.9, i % 4))) for i in range(252)
+    ]
+    names = [r.frame_id for r in batch]
+    a = rate(partial(us.convert_many, batch, source=names), args.seconds) * len(batch)
+    b = rate(lambda: [us.convert_counted(r, source=r.frame_id) for r in batch], args.seconds) * len(batch)
+    print(f"{'ultrasonic convert_many, 252 readings (vs one by one)':<44}{a:>12.0f}{b:>14.0f}{a / b:>8.1f}x")
 
 
 if __name__ == "__main__":
