@@ -15,6 +15,7 @@ from fencesctl.io.decode import iter_readings
 from fencesctl.io.reader import open_log
 from fencesctl.sensors import UltrasonicModel, UltrasonicParams
 from fencesctl.sensors.ultrasonic_batch import _convert_group
+from fencesctl.testing import assert_fences_equal
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 
@@ -27,13 +28,7 @@ def reading(*echoes: float, stamp: int = 7, max_range: float = 5.0, index: int =
 
 
 def assert_same(a: Fences, b: Fences) -> None:
-    assert (a.stamp_ns, a.frame_id, a.source, a.viewpoint) == (b.stamp_ns, b.frame_id, b.source, b.viewpoint)
-    np.testing.assert_array_equal(a.offsets, b.offsets)
-    np.testing.assert_allclose(a.coords, b.coords, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(a.sigma_m, b.sigma_m, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(a.existence, b.existence, rtol=0, atol=1e-15)
-    for name in ("label", "kind", "contour_class", "contour_id", "parent_id"):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert_fences_equal(a, b, atol=1e-12)
 
 
 def check(model: UltrasonicModel, readings: list[UltrasonicReading]) -> None:
