@@ -69,6 +69,7 @@ whose positions are exact by construction.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -380,6 +381,16 @@ class UltrasonicModel:
             viewpoint=(0.0, 0.0, 0.0),
         )
         return Conversion(fences, counts)
+
+    def convert_many(self, readings: Sequence[UltrasonicReading], *, source: str | Sequence[str]) -> list[Conversion]:
+        """:meth:`convert_counted` of every reading, the acoustics vectorised over all of them.
+
+        Same sets and counters as one reading at a time (:mod:`fencesctl.sensors.ultrasonic_batch`);
+        ``source`` is one name, or one per reading (sensors that share this model's parameters).
+        """
+        from fencesctl.sensors.ultrasonic_batch import convert_readings
+
+        return convert_readings(self, readings, source=source)
 
     # -- pieces -----------------------------------------------------------------------------
 
