@@ -187,9 +187,11 @@ def main() -> None:
     parser.add_argument("--skip-lidar", action="store_true", help="only the ultrasonic cases")
     args = parser.parse_args()
     # the paper's semantics, which the naive loop implements: r_vanish at the maximum range,
-    # every no-return beam clears; the model also inserts step vertices at range jumps, which
-    # the comparison below leaves out
-    params = LidarParams(min_object_width_m=None, min_no_return_beams=1)
+    # every no-return beam clears to it at full certainty (the default clears 5 m at half); the
+    # model also inserts step vertices at range jumps, which the comparison below leaves out
+    params = LidarParams(
+        min_object_width_m=None, min_no_return_beams=1, no_return_range_m=None, no_return_certainty_fraction=1.0
+    )
     model = LidarModel(params)
     default_model = LidarModel()
     decimating = LidarModel(LidarParams(max_error_m=0.05))
