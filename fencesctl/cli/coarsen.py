@@ -11,12 +11,13 @@ from rich.table import Table
 from fencesctl.cli.app import app
 from fencesctl.cli.common import EXIT_THRESHOLD, handle_errors, print_json, stderr, stdout
 from fencesctl.cli.stages import progress_bar, warn
+from fencesctl.coarsening.defaults import OBSTACLE_FACTOR
 from fencesctl.core.errors import PipelineConfigError
-from fencesctl.pipeline import coarsen_stage
-from fencesctl.pipeline.config import CoarsenConfig
 
 
 def _print_curve(rows: list[dict[str, object]], outdir: Path) -> None:
+    from fencesctl.pipeline import coarsen_stage
+
     table = Table(title=f"coarsening curve ({outdir / coarsen_stage.CURVE_TABLE})", title_justify="left")
     keys = ["kind", "max_bytes", "met", "tolerance_m", "nbytes", "bytes_share", "free_lost_share", "obstacle_chamfer_m"]
     keys += ["sigma_growth_m", "violations"]
@@ -49,7 +50,7 @@ def coarsen(
         None, "--truth", help="Log with ground truth for the curve (default: the log in summary.json, if it has truth)."
     ),
     obstacle_factor: float = typer.Option(
-        coarsen_stage.DEFAULT_OBSTACLE_FACTOR,
+        OBSTACLE_FACTOR,
         "--obstacle-factor",
         min=1.0,
         help="Obstacle contours use this multiple of the tolerance (their error moves into sigma_m; "
@@ -80,6 +81,9 @@ def coarsen(
     and completeness.
     """
     with handle_errors("coarsen"):
+        from fencesctl.pipeline import coarsen_stage
+        from fencesctl.pipeline.config import CoarsenConfig
+
         if curve:
             if tolerance_m is not None or max_bytes is not None:
                 msg = "--curve sweeps its own budgets; leave out --tolerance-m and --max-bytes"

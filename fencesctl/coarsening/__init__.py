@@ -8,16 +8,47 @@
 * :func:`cdr_nbytes` is the exact size of a set as the ``fencesctl_msgs/msg/Fences`` message.
 """
 
-from fencesctl.coarsening.budget import MIN_TOLERANCE_M, BudgetResult, coarsen_to_budget
-from fencesctl.coarsening.size import cdr_nbytes, cdr_nbytes_for
-from fencesctl.coarsening.vertex_removal import (
-    CONTACT_M,
-    OBSTACLE_FACTOR,
-    RELABEL_FACTOR,
-    Coarsening,
-    coarsen,
-    coarsen_detailed,
-)
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # names load their module on first use (PEP 562): configs and --help stay light
+    from fencesctl.coarsening.budget import MIN_TOLERANCE_M, BudgetResult, coarsen_to_budget
+    from fencesctl.coarsening.size import cdr_nbytes, cdr_nbytes_for
+    from fencesctl.coarsening.vertex_removal import (
+        CONTACT_M,
+        OBSTACLE_FACTOR,
+        RELABEL_FACTOR,
+        Coarsening,
+        coarsen,
+        coarsen_detailed,
+    )
+
+_LAZY: dict[str, str] = {
+    "MIN_TOLERANCE_M": "budget",
+    "BudgetResult": "budget",
+    "coarsen_to_budget": "budget",
+    "cdr_nbytes": "size",
+    "cdr_nbytes_for": "size",
+    "CONTACT_M": "vertex_removal",
+    "OBSTACLE_FACTOR": "defaults",
+    "RELABEL_FACTOR": "defaults",
+    "Coarsening": "vertex_removal",
+    "coarsen": "vertex_removal",
+    "coarsen_detailed": "vertex_removal",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        msg = f"module 'fencesctl.coarsening' has no attribute {name!r}"
+        raise AttributeError(msg)
+    value = getattr(importlib.import_module(f"fencesctl.coarsening.{module}"), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "CONTACT_M",

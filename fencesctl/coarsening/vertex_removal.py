@@ -89,6 +89,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from fencesctl.coarsening.defaults import OBSTACLE_FACTOR, RELABEL_FACTOR
 from fencesctl.coarsening.holes import merge_holes
 from fencesctl.coarsening.polylines import absorb_polylines, join_polylines
 from fencesctl.coarsening.repair import repair_free_polygons
@@ -108,12 +109,6 @@ _INF_RANK = np.iinfo(np.int64).max
 
 MAX_RUN = 4
 """Most consecutive vertices one removal replaces by a single chord."""
-
-OBSTACLE_FACTOR = 4.0
-"""Default tolerance of obstacle contours as a multiple of the free-space one (see the module docstring)."""
-
-RELABEL_FACTOR = 10.0
-"""Default ``relabel_m`` as a multiple of the tolerance (see the module docstring, rule 2)."""
 
 
 @dataclass(frozen=True, eq=False)

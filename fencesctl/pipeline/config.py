@@ -19,7 +19,7 @@ from typing import Any
 
 import yaml
 
-from fencesctl.coarsening.vertex_removal import OBSTACLE_FACTOR
+from fencesctl.coarsening.defaults import OBSTACLE_FACTOR
 from fencesctl.core.config import from_mapping, load_yaml, to_mapping
 from fencesctl.core.errors import PipelineConfigError
 from fencesctl.extraction.params import ExtractionParams

@@ -49,11 +49,11 @@ def test_version_and_help_import_no_heavy_module(args: list[str]) -> None:
         ["simulate"],
         ["functions"],
         ["functions", "parking"],
+        ["coarsen"],
     ],
 )
 def test_a_commands_help_imports_no_heavy_module(command: list[str]) -> None:
-    # batch and coarsen still import the algorithm layer for --help: their option defaults and
-    # help texts are read from it (the batch metrics, the coarsening defaults)
+    # batch still imports the metrics for --help: its --metric help lists them from the registry
     text, heavy = _imported_after([*command, "--help"])
     assert heavy == []
     assert "Usage" in text
