@@ -280,6 +280,9 @@ class PipelineConfig:
         for name, params in self.sensors.defaults.items():
             defaults[name] = {**defaults.get(name, {}), **params}
         data["sensors"]["defaults"] = defaults
+        data["sensors"]["visibility"] = {
+            name: to_mapping(self.visibility(None, name)) for name in registry.model_names()
+        }
         data["pose"]["mounts"] = {k: to_mapping(v) for k, v in self.pose.mounts.items()}
         return data
 

@@ -105,6 +105,10 @@ def test_visibility_defaults_and_overrides() -> None:
     assert cfg.visibility("/radar", "radar").explains_away is False
     off = parse_config({"sensors": {"visibility": {"ultrasonic": {"explains_away": False}}}})
     assert off.visibility("/us", "ultrasonic").explains_away is False
+    shown = parse_config({}).to_dict()["sensors"]["visibility"]  # what `pipeline show` prints: defaults filled in
+    assert shown["ultrasonic"] == {"sees": ["low", "tall"], "clears": True, "marks": True, "explains_away": True}
+    assert shown["lidar"]["explains_away"] is False
+    assert parse_config(off.to_dict()).visibility("/us", "ultrasonic").explains_away is False
     with pytest.raises(PipelineConfigError, match="explains_away"):
         parse_config({"sensors": {"visibility": {"ultrasonic": {"explains_away": "yes"}}}})
     with pytest.raises(PipelineConfigError, match=r"sensors\.visibility\.lidar\.see"):
