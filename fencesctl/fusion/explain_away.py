@@ -50,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from fencesctl.core.grid import GridSpec
 from fencesctl.fusion.evidence import occupied_probability
 from fencesctl.fusion.logodds import expit, logit
 from fencesctl.fusion.params import FusionParams
@@ -89,7 +90,7 @@ def split_patch(patch: Patch) -> tuple[Patch, Patch | None]:
     r0, r1, c0, c1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
     res = patch.spec.resolution_m
     row0, col0 = patch.row0 + r0, patch.col0 + c0
-    spec = type(patch.spec)(col0 * res, row0 * res, res, r1 - r0, c1 - c0, patch.spec.frame_id)
+    spec = GridSpec(col0 * res, row0 * res, res, r1 - r0, c1 - c0, patch.spec.frame_id)
     window = (slice(r0, r1), slice(c0, c1))
     logodds = np.where(positive[window], patch.logodds[window], np.float32(0.0)).astype(np.float32)
     return free, Patch(spec, row0, col0, logodds, positive[window].copy())
