@@ -10,8 +10,9 @@
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from fencesctl.core.lazy import lazy_attributes
 
 if TYPE_CHECKING:  # names load their module on first use (PEP 562): configs and --help stay light
     from fencesctl.coarsening.budget import MIN_TOLERANCE_M, BudgetResult, coarsen_to_budget
@@ -40,14 +41,7 @@ _LAZY: dict[str, str] = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        msg = f"module 'fencesctl.coarsening' has no attribute {name!r}"
-        raise AttributeError(msg)
-    value = getattr(importlib.import_module(f"fencesctl.coarsening.{module}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, _LAZY)
 
 
 __all__ = [

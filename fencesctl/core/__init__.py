@@ -6,8 +6,7 @@ so that a command's ``--help`` and the error types do not pull in numpy, OpenCV 
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from fencesctl.core.errors import (
     FencesError,
@@ -18,6 +17,7 @@ from fencesctl.core.errors import (
     ReadingError,
     SchemaError,
 )
+from fencesctl.core.lazy import lazy_attributes
 
 if TYPE_CHECKING:
     from fencesctl.core.fences import NO_PARENT, Contour, ContourClass, ContourKind, Fences, Label
@@ -35,14 +35,7 @@ _LAZY: dict[str, str] = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        msg = f"module 'fencesctl.core' has no attribute {name!r}"
-        raise AttributeError(msg)
-    value = getattr(importlib.import_module(f"fencesctl.core.{module}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, _LAZY)
 
 
 __all__ = [

@@ -6,8 +6,9 @@ They read Fences only, so they run on fused sets and straight on sensor sets (th
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from fencesctl.core.lazy import lazy_attributes
 
 if TYPE_CHECKING:  # names load their module on first use (PEP 562): a command's --help stays light
     from fencesctl.functions.corridor import Corridor, driving_corridor
@@ -53,14 +54,7 @@ _LAZY: dict[str, str] = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        msg = f"module 'fencesctl.functions' has no attribute {name!r}"
-        raise AttributeError(msg)
-    value = getattr(importlib.import_module(f"fencesctl.functions.{module}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, _LAZY)
 
 
 __all__ = [
