@@ -281,7 +281,8 @@ class PipelineConfig:
             defaults[name] = {**defaults.get(name, {}), **params}
         data["sensors"]["defaults"] = defaults
         data["sensors"]["visibility"] = {
-            name: to_mapping(self.visibility(None, name)) for name in registry.model_names()
+            **data["sensors"]["visibility"],  # models outside the registry keep what the config says
+            **{name: to_mapping(self.visibility(None, name)) for name in registry.model_names()},
         }
         data["pose"]["mounts"] = {k: to_mapping(v) for k, v in self.pose.mounts.items()}
         return data

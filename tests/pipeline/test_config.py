@@ -109,6 +109,8 @@ def test_visibility_defaults_and_overrides() -> None:
     assert shown["ultrasonic"] == {"sees": ["low", "tall"], "clears": True, "marks": True, "explains_away": True}
     assert shown["lidar"]["explains_away"] is False
     assert parse_config(off.to_dict()).visibility("/us", "ultrasonic").explains_away is False
+    radar = parse_config({"sensors": {"visibility": {"radar": {"sees": ["tall"], "clears": False}}}})
+    assert radar.to_dict()["sensors"]["visibility"]["radar"]["clears"] is False  # not dropped by the filling in
     with pytest.raises(PipelineConfigError, match="explains_away"):
         parse_config({"sensors": {"visibility": {"ultrasonic": {"explains_away": "yes"}}}})
     with pytest.raises(PipelineConfigError, match=r"sensors\.visibility\.lidar\.see"):
