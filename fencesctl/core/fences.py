@@ -284,18 +284,70 @@ class Fences:
             target_from_frame: pose of this set's frame expressed in the target frame.
             frame_id: name of the target frame.
         """
-        # A rigid transform of finite points is finite and changes no other field, so the
-        # moved set needs no re-validation: copy and swap the coordinates.
-        moved = copy.copy(self)
         coords = target_from_frame.apply(self.coords)
-        coords.setflags(write=False)
-        object.__setattr__(moved, "coords", coords)
-        object.__setattr__(moved, "frame_id", frame_id)
+        view = None
         if self.viewpoint is not None:
             x, y, yaw = self.viewpoint
             ((vx, vy),) = target_from_frame.apply(np.array([[x, y]]))
-            heading = float(wrap_angle(yaw + target_from_frame.yaw_rad))
-            object.__setattr__(moved, "viewpoint", (float(vx), float(vy), heading))
+            view = (float(vx), float(vy), float(wrap_angle(yaw + target_from_frame.yaw_rad)))
+        return self._moved(coords, frame_id, view)
+
+    @staticmethod
+    def transformed_many(sets: Sequence[Fences], poses: ArrayLike, frame_id: str) -> list[Fences]:
+        """``[f.transformed(SE2(*pose), frame_id) for f, pose in zip(sets, poses)]`` in one pass over all vertices.
+
+        The arithmetic of :meth:`SE2.apply <fencesctl.core.transforms.SE2.apply>` (``math.cos`` /
+        ``math.sin`` of each yaw, ``c x - s y + x0``, ``s x + c y + y0``, the heading wrapped), so
+        the sets equal :meth:`transformed`'s to the bit.
+
+        Raises:
+            FencesValidationError: if a pose has a non-finite component (as ``SE2`` refuses it).
+        """
+        if not sets:
+            return []
+        counts = np.fromiter((f.n_vertices for f in sets), dtype=np.int64, count=len(sets))
+        pose_rows = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+        if not np.isfinite(pose_rows).all():
+            bad = pose_rows[~np.isfinite(pose_rows).all(axis=1)][0].tolist()
+            msg = f"a pose in frame {frame_id!r} has a non-finite component: {bad}"
+            raise FencesValidationError(msg)
+        yaws = pose_rows[:, 2].tolist()
+        cos = np.array([math.cos(a) for a in yaws])
+        sin = np.array([math.sin(a) for a in yaws])
+        coords = np.concatenate([f.coords for f in sets])
+        c, s_ = np.repeat(cos, counts), np.repeat(sin, counts)
+        x0, y0 = np.repeat(pose_rows[:, 0], counts), np.repeat(pose_rows[:, 1], counts)
+        out = np.empty_like(coords)
+        out[:, 0] = c * coords[:, 0] - s_ * coords[:, 1] + x0
+        out[:, 1] = s_ * coords[:, 0] + c * coords[:, 1] + y0
+        views = np.array([f.viewpoint if f.viewpoint is not None else (0.0, 0.0, 0.0) for f in sets], dtype=np.float64)
+        vx = cos * views[:, 0] - sin * views[:, 1] + pose_rows[:, 0]
+        vy = sin * views[:, 0] + cos * views[:, 1] + pose_rows[:, 1]
+        heading = wrap_angle(views[:, 2] + pose_rows[:, 2])
+        starts = np.concatenate([[0], np.cumsum(counts)]).tolist()
+        return [
+            f._moved(
+                out[starts[k] : starts[k + 1]],
+                frame_id,
+                None if f.viewpoint is None else (float(vx[k]), float(vy[k]), float(heading[k])),
+            )
+            for k, f in enumerate(sets)
+        ]
+
+    def _moved(
+        self, coords: NDArray[np.float64], frame_id: str, viewpoint: tuple[float, float, float] | None
+    ) -> Fences:
+        """A copy with its coordinates, frame and viewpoint swapped.
+
+        A rigid move of finite points is finite and changes no other field, so the moved set
+        needs no re-validation.
+        """
+        moved = copy.copy(self)
+        coords.setflags(write=False)
+        object.__setattr__(moved, "coords", coords)
+        object.__setattr__(moved, "frame_id", frame_id)
+        if viewpoint is not None:
+            object.__setattr__(moved, "viewpoint", viewpoint)
         return moved
 
     def __repr__(self) -> str:

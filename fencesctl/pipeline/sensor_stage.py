@@ -10,9 +10,7 @@ and the summary says so.
 
 from __future__ import annotations
 
-import copy
 import itertools
-import math
 import time
 from collections import Counter
 from collections.abc import Iterator
@@ -20,14 +18,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-from fencesctl.core.errors import FencesValidationError, PipelineConfigError
+from fencesctl.core.errors import PipelineConfigError
 from fencesctl.core.fences import Fences
 from fencesctl.core.findings import Findings
 from fencesctl.core.poses import PoseStatus
 from fencesctl.core.readings import StampedPose
-from fencesctl.core.transforms import wrap_angle
 from fencesctl.io.decode import ULTRASOUND, DecodeStats, iter_readings, role_of
 from fencesctl.io.pose_source import PoseData, PoseResolver, no_poses_note, read_pose_data, resolver_from_data
 from fencesctl.io.reader import LogSource
@@ -66,50 +62,6 @@ class StageClock:
     def as_dict(self) -> dict[str, float]:
         """Rounded seconds per step."""
         return {k: round(v, 4) for k, v in sorted(self.seconds.items())}
-
-
-def _moved_sets(sets: list[Fences], poses: NDArray[np.float64], frame_id: str) -> list[Fences]:
-    """``[f.transformed(SE2(*pose), frame_id) for f, pose in zip(sets, poses)]`` with one pass over all vertices.
-
-    The arithmetic of :meth:`SE2.apply <fencesctl.core.transforms.SE2.apply>` and
-    :meth:`Fences.transformed <fencesctl.core.fences.Fences.transformed>` (``math.cos`` /
-    ``math.sin`` of each yaw, ``c x - s y + x0``, ``s x + c y + y0``, the heading wrapped), so the
-    sets are the same to the bit; a rigid move of finite points needs no re-validation, so each
-    set is a copy with its coordinates, frame and viewpoint swapped, as there.
-    """
-    if not sets:
-        return []
-    counts = np.fromiter((f.n_vertices for f in sets), dtype=np.int64, count=len(sets))
-    pose_rows = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
-    if not np.isfinite(pose_rows).all():  # what SE2 refuses, as the per-set move did
-        msg = f"a pose in frame {frame_id!r} has a non-finite component: {pose_rows[~np.isfinite(pose_rows).all(axis=1)][0].tolist()}"
-        raise FencesValidationError(msg)
-    yaws = pose_rows[:, 2].tolist()
-    cos = np.array([math.cos(a) for a in yaws])
-    sin = np.array([math.sin(a) for a in yaws])
-    coords = np.concatenate([f.coords for f in sets])
-    c, s_ = np.repeat(cos, counts), np.repeat(sin, counts)
-    x0, y0 = np.repeat(pose_rows[:, 0], counts), np.repeat(pose_rows[:, 1], counts)
-    out = np.empty_like(coords)
-    out[:, 0] = c * coords[:, 0] - s_ * coords[:, 1] + x0
-    out[:, 1] = s_ * coords[:, 0] + c * coords[:, 1] + y0
-    out.setflags(write=False)
-    views = np.array([f.viewpoint if f.viewpoint is not None else (0.0, 0.0, 0.0) for f in sets], dtype=np.float64)
-    vx = cos * views[:, 0] - sin * views[:, 1] + pose_rows[:, 0]
-    vy = sin * views[:, 0] + cos * views[:, 1] + pose_rows[:, 1]
-    heading = wrap_angle(views[:, 2] + pose_rows[:, 2])
-    ends = np.cumsum(counts).tolist()
-    moved: list[Fences] = []
-    start = 0
-    for k, (fences, end) in enumerate(zip(sets, ends, strict=True)):
-        copy_ = copy.copy(fences)
-        object.__setattr__(copy_, "coords", out[start:end])
-        object.__setattr__(copy_, "frame_id", frame_id)
-        if fences.viewpoint is not None:
-            object.__setattr__(copy_, "viewpoint", (float(vx[k]), float(vy[k]), float(heading[k])))
-        moved.append(copy_)
-        start = end
-    return moved
 
 
 def plan_topics(log: LogSource, config: PipelineConfig, ignored: dict[str, str] | None = None) -> list[TopicPlan]:
@@ -315,7 +267,7 @@ class SensorStage:
             ok = [j for j, v in enumerate(valid.tolist()) if v]
             for j in np.flatnonzero(~valid).tolist():
                 self.pose_skips[converted[rows[j]][0], PoseStatus(int(status[j])).name.lower()] += 1
-            moved = _moved_sets([converted[rows[j]][3] for j in ok], poses[ok], fixed)
+            moved = Fences.transformed_many([converted[rows[j]][3] for j in ok], poses[ok], fixed)
             base_rows = base.tolist()
             for j, fences in zip(ok, moved, strict=True):
                 i = rows[j]

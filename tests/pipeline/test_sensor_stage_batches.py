@@ -15,7 +15,7 @@ from fencesctl.core.transforms import SE2
 from fencesctl.io.decode import iter_readings
 from fencesctl.io.reader import open_log
 from fencesctl.pipeline.config import PIPELINES_DIR, PipelineConfig, load_config
-from fencesctl.pipeline.sensor_stage import SensorStage, _moved_sets
+from fencesctl.pipeline.sensor_stage import SensorStage
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 
@@ -147,7 +147,7 @@ def test_grid_and_fused_fences_equal_the_reference_path() -> None:
 
 
 def test_sets_are_moved_exactly_as_one_at_a_time() -> None:
-    """``_moved_sets`` gives ``Fences.transformed`` bit for bit, viewpoint and frame included."""
+    """``Fences.transformed_many`` gives ``Fences.transformed`` bit for bit, viewpoint and frame included."""
     config = load_config(PIPELINES_DIR / "street.yaml")
     with open_log(SAMPLES / "street.mcap") as source:
         stage = SensorStage(source, config)
@@ -157,7 +157,7 @@ def test_sets_are_moved_exactly_as_one_at_a_time() -> None:
     poses = np.column_stack(
         [rng.uniform(-500, 500, len(sets)), rng.uniform(-500, 500, len(sets)), rng.uniform(-7, 7, len(sets))]
     )
-    moved = _moved_sets(sets, poses, "map")
+    moved = Fences.transformed_many(sets, poses, "map")
     for got, fences, (x, y, yaw) in zip(moved, sets, poses.tolist(), strict=True):
         want = fences.transformed(SE2(x, y, yaw), "map")
         np.testing.assert_array_equal(got.coords, want.coords)
@@ -165,4 +165,4 @@ def test_sets_are_moved_exactly_as_one_at_a_time() -> None:
         assert (got.frame_id, got.stamp_ns, got.source) == (want.frame_id, want.stamp_ns, want.source)
         assert not got.coords.flags.writeable
     with pytest.raises(FencesValidationError, match="non-finite"):
-        _moved_sets(sets[:2], np.array([[0.0, 0.0, 0.0], [np.nan, 1.0, 0.0]]), "map")
+        Fences.transformed_many(sets[:2], np.array([[0.0, 0.0, 0.0], [np.nan, 1.0, 0.0]]), "map")
