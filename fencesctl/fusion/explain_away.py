@@ -13,7 +13,7 @@ The rule used here, for a sensor configured with ``explains_away`` (default: ult
 
 * the reading's free space is fused at once, as for any sensor (its own arc's band stays out of
   it, as always);
-* its obstacle evidence is held for ``fusion.explain_away_lag_s`` of log time (2 s), so that
+* its obstacle evidence is held for ``fusion.explain_away_lag_s`` of log time (4 s), so that
   the readings that pass the gap next have cleared it, and then fused with each cell's
   strength ``s`` scaled by ``min(1, P_i / min(0.5, max_j P_j))``: ``P`` the fused occupancy
   probability of the cells the arc reaches, read from the layers the sensor sees, just
@@ -37,6 +37,24 @@ park's completeness fell from 0.901 to 0.893 and the parked cars' observed ends 
 0.47 of their outline in the ultrasonic-only drive (``benchmarks/bench_evidence.py``, the parking
 scene with its earlier 1.9 m lane).
 
+**Free space beyond the first echo.** A lobe's free space ends at its first echo, so the ground
+between a parked car's bumper and the kerb behind a gap, whose lobes always hold the nearer
+bumper, was never cleared. A reading with two or more echoes also carries free space of low
+existence up to its last echo (:mod:`fencesctl.sensors.ultrasonic`): the sound went that far,
+but the first echo's reflector, in a direction the reading does not know, shadows part of it.
+The map knows where that reflector is not. That free space is held for
+``fusion.beyond_echo_lag_s`` (2 s, so that the readings around it have looked) and then each of
+its cells beyond the first echo is fused, with the reading's own free certainty (the polygon's
+existence scaled up to that of the reading's own free space at the sensor), only if along the
+ray from the sensor (samples every half cell) every echo's *shell*, from one cell before the
+echo's range to ``fusion.beyond_echo_shell_m`` (0.3 m) behind it, where that echo's reflector
+lies, is believed free (``P <= miss_p``, 0.4: at least one full free reading's worth), and no
+cell after the first echo is believed occupied (``P > 0.5``: the side of a car, which a sonar
+sees only where it faces the sensor, stops the ray before the car's inside). Unknown cells
+after the shells do not stop it: they are what this clears. The echo arcs wait longer (4 s)
+than this free space (2 s), so that the arcs of a bumper seen obliquely, whose ends cross the
+ground behind the gap's ends, are explained away by it rather than blocking it.
+
 Held evidence is fused in stamp order when a later reading reaches its due time, and all of it
 by :meth:`~fencesctl.fusion.tiled_grid.TiledGrid.flush` (``run`` and ``fuse`` flush before the
 final fused set; the periodic sets of ``run.extract_every_s`` leave out the echoes of the last
@@ -45,16 +63,35 @@ final fused set; the periodic sets of ``run.extract_every_s`` leave out the echo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.fusion.evidence import occupied_probability
 from fencesctl.fusion.logodds import expit, logit
 from fencesctl.fusion.params import FusionParams
 from fencesctl.fusion.rasterise import Patch
+
+
+@dataclass(frozen=True, eq=False)
+class Beyond:
+    """Free evidence of one reading beyond its first echo, waiting with its echoes.
+
+    Args:
+        patch: the negative increments of the reading's free polygons that do not start at
+            the sensor (``observed`` where they are < 0).
+        origin_xy: the sensor's position in the grid frame, metres.
+        echoes_m: ranges from the sensor of the reading's echoes before the region's far end
+            (its arcs but the last), ascending: the reflectors whose direction is unknown.
+    """
+
+    patch: Patch
+    origin_xy: tuple[float, float]
+    echoes_m: tuple[float, ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,14 +101,101 @@ class HeldEchoes:
     Args:
         due_ns: log time from which it is fused, integer nanoseconds.
         stamp_ns: the reading's stamp (decay ages the cells from it).
-        patch: the reading's positive increments only (``observed`` where they are > 0).
+        patch: the reading's positive increments only (``observed`` where they are > 0);
+            ``None`` if it has none.
         planes: indices of the grid layers the sensor sees.
+        beyond: its free space beyond the first echo, if any.
     """
 
     due_ns: int
     stamp_ns: int
-    patch: Patch
+    patch: Patch | None
     planes: tuple[int, ...]
+    beyond: Beyond | None = None
+
+
+_REACH_TOLERANCE_M = 1e-6
+
+
+def beyond_contours(fences: Fences) -> NDArray[np.bool_]:
+    """``(K,)`` mask of the free polygons reaching beyond the set's nearest echo.
+
+    An ultrasonic reading's own free space ends at its first echo; a free polygon of the set
+    that reaches further is its free space of low existence up to its last echo
+    (:mod:`fencesctl.sensors.ultrasonic`). Nothing without a viewpoint or an echo arc.
+    """
+    out = np.zeros(fences.n_contours, dtype=bool)
+    free = (
+        (fences.kind == ContourKind.POLYGON)
+        & (fences.contour_class == ContourClass.FREE_SPACE)
+        & (fences.parent_id == NO_PARENT)
+    )
+    arcs = fences.contour_class == ContourClass.OBSTACLE
+    if fences.viewpoint is None or free.sum() < 2 or not arcs.any():
+        return out
+    d = np.hypot(*(fences.coords - np.asarray(fences.viewpoint[:2])).T)
+    nearest = np.full(fences.n_contours, np.inf)
+    farthest = np.zeros(fences.n_contours)
+    np.minimum.at(nearest, fences.vertex_contour, d)
+    np.maximum.at(farthest, fences.vertex_contour, d)
+    first = float(nearest[arcs].min())
+    out[free] = farthest[free] > first + _REACH_TOLERANCE_M
+    return out
+
+
+def beyond_cleared(beyond: Beyond, belief_logodds: NDArray[np.float32], params: FusionParams) -> Patch | None:
+    """The cells of ``beyond`` whose ray from the sensor no reflector blocks, by the fused map.
+
+    A cell is kept if, along the ray from the sensor to it, no sample from one cell before the
+    first echo on is believed occupied (``P > 0.5``), and every sample in the shell of each
+    echo before it (one cell before the echo's range to ``fusion.beyond_echo_shell_m`` after
+    it: where that echo's reflector lies) is believed free (``P <= fusion.miss_p``).
+    ``belief_logodds`` is the fused log-odds of the patch's window (the largest over the
+    sensor's layers); samples outside it count as unknown.
+    """
+    patch = beyond.patch
+    cells = np.flatnonzero(patch.observed)
+    if cells.size == 0:
+        return None
+    res = patch.spec.resolution_m
+    rows, cols = patch.logodds.shape
+    r, c = np.divmod(cells, cols)
+    ox, oy = beyond.origin_xy
+    dx = (patch.col0 + c + 0.5) * res - ox
+    dy = (patch.row0 + r + 0.5) * res - oy
+    rho = np.hypot(dx, dy)
+    step = 0.5 * res
+    echoes = np.asarray(beyond.echoes_m, dtype=np.float64)
+    start = float(echoes[0]) - res
+    k = math.ceil((float(rho.max()) - start) / step) + 1
+    s = start + step * np.arange(max(k, 1))
+    ux, uy = dx / np.maximum(rho, 1e-12), dy / np.maximum(rho, 1e-12)
+    sc = np.floor((ox + ux[:, None] * s[None, :]) / res).astype(np.int64) - patch.col0
+    sr = np.floor((oy + uy[:, None] * s[None, :]) / res).astype(np.int64) - patch.row0
+    inside = (sc >= 0) & (sc < cols) & (sr >= 0) & (sr < rows)
+    lo = np.where(inside, belief_logodds[np.clip(sr, 0, rows - 1), np.clip(sc, 0, cols - 1)], np.float32(0.0))
+    valid = s[None, :] <= rho[:, None]
+    # the reading's own free space covers everything before its first echo
+    before = np.asarray(rho < float(echoes[0]), dtype=bool)
+    near_echo = (s[:, None] >= echoes[None, :] - res) & (s[:, None] <= echoes[None, :] + params.beyond_echo_shell_m)
+    shell = np.asarray(near_echo.any(axis=1), dtype=bool)
+    free_lo = math.log(params.miss_p / (1.0 - params.miss_p))
+    blocked = before | (valid & ((lo > 0.0) | (shell[None, :] & (lo > free_lo)))).any(axis=1)
+    keep = cells[~blocked]
+    if keep.size == 0:
+        return None
+    observed = np.zeros_like(patch.observed)
+    observed.reshape(-1)[keep] = True
+    logodds = np.where(observed, patch.logodds, np.float32(0.0)).astype(np.float32)
+    return Patch(patch.spec, patch.row0, patch.col0, logodds, observed)
+
+
+def free_part(patch: Patch) -> Patch | None:
+    """The negative increments of ``patch`` (``observed`` where < 0), ``None`` if there are none."""
+    negative = patch.logodds < 0
+    if not negative.any():
+        return None
+    return Patch(patch.spec, patch.row0, patch.col0, np.where(negative, patch.logodds, np.float32(0.0)), negative)
 
 
 def split_patch(patch: Patch) -> tuple[Patch, Patch | None]:

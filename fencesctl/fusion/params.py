@@ -50,8 +50,17 @@ class FusionParams:
         explain_away_lag_s: log time for which the obstacle evidence of a sensor that
             ``explains_away`` (``sensors.visibility``; default: ultrasonic) is held before it is
             fused, scaled by what the readings of that time saw
-            (:mod:`fencesctl.fusion.explain_away`). 2 s: a car passing a 6 m parking gap at
-            walking pace has faced all of it; 0 scales by what was seen before the echo only.
+            (:mod:`fencesctl.fusion.explain_away`). 4 s: a car passing a 6 m parking gap at
+            walking pace has faced all of it, and the free space beyond the first echoes of
+            those readings (``beyond_echo_lag_s``, 2 s) is in by then; 0 scales by what was
+            seen before the echo only.
+        beyond_echo_shell_m: depth behind an ultrasonic reading's first echo in which its
+            unknown reflector may lie; the reading's free space beyond the first echo is fused
+            only along rays that the fused map shows free through this shell and not blocked
+            after it (:mod:`fencesctl.fusion.explain_away`). 0.3 m.
+        beyond_echo_lag_s: log time for which that free space is held before the map is asked
+            (2 s: the readings around it have seen the shell; shorter than
+            ``explain_away_lag_s``, so that it explains the arcs of the same place away).
 
     Raises:
         PipelineConfigError: naming the ``fusion.<field>`` and the bad value.
@@ -70,7 +79,9 @@ class FusionParams:
     repeat_view_distance_m: float = 0.05
     repeat_view_angle_deg: float = 1.0
     free_needs_every_class: bool = True
-    explain_away_lag_s: float = 2.0
+    explain_away_lag_s: float = 4.0
+    beyond_echo_shell_m: float = 0.3
+    beyond_echo_lag_s: float = 2.0
 
     def __post_init__(self) -> None:
         def fail(name: str, value: object, want: str) -> None:
@@ -100,11 +111,18 @@ class FusionParams:
         ):
             fail("decay_half_life_s", self.decay_half_life_s, "None or a finite number of seconds > 0")
         self._check_repeat_view(fail)
-        lag = self.explain_away_lag_s
-        if not (isinstance(lag, int | float) and math.isfinite(lag) and 0 <= lag <= 3600):
-            fail("explain_away_lag_s", lag, "a number of seconds in [0, 3600]")
+        self._check_held(fail)
         if not (isinstance(self.polygon_shift_bits, int) and 0 <= self.polygon_shift_bits <= 16):
             fail("polygon_shift_bits", self.polygon_shift_bits, "an integer in 0..16")
+
+    def _check_held(self, fail: Callable[[str, object, str], None]) -> None:
+        for name in ("explain_away_lag_s", "beyond_echo_lag_s"):
+            lag = getattr(self, name)
+            if not (isinstance(lag, int | float) and math.isfinite(lag) and 0 <= lag <= 3600):
+                fail(name, lag, "a number of seconds in [0, 3600]")
+        shell = self.beyond_echo_shell_m
+        if not (isinstance(shell, int | float) and math.isfinite(shell) and 0 <= shell <= 100):
+            fail("beyond_echo_shell_m", shell, "a number of metres in [0, 100]")
 
     def _check_repeat_view(self, fail: Callable[[str, object, str], None]) -> None:
         for name in ("repeat_view_distance_m", "repeat_view_angle_deg"):

@@ -45,6 +45,7 @@ skipped (Cartographer's motion filter makes the same choice for its range data).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import Counter, deque
 from collections.abc import Collection, Sequence
@@ -54,10 +55,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fencesctl.core.errors import FencesValidationError
-from fencesctl.core.fences import Fences
+from fencesctl.core.fences import ContourClass, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.memory import check_allocation
-from fencesctl.fusion.explain_away import HeldEchoes, explained, split_patch
+from fencesctl.fusion.explain_away import (
+    Beyond,
+    HeldEchoes,
+    beyond_cleared,
+    beyond_contours,
+    explained,
+    free_part,
+    split_patch,
+)
 from fencesctl.fusion.logodds import clamp_bounds, decay_factor, expit, update
 from fencesctl.fusion.params import FusionParams
 from fencesctl.fusion.rasterise import Patch, rasterise
@@ -137,8 +146,11 @@ class TiledGrid:
         """Sets skipped per source because they repeat the previous view (see the module doc)."""
         self._last_view: dict[str, tuple[float, float, float]] = {}
         self._held: deque[HeldEchoes] = deque()
+        self._held_beyond: deque[HeldEchoes] = deque()
         self.echoes_explained = 0
         """Readings whose obstacle evidence was fused explained away (see :mod:`fencesctl.fusion.explain_away`)."""
+        self.beyond_cleared = 0
+        """Readings whose free space beyond the first echo cleared some cells (same module)."""
 
     # -- sizes -----------------------------------------------------------------------------
 
@@ -204,6 +216,9 @@ class TiledGrid:
         if self._repeats_view(fences):
             self.repeat_views[fences.source] += 1
             return 0
+        beyond = None
+        if explains_away and marks and clears:
+            fences, beyond = self._split_beyond(fences)
         patch = rasterise(fences, self.resolution_m, self.params)
         if patch is None:
             self._count(fences.stamp_ns, 0)
@@ -213,12 +228,46 @@ class TiledGrid:
             if obstacle is not None:
                 due = fences.stamp_ns + round(self.params.explain_away_lag_s * 1e9)
                 self._held.append(HeldEchoes(due, fences.stamp_ns, obstacle, planes))
+            if beyond is not None:
+                due = fences.stamp_ns + round(self.params.beyond_echo_lag_s * 1e9)
+                self._held_beyond.append(HeldEchoes(due, fences.stamp_ns, None, planes, beyond))
         return self.fuse_patch(patch, fences.stamp_ns, planes=planes, clears=clears, marks=marks)
+
+    def _split_beyond(self, fences: Fences) -> tuple[Fences, Beyond | None]:
+        """``(the set without its free space beyond the first echo, that free space held)``."""
+        by = beyond_contours(fences)
+        if not by.any() or fences.viewpoint is None:
+            return fences, None
+        vp = (float(fences.viewpoint[0]), float(fences.viewpoint[1]))
+        arcs = fences.contour_class == ContourClass.OBSTACLE
+        d = np.hypot(*(fences.coords - np.asarray(vp)).T)
+        far = float(d[by[fences.vertex_contour]].max()) - float(np.max(fences.sigma_m, initial=0.0))
+        ranges = np.full(fences.n_contours, np.inf)
+        np.minimum.at(ranges, fences.vertex_contour, d)  # an arc's vertices all lie at its echo's range
+        echoes = tuple(sorted(float(r) for r in ranges[arcs] if r < far - 1e-6))
+        if not echoes:
+            return fences.select(~by), None
+        # where the map confirms a ray, the region is free as surely as the reading's own free
+        # space: its existence is scaled up to the own free polygon's at the sensor
+        apex = d <= 1e-6
+        own = (
+            apex & ~by[fences.vertex_contour] & (fences.contour_class[fences.vertex_contour] == ContourClass.FREE_SPACE)
+        )
+        low = apex & by[fences.vertex_contour]
+        existence = fences.existence
+        if own.any() and low.any() and float(existence[low].max()) > 0:
+            scale = float(existence[own].max()) / float(existence[low].max())
+            existence = np.where(by[fences.vertex_contour], np.minimum(existence * scale, 1.0), existence)
+        region_set = dataclasses.replace(fences, existence=existence).select(by | arcs)
+        # rasterised with the set's arcs, so that their bands stay out of it, then only its free part
+        region = rasterise(region_set, self.resolution_m, self.params)
+        part = None if region is None else free_part(region)
+        return fences.select(~by), None if part is None else Beyond(part, vp, echoes)
 
     @property
     def n_held(self) -> int:
-        """Readings whose obstacle evidence is held, waiting to be explained away."""
-        return len(self._held)
+        """Readings whose obstacle evidence or free space beyond the first echo is held."""
+        return len(self._held) + len(self._held_beyond)
 
     def flush(self, until_ns: int | None = None) -> int:
         """Fuse held obstacle evidence due at ``until_ns`` (``None``: all of it), in stamp order.
@@ -227,14 +276,25 @@ class TiledGrid:
             Number of readings fused.
         """
         done = 0
-        while self._held and (until_ns is None or self._held[0].due_ns <= until_ns):
-            held = self._held.popleft()
-            belief = self._window_logodds(held.patch, held.planes)
-            patch = explained(held.patch, belief, self.params)
-            self.fuse_patch(patch, held.stamp_ns, planes=held.planes, clears=False, counts=False)
-            self.echoes_explained += 1
+        queues = (self._held_beyond, self._held)  # on equal due times the free space goes first
+        while True:
+            due = [q[0].due_ns if q else None for q in queues]
+            ready = [d for d in due if d is not None and (until_ns is None or d <= until_ns)]
+            if not ready:
+                return done
+            held = queues[due.index(min(ready))].popleft()
+            if held.beyond is not None:
+                belief = self._window_logodds(held.beyond.patch, held.planes)
+                cleared = beyond_cleared(held.beyond, belief, self.params)
+                if cleared is not None:
+                    self.fuse_patch(cleared, held.stamp_ns, planes=held.planes, marks=False, counts=False)
+                    self.beyond_cleared += 1
+            if held.patch is not None:
+                belief = self._window_logodds(held.patch, held.planes)
+                patch = explained(held.patch, belief, self.params)
+                self.fuse_patch(patch, held.stamp_ns, planes=held.planes, clears=False, counts=False)
+                self.echoes_explained += 1
             done += 1
-        return done
 
     def _window_logodds(self, patch: Patch, planes: Sequence[int]) -> NDArray[np.float32]:
         """Largest log-odds over ``planes`` on the patch's window (0 where no tile is allocated)."""

@@ -367,6 +367,7 @@ def _grid_summary(grid: TiledGrid, state: FusedState) -> dict[str, Any]:
         "observed_cells": int(state.observed.sum()),
         "cells_updated": grid.cells_updated_total,
         "echoes_explained": grid.echoes_explained,
+        "beyond_first_echo_cleared": grid.beyond_cleared,
         "grid_bytes": grid_nbytes(state.spec.shape),  # dense float32, as a map message carries it
     }
 

@@ -61,6 +61,13 @@ obstacle polyline per echo: the arc at the echo range across the field of view a
 beyond the maximum range (below threshold) or ``<= 0`` are ignored and counted. No echo: free
 space up to the field-of-view boundary.
 
+**Beyond the first echo.** With two or more echoes the sound demonstrably travelled to the last
+one, but the first echo's reflector (in a direction the reading cannot tell) shadows part of
+the lobe behind it. The set's last contour is then the free polygon cut at the *last* echo
+instead, its existence times ``beyond_echo_certainty`` (0.25): free space of low existence, as
+the paper has for space a sensor only partly vouches for. Fusion keeps only the cells of it
+whose ray the fused map shows clear of the reflectors (:mod:`fencesctl.fusion.explain_away`).
+
 ``sigma_m``: range accuracy ``range_sigma_m + range_sigma_fraction * r`` (defaults 2 cm + 1 %
 of the range) on echo vertices (arc and cut); 0 on field-of-view vertices and the origin,
 whose positions are exact by construction.
@@ -117,6 +124,8 @@ class UltrasonicParams:
             at most this much from a circle of the maximum range, metres.
         range_sigma_m: constant part of the range accuracy, metres.
         range_sigma_fraction: part of the range accuracy proportional to the range.
+        beyond_echo_certainty: factor on the free certainty of the region between the first
+            and the second echo (module doc, "Beyond the first echo"); 0 leaves it out.
     """
 
     radius_m: float = 0.01
@@ -133,6 +142,7 @@ class UltrasonicParams:
     max_chord_error_m: float | None = None
     range_sigma_m: float = 0.02
     range_sigma_fraction: float = 0.01
+    beyond_echo_certainty: float = 0.25
 
     def __post_init__(self) -> None:
         for key in ("radius_m", "frequency_hz", "speed_of_sound_m_s", "angle_step_deg"):
@@ -141,7 +151,7 @@ class UltrasonicParams:
         for key in ("max_range_m", "reference_range_m", "max_chord_error_m"):
             value = getattr(self, key)
             require(value is None or (math.isfinite(value) and value > 0), key, "null or a number > 0", value)
-        for key in ("free_certainty", "obstacle_certainty"):
+        for key in ("free_certainty", "obstacle_certainty", "beyond_echo_certainty"):
             value = getattr(self, key)
             require(0.0 <= value <= 1.0, key, "a certainty in [0, 1]", value)
         require(
@@ -365,16 +375,26 @@ class UltrasonicModel:
         free_xy, free_sigma, free_label, free_ex = self._free_polygon(echoes, g)
         arc_xy, arc_offsets, arc_sigma, arc_ex = self._arcs(echoes, g)
         n_arcs = echoes.size
+        by_xy, by_sigma, by_label, by_ex = self._beyond_polygon(echoes, g)
+        n_by = 1 if by_xy.shape[0] else 0
+        n = 1 + n_arcs + n_by
         fences = Fences(
-            coords=np.concatenate([free_xy, arc_xy]),
-            offsets=np.concatenate([[0], free_xy.shape[0] + arc_offsets]),
-            sigma_m=np.concatenate([free_sigma, arc_sigma]),
-            existence=np.concatenate([free_ex, arc_ex]),
-            label=np.concatenate([free_label, np.full(arc_xy.shape[0], Label.OBSTACLE, dtype=np.int8)]),
-            kind=np.array([ContourKind.POLYGON] + [ContourKind.POLYLINE] * n_arcs, dtype=np.int8),
-            contour_class=np.array([ContourClass.FREE_SPACE] + [ContourClass.OBSTACLE] * n_arcs, dtype=np.int8),
-            contour_id=np.arange(1 + n_arcs, dtype=np.int64),
-            parent_id=np.full(1 + n_arcs, NO_PARENT, dtype=np.int64),
+            coords=np.concatenate([free_xy, arc_xy, by_xy]),
+            offsets=np.concatenate(
+                [[0], free_xy.shape[0] + arc_offsets, [free_xy.shape[0] + arc_xy.shape[0] + by_xy.shape[0]][:n_by]]
+            ),
+            sigma_m=np.concatenate([free_sigma, arc_sigma, by_sigma]),
+            existence=np.concatenate([free_ex, arc_ex, by_ex]),
+            label=np.concatenate([free_label, np.full(arc_xy.shape[0], Label.OBSTACLE, dtype=np.int8), by_label]),
+            kind=np.array(
+                [ContourKind.POLYGON] + [ContourKind.POLYLINE] * n_arcs + [ContourKind.POLYGON] * n_by, dtype=np.int8
+            ),
+            contour_class=np.array(
+                [ContourClass.FREE_SPACE] + [ContourClass.OBSTACLE] * n_arcs + [ContourClass.FREE_SPACE] * n_by,
+                dtype=np.int8,
+            ),
+            contour_id=np.arange(n, dtype=np.int64),
+            parent_id=np.full(n, NO_PARENT, dtype=np.int64),
             stamp_ns=reading.stamp_ns,
             frame_id=reading.frame_id,
             source=source,
@@ -451,6 +471,21 @@ class UltrasonicModel:
         xy = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
         existence = self.params.obstacle_certainty * self.arc_weight(r, phi, g)
         return xy, offsets, self._sigma(r), existence
+
+    def _beyond_polygon(
+        self, echoes: NDArray[np.float64], g: _Geometry
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int8], NDArray[np.float64]]:
+        """Free space of low existence up to the last echo (module doc): coords, sigma, label, existence.
+
+        The free polygon of :meth:`_free_polygon` cut at the last echo instead of the first,
+        its existence times ``beyond_echo_certainty``. Empty without a second echo or with
+        ``beyond_echo_certainty`` 0.
+        """
+        f = self.params.beyond_echo_certainty
+        if echoes.size < 2 or f <= 0.0 or not echoes[-1] > echoes[0]:
+            return np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=np.int8), np.zeros(0)
+        xy, sigma, label, existence = self._free_polygon(echoes[-1:], g)
+        return xy, sigma, label, f * existence
 
 
 def _linspace_steps(start: float, stop: float, step: float, *, odd: bool = False) -> NDArray[np.float64]:

@@ -95,6 +95,46 @@ def _step_counts(span: NDArray[np.float64], step: float, *, odd: bool) -> NDArra
     return count
 
 
+def _cut_polygons(
+    model: UltrasonicModel, g: _Geometry, e1: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int8], NDArray[np.float64], NDArray[np.int64]]:
+    """``model._free_polygon`` cut at each range of ``e1``, in one ragged pass.
+
+    Returns the concatenated coords, sigma, label and existence, and the ``(len(e1) + 1,)``
+    start of each polygon.
+    """
+    p = model.params
+    cut = model._cut_angle_rad(e1, g)
+    n_side = np.where(cut < g.edge_rad, _step_counts(np.abs(g.edge_rad - cut), g.step_rad, odd=False) - 1, 0)
+    n_arc = _step_counts(cut + cut, g.step_rad, odd=True)
+    n_free = 1 + 2 * n_side + n_arc
+    free_start = np.concatenate([[0], np.cumsum(n_free)])
+    m = int(free_start[-1])
+    row = np.repeat(np.arange(e1.size), n_free)
+    pos = np.arange(m) - free_start[:-1][row]  # 0 = the origin
+    ns, na = n_side[row], n_arc[row]
+    left = (pos >= 1) & (pos <= ns)
+    on_arc = (pos > ns) & (pos <= ns + na)
+    right = pos > ns + na
+    edge = np.full(m, g.edge_rad)
+    c = cut[row]
+    # the side is linspace(cut, edge, ns + 1)[1:]; the left side is its mirror, reversed
+    side_local = np.where(left, ns + 1 - pos, pos - ns - na)
+    side = _samples(c, edge, ns + 1, np.where(left | right, side_local, 0))
+    arc = _samples(-c, c, na, np.where(on_arc, pos - 1 - ns, 0))
+    phi = np.where(on_arc, arc, np.where(left, -side, side))
+    phi[pos == 0] = 0.0
+    r = np.where(on_arc, e1[row], model.boundary_range_m(phi, g))
+    xy = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
+    xy[pos == 0] = 0.0
+    sigma = np.where(on_arc, model._sigma(r), 0.0)
+    sigma[pos == 0] = 0.0
+    label = np.where(on_arc, _OBSTACLE, _FOV).astype(np.int8)
+    existence = p.free_certainty * np.where(on_arc, model.normalised(model.level(r, phi), g), 0.0)
+    existence[pos == 0] = p.free_certainty
+    return xy, sigma, label, existence, free_start
+
+
 def _convert_group(
     model: UltrasonicModel, readings: list[UltrasonicReading], g: _Geometry, sources: list[str]
 ) -> list[Conversion]:
@@ -117,41 +157,25 @@ def _convert_group(
     # -- free polygons: a template without echo, one ragged pass for the readings with one
     free_template = model._free_polygon(np.zeros(0), g)
     with_echo = np.flatnonzero(n_echoes > 0)
-    e1 = echoes[echo_start[with_echo]]
-    cut = model._cut_angle_rad(e1, g)
-    n_side = np.where(cut < g.edge_rad, _step_counts(np.abs(g.edge_rad - cut), g.step_rad, odd=False) - 1, 0)
-    n_arc = _step_counts(cut + cut, g.step_rad, odd=True)
-    n_free = 1 + 2 * n_side + n_arc
-    free_start = np.concatenate([[0], np.cumsum(n_free)])
-    m = int(free_start[-1])
-    row = np.repeat(np.arange(with_echo.size), n_free)
-    pos = np.arange(m) - free_start[:-1][row]  # 0 = the origin
-    ns, na = n_side[row], n_arc[row]
-    left = (pos >= 1) & (pos <= ns)
-    on_arc = (pos > ns) & (pos <= ns + na)
-    right = pos > ns + na
-    edge = np.full(m, g.edge_rad)
-    c = cut[row]
-    # the side is linspace(cut, edge, ns + 1)[1:]; the left side is its mirror, reversed
-    side_local = np.where(left, ns + 1 - pos, pos - ns - na)
-    side = _samples(c, edge, ns + 1, np.where(left | right, side_local, 0))
-    arc = _samples(-c, c, na, np.where(on_arc, pos - 1 - ns, 0))
-    phi = np.where(on_arc, arc, np.where(left, -side, side))
-    phi[pos == 0] = 0.0
-    r = np.where(on_arc, e1[row], model.boundary_range_m(phi, g))
-    xy = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
-    xy[pos == 0] = 0.0
-    sigma = np.where(on_arc, model._sigma(r), 0.0)
-    sigma[pos == 0] = 0.0
-    label = np.where(on_arc, _OBSTACLE, _FOV).astype(np.int8)
-    existence = p.free_certainty * np.where(on_arc, model.normalised(model.level(r, phi), g), 0.0)
-    existence[pos == 0] = p.free_certainty
+    xy, sigma, label, existence, free_start = _cut_polygons(model, g, echoes[echo_start[with_echo]])
+    # free space of low existence up to the last echo, for the readings with two or more
+    f = p.beyond_echo_certainty
+    with_beyond = np.zeros(0, dtype=np.int64)
+    last = np.zeros(b)
+    if f > 0.0 and echoes.size:
+        first_at = np.minimum(echo_start[:-1], echoes.size - 1)  # readings without echoes are masked out
+        last = echoes[np.maximum(echo_start[1:] - 1, 0)]
+        with_beyond = np.flatnonzero((n_echoes >= 2) & (last > echoes[first_at]))
+    b_xy_all, b_sigma_all, b_label_all, b_ex_all, beyond_start = _cut_polygons(model, g, last[with_beyond])
+    b_ex_all = f * b_ex_all
 
     # -- arcs: every echo of the group in one pass
     arc_xy, arc_offsets, arc_sigma, arc_ex = model._arcs(echoes, g)
 
     which_free = np.full(b, -1, dtype=np.int64)
     which_free[with_echo] = np.arange(with_echo.size)
+    which_beyond = np.full(b, -1, dtype=np.int64)
+    which_beyond[with_beyond] = np.arange(with_beyond.size)
     # the per-contour columns of a set with k arcs, the same for every reading with k echoes
     most = int(n_echoes.max(initial=0))
     kinds = [np.array([_POLYGON] + [_POLYLINE] * k, dtype=np.int8) for k in range(most + 1)]
@@ -160,6 +184,7 @@ def _convert_group(
     parents = [np.full(1 + k, NO_PARENT, dtype=np.int64) for k in range(most + 1)]
     out: list[Conversion] = []
     t_xy, t_sigma, t_label, t_ex = free_template
+    empty_beyond = model._beyond_polygon(np.zeros(0), g)
     for i, rd in enumerate(readings):
         k = int(n_echoes[i])
         j = int(which_free[i])
@@ -171,16 +196,23 @@ def _convert_group(
         e0, e9 = int(echo_start[i]), int(echo_start[i + 1])
         v0, v1 = int(arc_offsets[e0]), int(arc_offsets[e9])
         nf = f_xy.shape[0]
+        jb = int(which_beyond[i])
+        if jb < 0:
+            b_xy, b_sigma, b_label, b_ex = empty_beyond
+        else:
+            a, z = int(beyond_start[jb]), int(beyond_start[jb + 1])
+            b_xy, b_sigma, b_label, b_ex = b_xy_all[a:z], b_sigma_all[a:z], b_label_all[a:z], b_ex_all[a:z]
+        nb = 1 if b_xy.shape[0] else 0
         fences = Fences(
-            coords=np.concatenate([f_xy, arc_xy[v0:v1]]),
-            offsets=np.concatenate([[0], nf + arc_offsets[e0 : e9 + 1] - v0]),
-            sigma_m=np.concatenate([f_sigma, arc_sigma[v0:v1]]),
-            existence=np.concatenate([f_ex, arc_ex[v0:v1]]),
-            label=np.concatenate([f_label, np.full(v1 - v0, _OBSTACLE, dtype=np.int8)]),
-            kind=kinds[k],
-            contour_class=classes[k],
-            contour_id=ids[k],
-            parent_id=parents[k],
+            coords=np.concatenate([f_xy, arc_xy[v0:v1], b_xy]),
+            offsets=np.concatenate([[0], nf + arc_offsets[e0 : e9 + 1] - v0, [nf + v1 - v0 + b_xy.shape[0]][:nb]]),
+            sigma_m=np.concatenate([f_sigma, arc_sigma[v0:v1], b_sigma]),
+            existence=np.concatenate([f_ex, arc_ex[v0:v1], b_ex]),
+            label=np.concatenate([f_label, np.full(v1 - v0, _OBSTACLE, dtype=np.int8), b_label]),
+            kind=kinds[k] if not nb else np.append(kinds[k], np.int8(_POLYGON)),
+            contour_class=classes[k] if not nb else np.append(classes[k], np.int8(_FREE)),
+            contour_id=ids[k] if not nb else np.arange(k + 2, dtype=np.int64),
+            parent_id=parents[k] if not nb else np.full(k + 2, NO_PARENT, dtype=np.int64),
             stamp_ns=rd.stamp_ns,
             frame_id=rd.frame_id,
             source=sources[i],

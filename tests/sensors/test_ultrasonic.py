@@ -155,7 +155,8 @@ def test_multi_echo_one_arc_per_echo_clipped_to_the_fov() -> None:
     echoes = (0.8, 1.9, 3.3, 4.6)
     conv = model.convert_counted(reading(*echoes), source="us")
     f = conv.fences
-    assert f.n_contours == 1 + len(echoes)
+    # own free space, one arc per echo, free space of low existence up to the last echo
+    assert f.n_contours == 1 + len(echoes) + 1
     assert conv.counts["echoes"] == len(echoes)
     widths = []
     for k, e in enumerate(echoes, start=1):
@@ -167,6 +168,7 @@ def test_multi_echo_one_arc_per_echo_clipped_to_the_fov() -> None:
         widths.append(phi[-1] - phi[0])
     assert np.all(np.diff(widths) < 0)  # the lobe narrows with range
     assert np.hypot(*f.coords[f.contour_slice(0)].T).max() == pytest.approx(0.8)
+    assert np.hypot(*f.coords[f.contour_slice(f.n_contours - 1)].T).max() == pytest.approx(4.6)
 
 
 def test_echoes_beyond_max_range_or_not_positive_are_counted_and_ignored() -> None:
@@ -245,7 +247,9 @@ def test_properties_of_any_reading(echoes: list[float], max_range: float, step: 
     conv = model.convert_counted(rd, source="us")
     f = conv.fences
     valid = sorted(e for e in echoes if e < max_range)
-    assert f.n_contours == 1 + len(valid) == 1 + conv.counts["echoes"]
+    beyond = 1 if len(valid) >= 2 and valid[-1] > valid[0] else 0  # free space of low existence to the last echo
+    assert f.n_contours == 1 + len(valid) + beyond
+    assert conv.counts["echoes"] == len(valid)
     free = polygon(f)
     assert free.is_valid
     assert free.area > 0
@@ -254,6 +258,10 @@ def test_properties_of_any_reading(echoes: list[float], max_range: float, step: 
     assert np.all((f.existence >= 0) & (f.existence <= 0.7))
     for k, e in enumerate(valid, start=1):
         assert np.allclose(np.hypot(*f.coords[f.contour_slice(k)].T), e)
+    if beyond:
+        last = f.contour_slice(f.n_contours - 1)
+        assert np.hypot(*f.coords[last].T).max() <= valid[-1] * (1 + 1e-12)
+        assert np.all(f.existence[last] <= 0.25 * 0.7 + 1e-12)
 
 
 def test_db_normalisation_stays_useful_over_the_range() -> None:

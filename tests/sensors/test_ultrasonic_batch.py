@@ -56,7 +56,7 @@ def test_hand_built_readings_of_every_kind() -> None:
         reading(),  # no echo: free to the field-of-view boundary
         reading(2.0),  # one echo on the lobe
         reading(0.005),  # an echo in the near field: the cut is the axis, no side
-        reading(1.0, 2.5, 4.0),  # several echoes, one arc each
+        reading(1.0, 2.5, 4.0),  # several echoes, one arc each, and free space of low existence to the last
         reading(4.999),  # the echo at the edge of the range: the cut reaches the field-of-view edge
         reading(5.0, 7.0, -1.0, 0.0),  # beyond the range and not positive: counted, none used
         reading(1.5, max_range=3.0),  # a second geometry in the same batch
@@ -68,7 +68,7 @@ def test_hand_built_readings_of_every_kind() -> None:
     got = model.convert_many(readings, source="us")
     assert got[5].counts == {"echoes": 0, "echoes_beyond_max_range": 2, "echoes_not_positive": 2}
     assert got[8].counts["empty_field_of_view"] == 1
-    assert [c.fences.n_contours for c in got] == [1, 2, 2, 4, 2, 1, 2, 1, 0]
+    assert [c.fences.n_contours for c in got] == [1, 2, 2, 5, 2, 1, 2, 1, 0]  # 3 arcs + free to the last echo
     for params in (
         UltrasonicParams(max_chord_error_m=0.05),
         UltrasonicParams(angle_step_deg=7.0, normalisation="linear", arc_weighting="pressure"),
