@@ -13,7 +13,7 @@ The rule used here, for a sensor configured with ``explains_away`` (default: ult
 
 * the reading's free space is fused at once, as for any sensor (its own arc's band stays out of
   it, as always);
-* its obstacle evidence is held for ``fusion.explain_away_lag_s`` of log time (4 s), so that
+* its obstacle evidence is held for ``fusion.explain_away_lag_s`` of log time (6 s), so that
   the readings that pass the gap next have cleared it, and then fused with each cell's
   strength ``s`` scaled by ``min(1, P_i / min(0.5, max_j P_j))``: ``P`` the fused occupancy
   probability of the cells the arc reaches, read from the layers the sensor sees, just
@@ -51,7 +51,7 @@ echo's range to ``fusion.beyond_echo_shell_m`` (0.3 m) behind it, where that ech
 lies, is believed free (``P <= miss_p``, 0.4: at least one full free reading's worth), and no
 cell after the first echo is believed occupied (``P > 0.5``: the side of a car, which a sonar
 sees only where it faces the sensor, stops the ray before the car's inside). Unknown cells
-after the shells do not stop it: they are what this clears. The echo arcs wait longer (4 s)
+after the shells do not stop it: they are what this clears. The echo arcs wait longer (6 s)
 than this free space (2 s), so that the arcs of a bumper seen obliquely, whose ends cross the
 ground behind the gap's ends, are explained away by it rather than blocking it.
 

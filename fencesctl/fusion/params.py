@@ -50,10 +50,10 @@ class FusionParams:
         explain_away_lag_s: log time for which the obstacle evidence of a sensor that
             ``explains_away`` (``sensors.visibility``; default: ultrasonic) is held before it is
             fused, scaled by what the readings of that time saw
-            (:mod:`fencesctl.fusion.explain_away`). 4 s: a car passing a 6 m parking gap at
-            walking pace has faced all of it, and the free space beyond the first echoes of
-            those readings (``beyond_echo_lag_s``, 2 s) is in by then; 0 scales by what was
-            seen before the echo only.
+            (:mod:`fencesctl.fusion.explain_away`). 6 s: at walking pace (1 m/s) a front corner
+            sensor sees a bumper about 4 m ahead, 4 s before the side sensors pass the ground
+            behind it, whose free space beyond the first echo then waits ``beyond_echo_lag_s``
+            (2 s); 0 scales by what was seen before the echo only.
         beyond_echo_shell_m: depth behind an ultrasonic reading's first echo in which its
             unknown reflector may lie; the reading's free space beyond the first echo is fused
             only along rays that the fused map shows free through this shell and not blocked
@@ -79,7 +79,7 @@ class FusionParams:
     repeat_view_distance_m: float = 0.05
     repeat_view_angle_deg: float = 1.0
     free_needs_every_class: bool = True
-    explain_away_lag_s: float = 4.0
+    explain_away_lag_s: float = 6.0
     beyond_echo_shell_m: float = 0.3
     beyond_echo_lag_s: float = 2.0
 

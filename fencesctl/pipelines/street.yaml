@@ -26,8 +26,8 @@ fusion:
   clamp_max_p: 0.97
   hit_p: 0.9                     # a free observation is weaker evidence than a hit
   miss_p: 0.4
-  explain_away_lag_s: 4.0        # echo arcs wait for the readings of the next 4 s (a gap passed at walking pace,
-                                 # and the free space beyond the first echoes of those readings)
+  explain_away_lag_s: 6.0        # echo arcs wait for the readings of the next 6 s (a bumper seen 4 m ahead at
+                                 # walking pace, and the free space beyond the first echoes behind it)
   beyond_echo_lag_s: 2.0         # free space beyond a first echo waits 2 s for the map to confirm its rays
 extraction:
   method: refined

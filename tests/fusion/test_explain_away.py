@@ -144,9 +144,9 @@ def test_grid_holds_the_echo_then_fuses_it_explained_by_later_free_space() -> No
     for k in range(5):
         grid.fuse(clearing(0.1 * (k + 1)), explains_away=True)
         plain.fuse(clearing(0.1 * (k + 1)))
-    assert grid.n_held == 1  # not due before 4 s
-    grid.fuse(clearing(4.5))  # a later reading makes it due
-    plain.fuse(clearing(4.5))
+    assert grid.n_held == 1  # not due before 6 s
+    grid.fuse(clearing(6.5))  # a later reading makes it due
+    plain.fuse(clearing(6.5))
     assert grid.n_held == 0
     assert grid.echoes_explained == 1
     lo, _ = clamp_bounds(PARAMS)
