@@ -308,14 +308,17 @@ def test_interrupted_pool_batch_resumes_to_the_same_rows(
         batch.execute(plan.tasks, workers=2, on_result=_interrupt_after(1, from_pool))
     _assert_clean(out, names)
     finished = [n for n in names if (out / n).exists()]
-    assert finished == [str(from_pool[0].row["name"])]
+    first_done = str(from_pool[0].row["name"])
+    # the log reported first is complete; the other worker's log may have finished too before the
+    # interrupt reached it (a loaded machine), but then it is complete and stamped as well
+    assert first_done in finished
     again, _ = batch.run_batch(batch.plan_batch(inputs, out, light_config(), metrics=["truth", "grid"]), workers=1)
     rows = by_name(again.rows)
     assert [rows[n]["status"] for n in names] == ["skipped" if n in finished else "ok" for n in names]
     before = by_name(report.rows)
     for name in names:  # the pool and the resumed rows are the rows of the first, in-process batch
         assert without_timings(rows[name], status=False) == without_timings(before[name], status=False), name
-    assert {**without_timings(from_pool[0].row), "fail_if": None} == without_timings(before[finished[0]])
+    assert {**without_timings(from_pool[0].row), "fail_if": None} == without_timings(before[first_done])
 
 
 def crash_on_street(task: LogTask) -> LogResult:
