@@ -59,6 +59,13 @@ def parking(
         "gap between two cars, or against a kerb or wall beside one car (the other end at the field of view); "
         "3 asks for all three.",
     ),
+    max_protrusion_m: float = typer.Option(
+        0.4,
+        "--max-protrusion-m",
+        help="How far a space's aisle side may lie beyond the aisle side of the obstacles at its ends, metres "
+        "(the clearance kept from a kerb or wall behind it not counted): a space sticking out of the row into "
+        "the aisle is no parking lot. 0.4 m: a 2.2 m space holds a 1.8 m car in line with its neighbours.",
+    ),
     log: Path | None = typer.Option(None, "--log", help=LOG_HELP),
     json_out: bool = typer.Option(False, "--json", help="Print the spaces and a summary as JSON."),
 ) -> None:
@@ -80,6 +87,7 @@ def parking(
             min_existence=min_existence,
             vehicle=VehicleParams(width_m=vehicle_width_m),
             obstacle_sides=obstacle_sides,
+            max_protrusion_m=max_protrusion_m,
         )
         start = time.perf_counter()
         run = stage.find_in_output(outdir, params, log=log, sensor_only=sensor_only, window_s=window_s)

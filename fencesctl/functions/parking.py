@@ -43,6 +43,12 @@ Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
    cars, or the kerb (wall) behind it and one car, the other end at the field of view. Free
    ground beside the end car of a row with nothing seen behind it, the lane in front of parked
    cars, a stretch of kerb that only the field of view delimits are not gaps.
+   **In line with the row** (the paper's "shaped like a parking lot"): the near (aisle) side
+   may lie at most ``max_protrusion_m`` beyond the aisle side of the obstacles just beyond
+   its ends (the clearance kept from a kerb or wall the far side is pressed against not
+   counted). Where free space stops short of the kerb (the field of view, a pocket a sensor
+   did not see into), the far side stops there and the space is pulled out of the row into
+   the aisle; a car parked in it would block the lane, so it is no parking space.
 6. Overlapping candidates of one kind (the path may pass a gap twice) are merged: the larger
    space wins, others overlapping it by IoU > ``nms_iou`` are dropped.
 
@@ -307,6 +313,68 @@ def _bounds(
         n_obstacle = (codes == 0).sum(axis=1)
         n_fov = (codes == 1).sum(axis=1)
         out[:, j] = np.where((n_obstacle == 0) & (n_fov == 0), 2, np.where(n_obstacle >= n_fov, 0, 1))
+    return out
+
+
+def _protrusion(
+    scene: FencesScene,
+    corners: NDArray[np.float64],
+    o: NDArray[np.float64],
+    u: NDArray[np.float64],
+    n: NDArray[np.float64],
+    a0: NDArray[np.float64],
+    a1: NDArray[np.float64],
+    d_far: NDArray[np.float64],
+    depth_m: float,
+    lane_m: float,
+    params: ParkingParams,
+) -> NDArray[np.float64]:
+    """``(C,)`` how far each space's near side lies beyond its neighbours' aisle-side boundary, metres.
+
+    The neighbours are the obstacles just beyond the two ends: samples of obstacle contours
+    up to ``obstacle_reach_m`` + 1 m beyond an end along the axis, between the lane
+    (``lane_m`` from the path, the vehicle's own flank) and 0.3 m short of the far side (a
+    kerb or wall behind the space is no neighbour). Their boundary is the sample nearest to
+    the lane over both ends (the neighbour lying farthest out: the lenient choice). When the
+    far side is pressed against an obstacle's grown zone (most of nine probes along it
+    within 1.5 search cells of the zone), the clearance the finder keeps there
+    (``sigma_factor * sigma + clearance_m``, the median over those probes) is not counted
+    against the space: it is as deep as the row lets it be. A far side that stops short of
+    the kerb (where free space ends at the field of view) gets no allowance. NaN where
+    neither end has an obstacle (both at the field of view). Positive: the space sticks out
+    into the aisle by that much.
+    """
+    c = o.shape[0]
+    out = np.full(c, np.nan)
+    if c == 0:
+        return out
+    zone_m = params.obstacle_reach_m + 1.0
+    # the kept clearance at the far side (back-far corner 3 to front-far corner 2)
+    t = np.linspace(0.1, 0.9, 9)
+    far_pts = corners[:, 3, None, :] + t[None, :, None] * (corners[:, 2] - corners[:, 3])[:, None, :]
+    dist, sigma = scene.nearest_obstacle(far_pts.reshape(-1, 2))
+    grow = (params.sigma_factor * sigma + params.clearance_m).reshape(c, t.size)
+    slack = dist.reshape(c, t.size) - grow
+    # pressed against the grown obstacle: within the refinement's reach (1.5 cells) of its zone
+    tight = slack <= 1.5 * params.lateral_step_m
+    allowance = np.zeros(c)
+    most = tight.sum(axis=1) * 2 > t.size
+    if np.any(most):
+        allowance[most] = np.nanmedian(np.where(tight, grow, np.nan)[most], axis=1)
+    for i in range(c):  # few candidates; each one KD-tree query
+        half = 0.5 * (a1[i] - a0[i]) + zone_m
+        centre = o[i] + 0.5 * (a0[i] + a1[i]) * u[i] + 0.5 * (lane_m + d_far[i]) * n[i]
+        pts = scene.obstacle_points_near(centre, math.hypot(half, 0.5 * (d_far[i] - lane_m)) + 1e-6)
+        if pts.shape[0] == 0:
+            continue
+        rel = pts - o[i]
+        a = rel @ u[i]
+        d = rel @ n[i]
+        beyond_end = ((a >= a1[i]) & (a <= a1[i] + zone_m)) | ((a <= a0[i]) & (a >= a0[i] - zone_m))
+        beside = (d >= lane_m) & (d <= d_far[i] - 0.3)
+        near = d[beyond_end & beside]
+        if near.size:
+            out[i] = float(near.min()) - (d_far[i] - depth_m) - allowance[i]
     return out
 
 
@@ -595,6 +663,11 @@ def _candidates(
     bounds = _bounds(scene, final, params.bound_probe_m, params.obstacle_reach_m)
     outer = bounds[:, [EDGES.index("far"), EDGES.index("front"), EDGES.index("back")]]
     keep &= (outer != _OPEN).all(axis=1) & ((outer == _OBSTACLE).sum(axis=1) >= params.obstacle_sides)
+    # shaped like a parking lot: in line with the neighbours, not sticking out into the aisle
+    # (the far side stops where free space does: short of a kerb the sensors did not see
+    # clear, it pulls the space out of the row)
+    out_of_row = _protrusion(scene, final, o, uu, nn, a0, a1, d_far, size.depth_m, half_w, params)
+    keep &= ~(out_of_row > params.max_protrusion_m)
     # 4. existence, on the survivors only (the costly check)
     min_ex = np.full(final.shape[0], -np.inf)
     if np.any(keep):

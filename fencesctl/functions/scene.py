@@ -268,6 +268,14 @@ class FencesScene:
         d, i = self._obstacle_tree.query(pts)
         return np.asarray(d, dtype=np.float64), self._obstacle_sigma[i]
 
+    def obstacle_points_near(self, point_m: ArrayLike, radius_m: float) -> NDArray[np.float64]:
+        """``(M, 2)`` the obstacle samples (0.1 m apart along every obstacle contour) within ``radius_m`` of a point."""
+        if self._obstacle_tree is None:
+            return np.zeros((0, 2))
+        centre = np.asarray(point_m, dtype=np.float64).reshape(2)
+        idx = self._obstacle_tree.query_ball_point(centre, radius_m)
+        return np.asarray(self._obstacle_tree.data[np.asarray(idx, dtype=np.int64)], dtype=np.float64).reshape(-1, 2)
+
     def obstacle_direction(self, points_m: ArrayLike, reach_m: float) -> NDArray[np.float64]:
         """Direction (radians, modulo pi) of the nearest obstacle segment within ``reach_m``; NaN if none."""
         pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 2)

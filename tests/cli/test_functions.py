@@ -176,6 +176,15 @@ def test_a_bad_obstacle_sides_is_one_clear_line(folder: tuple[Path, Path]) -> No
     assert "Traceback" not in result.output
 
 
+def test_a_negative_max_protrusion_is_one_clear_line(folder: tuple[Path, Path]) -> None:
+    out, log = folder
+    args = ["functions", "parking", str(out), "--log", str(log), "--max-protrusion-m", "-0.1"]
+    result = runner.invoke(app, args)
+    assert result.exit_code != 0
+    assert "max_protrusion_m: expected a number >= 0, got -0.1" in result.output
+    assert "Traceback" not in result.output
+
+
 def test_sensor_windows_pair_half_windows_and_share_their_geometry(tmp_path: Path) -> None:
     out = tmp_path / "out"
     with FencesOutputs(out, foxglove=False) as writer:

@@ -86,15 +86,61 @@ def test_gap_cut_off_from_the_path_is_not_found() -> None:
 
 
 def test_gap_bounded_by_the_field_of_view_says_so() -> None:
-    # no kerb seen: free space between the cars ends at y = -4.6 where the sensors stopped seeing
+    # no kerb seen: free space between the cars ends at y = -4.85 where the sensors stopped seeing
     cars = [box(4.0, -5.0, 10.0, -3.0), box(16.5, -5.0, 22.0, -3.0)]
-    free = shapely.difference(box(0.0, -4.6, 26.0, 5.0), shapely.union_all(cars))
+    free = shapely.difference(box(0.0, -4.85, 26.0, 5.0), shapely.union_all(cars))
     spaces = right_side(find_parking_spaces(build(free, [outline(c) for c in cars]), straight(26.0), PARALLEL))
     assert spaces.size == 1
     far = EDGES.index("far")
     assert BOUND_CODES[spaces.bounds[0, far]] == "field_of_view"
     assert BOUND_CODES[spaces.bounds[0, EDGES.index("front")]] == "obstacle"
-    assert spaces.corners[0, :, 1].min() == pytest.approx(-4.6, abs=0.1 + 1e-9)
+    assert spaces.corners[0, :, 1].min() == pytest.approx(-4.85, abs=0.1 + 1e-9)
+
+
+@pytest.mark.parametrize("kerb_seen", [False, True])
+def test_a_space_sticking_out_of_the_row_into_the_aisle_is_no_space(kerb_seen: bool) -> None:
+    # the cars' aisle sides at y = -3; free space between them reaches only to y = -4.3 (the
+    # field of view), not to the kerb at y = -5: a 2.2 m space there would reach y = -2.1,
+    # 0.9 m out of the row, into the aisle (gap_0 of the parking scene)
+    cars = [box(4.0, -5.0, 10.0, -3.0), box(16.5, -5.0, 22.0, -3.0)]
+    free = shapely.difference(box(0.0, -4.3, 26.0, 5.0), shapely.union_all(cars))
+    kerb = [[(0.0, -5.0), (26.0, -5.0)]] if kerb_seen else []
+    fences = build(free, [*kerb, *[outline(c) for c in cars]])
+    assert right_side(find_parking_spaces(fences, straight(26.0), PARALLEL)).size == 0
+    # the rule is what rejects it: allowed 1 m out of line, the same free space holds it
+    lenient = ParkingParams(kinds=(SpaceKind.PARALLEL,), max_protrusion_m=1.0)
+    spaces = right_side(find_parking_spaces(fences, straight(26.0), lenient))
+    assert spaces.size == 1
+    assert spaces.corners[0, :, 1].max() == pytest.approx(-4.3 + 2.2, abs=0.1 + 1e-9)
+
+
+@pytest.mark.parametrize(("car_depth_m", "found"), [(1.9, True), (1.7, False)])
+def test_a_space_against_the_kerb_may_stick_out_of_a_shallow_row_by_the_tolerance(
+    car_depth_m: float, found: bool
+) -> None:
+    # pressed against the kerb's grown zone, a 2.2 m space sticks out of a row of cars
+    # car_depth_m deep by 2.2 - car_depth_m (the clearance kept from the kerb not counted):
+    # 0.3 m is within the 0.4 m tolerance, 0.5 m is not
+    free, obstacles = street([(4.0, 10.0), (16.5, 22.0)], car_depth_m=car_depth_m, length_m=26.0)
+    spaces = right_side(find_parking_spaces(build(free, obstacles), straight(26.0), PARALLEL))
+    assert spaces.size == int(found)
+    if found:
+        assert spaces.corners[0, :, 1].min() == pytest.approx(-5.0 + 0.15, abs=0.1 + 1e-9)
+
+
+def test_a_bay_whose_free_space_stops_short_of_the_wall_sticks_out_and_is_no_space() -> None:
+    # cars parked across, fronts at y = -2.2, wall at y = -7; free space in the bay between
+    # them reaches only to y = -6.2: a 5 m deep bay would reach y = -1.2, 1 m into the aisle
+    cars = [box(6.0, -7.0, 8.0, -2.2), box(11.0, -7.0, 13.0, -2.2)]
+    seen = shapely.union(box(0.0, -2.2, 20.0, 4.0), box(8.0, -6.2, 11.0, -2.0))
+    fences = build(seen, [outline(c) for c in cars] + [[(0.0, -7.0), (20.0, -7.0)]])
+    params = ParkingParams(kinds=(SpaceKind.PERPENDICULAR,))
+    in_bay = box(8.0, -7.0, 11.0, 0.0)
+    spaces = right_side(find_parking_spaces(fences, straight(20.0), params))
+    assert not any(shapely.intersects(p, in_bay) for p in spaces.polygons)
+    lenient = ParkingParams(kinds=(SpaceKind.PERPENDICULAR,), max_protrusion_m=1.5)
+    spaces = right_side(find_parking_spaces(fences, straight(20.0), lenient))
+    assert sum(bool(shapely.covered_by(p, in_bay)) for p in spaces.polygons) == 1
 
 
 def test_low_existence_free_space_holds_no_space() -> None:
@@ -202,12 +248,17 @@ def test_found_space_never_meets_an_obstacle_grown_by_its_sigma(
         assert not np.any(shapely.intersects(lines, polygon))
         assert not np.any(shapely.intersects(zones, polygon))
         assert shapely.covered_by(polygon, free)
+    # in line with the cars: pressed against the kerb's zone (sigma + 0.1 m, refined to within
+    # half a cell), the near side lies at most the tolerance beyond the cars' aisle sides
+    for corners in right_side(spaces).corners:
+        assert corners[:, 1].max() <= -5.0 + depth + params.max_protrusion_m + sigma + 0.1 + 0.05 + 1e-9
     # every gap long enough for the minimum space plus margins is found on the right
     right = right_side(spaces)
     for (_, end), (start, _) in itertools.pairwise(spans):
         gap_box = box(end, -5.0, start, -5.0 + depth)
-        # found for sure when it is longer than the space + its margins + one search cell
-        if start - end >= 5.5 + 2 * (sigma + 0.1) + 0.1 and depth >= 2.2 - 0.5:
+        # found for sure when it is longer than the space + its margins + one search cell and
+        # the row is deep enough for the space to stand in line with the cars (the tolerance)
+        if start - end >= 5.5 + 2 * (sigma + 0.1) + 0.1 and depth >= 2.2 - params.max_protrusion_m + 0.05:
             hit = [shapely.intersection(p, gap_box).area > 0 for p in right.polygons]
             assert any(hit), (spans, sigma, depth)
 
@@ -229,8 +280,8 @@ def test_a_gap_needs_two_obstacle_sides_of_its_far_side_and_ends() -> None:
     three = ParkingParams(kinds=(SpaceKind.PARALLEL,), obstacle_sides=3)
     assert right_side(find_parking_spaces(fences, straight(12.0), three)).size == 0
     # free ground beside the end car with nothing seen behind it (no kerb, free space ends at
-    # the field of view at y = -4.6): no gap, unless one obstacle side is enough
-    fences = build(shapely.difference(box(0.0, -4.6, 12.0, 5.0), car), [outline(car)])
+    # the field of view at y = -4.85): no gap, unless one obstacle side is enough
+    fences = build(shapely.difference(box(0.0, -4.85, 12.0, 5.0), car), [outline(car)])
     assert right_side(find_parking_spaces(fences, straight(12.0), PARALLEL)).size == 0
     one = ParkingParams(kinds=(SpaceKind.PARALLEL,), obstacle_sides=1)
     spaces = right_side(find_parking_spaces(fences, straight(12.0), one))
@@ -240,9 +291,9 @@ def test_a_gap_needs_two_obstacle_sides_of_its_far_side_and_ends() -> None:
 
 def test_a_space_is_pushed_to_the_kerb_where_the_free_space_shallows_out_towards_an_unseen_end() -> None:
     # the end of a row: kerb at y = -5, a car at x 8..12; towards x = 0 the free space's lower
-    # edge rises (field of view) from the kerb at x = 3 to y = -3.4 at x = 0
+    # edge rises (field of view) from the kerb at x = 2 to y = -3.4 at x = 0
     car = box(8.0, -5.0, 12.0, -3.0)
-    seen = shapely.Polygon([(0.0, -3.4), (3.0, -5.0), (12.0, -5.0), (12.0, 5.0), (0.0, 5.0)])
+    seen = shapely.Polygon([(0.0, -3.4), (2.0, -5.0), (12.0, -5.0), (12.0, 5.0), (0.0, 5.0)])
     fences = build(shapely.difference(seen, car), [[(0.0, -5.0), (12.0, -5.0)], outline(car)])
     spaces = right_side(find_parking_spaces(fences, straight(12.0), PARALLEL))
     assert spaces.size == 1
