@@ -45,10 +45,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import shapely
 
 from fencesctl.functions import DEFAULT_SIZES, FencesScene, ParkingParams
 from fencesctl.io.ground_truth import read_ground_truth
 from fencesctl.metrics.functions import INSIDE_SHARE, MIN_IOU, SpaceGapPairs, gap_room, space_gap_pairs
+from fencesctl.metrics.geometry import polygon_set_geometry
 from fencesctl.pipeline.functions_stage import PARKING_FILE, fused_sets, read_spaces
 
 FENCESCTL = Path(sys.executable).with_name("fencesctl")
@@ -131,6 +133,13 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
         # room where a matching space may lie: in the gap, up to 0.5 m beyond its aisle line
         truth = read_ground_truth(log)
         rooms = gap_room(fenced.safe, truth, sizes)
+        # room the sensors could see free for every obstacle class (what fusion asks of a free
+        # cell): the truth's observable region, where low objects count only inside the
+        # ultrasonic lobes, minus the true objects; no finder can do better than this
+        seen = polygon_set_geometry(truth.observable)
+        if truth.observable_low is not None:
+            seen = shapely.intersection(seen, polygon_set_geometry(truth.observable_low))
+        seen_rooms = gap_room(shapely.difference(seen, polygon_set_geometry(truth.obstacles)), truth, sizes)
         polygons, kinds = read_spaces(out / PARKING_FILE)
         pairs = space_gap_pairs(polygons, kinds, truth)
         # is each end of the gap delimited in the map: a fused obstacle polyline within 1 m of
@@ -138,7 +147,7 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
         corners = truth.parking_gaps.corners_m()
         ends = np.stack([0.5 * (corners[:, 0] + corners[:, 3]), 0.5 * (corners[:, 1] + corners[:, 2])], axis=1)
         dist, _ = fenced.nearest_obstacle(ends.reshape(-1, 2))
-        seen = (dist.reshape(-1, 2) <= params.obstacle_reach_m).sum(axis=1)
+        ends_seen = (dist.reshape(-1, 2) <= params.obstacle_reach_m).sum(axis=1)
         # the paper's "sensors plugged straight into functions": the same search on the sensor
         # sets in 4 s windows, in a copy of the folder (hard links) so both results stay
         sensor_out = work / f"out_{tag}_sensor_only"
@@ -148,8 +157,8 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
         _, sensor_text = _run("metrics", "functions", sensor_out, "--truth", log, "--json")
         result["sensor_only"] = {**json.loads(sensor_text), "function_s": sensor_s}
         result["gaps"] = [
-            {**r.as_dict(), "ends_seen": int(k), **_verdict(i, pairs, polygons)}
-            for i, (r, k) in enumerate(zip(rooms, seen.tolist(), strict=True))
+            {**r.as_dict(), "ends_seen": int(k), "seen_room_m": o.room_length_m, **_verdict(i, pairs, polygons)}
+            for i, (r, k, o) in enumerate(zip(rooms, ends_seen.tolist(), seen_rooms, strict=True))
         ]
     return result
 
@@ -213,7 +222,8 @@ def report(r: dict[str, Any]) -> None:
                 f"    {g['name']:<16} {g['kind']:<13} true {g['length_m']:5.2f} m  free share {g['free_share']:.2f}  "
                 f"room {g['room_length_m']:5.2f} m (kind needs {need[g['kind']]:.1f}: "
                 f"{'map too short' if short else 'fits'}, far side {_fmt(g['room_far_side_m'])} m off the back line)  "
-                f"ends delimited in the map {g['ends_seen']}/2"
+                f"ends delimited in the map {g['ends_seen']}/2  room seen free for every class in truth "
+                f"{g['seen_room_m']:5.2f} m"
             )
             print(f"        {'FOUND' if g['found'] else 'not found'}: {g['why']}")
     else:
