@@ -23,6 +23,7 @@ window of sensor sets joined into one) into shapely 2 geometry once:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from fencesctl.core.contours import polygon_groups
+from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
 from fencesctl.core.interpolation import segments
 from fencesctl.metrics.geometry import free_space_polygons
@@ -102,28 +104,77 @@ class SceneGeometry:
     the union of the parts' geometries: windows of sensor sets that overlap by half share
     their halves' geometry (:meth:`united`) instead of uniting every set twice.
 
+    Sensor sets that see different obstacle classes (a LiDAR plane passes over a kerb that the
+    ultrasonic sensors see) are kept apart as fusion keeps them (``fusion.free_needs_every_class``):
+    with ``layers``, ``free`` is where *every* class was seen free, the intersection of the
+    per-class unions (a LiDAR polygon over a kerb is no free space for the low class). Joining
+    two parts unites each class's free space before intersecting: a place may be seen free
+    for one class in one half window and for the other in the next.
+
     Args:
-        free: the union of the free-space polygons (holes subtracted).
+        free: the union of the free-space polygons (holes subtracted); with ``layers``, their
+            intersection.
         zone: the union of the obstacles grown by ``sigma_factor * max(sigma_m) + clearance_m``.
+        layers: the free space seen per obstacle class (the union of the free polygons of the
+            sets whose sensor sees and clears that class), in one fixed class order; empty when
+            every set counts for every class.
     """
 
     free: shapely.Geometry
     zone: shapely.Geometry
+    layers: tuple[shapely.Geometry, ...] = ()
+
+    @staticmethod
+    def _union_free(fences: Fences) -> shapely.Geometry:
+        polygons = free_space_polygons(fences)
+        return shapely.union_all(polygons) if polygons.size else shapely.Polygon()
 
     @classmethod
-    def of(cls, fences: Fences, *, sigma_factor: float = 1.0, clearance_m: float = 0.0) -> SceneGeometry:
-        """The geometry of ``fences`` (see :class:`FencesScene` for the arguments)."""
-        polygons = free_space_polygons(fences)
-        free = shapely.union_all(polygons) if polygons.size else shapely.Polygon()
+    def of(
+        cls,
+        fences: Fences,
+        *,
+        sigma_factor: float = 1.0,
+        clearance_m: float = 0.0,
+        layers: Sequence[Fences] | None = None,
+    ) -> SceneGeometry:
+        """The geometry of ``fences`` (see :class:`FencesScene` for the arguments).
+
+        Args:
+            fences: the set(s) joined; their obstacles make ``zone``.
+            sigma_factor: see :class:`FencesScene`.
+            clearance_m: see :class:`FencesScene`.
+            layers: per obstacle class, the part of ``fences`` whose sensors see and clear
+                it (``None``: every free polygon counts for every class).
+        """
+        per_class = tuple(cls._union_free(part) for part in layers) if layers is not None else ()
+        free = _intersect(per_class) if layers is not None else cls._union_free(fences)
         lines, _, grow = _obstacle_lines(fences, sigma_factor, clearance_m)
         if lines.size == 0:
-            return cls(free, shapely.Polygon())
+            return cls(free, shapely.Polygon(), per_class)
         zones = shapely.buffer(lines, np.maximum(grow, 1e-6), quad_segs=4)
-        return cls(free, shapely.union_all(zones))
+        return cls(free, shapely.union_all(zones), per_class)
 
     def united(self, other: SceneGeometry) -> SceneGeometry:
-        """The geometry of the two sets joined (same ``sigma_factor`` and ``clearance_m``)."""
-        return SceneGeometry(shapely.union(self.free, other.free), shapely.union(self.zone, other.zone))
+        """The geometry of the two sets joined (same ``sigma_factor``, ``clearance_m`` and classes)."""
+        zone = shapely.union(self.zone, other.zone)
+        if self.layers or other.layers:
+            if len(self.layers) != len(other.layers):
+                msg = f"cannot join scene geometries of {len(self.layers)} and {len(other.layers)} obstacle classes"
+                raise FencesValidationError(msg)
+            layers = tuple(shapely.union(a, b) for a, b in zip(self.layers, other.layers, strict=True))
+            return SceneGeometry(_intersect(layers), zone, layers)
+        return SceneGeometry(shapely.union(self.free, other.free), zone)
+
+
+def _intersect(parts: Sequence[shapely.Geometry]) -> shapely.Geometry:
+    """Where every one of ``parts`` is (no part: nothing)."""
+    if not parts:
+        return shapely.Polygon()
+    out = parts[0]
+    for part in parts[1:]:  # one per obstacle class: two or three
+        out = shapely.intersection(out, part)
+    return out
 
 
 class FencesScene:

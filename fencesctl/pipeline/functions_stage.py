@@ -66,6 +66,7 @@ from fencesctl.io.png import write_png
 from fencesctl.io.pose_source import PoseConfig, load_pose_resolver
 from fencesctl.io.reader import open_log
 from fencesctl.metrics.functions import LOCAL_PREFIX, corridor_metrics, parking_metrics, placed_without_drift
+from fencesctl.pipeline.config import DEFAULT_SEES
 from fencesctl.render.grid import MAX_AUTO_SIDE_PX, picture_pixels, render_grid
 
 PARKING_FILE = "parking_spaces.parquet"
@@ -191,6 +192,8 @@ class Window:
     fences: Fences
     n_sets: int
     halves: tuple[tuple[int, Fences], ...] = ()
+    half_sets: tuple[tuple[Fences, ...], ...] = ()
+    """The sensor sets of each half in ``halves`` (their sources say what each may clear)."""
 
 
 def _sensor_halves(outdir: Path, step_ns: int) -> Iterator[tuple[int, list[Fences]]]:
@@ -230,12 +233,56 @@ def sensor_windows(outdir: Path, window_s: float) -> Iterator[Window]:
             if both:
                 parts = ((p_start, p_sets, p_joined), (start, sets, joined))
                 halves = tuple((t, fences) for t, members, fences in parts if members)
+                members = tuple(tuple(m) for _, m, _ in parts if m)
                 stamp = max(f.stamp_ns for f in both)
-                yield Window(p_start, start + step, join_sets(both, stamp_ns=stamp, source="window"), len(both), halves)
+                joined_both = join_sets(both, stamp_ns=stamp, source="window")
+                yield Window(p_start, start + step, joined_both, len(both), halves, members)
         previous = (start, sets, joined)
     if previous is not None and not paired and previous[1]:
         start, sets, joined = previous
-        yield Window(start, start + step, joined, len(sets), ((start, joined),))
+        yield Window(start, start + step, joined, len(sets), ((start, joined),), (tuple(sets),))
+
+
+def clearing_classes(outdir: Path) -> tuple[tuple[str, ...], dict[str, frozenset[str]]] | None:
+    """The obstacle classes of the sensors of ``outdir`` and the classes each source's free space clears.
+
+    From ``summary.json``: the fusion plan a ``run`` used (``fusion.layers``,
+    ``fusion.sources.<source>.sees`` / ``clears``), else (a ``convert`` folder) each topic's
+    model with the default visibility (:data:`~fencesctl.pipeline.config.DEFAULT_SEES`: a
+    LiDAR sees tall objects, ultrasonic sensors low and tall). ``None`` when there is one
+    class (or the summary says nothing): then every free polygon counts for every class. A
+    source the plan does not name clears every class, as fusion treats it.
+    """
+    try:
+        summary = json.loads((outdir / "summary.json").read_text(encoding="utf-8"))
+        if "fusion" in summary:
+            layers = tuple(str(c) for c in summary["fusion"]["layers"])
+            plan = summary["fusion"].get("sources", {})
+            sources = {
+                str(name): frozenset(str(c) for c in (v.get("sees") or layers))
+                if v.get("clears", True)
+                else frozenset()
+                for name, v in plan.items()
+            }
+        else:
+            models = {str(t["source"]): str(t["model"]) for t in summary["topics"].values()}
+            sees = {src: DEFAULT_SEES.get(model) for src, model in models.items()}
+            layers = tuple(sorted({c for v in sees.values() if v for c in v}))
+            sources = {src: frozenset(v or layers) for src, v in sees.items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+    if len(layers) < 2:
+        return None
+    return layers, sources
+
+
+def layered_parts(sets: Sequence[Fences], classes: tuple[tuple[str, ...], dict[str, frozenset[str]]]) -> list[Fences]:
+    """Per obstacle class (in ``classes[0]`` order), ``sets`` whose source clears it, joined."""
+    layers, clears = classes
+    every = frozenset(layers)
+    return [
+        join_sets([f for f in sets if c in clears.get(f.source, every)], stamp_ns=0, source="window") for c in layers
+    ]
 
 
 # -- running -------------------------------------------------------------------------------
@@ -278,14 +325,22 @@ def find_in_output(
         # each half window's free-space and obstacle unions are made once and shared by the
         # two windows that hold it (the costly part of a window of hundreds of sensor sets)
         held: dict[int, SceneGeometry] = {}
+        # free space is where every obstacle class was seen free, as fusion has it: a LiDAR
+        # plane's free polygon over a kerb is no free space for the low class
+        classes = clearing_classes(outdir)
         for window in sensor_windows(outdir, window_s):
             if trajectory is None:
                 frame = window.fences.frame_id
                 trajectory = load_trajectory(log_path, frame, pose)
             held = {
                 start: held.get(start)
-                or SceneGeometry.of(part, sigma_factor=params.sigma_factor, clearance_m=params.clearance_m)
-                for start, part in window.halves
+                or SceneGeometry.of(
+                    part,
+                    sigma_factor=params.sigma_factor,
+                    clearance_m=params.clearance_m,
+                    layers=layered_parts(members, classes) if classes else None,
+                )
+                for (start, part), members in zip(window.halves, window.half_sets, strict=True)
             }
             parts = list(held.values())
             geometry = parts[0] if len(parts) == 1 else parts[0].united(parts[1])

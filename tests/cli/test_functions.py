@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 
 from fencesctl.cli.app import app
 from fencesctl.core.truth import Corridor, GroundTruth, ParkingGaps, ParkingKind, PolygonSet
-from fencesctl.functions import SceneGeometry
+from fencesctl.functions import ParkingParams, SceneGeometry, SpaceKind
 from fencesctl.io.fences_files import FencesOutputs, read_fences
 from fencesctl.io.ground_truth import TRUTH_TOPIC, TrueTrajectory, ground_truth_to_message
 from fencesctl.io.schemas import GROUND_TRUTH_MSGTYPE
@@ -183,6 +183,39 @@ def test_a_negative_max_protrusion_is_one_clear_line(folder: tuple[Path, Path]) 
     assert result.exit_code != 0
     assert "max_protrusion_m: expected a number >= 0, got -0.1" in result.output
     assert "Traceback" not in result.output
+
+
+@pytest.mark.parametrize("ultrasound_sees_gap", [False, True])
+def test_sensor_only_free_space_is_where_every_obstacle_class_was_seen_free(
+    folder: tuple[Path, Path], tmp_path: Path, ultrasound_sees_gap: bool
+) -> None:
+    # a LiDAR plane (tall objects only) sees the whole street free; the ultrasonic sensors (low
+    # and tall) see it up to x = 12 only, or all of it: the gap x 10..16.5 is free for the
+    # low class (a kerb stone, a wheel stop) only where ultrasound saw it, as in fusion
+    _, log = folder
+    free, obstacles = street(CARS, length_m=26.0)
+    out = tmp_path / "out"
+    seen_low = free if ultrasound_sees_gap else shapely.intersection(free, shapely.box(0.0, -5.0, 12.0, 5.0))
+    with FencesOutputs(out, foxglove=False) as writer:
+        writer.write(build(free, obstacles, stamp_ns=T0 + 14 * 10**9, source="lidar"))
+        writer.write(build(seen_low, obstacles, stamp_ns=T0 + 15 * 10**9, source="us"))
+    plan = {"layers": ["low", "tall"], "sources": {"lidar": {"sees": ["tall"]}, "us": {"sees": ["low", "tall"]}}}
+    (out / "summary.json").write_text(json.dumps({"fusion": plan}), encoding="utf-8")
+    assert stage.clearing_classes(out) == (
+        ("low", "tall"),
+        {"lidar": frozenset({"tall"}), "us": frozenset({"low", "tall"})},
+    )
+    params = ParkingParams(kinds=(SpaceKind.PARALLEL,))
+    run = stage.find_in_output(out, params, log=log, sensor_only=True, window_s=30.0)
+    in_gap = [p for p in run.spaces.polygons if shapely.intersects(p, shapely.box(10.0, -5.0, 16.5, -3.0))]
+    assert len(in_gap) == int(ultrasound_sees_gap)
+    # a convert folder (no fusion plan) takes the models' default visibility from its topics
+    topics = {"/scan": {"source": "lidar", "model": "lidar"}, "/us": {"source": "us", "model": "ultrasonic"}}
+    (out / "summary.json").write_text(json.dumps({"topics": topics}), encoding="utf-8")
+    assert stage.clearing_classes(out) == (
+        ("low", "tall"),
+        {"lidar": frozenset({"tall"}), "us": frozenset({"low", "tall"})},
+    )
 
 
 def test_sensor_windows_pair_half_windows_and_share_their_geometry(tmp_path: Path) -> None:

@@ -8,8 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
+from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import NO_PARENT, Contour, ContourClass, ContourKind, Fences, Label
-from fencesctl.functions.scene import BOUND_CODES, FencesScene
+from fencesctl.functions.scene import BOUND_CODES, FencesScene, SceneGeometry
+from tests.functions.scenes import box, build
 
 SQUARE = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
 HOLE = np.array([[4.0, 4.0], [6.0, 4.0], [6.0, 6.0], [4.0, 6.0]])
@@ -70,3 +72,22 @@ def test_boundary_label_follows_the_vertex_labels_and_obstacle_lines() -> None:
     codes = scene.boundary_label([[5.0, -0.1], [10.1, 5.0], [5.0, 10.1], [5.0, 11.9], [50.0, 50.0]], 0.3)
     assert [BOUND_CODES[c] for c in codes] == ["obstacle", "field_of_view", "field_of_view", "obstacle", "open"]
     assert scene.safe.area == pytest.approx(100.0)
+
+
+def test_free_space_of_sensors_seeing_different_classes_is_where_every_class_was_seen_free() -> None:
+    # a LiDAR set (tall class only) sees x 0..10 free; ultrasonic sets (low and tall) see
+    # x 0..4 in one half window and x 6..8 in the next
+    lidar = build(box(0.0, 0.0, 10.0, 2.0), [[(0.0, 0.0), (10.0, 0.0)]], source="lidar")
+    us_a = build(box(0.0, 0.0, 4.0, 2.0), source="us")
+    us_b = build(box(6.0, 0.0, 8.0, 2.0), source="us")
+    # layers in the order (low, tall): low is cleared by ultrasound only, tall by both
+    a = SceneGeometry.of(lidar, layers=[us_a, lidar])
+    assert a.free.area == pytest.approx(box(0.0, 0.0, 4.0, 2.0).area)
+    assert a.zone.area > 0  # the obstacles of every set
+    b = SceneGeometry.of(us_b, layers=[us_b, us_b])
+    joined = a.united(b)
+    # each class's free space is united over the halves before they are intersected
+    assert joined.free.area == pytest.approx(box(0.0, 0.0, 4.0, 2.0).area + box(6.0, 0.0, 8.0, 2.0).area)
+    assert SceneGeometry.of(lidar).free.area == pytest.approx(20.0)  # one class: every polygon counts
+    with pytest.raises(FencesValidationError, match="obstacle classes"):
+        a.united(SceneGeometry.of(us_b))
