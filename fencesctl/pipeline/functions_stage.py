@@ -313,7 +313,8 @@ def find_in_output(
     The spaces are those of the last fused set; each carries the stamp of the first set in
     which it was already found. With ``sensor_only`` every window of sensor sets is searched
     with the trajectory driven in it, and the spaces of all windows are merged (the largest of
-    overlapping ones is kept, stamped with the earliest window that held it).
+    overlapping ones is kept, stamped with the earliest window that held it); a window's free
+    space is where every obstacle class was seen free (:func:`clearing_classes`), as in fusion.
     """
     log_path = log_of(outdir, log)
     if sensor_only:
