@@ -38,7 +38,9 @@ Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
    (``bound_probe_m``): an obstacle (line or grown zone), else the label of the nearest
    free-space edge (``obstacle`` / ``field_of_view``), else nothing (``open``); an obstacle
    polyline within ``obstacle_reach_m`` straight out also bounds the side (fused free space
-   stops short of a car by its uncertain band). A space lies in a *gap*: no outer side (far,
+   stops short of a car by its uncertain band), and an end is bounded by an obstacle beside
+   the row within ``obstacle_reach_m`` beyond it wherever across the end it lies (a car whose
+   end face the map lacks, its flank or corner mapped, still closes the gap). A space lies in a *gap*: no outer side (far,
    front, back) open, and ``obstacle_sides`` (default 2) of them bounded by an obstacle: two
    cars, or the kerb (wall) behind it and one car, the other end at the field of view. Free
    ground beside the end car of a row with nothing seen behind it, the lane in front of parked
@@ -316,7 +318,22 @@ def _bounds(
     return out
 
 
-def _protrusion(
+@dataclass(frozen=True)
+class _Neighbours:
+    """The obstacles just beyond the two ends of each of C spaces (see :func:`_neighbours`).
+
+    Args:
+        front: ``(C,)`` whether an obstacle lies within ``obstacle_reach_m`` beyond the front end.
+        back: ``(C,)`` the same beyond the back end.
+        protrusion_m: ``(C,)`` how far the near side lies beyond their aisle-side boundary (NaN: none).
+    """
+
+    front: NDArray[np.bool_]
+    back: NDArray[np.bool_]
+    protrusion_m: NDArray[np.float64]
+
+
+def _neighbours(
     scene: FencesScene,
     corners: NDArray[np.float64],
     o: NDArray[np.float64],
@@ -328,27 +345,33 @@ def _protrusion(
     depth_m: float,
     lane_m: float,
     params: ParkingParams,
-) -> NDArray[np.float64]:
-    """``(C,)`` how far each space's near side lies beyond its neighbours' aisle-side boundary, metres.
+) -> _Neighbours:
+    """The neighbours at each space's ends, and how far its near side sticks out beyond them.
 
-    The neighbours are the obstacles just beyond the two ends: samples of obstacle contours
-    up to ``obstacle_reach_m`` + 1 m beyond an end along the axis, between the lane
-    (``lane_m`` from the path, the vehicle's own flank) and 0.3 m short of the far side (a
-    kerb or wall behind the space is no neighbour). Their boundary is the sample nearest to
-    the lane over both ends (the neighbour lying farthest out: the lenient choice). When the
-    far side is pressed against an obstacle's grown zone (most of nine probes along it
-    within 1.5 search cells of the zone), the clearance the finder keeps there
-    (``sigma_factor * sigma + clearance_m``, the median over those probes) is not counted
-    against the space: it is as deep as the row lets it be. A far side that stops short of
-    the kerb (where free space ends at the field of view) gets no allowance. NaN where
-    neither end has an obstacle (both at the field of view). Positive: the space sticks out
-    into the aisle by that much.
+    A neighbour is an obstacle beside the space's row just beyond an end: samples of obstacle
+    contours beyond the end along the axis, between the lane (``lane_m`` from the path, the
+    vehicle's own flank) and 0.3 m short of the far side (a kerb or wall behind the space is
+    no neighbour). Within ``obstacle_reach_m`` it *bounds* that end, wherever across the end
+    it lies: a car whose end face fusion left unmapped (seen only by an oblique ultrasonic
+    arc) but whose flank or corner is mapped still closes the gap.
+
+    Protrusion: the aisle-side boundary of the neighbours is the sample nearest to the lane
+    up to ``obstacle_reach_m`` + 1 m beyond either end (the neighbour lying farthest out: the
+    lenient choice). When the far side is pressed against an obstacle's grown zone (most of
+    nine probes along it within 1.5 search cells of the zone), the clearance the finder keeps
+    there (``sigma_factor * sigma + clearance_m``, the median over those probes) is not
+    counted against the space: it is as deep as the row lets it be. A far side that stops
+    short of the kerb (where free space ends at the field of view) gets no allowance.
+    Positive: the space sticks out into the aisle by that much.
     """
     c = o.shape[0]
+    front = np.zeros(c, dtype=bool)
+    back = np.zeros(c, dtype=bool)
     out = np.full(c, np.nan)
     if c == 0:
-        return out
-    zone_m = params.obstacle_reach_m + 1.0
+        return _Neighbours(front, back, out)
+    reach = params.obstacle_reach_m
+    zone_m = reach + 1.0
     # the kept clearance at the far side (back-far corner 3 to front-far corner 2)
     t = np.linspace(0.1, 0.9, 9)
     far_pts = corners[:, 3, None, :] + t[None, :, None] * (corners[:, 2] - corners[:, 3])[:, None, :]
@@ -370,12 +393,15 @@ def _protrusion(
         rel = pts - o[i]
         a = rel @ u[i]
         d = rel @ n[i]
-        beyond_end = ((a >= a1[i]) & (a <= a1[i] + zone_m)) | ((a <= a0[i]) & (a >= a0[i] - zone_m))
         beside = (d >= lane_m) & (d <= d_far[i] - 0.3)
-        near = d[beyond_end & beside]
+        ahead = beside & (a >= a1[i]) & (a <= a1[i] + zone_m)
+        behind = beside & (a <= a0[i]) & (a >= a0[i] - zone_m)
+        front[i] = bool(np.any(ahead & (a <= a1[i] + reach)))
+        back[i] = bool(np.any(behind & (a >= a0[i] - reach)))
+        near = d[ahead | behind]
         if near.size:
             out[i] = float(near.min()) - (d_far[i] - depth_m) - allowance[i]
-    return out
+    return _Neighbours(front, back, out)
 
 
 def _runs(ok: NDArray[np.bool_], cut: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -661,13 +687,16 @@ def _candidates(
     # 5. bounds: a gap is delimited on its far side and both ends (obstacle or field of view),
     # by obstacles on at least obstacle_sides of them
     bounds = _bounds(scene, final, params.bound_probe_m, params.obstacle_reach_m)
+    # an end is bounded by the neighbour beside the row beyond it, however little of it is mapped
+    beside = _neighbours(scene, final, o, uu, nn, a0, a1, d_far, size.depth_m, half_w, params)
+    bounds[beside.front, EDGES.index("front")] = _OBSTACLE
+    bounds[beside.back, EDGES.index("back")] = _OBSTACLE
     outer = bounds[:, [EDGES.index("far"), EDGES.index("front"), EDGES.index("back")]]
     keep &= (outer != _OPEN).all(axis=1) & ((outer == _OBSTACLE).sum(axis=1) >= params.obstacle_sides)
     # shaped like a parking lot: in line with the neighbours, not sticking out into the aisle
     # (the far side stops where free space does: short of a kerb the sensors did not see
     # clear, it pulls the space out of the row)
-    out_of_row = _protrusion(scene, final, o, uu, nn, a0, a1, d_far, size.depth_m, half_w, params)
-    keep &= ~(out_of_row > params.max_protrusion_m)
+    keep &= ~(beside.protrusion_m > params.max_protrusion_m)
     # 4. existence, on the survivors only (the costly check)
     min_ex = np.full(final.shape[0], -np.inf)
     if np.any(keep):

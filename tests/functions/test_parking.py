@@ -114,6 +114,23 @@ def test_a_space_sticking_out_of_the_row_into_the_aisle_is_no_space(kerb_seen: b
     assert spaces.corners[0, :, 1].max() == pytest.approx(-4.3 + 2.2, abs=0.1 + 1e-9)
 
 
+@pytest.mark.parametrize(("front_car", "found"), [("flank", True), ("none", False)])
+def test_a_car_whose_end_face_is_unmapped_still_closes_the_gap(front_car: str, found: bool) -> None:
+    # no kerb seen (free space ends at the field of view, y = -4.85); the car behind the gap is
+    # mapped whole, the one ahead only by its flank (its end face, seen by an oblique echo
+    # only, left out of the map): its flank's end 0.15 m beyond the gap still bounds it
+    cars = [box(4.0, -5.0, 10.0, -3.0), box(16.5, -5.0, 22.0, -3.0)]
+    free = shapely.difference(box(0.0, -4.85, 26.0, 5.0), shapely.union_all(cars))
+    flank = [[(16.5, -3.0), (22.0, -3.0)]] if front_car == "flank" else []
+    fences = build(free, [outline(cars[0]), *flank])
+    spaces = right_side(find_parking_spaces(fences, straight(26.0), PARALLEL))
+    in_gap = [i for i in range(spaces.size) if shapely.covered_by(spaces.polygons[i], box(10.0, -5.0, 16.5, 0.0))]
+    assert len(in_gap) == int(found)
+    if found:
+        bound = {e: BOUND_CODES[spaces.bounds[in_gap[0], EDGES.index(e)]] for e in EDGES}
+        assert (bound["far"], bound["front"], bound["back"]) == ("field_of_view", "obstacle", "obstacle")
+
+
 @pytest.mark.parametrize(("car_depth_m", "found"), [(1.9, True), (1.7, False)])
 def test_a_space_against_the_kerb_may_stick_out_of_a_shallow_row_by_the_tolerance(
     car_depth_m: float, found: bool
