@@ -60,11 +60,11 @@ def parking(
         "3 asks for all three.",
     ),
     max_protrusion_m: float = typer.Option(
-        0.4,
+        0.3,
         "--max-protrusion-m",
         help="How far a space's aisle side may lie beyond the aisle side of the obstacles at its ends, metres "
         "(the clearance kept from a kerb or wall behind it not counted): a space sticking out of the row into "
-        "the aisle is no parking lot. 0.4 m: a 2.2 m space holds a 1.8 m car in line with its neighbours.",
+        "the aisle is no parking lot. 0.3 m: a 2.2 m space holds the 1.9 m vehicle in line with its neighbours.",
     ),
     log: Path | None = typer.Option(None, "--log", help=LOG_HELP),
     json_out: bool = typer.Option(False, "--json", help="Print the spaces and a summary as JSON."),

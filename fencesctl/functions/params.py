@@ -113,12 +113,13 @@ class ParkingParams:
             behind it, a stretch of kerb between two ends the sensors did not see, and the lane
             beside parked cars are no gaps; 3 asks for the far side and both ends.
         max_protrusion_m: how far a space's near (aisle) side may lie beyond the aisle-side
-            boundary of the obstacles that bound its ends (0.4 m); a space farther out is not
+            boundary of the obstacles that bound its ends (0.3 m); a space farther out is not
             "shaped like a parking lot" in its row and is dropped: a parking lot is the slot
             between its neighbours, in line with them, and a car parked in a space that sticks
-            out of the row blocks the aisle. 0.4 m is the room a 2.2 m deep parallel space
-            leaves beside the 1.8 m wide car it is meant for, so a car parked against the far
-            side of a space within the tolerance stands in line with its neighbours. The
+            out of the row blocks the aisle. 0.3 m is the room a 2.2 m deep parallel space
+            leaves beside the vehicle the functions plan for (``vehicle.width_m``, 1.9 m): that
+            vehicle, parked against the far side of a space within the tolerance, stands in
+            line with its neighbours. The
             neighbours' boundary is the obstacle sample nearest to the lane just beyond either
             end (up to ``obstacle_reach_m`` + 1 m along the row, 0.3 m or more shallower than
             the far side); an end with no obstacle there (the field of view) gives no line, and
@@ -142,7 +143,7 @@ class ParkingParams:
     bound_probe_m: float = 0.3
     obstacle_reach_m: float = 1.0
     obstacle_sides: int = 2
-    max_protrusion_m: float = 0.4
+    max_protrusion_m: float = 0.3
     nms_iou: float = 0.2
 
     def __post_init__(self) -> None:

@@ -87,6 +87,8 @@ _MIN_TURN_RAD = math.radians(1.0)
 """Turns below 1 deg are not made: they move a 5.5 m space's corners by < 0.1 m (one search cell)."""
 _MAX_TURN_SPREAD_RAD = math.radians(3.0)
 """The boundary directions beyond a far side must agree this well for a turn (median absolute deviation)."""
+_ROW_BIN_M = 0.25
+"""Bins along the row in which a neighbour's aisle side is sampled (:func:`_aisle_line`)."""
 _OPEN = BOUND_CODES.index("open")
 _OBSTACLE = BOUND_CODES.index("obstacle")
 
@@ -355,9 +357,10 @@ def _neighbours(
     it lies: a car whose end face fusion left unmapped (seen only by an oblique ultrasonic
     arc) but whose flank or corner is mapped still closes the gap.
 
-    Protrusion: the aisle-side boundary of the neighbours is the sample nearest to the lane
-    up to ``obstacle_reach_m`` + 1 m beyond either end (the neighbour lying farthest out: the
-    lenient choice). When the far side is pressed against an obstacle's grown zone (most of
+    Protrusion: the aisle-side boundary of a neighbour is its samples' shallowest depth per
+    0.25 m bin along the row, up to ``obstacle_reach_m`` + 1 m beyond the end, the median over
+    the bins (:func:`_aisle_line`: robust to an echo arc at a car's corner reaching towards the
+    lane); of the two ends the one lying farther out counts (the lenient choice). When the far side is pressed against an obstacle's grown zone (most of
     nine probes along it within 1.5 search cells of the zone), the clearance the finder keeps
     there (``sigma_factor * sigma + clearance_m``, the median over those probes) is not
     counted against the space: it is as deep as the row lets it be. A far side that stops
@@ -398,10 +401,23 @@ def _neighbours(
         behind = beside & (a <= a0[i]) & (a >= a0[i] - zone_m)
         front[i] = bool(np.any(ahead & (a <= a1[i] + reach)))
         back[i] = bool(np.any(behind & (a >= a0[i] - reach)))
-        near = d[ahead | behind]
-        if near.size:
-            out[i] = float(near.min()) - (d_far[i] - depth_m) - allowance[i]
+        lines = [_aisle_line(a[m] - a1[i], d[m]) for m in (ahead, behind) if np.any(m)]
+        if lines:
+            out[i] = min(lines) - (d_far[i] - depth_m) - allowance[i]
     return _Neighbours(front, back, out)
+
+
+def _aisle_line(along_m: NDArray[np.float64], depth_m: NDArray[np.float64]) -> float:
+    """The depth of a neighbour's aisle side from its obstacle samples: the median over 0.25 m bins along the row of each bin's shallowest sample.
+
+    A car's flank runs along the row; the bins' minima follow it, and the median ignores the
+    few bins where an echo arc at its corner reaches out towards the lane.
+    """
+    bins = np.floor(np.asarray(along_m) / _ROW_BIN_M).astype(np.int64)
+    _, inverse = np.unique(bins, return_inverse=True)
+    shallowest = np.full(int(inverse.max()) + 1, np.inf)
+    np.minimum.at(shallowest, inverse, depth_m)
+    return float(np.median(shallowest))
 
 
 def _runs(ok: NDArray[np.bool_], cut: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -696,7 +712,7 @@ def _candidates(
     # shaped like a parking lot: in line with the neighbours, not sticking out into the aisle
     # (the far side stops where free space does: short of a kerb the sensors did not see
     # clear, it pulls the space out of the row)
-    keep &= ~(beside.protrusion_m > params.max_protrusion_m)
+    keep &= ~(beside.protrusion_m > params.max_protrusion_m + 1e-9)
     # 4. existence, on the survivors only (the costly check)
     min_ex = np.full(final.shape[0], -np.inf)
     if np.any(keep):

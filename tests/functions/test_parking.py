@@ -86,26 +86,28 @@ def test_gap_cut_off_from_the_path_is_not_found() -> None:
 
 
 def test_gap_bounded_by_the_field_of_view_says_so() -> None:
-    # no kerb seen: free space between the cars ends at y = -4.85 where the sensors stopped seeing
+    # no kerb seen: free space between the cars ends at y = -4.95 where the sensors stopped seeing
     cars = [box(4.0, -5.0, 10.0, -3.0), box(16.5, -5.0, 22.0, -3.0)]
-    free = shapely.difference(box(0.0, -4.85, 26.0, 5.0), shapely.union_all(cars))
+    free = shapely.difference(box(0.0, -4.95, 26.0, 5.0), shapely.union_all(cars))
     spaces = right_side(find_parking_spaces(build(free, [outline(c) for c in cars]), straight(26.0), PARALLEL))
     assert spaces.size == 1
     far = EDGES.index("far")
     assert BOUND_CODES[spaces.bounds[0, far]] == "field_of_view"
     assert BOUND_CODES[spaces.bounds[0, EDGES.index("front")]] == "obstacle"
-    assert spaces.corners[0, :, 1].min() == pytest.approx(-4.85, abs=0.1 + 1e-9)
+    assert spaces.corners[0, :, 1].min() == pytest.approx(-4.95, abs=0.1 + 1e-9)
 
 
-@pytest.mark.parametrize("kerb_seen", [False, True])
-def test_a_space_sticking_out_of_the_row_into_the_aisle_is_no_space(kerb_seen: bool) -> None:
+@pytest.mark.parametrize(("kerb_seen", "corner_arc"), [(False, False), (True, False), (True, True)])
+def test_a_space_sticking_out_of_the_row_into_the_aisle_is_no_space(kerb_seen: bool, corner_arc: bool) -> None:
     # the cars' aisle sides at y = -3; free space between them reaches only to y = -4.3 (the
     # field of view), not to the kerb at y = -5: a 2.2 m space there would reach y = -2.1,
-    # 0.9 m out of the row, into the aisle (gap_0 of the parking scene)
+    # 0.9 m out of the row, into the aisle (gap_0 of the parking scene). An echo arc at the
+    # front car's corner reaching out to y = -2.0 does not move the row's line
     cars = [box(4.0, -5.0, 10.0, -3.0), box(16.5, -5.0, 22.0, -3.0)]
     free = shapely.difference(box(0.0, -4.3, 26.0, 5.0), shapely.union_all(cars))
     kerb = [[(0.0, -5.0), (26.0, -5.0)]] if kerb_seen else []
-    fences = build(free, [*kerb, *[outline(c) for c in cars]])
+    arc = [[(16.55, -3.1), (16.7, -2.0)]] if corner_arc else []
+    fences = build(free, [*kerb, *arc, *[outline(c) for c in cars]])
     assert right_side(find_parking_spaces(fences, straight(26.0), PARALLEL)).size == 0
     # the rule is what rejects it: allowed 1 m out of line, the same free space holds it
     lenient = ParkingParams(kinds=(SpaceKind.PARALLEL,), max_protrusion_m=1.0)
@@ -116,11 +118,11 @@ def test_a_space_sticking_out_of_the_row_into_the_aisle_is_no_space(kerb_seen: b
 
 @pytest.mark.parametrize(("front_car", "found"), [("flank", True), ("none", False)])
 def test_a_car_whose_end_face_is_unmapped_still_closes_the_gap(front_car: str, found: bool) -> None:
-    # no kerb seen (free space ends at the field of view, y = -4.85); the car behind the gap is
+    # no kerb seen (free space ends at the field of view, y = -4.95); the car behind the gap is
     # mapped whole, the one ahead only by its flank (its end face, seen by an oblique echo
     # only, left out of the map): its flank's end 0.15 m beyond the gap still bounds it
     cars = [box(4.0, -5.0, 10.0, -3.0), box(16.5, -5.0, 22.0, -3.0)]
-    free = shapely.difference(box(0.0, -4.85, 26.0, 5.0), shapely.union_all(cars))
+    free = shapely.difference(box(0.0, -4.95, 26.0, 5.0), shapely.union_all(cars))
     flank = [[(16.5, -3.0), (22.0, -3.0)]] if front_car == "flank" else []
     fences = build(free, [outline(cars[0]), *flank])
     spaces = right_side(find_parking_spaces(fences, straight(26.0), PARALLEL))
@@ -131,13 +133,13 @@ def test_a_car_whose_end_face_is_unmapped_still_closes_the_gap(front_car: str, f
         assert (bound["far"], bound["front"], bound["back"]) == ("field_of_view", "obstacle", "obstacle")
 
 
-@pytest.mark.parametrize(("car_depth_m", "found"), [(1.9, True), (1.7, False)])
+@pytest.mark.parametrize(("car_depth_m", "found"), [(2.0, True), (1.8, False)])
 def test_a_space_against_the_kerb_may_stick_out_of_a_shallow_row_by_the_tolerance(
     car_depth_m: float, found: bool
 ) -> None:
     # pressed against the kerb's grown zone, a 2.2 m space sticks out of a row of cars
     # car_depth_m deep by 2.2 - car_depth_m (the clearance kept from the kerb not counted):
-    # 0.3 m is within the 0.4 m tolerance, 0.5 m is not
+    # 0.2 m is within the 0.3 m tolerance, 0.4 m is not
     free, obstacles = street([(4.0, 10.0), (16.5, 22.0)], car_depth_m=car_depth_m, length_m=26.0)
     spaces = right_side(find_parking_spaces(build(free, obstacles), straight(26.0), PARALLEL))
     assert spaces.size == int(found)
@@ -297,8 +299,8 @@ def test_a_gap_needs_two_obstacle_sides_of_its_far_side_and_ends() -> None:
     three = ParkingParams(kinds=(SpaceKind.PARALLEL,), obstacle_sides=3)
     assert right_side(find_parking_spaces(fences, straight(12.0), three)).size == 0
     # free ground beside the end car with nothing seen behind it (no kerb, free space ends at
-    # the field of view at y = -4.85): no gap, unless one obstacle side is enough
-    fences = build(shapely.difference(box(0.0, -4.85, 12.0, 5.0), car), [outline(car)])
+    # the field of view at y = -4.95): no gap, unless one obstacle side is enough
+    fences = build(shapely.difference(box(0.0, -4.95, 12.0, 5.0), car), [outline(car)])
     assert right_side(find_parking_spaces(fences, straight(12.0), PARALLEL)).size == 0
     one = ParkingParams(kinds=(SpaceKind.PARALLEL,), obstacle_sides=1)
     spaces = right_side(find_parking_spaces(fences, straight(12.0), one))
