@@ -38,11 +38,19 @@ Fences set (fused, or sensor sets of a window joined) and the driven trajectory:
    (``bound_probe_m``): an obstacle (line or grown zone), else the label of the nearest
    free-space edge (``obstacle`` / ``field_of_view``), else nothing (``open``); an obstacle
    polyline within ``obstacle_reach_m`` straight out also bounds the side (fused free space
-   stops short of a car by its uncertain band). A space lies in a *gap*: no outer side (far,
+   stops short of a car by its uncertain band), and an end is bounded by an obstacle beside
+   the row within ``obstacle_reach_m`` beyond it wherever across the end it lies (a car whose
+   end face the map lacks, its flank or corner mapped, still closes the gap). A space lies in a *gap*: no outer side (far,
    front, back) open, and ``obstacle_sides`` (default 2) of them bounded by an obstacle: two
    cars, or the kerb (wall) behind it and one car, the other end at the field of view. Free
    ground beside the end car of a row with nothing seen behind it, the lane in front of parked
    cars, a stretch of kerb that only the field of view delimits are not gaps.
+   **In line with the row** (the paper's "shaped like a parking lot"): the near (aisle) side
+   may lie at most ``max_protrusion_m`` beyond the aisle side of the obstacles just beyond
+   its ends (the clearance kept from a kerb or wall the far side is pressed against not
+   counted). Where free space stops short of the kerb (the field of view, a pocket a sensor
+   did not see into), the far side stops there and the space is pulled out of the row into
+   the aisle; a car parked in it would block the lane, so it is no parking space.
 6. Overlapping candidates of one kind (the path may pass a gap twice) are merged: the larger
    space wins, others overlapping it by IoU > ``nms_iou`` are dropped.
 
@@ -79,6 +87,8 @@ _MIN_TURN_RAD = math.radians(1.0)
 """Turns below 1 deg are not made: they move a 5.5 m space's corners by < 0.1 m (one search cell)."""
 _MAX_TURN_SPREAD_RAD = math.radians(3.0)
 """The boundary directions beyond a far side must agree this well for a turn (median absolute deviation)."""
+_ROW_BIN_M = 0.25
+"""Bins along the row in which a neighbour's aisle side is sampled (:func:`_aisle_line`)."""
 _OPEN = BOUND_CODES.index("open")
 _OBSTACLE = BOUND_CODES.index("obstacle")
 
@@ -308,6 +318,106 @@ def _bounds(
         n_fov = (codes == 1).sum(axis=1)
         out[:, j] = np.where((n_obstacle == 0) & (n_fov == 0), 2, np.where(n_obstacle >= n_fov, 0, 1))
     return out
+
+
+@dataclass(frozen=True)
+class _Neighbours:
+    """The obstacles just beyond the two ends of each of C spaces (see :func:`_neighbours`).
+
+    Args:
+        front: ``(C,)`` whether an obstacle lies within ``obstacle_reach_m`` beyond the front end.
+        back: ``(C,)`` the same beyond the back end.
+        protrusion_m: ``(C,)`` how far the near side lies beyond their aisle-side boundary (NaN: none).
+    """
+
+    front: NDArray[np.bool_]
+    back: NDArray[np.bool_]
+    protrusion_m: NDArray[np.float64]
+
+
+def _neighbours(
+    scene: FencesScene,
+    corners: NDArray[np.float64],
+    o: NDArray[np.float64],
+    u: NDArray[np.float64],
+    n: NDArray[np.float64],
+    a0: NDArray[np.float64],
+    a1: NDArray[np.float64],
+    d_far: NDArray[np.float64],
+    depth_m: float,
+    lane_m: float,
+    params: ParkingParams,
+) -> _Neighbours:
+    """The neighbours at each space's ends, and how far its near side sticks out beyond them.
+
+    A neighbour is an obstacle beside the space's row just beyond an end: samples of obstacle
+    contours beyond the end along the axis, between the lane (``lane_m`` from the path, the
+    vehicle's own flank) and 0.3 m short of the far side (a kerb or wall behind the space is
+    no neighbour). Within ``obstacle_reach_m`` it *bounds* that end, wherever across the end
+    it lies: a car whose end face fusion left unmapped (seen only by an oblique ultrasonic
+    arc) but whose flank or corner is mapped still closes the gap.
+
+    Protrusion: the aisle-side boundary of a neighbour is its samples' shallowest depth per
+    0.25 m bin along the row, up to ``obstacle_reach_m`` + 1 m beyond the end, the median over
+    the bins (:func:`_aisle_line`: robust to an echo arc at a car's corner reaching towards the
+    lane); of the two ends the one lying farther out counts (the lenient choice). When the far side is pressed against an obstacle's grown zone (most of
+    nine probes along it within 1.5 search cells of the zone), the clearance the finder keeps
+    there (``sigma_factor * sigma + clearance_m``, the median over those probes) is not
+    counted against the space: it is as deep as the row lets it be. A far side that stops
+    short of the kerb (where free space ends at the field of view) gets no allowance.
+    Positive: the space sticks out into the aisle by that much.
+    """
+    c = o.shape[0]
+    front = np.zeros(c, dtype=bool)
+    back = np.zeros(c, dtype=bool)
+    out = np.full(c, np.nan)
+    if c == 0:
+        return _Neighbours(front, back, out)
+    reach = params.obstacle_reach_m
+    zone_m = reach + 1.0
+    # the kept clearance at the far side (back-far corner 3 to front-far corner 2)
+    t = np.linspace(0.1, 0.9, 9)
+    far_pts = corners[:, 3, None, :] + t[None, :, None] * (corners[:, 2] - corners[:, 3])[:, None, :]
+    dist, sigma = scene.nearest_obstacle(far_pts.reshape(-1, 2))
+    grow = (params.sigma_factor * sigma + params.clearance_m).reshape(c, t.size)
+    slack = dist.reshape(c, t.size) - grow
+    # pressed against the grown obstacle: within the refinement's reach (1.5 cells) of its zone
+    tight = slack <= 1.5 * params.lateral_step_m
+    allowance = np.zeros(c)
+    most = tight.sum(axis=1) * 2 > t.size
+    if np.any(most):
+        allowance[most] = np.nanmedian(np.where(tight, grow, np.nan)[most], axis=1)
+    for i in range(c):  # few candidates; each one KD-tree query
+        half = 0.5 * (a1[i] - a0[i]) + zone_m
+        centre = o[i] + 0.5 * (a0[i] + a1[i]) * u[i] + 0.5 * (lane_m + d_far[i]) * n[i]
+        pts = scene.obstacle_points_near(centre, math.hypot(half, 0.5 * (d_far[i] - lane_m)) + 1e-6)
+        if pts.shape[0] == 0:
+            continue
+        rel = pts - o[i]
+        a = rel @ u[i]
+        d = rel @ n[i]
+        beside = (d >= lane_m) & (d <= d_far[i] - 0.3)
+        ahead = beside & (a >= a1[i]) & (a <= a1[i] + zone_m)
+        behind = beside & (a <= a0[i]) & (a >= a0[i] - zone_m)
+        front[i] = bool(np.any(ahead & (a <= a1[i] + reach)))
+        back[i] = bool(np.any(behind & (a >= a0[i] - reach)))
+        lines = [_aisle_line(a[m] - a1[i], d[m]) for m in (ahead, behind) if np.any(m)]
+        if lines:
+            out[i] = min(lines) - (d_far[i] - depth_m) - allowance[i]
+    return _Neighbours(front, back, out)
+
+
+def _aisle_line(along_m: NDArray[np.float64], depth_m: NDArray[np.float64]) -> float:
+    """The depth of a neighbour's aisle side from its obstacle samples: the median over 0.25 m bins along the row of each bin's shallowest sample.
+
+    A car's flank runs along the row; the bins' minima follow it, and the median ignores the
+    few bins where an echo arc at its corner reaches out towards the lane.
+    """
+    bins = np.floor(np.asarray(along_m) / _ROW_BIN_M).astype(np.int64)
+    _, inverse = np.unique(bins, return_inverse=True)
+    shallowest = np.full(int(inverse.max()) + 1, np.inf)
+    np.minimum.at(shallowest, inverse, depth_m)
+    return float(np.median(shallowest))
 
 
 def _runs(ok: NDArray[np.bool_], cut: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -593,8 +703,16 @@ def _candidates(
     # 5. bounds: a gap is delimited on its far side and both ends (obstacle or field of view),
     # by obstacles on at least obstacle_sides of them
     bounds = _bounds(scene, final, params.bound_probe_m, params.obstacle_reach_m)
+    # an end is bounded by the neighbour beside the row beyond it, however little of it is mapped
+    beside = _neighbours(scene, final, o, uu, nn, a0, a1, d_far, size.depth_m, half_w, params)
+    bounds[beside.front, EDGES.index("front")] = _OBSTACLE
+    bounds[beside.back, EDGES.index("back")] = _OBSTACLE
     outer = bounds[:, [EDGES.index("far"), EDGES.index("front"), EDGES.index("back")]]
     keep &= (outer != _OPEN).all(axis=1) & ((outer == _OBSTACLE).sum(axis=1) >= params.obstacle_sides)
+    # shaped like a parking lot: in line with the neighbours, not sticking out into the aisle
+    # (the far side stops where free space does: short of a kerb the sensors did not see
+    # clear, it pulls the space out of the row)
+    keep &= ~(beside.protrusion_m > params.max_protrusion_m + 1e-9)
     # 4. existence, on the survivors only (the costly check)
     min_ex = np.full(final.shape[0], -np.inf)
     if np.any(keep):
