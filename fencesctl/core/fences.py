@@ -19,12 +19,11 @@ orientation; a polygon whose ``parent_id`` names another polygon is a hole in it
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -342,13 +341,108 @@ class Fences:
         A rigid move of finite points is finite and changes no other field, so the moved set
         needs no re-validation.
         """
-        moved = copy.copy(self)
         coords.setflags(write=False)
-        object.__setattr__(moved, "coords", coords)
-        object.__setattr__(moved, "frame_id", frame_id)
+        fields = dict(self.__dict__)
+        fields["coords"] = coords
+        fields["frame_id"] = frame_id
         if viewpoint is not None:
-            object.__setattr__(moved, "viewpoint", viewpoint)
-        return moved
+            fields["viewpoint"] = viewpoint
+        return Fences._trusted(fields)
+
+    @staticmethod
+    def _trusted(fields: dict[str, Any]) -> Fences:
+        """A set from fields that already hold every invariant (read-only arrays of the right dtypes).
+
+        Only :meth:`many` and :meth:`_moved` call it, each after checking what the constructor checks.
+        """
+        out = object.__new__(Fences)
+        out.__dict__.update(fields)
+        return out
+
+    @staticmethod
+    def many(
+        columns: FencesColumns,
+        set_contours: ArrayLike,
+        *,
+        stamps_ns: Sequence[int],
+        frame_ids: Sequence[str],
+        sources: Sequence[str],
+        viewpoints: Sequence[tuple[float, float, float] | None],
+    ) -> list[Fences]:
+        """Many sets from the pooled columns of all of them, validated once for the whole batch.
+
+        The batched sensor models build every set of a batch in one pass; constructing each set
+        alone would check and copy every column again per set (0.16 ms for a 107-vertex set).
+        Here the constructor's checks run once over the pooled columns, with the constructor's
+        own rules; if any fails, every set is built by the constructor, which raises with its
+        message naming the set's source, field and vertex. The sets equal the constructor's
+        field for field; their arrays are read-only views of the batch's pooled arrays.
+
+        Args:
+            columns: the columns of all sets one after the other: ``offsets`` ``(K + 1,)`` into
+                the pooled vertices, each set's contours contiguous.
+            set_contours: ``(S + 1,)`` set ``s`` owns contours ``set_contours[s]:set_contours[s + 1]``.
+            stamps_ns: stamp of each set, ns.
+            frame_ids: frame of each set.
+            sources: source name of each set.
+            viewpoints: viewpoint of each set (or ``None``).
+
+        Raises:
+            FencesValidationError: as the constructor does, for the first set that violates an invariant.
+        """
+        c = columns.checked()
+        bounds = np.asarray(set_contours, dtype=np.int64).reshape(-1)
+        n_sets = bounds.size - 1
+        k = np.asarray(c.kind).size
+        if not (
+            n_sets >= 0
+            and len(stamps_ns) == len(frame_ids) == len(sources) == len(viewpoints) == n_sets
+            and bounds[0] == 0
+            and bounds[-1] == k
+            and (np.diff(bounds) >= 0).all()
+        ):
+            msg = f"Fences.many: set_contours {bounds.size} entries (0..{k} expected) for {len(sources)} sets"
+            raise FencesValidationError(msg)
+        if not _batch_valid(c, bounds, viewpoints):
+            return [c.set_of(bounds, s, stamps_ns[s], frame_ids[s], sources[s], viewpoints[s]) for s in range(n_sets)]
+        coords, offsets, sigma, existence, label = (np.asarray(a) for a in c[:5])
+        kind, klass, ids, parents = (np.asarray(a) for a in c[5:])
+        first_vertex = offsets[bounds]  # (S + 1,)
+        counts = np.diff(offsets)
+        per_set = np.diff(bounds)
+        contour_set = np.repeat(np.arange(n_sets, dtype=np.int64), per_set)
+        vertex_contour = np.repeat(np.arange(k, dtype=np.int64) - bounds[:-1][contour_set], counts)
+        # each set's offsets: its K_s + 1 entries, local to its first vertex
+        starts = bounds[:-1] + np.arange(n_sets)  # where set s's offsets start in the (K + S,) array
+        take = np.arange(k + n_sets) - np.repeat(np.arange(n_sets), per_set + 1)
+        local = offsets[take] - np.repeat(first_vertex[:-1], per_set + 1)
+        for array in (vertex_contour, local):
+            array.setflags(write=False)
+        v = first_vertex.tolist()
+        b = bounds.tolist()
+        o = starts.tolist()
+        out: list[Fences] = []
+        for s in range(n_sets):
+            v0, v1, k0, k1 = v[s], v[s + 1], b[s], b[s + 1]
+            view = viewpoints[s]
+            fields = {
+                "coords": coords[v0:v1],
+                "offsets": local[o[s] : o[s] + k1 - k0 + 1],
+                "sigma_m": sigma[v0:v1],
+                "existence": existence[v0:v1],
+                "label": label[v0:v1],
+                "kind": kind[k0:k1],
+                "contour_class": klass[k0:k1],
+                "contour_id": ids[k0:k1],
+                "parent_id": parents[k0:k1],
+                "stamp_ns": int(stamps_ns[s]),
+                "frame_id": frame_ids[s],
+                "source": sources[s],
+                "viewpoint": None if view is None else (float(view[0]), float(view[1]), float(view[2])),
+                "_vertex_contour": vertex_contour[v0:v1],
+            }
+            out.append(Fences._trusted(fields))
+        return out
 
     def __repr__(self) -> str:
         return (
@@ -474,3 +568,112 @@ class Contour:
     label: ArrayLike = Label.OBSTACLE
     contour_id: int | None = None
     parent_id: int = NO_PARENT
+
+
+class FencesColumns(NamedTuple):
+    """The pooled columns of many sets (see :meth:`Fences.many`): the layout of one set, ``offsets`` over all of them."""
+
+    coords: ArrayLike
+    offsets: ArrayLike
+    sigma_m: ArrayLike
+    existence: ArrayLike
+    label: ArrayLike
+    kind: ArrayLike
+    contour_class: ArrayLike
+    contour_id: ArrayLike
+    parent_id: ArrayLike
+
+    def checked(self) -> FencesColumns:
+        """The columns as read-only arrays of the constructor's dtypes and shapes (copied once)."""
+        return FencesColumns(
+            coords=_frozen(self.coords, np.float64, "coords", (2,)),
+            offsets=_frozen(self.offsets, np.int64, "offsets"),
+            sigma_m=_frozen(self.sigma_m, np.float64, "sigma_m"),
+            existence=_frozen(self.existence, np.float64, "existence"),
+            label=_frozen(self.label, np.int8, "label"),
+            kind=_frozen(self.kind, np.int8, "kind"),
+            contour_class=_frozen(self.contour_class, np.int8, "contour_class"),
+            contour_id=_frozen(self.contour_id, np.int64, "contour_id"),
+            parent_id=_frozen(self.parent_id, np.int64, "parent_id"),
+        )
+
+    def set_of(
+        self,
+        bounds: NDArray[np.int64],
+        s: int,
+        stamp_ns: int,
+        frame_id: str,
+        source: str,
+        viewpoint: tuple[float, float, float] | None,
+    ) -> Fences:
+        """Set ``s`` through the validating constructor (the fallback of :meth:`Fences.many`)."""
+        offsets = np.asarray(self.offsets)
+        k0, k1 = int(bounds[s]), int(bounds[s + 1])
+        v0, v1 = int(offsets[k0]), int(offsets[k1])
+
+        def vertices(a: ArrayLike) -> NDArray[Any]:
+            return np.asarray(a)[v0:v1]
+
+        def contours(a: ArrayLike) -> NDArray[Any]:
+            return np.asarray(a)[k0:k1]
+
+        return Fences(
+            coords=vertices(self.coords),
+            offsets=offsets[k0 : k1 + 1] - v0,
+            sigma_m=vertices(self.sigma_m),
+            existence=vertices(self.existence),
+            label=vertices(self.label),
+            kind=contours(self.kind),
+            contour_class=contours(self.contour_class),
+            contour_id=contours(self.contour_id),
+            parent_id=contours(self.parent_id),
+            stamp_ns=stamp_ns,
+            frame_id=frame_id,
+            source=source,
+            viewpoint=viewpoint,
+        )
+
+
+def _batch_valid(c: FencesColumns, bounds: NDArray[np.int64], viewpoints: Sequence[Any]) -> bool:
+    """Whether every set of the pooled columns holds every invariant :meth:`Fences._validate` checks.
+
+    One vectorised pass per invariant over all sets. Holes (a ``parent_id``) are left to the
+    constructor (``False``), as is anything else that fails: the caller then builds each set
+    with the constructor, which names what is wrong.
+    """
+    coords = np.asarray(c.coords)
+    offsets = np.asarray(c.offsets)
+    n = coords.shape[0]
+    k = offsets.size - 1
+    kind = np.asarray(c.kind)
+    ids = np.asarray(c.contour_id)
+    sigma = np.asarray(c.sigma_m)
+    existence = np.asarray(c.existence)
+    if k < 0 or offsets[0] != 0 or offsets[-1] != n:
+        return False
+    if any(np.asarray(a).shape[0] != n for a in (c.sigma_m, c.existence, c.label)):
+        return False
+    if any(np.asarray(a).shape[0] != k for a in (c.kind, c.contour_class, c.contour_id, c.parent_id)):
+        return False
+    counts = np.diff(offsets)
+    if k and (counts < 2 + (kind == _POLYGON_CODE)).any():  # also catches decreasing offsets
+        return False
+    if not np.isfinite(coords).all() or not ((sigma >= 0) & (sigma < np.inf)).all():
+        return False
+    if not ((existence >= 0.0) & (existence <= 1.0)).all():
+        return False
+    for codes, enum_type in ((c.label, Label), (c.kind, ContourKind), (c.contour_class, ContourClass)):
+        a = np.asarray(codes)
+        if a.size and int(a.view(np.uint8).max()) >= len(enum_type):
+            return False
+    if (np.asarray(c.parent_id) != NO_PARENT).any():
+        return False
+    # ids increase within each set (the constructor also accepts other unique orders: those go to it)
+    rising = ids[1:] > ids[:-1]
+    rising[bounds[1:-1][(bounds[1:-1] > 0) & (bounds[1:-1] < k)] - 1] = True  # a set boundary may fall
+    if k > 1 and not rising.all():
+        return False
+    for view in viewpoints:
+        if view is not None and (len(view) != 3 or not all(math.isfinite(float(x)) for x in view)):
+            return False
+    return True

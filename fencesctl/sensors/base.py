@@ -23,7 +23,7 @@ plain mapping (YAML) and prefixes the key path.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar, runtime_checkable
 
@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from fencesctl.core.config import from_mapping
 from fencesctl.core.errors import PipelineConfigError
-from fencesctl.core.fences import Fences
+from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, FencesColumns, Label
 
 ReadingT_contra = TypeVar("ReadingT_contra", contravariant=True)
 ParamsT = TypeVar("ParamsT")
@@ -133,3 +133,91 @@ def require(condition: bool, key: str, text: str, value: Any) -> None:
     if not condition:
         msg = f"{key}: expected {text}, got {value!r}"
         raise PipelineConfigError(msg)
+
+
+# -- the sets of a batched model ------------------------------------------------------------
+
+
+_POLYGON = int(ContourKind.POLYGON)
+_POLYLINE = int(ContourKind.POLYLINE)
+_FREE = int(ContourClass.FREE_SPACE)
+_OBSTACLE_CLASS = int(ContourClass.OBSTACLE)
+_OBSTACLE = int(Label.OBSTACLE)
+
+
+@dataclass(frozen=True)
+class Pool:
+    """Contours of a whole batch, ragged: ``offsets`` ``(P + 1,)`` into ``(N,)`` vertex columns."""
+
+    coords: NDArray[np.float64]
+    offsets: NDArray[np.int64]
+    sigma_m: NDArray[np.float64]
+    existence: NDArray[np.float64]
+    label: NDArray[np.int8] | None = None
+    """``None``: every vertex is labelled obstacle."""
+
+
+def _ragged_arange(starts: NDArray[np.int64], lengths: NDArray[np.int64]) -> NDArray[np.int64]:
+    """``concatenate([arange(s, s + n) for s, n in zip(starts, lengths)])`` without the loop."""
+    ends = np.cumsum(lengths)
+    out: NDArray[np.int64] = np.arange(int(ends[-1]) if ends.size else 0, dtype=np.int64)
+    out += np.repeat(starts - (ends - lengths), lengths)
+    return out
+
+
+def free_and_obstacle_sets(
+    free: Pool,
+    free_of_set: NDArray[np.int64],
+    lines: Pool,
+    first_line: NDArray[np.int64],
+    end_line: NDArray[np.int64],
+    *,
+    stamps_ns: Sequence[int],
+    frame_ids: Sequence[str],
+    sources: Sequence[str],
+) -> list[Fences]:
+    """The sets of a batched sensor model: per set one free-space polygon, then its obstacle polylines.
+
+    Set ``s`` is polygon ``free_of_set[s]`` of ``free`` (contour id 0) followed by polylines
+    ``first_line[s]:end_line[s]`` of ``lines`` (ids 1, 2, ...; every vertex labelled obstacle),
+    in the sensor frame with the viewpoint at its origin. The columns of every set are gathered
+    in one pass and the sets split off with :meth:`Fences.many` (validated once per batch), so a
+    set costs no per-set checks or copies; the batched LiDAR and ultrasonic models both build
+    their sets here.
+    """
+    n_sets = int(free_of_set.size)
+    n_free = np.diff(free.offsets)[free_of_set]
+    line_counts = np.diff(lines.offsets)
+    n_lines = end_line - first_line
+    # vertices: the free polygon's, then the polylines', set after set (two runs per set)
+    line_start = lines.offsets[first_line] + free.coords.shape[0]
+    n_line_vertices = lines.offsets[end_line] - lines.offsets[first_line]
+    run_start = np.column_stack([free.offsets[free_of_set], line_start]).reshape(-1)
+    run_length = np.column_stack([n_free, n_line_vertices]).reshape(-1)
+    take = _ragged_arange(run_start, run_length)
+    free_label = free.label if free.label is not None else np.full(free.coords.shape[0], _OBSTACLE, np.int8)
+    line_label = lines.label if lines.label is not None else np.full(lines.coords.shape[0], _OBSTACLE, np.int8)
+    # contours: the polygon, then the polylines
+    per_set = 1 + n_lines
+    bounds = np.concatenate([[0], np.cumsum(per_set)]).astype(np.int64)
+    k = int(bounds[-1])
+    counts = np.empty(k, dtype=np.int64)
+    is_polygon = np.zeros(k, dtype=bool)
+    is_polygon[bounds[:-1]] = True
+    counts[bounds[:-1]] = n_free
+    counts[~is_polygon] = line_counts[_ragged_arange(first_line, n_lines)]
+    columns = FencesColumns(
+        coords=np.concatenate([free.coords, lines.coords])[take],
+        offsets=np.concatenate([[0], np.cumsum(counts)]),
+        sigma_m=np.concatenate([free.sigma_m, lines.sigma_m])[take],
+        existence=np.concatenate([free.existence, lines.existence])[take],
+        label=np.concatenate([free_label, line_label])[take],
+        kind=np.where(is_polygon, _POLYGON, _POLYLINE).astype(np.int8),
+        contour_class=np.where(is_polygon, _FREE, _OBSTACLE_CLASS).astype(np.int8),
+        contour_id=np.arange(k, dtype=np.int64) - np.repeat(bounds[:-1], per_set),
+        parent_id=np.full(k, NO_PARENT, dtype=np.int64),
+    )
+    origin = (0.0, 0.0, 0.0)
+    return Fences.many(
+        columns, bounds, stamps_ns=stamps_ns, frame_ids=frame_ids, sources=sources, viewpoints=[origin] * n_sets
+    )

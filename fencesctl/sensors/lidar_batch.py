@@ -24,9 +24,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fencesctl.core.contours import ring_areas
-from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
+from fencesctl.core.fences import Label
 from fencesctl.core.readings import BeamStatus, LaserScanReading
-from fencesctl.sensors.base import Conversion
+from fencesctl.sensors.base import Conversion, Pool, free_and_obstacle_sets
 from fencesctl.sensors.breakpoints import adaptive_breakpoints, breakpoint_distance_m, cluster_offsets
 
 if TYPE_CHECKING:
@@ -38,10 +38,6 @@ _NO_RETURN = int(BeamStatus.NO_RETURN)
 _INVALID = int(BeamStatus.INVALID)
 _OBSTACLE = int(Label.OBSTACLE)
 _FOV = int(Label.FIELD_OF_VIEW)
-_POLYGON = int(ContourKind.POLYGON)
-_POLYLINE = int(ContourKind.POLYLINE)
-_FREE = int(ContourClass.FREE_SPACE)
-_OBSTACLE_CLASS = int(ContourClass.OBSTACLE)
 
 
 def convert_scans(model: LidarModel, readings: Sequence[LaserScanReading], *, source: str) -> list[Conversion]:
@@ -197,35 +193,25 @@ def _convert_group(model: LidarModel, readings: list[LaserScanReading], source: 
     nr_per_scan = no_return.sum(axis=1)
     dropout_per_scan = dropout.sum(axis=1)
     # -- one set per scan ---------------------------------------------------------------------
+    kept = np.flatnonzero(usable)
+    sets = free_and_obstacle_sets(
+        Pool(np.column_stack([px, py]), poly_offsets, ps, pe, pl),
+        kept,
+        Pool(np.column_stack([lx, ly]), line_offsets, ls, v_ex),
+        first_cluster[kept],
+        first_cluster[kept + 1],
+        stamps_ns=[readings[i].stamp_ns for i in kept.tolist()],
+        frame_ids=[readings[i].frame_id for i in kept.tolist()],
+        sources=[source] * kept.size,
+    )
+    built = dict(zip(kept.tolist(), sets, strict=True))
     out: list[Conversion | None] = []
-    for i, rd in enumerate(readings):
-        if not usable[i]:
+    for i in range(len(readings)):
+        fences = built.get(i)
+        if fences is None:
             out.append(None)
             continue
-        a, b = int(poly_offsets[i]), int(poly_offsets[i + 1])
-        c0, c1 = int(first_cluster[i]), int(first_cluster[i + 1])
-        v0, v1 = int(line_offsets[c0]), int(line_offsets[c1])
-        k = 1 + c1 - c0
-        coords = np.empty((b - a + v1 - v0, 2))
-        coords[: b - a, 0] = px[a:b]
-        coords[: b - a, 1] = py[a:b]
-        coords[b - a :, 0] = lx[v0:v1]
-        coords[b - a :, 1] = ly[v0:v1]
-        fences = Fences(
-            coords=coords,
-            offsets=np.concatenate([[0], b - a + line_offsets[c0 : c1 + 1] - v0]),
-            sigma_m=np.concatenate([ps[a:b], ls[v0:v1]]),
-            existence=np.concatenate([pe[a:b], v_ex[v0:v1]]),
-            label=np.concatenate([pl[a:b], np.full(v1 - v0, _OBSTACLE, dtype=np.int8)]),
-            kind=np.array([_POLYGON] + [_POLYLINE] * (k - 1), dtype=np.int8),
-            contour_class=np.array([_FREE] + [_OBSTACLE_CLASS] * (k - 1), dtype=np.int8),
-            contour_id=np.arange(k, dtype=np.int64),
-            parent_id=np.full(k, NO_PARENT, dtype=np.int64),
-            stamp_ns=rd.stamp_ns,
-            frame_id=rd.frame_id,
-            source=source,
-            viewpoint=(0.0, 0.0, 0.0),
-        )
+        k = fences.n_contours
         counts = {
             "beams": n,
             "hits": int(hits_per_scan[i]),

@@ -27,19 +27,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fencesctl.core.errors import ReadingError
-from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
+from fencesctl.core.fences import Label
 from fencesctl.core.readings import UltrasonicReading
-from fencesctl.sensors.base import Conversion
+from fencesctl.sensors.base import Conversion, Pool, free_and_obstacle_sets
 
 if TYPE_CHECKING:
     from fencesctl.sensors.ultrasonic import UltrasonicModel, _Geometry
 
 _OBSTACLE = int(Label.OBSTACLE)
 _FOV = int(Label.FIELD_OF_VIEW)
-_POLYGON = int(ContourKind.POLYGON)
-_POLYLINE = int(ContourKind.POLYLINE)
-_FREE = int(ContourClass.FREE_SPACE)
-_OBSTACLE_CLASS = int(ContourClass.OBSTACLE)
 
 
 def convert_readings(
@@ -150,42 +146,30 @@ def _convert_group(
     # -- arcs: every echo of the group in one pass
     arc_xy, arc_offsets, arc_sigma, arc_ex = model._arcs(echoes, g)
 
-    which_free = np.full(b, -1, dtype=np.int64)
+    # the free polygon of a reading without echo is the template, pooled after the others
+    which_free = np.full(b, with_echo.size, dtype=np.int64)
     which_free[with_echo] = np.arange(with_echo.size)
-    # the per-contour columns of a set with k arcs, the same for every reading with k echoes
-    most = int(n_echoes.max(initial=0))
-    kinds = [np.array([_POLYGON] + [_POLYLINE] * k, dtype=np.int8) for k in range(most + 1)]
-    classes = [np.array([_FREE] + [_OBSTACLE_CLASS] * k, dtype=np.int8) for k in range(most + 1)]
-    ids = [np.arange(1 + k, dtype=np.int64) for k in range(most + 1)]
-    parents = [np.full(1 + k, NO_PARENT, dtype=np.int64) for k in range(most + 1)]
-    out: list[Conversion] = []
     t_xy, t_sigma, t_label, t_ex = free_template
-    for i, rd in enumerate(readings):
+    free = Pool(
+        np.concatenate([xy, t_xy]),
+        np.concatenate([free_start, [m + t_xy.shape[0]]]).astype(np.int64),
+        np.concatenate([sigma, t_sigma]),
+        np.concatenate([existence, t_ex]),
+        np.concatenate([label, t_label]).astype(np.int8),
+    )
+    sets = free_and_obstacle_sets(
+        free,
+        which_free,
+        Pool(arc_xy, arc_offsets, arc_sigma, arc_ex),
+        echo_start[:-1],
+        echo_start[1:],
+        stamps_ns=[rd.stamp_ns for rd in readings],
+        frame_ids=[rd.frame_id for rd in readings],
+        sources=sources,
+    )
+    out: list[Conversion] = []
+    for i, fences in enumerate(sets):
         k = int(n_echoes[i])
-        j = int(which_free[i])
-        if j < 0:
-            f_xy, f_sigma, f_label, f_ex = t_xy, t_sigma, t_label, t_ex
-        else:
-            a, z = int(free_start[j]), int(free_start[j + 1])
-            f_xy, f_sigma, f_label, f_ex = xy[a:z], sigma[a:z], label[a:z], existence[a:z]
-        e0, e9 = int(echo_start[i]), int(echo_start[i + 1])
-        v0, v1 = int(arc_offsets[e0]), int(arc_offsets[e9])
-        nf = f_xy.shape[0]
-        fences = Fences(
-            coords=np.concatenate([f_xy, arc_xy[v0:v1]]),
-            offsets=np.concatenate([[0], nf + arc_offsets[e0 : e9 + 1] - v0]),
-            sigma_m=np.concatenate([f_sigma, arc_sigma[v0:v1]]),
-            existence=np.concatenate([f_ex, arc_ex[v0:v1]]),
-            label=np.concatenate([f_label, np.full(v1 - v0, _OBSTACLE, dtype=np.int8)]),
-            kind=kinds[k],
-            contour_class=classes[k],
-            contour_id=ids[k],
-            parent_id=parents[k],
-            stamp_ns=rd.stamp_ns,
-            frame_id=rd.frame_id,
-            source=sources[i],
-            viewpoint=(0.0, 0.0, 0.0),
-        )
         counts = {
             "echoes": k,
             "echoes_beyond_max_range": int(n_beyond[i]),
