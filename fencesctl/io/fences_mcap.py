@@ -46,6 +46,7 @@ from fencesctl.core.grid import GridSpec
 from fencesctl.core.readings import StampedPose
 from fencesctl.io import foxglove
 from fencesctl.io.atomic import atomic_path
+from fencesctl.io.fences_cdr import fences_cdr
 from fencesctl.io.schemas import FENCES_MSGTYPE, typestore
 
 __all__ = [
@@ -335,9 +336,9 @@ class FencesMcapWriter:
         main = self._require()
         topic = fences_topic(fences.source)
         number = self.sets_written if set_id is None else int(set_id)
-        data = typestore().serialize_cdr(_to_message(fences, number), FENCES_MSGTYPE)
+        data = fences_cdr(fences, number)  # equals typestore().serialize_cdr(_to_message(fences, number), ...)
         self.sets_written += 1
-        main.add(main.channel(topic, FENCES_MSGTYPE, "ros2msg"), fences.stamp_ns, bytes(data))
+        main.add(main.channel(topic, FENCES_MSGTYPE, "ros2msg"), fences.stamp_ns, data)
         if self._views is not None and view:
             channel = self._views.channel(scene_topic(fences.source), foxglove.SCENE_UPDATE, foxglove.ENCODING)
             self._views.add(channel, fences.stamp_ns, foxglove.scene_update(fences))
