@@ -58,6 +58,7 @@ from mcap.records import Channel, DataEnd, Footer, Schema
 from mcap.records import Message as McapMessage
 from mcap.stream_reader import MAGIC_SIZE, StreamReader
 from rosbags.highlevel import AnyReader
+from rosbags.rosbag2.storage_mcap import McapReader as RosbagsMcapReader
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -345,7 +346,7 @@ class _McapSource(LogSource):
     def _open(self, *, recover: bool) -> None:
         try:
             self._reader = SeekingReader(self._stream, validate_crcs=True)
-            self._reader.get_header()
+            self._header_profile = self._reader.get_header().profile
         except Exception as err:
             msg = f"{self.path}: not a readable MCAP file: {_describe(err)}"
             raise LogReadError(msg) from err
@@ -361,6 +362,7 @@ class _McapSource(LogSource):
             self._channels = dict(summary.channels)
             stats = summary.statistics
             counts.update(stats.channel_message_counts)
+            self._counts = dict(stats.channel_message_counts)
             self._start = int(stats.message_start_time) if stats.message_count else None
             self._end = int(stats.message_end_time) if stats.message_count else None
         self._build_types()
@@ -544,32 +546,97 @@ class _McapSource(LogSource):
     def end_ns(self) -> int | None:
         return self._end
 
-    def _raw(self, topics: set[str]) -> Iterator[tuple[Channel, McapMessage]]:
+    def _raw(self, topics: set[str]) -> Iterator[tuple[Channel, int, bytes]]:
+        """``(channel, log time, CDR/ROS 1 payload)`` of the messages of ``topics`` in log-time order."""
         if self._linear:
             wanted = {cid for cid, ch in self._channels.items() if ch.topic in topics}
             for record in self._records():  # out-of-order log times were counted when opening
                 if isinstance(record, McapMessage) and record.channel_id in wanted:
-                    yield self._channels[record.channel_id], record
+                    yield self._channels[record.channel_id], record.log_time, record.data
+            return
+        fast = self._indexed_reader(topics)
+        if fast is not None:
+            reader, conns = fast
+            try:
+                rows = _guarded(
+                    reader.messages(connections=conns),
+                    lambda n, err: f"{self.path}: corrupt MCAP chunk after {n} messages: {_describe(err)}",
+                )
+                seen: Counter[int] = Counter()
+                for conn, log_time, data in rows:
+                    seen[conn.id] += 1
+                    yield self._channels[conn.id], log_time, data
+            finally:
+                reader.close()
+            # rosbags keeps a chunk's messages within the chunk's indexed time range: any left out is an error
+            missing = {
+                self._channels[c.id].topic: self._counts[c.id] - seen[c.id]
+                for c in conns
+                if seen[c.id] != self._counts[c.id]
+            }
+            if missing:
+                msg = f"{self.path}: messages outside their chunk's indexed time range were not read: {missing}"
+                raise LogReadError(msg)
             return
         it = _guarded(
             self._reader.iter_messages(topics=sorted(topics), log_time_order=True),
             lambda n, err: f"{self.path}: corrupt MCAP chunk after {n} messages: {_describe(err)}",
         )
         for _, ch, record in it:
-            yield ch, record
+            yield ch, record.log_time, record.data
+
+    def _indexed_reader(self, topics: set[str]) -> tuple[RosbagsMcapReader, list[Any]] | None:
+        """The MCAP storage reader of rosbags for ``topics``, where it yields exactly what ``mcap``'s reader would.
+
+        rosbags reads a chunk's records without building an object per record and skips the
+        channels not asked for (measured: the reading topics of the 300 s street in 0.63 s
+        against 2.2 s for ``mcap``'s ``iter_messages``). Its order is ``mcap``'s: log time,
+        then position in the file. It finds a channel's messages through the chunks' message
+        indexes, which the MCAP format makes optional, so it is used only when the indexes
+        account for every message the verified summary counts on each wanted channel (and
+        the file has the ``ros2`` profile and schema encodings rosbags reads); otherwise, or if
+        rosbags cannot open the file, ``None`` (the ``mcap`` reader is used).
+        """
+        wanted = {cid for cid, ch in self._channels.items() if ch.topic in topics}
+        if self._header_profile != "ros2" or any(
+            self._schemas[ch.schema_id].encoding not in ("ros2msg", "ros2idl")
+            for cid, ch in self._channels.items()
+            if ch.schema_id in self._schemas
+        ):
+            return None
+        reader = RosbagsMcapReader(self.path)
+        try:
+            reader.open()
+            indexed: Counter[int] = Counter()
+            for chunk in reader.chunks:
+                indexed.update(chunk.channel_count)
+            conns = [c for c in reader.connections if c.id in wanted]
+            usable = (
+                {c.id for c in conns} == wanted
+                and all(indexed[cid] == self._counts.get(cid, 0) for cid in wanted)
+                and all(c.topic == self._channels[c.id].topic for c in conns)
+            )
+        except Exception:  # any failure to open means: read with mcap instead
+            usable = False
+            conns = []
+        if not usable:
+            if reader.bio is not None:
+                reader.close()
+            return None
+        return reader, conns
 
     def _messages(self, topics: set[str]) -> Iterator[Message]:
         counts: Counter[str] = Counter()
-        for ch, record in self._raw(topics):
+        for ch, log_time, data in self._raw(topics):
             index = counts[ch.topic]
             counts[ch.topic] += 1
             store, name, ros1 = self._decoders[ch.id]
             try:
-                obj = store.deserialize_ros1(record.data, name) if ros1 else store.deserialize_cdr(record.data, name)
+                obj = store.deserialize_ros1(data, name) if ros1 else store.deserialize_cdr(data, name)
             except Exception as err:
                 msg = f"{self.path}: topic {ch.topic!r} message {index}: cannot deserialise {name}: {_describe(err)}"
                 raise LogReadError(msg) from err
-            yield Message(ch.topic, name, int(record.log_time), index, obj)
+            yield Message(ch.topic, name, int(log_time), index, obj)
 
     def close(self) -> None:
         self._stream.close()
