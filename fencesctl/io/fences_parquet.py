@@ -458,15 +458,24 @@ class FencesParquetWriter:
         sources = [s.source for s in sets]
         frames = [s.frame_id for s in sets]
         coords = np.concatenate([s.coords for s in sets])
-        counts = np.concatenate([np.diff(s.offsets) for s in sets])
+        # every set's offsets end to end: the differences within a set are its contour sizes
+        set_offsets = np.concatenate([s.offsets for s in sets])
+        within = np.ones(set_offsets.size - 1, dtype=bool)
+        within[(np.cumsum(n_c + 1) - 1)[:-1]] = False  # from a set's last offset to the next set's first
+        counts = np.diff(set_offsets)[within]
         offsets = np.concatenate([[0], np.cumsum(counts)])
         contour_id = np.concatenate([s.contour_id for s in sets])
         parent_id = np.concatenate([s.parent_id for s in sets])
         kind = np.concatenate([s.kind for s in sets])
         contour_class = np.concatenate([s.contour_class for s in sets])
-        base = np.repeat(np.cumsum(n_c) - n_c, n_c)
-        local_parent = np.concatenate([_parent_index(s) for s in sets])
-        parent_index = np.where(local_parent >= 0, local_parent + base, -1)
+        parent_index = np.full(kind.size, -1, dtype=np.int64)
+        first_contour = np.cumsum(n_c) - n_c
+        with_holes = np.unique(np.repeat(np.arange(len(sets)), n_c)[parent_id != NO_PARENT])
+        for i in with_holes.tolist():  # only sets with holes need the id -> position look-up
+            local = _parent_index(sets[i])
+            parent_index[first_contour[i] : first_contour[i] + n_c[i]] = np.where(
+                local >= 0, local + first_contour[i], -1
+            )
         vertex_contour = np.repeat(np.arange(counts.size), counts)
 
         columns_v = {
