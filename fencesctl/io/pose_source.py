@@ -45,7 +45,7 @@ from __future__ import annotations
 import math
 from array import array
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Literal
@@ -393,6 +393,42 @@ class PoseResolver:
         poses[~valid] = np.nan
         base[~valid] = np.nan
         return poses, base, valid, status
+
+    def sensor_and_base_poses_of_frames(
+        self, frame_ids: Sequence[str], stamps_ns: ArrayLike
+    ) -> tuple[Poses, Poses, NDArray[np.bool_], NDArray[np.int8]]:
+        """:meth:`sensor_and_base_poses` of ``(Q,)`` readings of several sensor frames, row ``i`` in ``frame_ids[i]``.
+
+        One base lookup serves every reading whose sensor has a static mount (a batch of
+        readings of a dozen sensors costs one interpolation, not one per sensor); the rows of
+        other frames are looked up frame by frame. Row for row the same values as
+        :meth:`sensor_and_base_poses` (the arithmetic is element-wise).
+        """
+        q = np.asarray(stamps_ns, dtype=np.int64).reshape(-1)
+        frames = [f.lstrip("/") for f in frame_ids]
+        rows_of: dict[str, list[int]] = {}
+        for i, frame in enumerate(frames):
+            rows_of.setdefault(frame, []).append(i)
+        mounts = {frame: self._static_mount(frame) for frame in rows_of}
+        poses = np.full((q.size, 3), np.nan)
+        base = np.full((q.size, 3), np.nan)
+        status = np.zeros(q.size, dtype=np.int8)
+        static = {frame: mount for frame, mount in mounts.items() if mount is not None}
+        if static:
+            table = {frame: k for k, frame in enumerate(static)}
+            which = np.array([table.get(frame, -1) for frame in frames], dtype=np.int64)
+            rows = np.flatnonzero(which >= 0)
+            b, st = self.base_poses(q[rows])
+            p = compose(b, np.concatenate(list(static.values()))[which[rows]])
+            ok = st == PoseStatus.OK
+            p[~ok] = np.nan
+            b[~ok] = np.nan
+            poses[rows], base[rows], status[rows] = p, b, st
+        for frame, rows_list in rows_of.items():
+            if mounts[frame] is None:
+                rows = np.array(rows_list, dtype=np.int64)
+                poses[rows], base[rows], _, status[rows] = self.sensor_and_base_poses(frame, q[rows])
+        return poses, base, status == PoseStatus.OK, status
 
     def sensor_poses(self, frame_id: str, stamps_ns: ArrayLike) -> tuple[Poses, NDArray[np.bool_], NDArray[np.int8]]:
         """Pose of sensor frame ``frame_id`` in :attr:`fixed_frame` at ``(Q,)`` stamps (int ns).

@@ -251,32 +251,27 @@ class SensorStage:
             yield [(fences, pose) for _, fences, pose in placed]
 
     def _place(self, converted: list[tuple[str, str, int, Fences]]) -> list[tuple[str, Fences, StampedPose | None]]:
-        """Move converted sets into the fixed frame with one pose look-up per sensor frame of the batch."""
+        """Move converted sets into the fixed frame: one base pose interpolation for the batch, one vectorised move."""
         resolver = self.resolver
         if resolver is None:
             return [(topic, f, None) for topic, _, _, f in converted]
-        by_frame: dict[str, list[int]] = {}
-        for i, (_, frame, _, _) in enumerate(converted):
-            by_frame.setdefault(frame, []).append(i)
-        placed: list[tuple[str, Fences, StampedPose | None] | None] = [None] * len(converted)
+        stamps = np.fromiter((c[2] for c in converted), dtype=np.int64, count=len(converted))
+        poses, base, valid, status = resolver.sensor_and_base_poses_of_frames([c[1] for c in converted], stamps)
+        for i in np.flatnonzero(~valid).tolist():
+            self.pose_skips[converted[i][0], PoseStatus(int(status[i])).name.lower()] += 1
+        ok = np.flatnonzero(valid)
         fixed = resolver.fixed_frame
-        for frame, rows in by_frame.items():
-            stamps = np.fromiter((converted[i][2] for i in rows), dtype=np.int64, count=len(rows))
-            poses, base, valid, status = resolver.sensor_and_base_poses(frame, stamps)
-            base_ok = np.all(np.isfinite(base), axis=1).tolist()
-            ok = [j for j, v in enumerate(valid.tolist()) if v]
-            for j in np.flatnonzero(~valid).tolist():
-                self.pose_skips[converted[rows[j]][0], PoseStatus(int(status[j])).name.lower()] += 1
-            moved = Fences.transformed_many([converted[rows[j]][3] for j in ok], poses[ok], fixed)
-            base_rows = base.tolist()
-            for j, fences in zip(ok, moved, strict=True):
-                i = rows[j]
-                topic, _, stamp_ns, _ = converted[i]
-                pose = None
-                if base_ok[j]:
-                    bx, by, byaw = base_rows[j]
-                    pose = StampedPose(stamp_ns, fixed, resolver.base_frame, bx, by, byaw)
-                placed[i] = (topic, fences, pose)
+        moved = Fences.transformed_many([converted[i][3] for i in ok.tolist()], poses[ok], fixed)
+        base_ok = np.all(np.isfinite(base), axis=1).tolist()
+        base_rows = base.tolist()
+        placed: list[tuple[str, Fences, StampedPose | None] | None] = [None] * len(converted)
+        for i, fences in zip(ok.tolist(), moved, strict=True):
+            topic, _, stamp_ns, _ = converted[i]
+            pose = None
+            if base_ok[i]:
+                bx, by, byaw = base_rows[i]
+                pose = StampedPose(stamp_ns, fixed, resolver.base_frame, bx, by, byaw)
+            placed[i] = (topic, fences, pose)
         return [p for p in placed if p is not None]
 
     def _group_key(self, topic: str) -> Any:
