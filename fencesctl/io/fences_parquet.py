@@ -51,6 +51,7 @@ import contextlib
 import itertools
 import json
 from collections.abc import Collection, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -292,7 +293,13 @@ def _repeat_text(values: list[str], counts: NDArray[np.int64]) -> pa.Array:
 
 
 class _TableFile:
-    """One Parquet file being written in row groups of exactly ``rows`` (the last may be shorter)."""
+    """One Parquet file being written in row groups of exactly ``rows`` (the last may be shorter).
+
+    Row groups are encoded and compressed on one writer thread (pyarrow releases the GIL
+    there), in the order they are handed over, while the caller converts the next sets: the
+    file is the one a direct ``write_table`` per row group writes. At most one row group is in
+    flight; its error, if any, is raised by the next flush.
+    """
 
     def __init__(self, path: Path, schema: pa.Schema, rows: int, compression: str) -> None:
         self.schema = schema
@@ -311,6 +318,19 @@ class _TableFile:
         self.pending: list[pa.Table] = []
         self.pending_rows = 0
         self.rows_written = 0
+        self._thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fencesctl-parquet")
+        self._in_flight: Future[None] | None = None
+
+    def _wait(self) -> None:
+        """Wait for the row group in flight; re-raise its error."""
+        job, self._in_flight = self._in_flight, None
+        if job is not None:
+            job.result()
+
+    def close(self) -> None:
+        """Finish the row group in flight (its error was or will be raised by a flush), then close the file."""
+        self._thread.shutdown(wait=True)
+        self.writer.close()
 
     def append(self, table: pa.Table) -> None:
         self.pending.append(table)
@@ -319,16 +339,21 @@ class _TableFile:
             self.flush(final=False)
 
     def flush(self, *, final: bool) -> None:
-        if not self.pending:
-            return
-        table = pa.concat_tables(self.pending)
-        full = table.num_rows if final else (table.num_rows // self.rows) * self.rows
-        if full:
-            self.writer.write_table(table.slice(0, full), row_group_size=self.rows)
-            self.rows_written += full
-        rest = table.slice(full)
-        self.pending = [rest] if rest.num_rows else []
-        self.pending_rows = rest.num_rows
+        """Hand the full row groups pending to the writer thread; ``final``: all rows, and wait until written."""
+        if self.pending:
+            table = pa.concat_tables(self.pending)
+            full = table.num_rows if final else (table.num_rows // self.rows) * self.rows
+            if full:
+                self._wait()
+                self._in_flight = self._thread.submit(
+                    self.writer.write_table, table.slice(0, full), row_group_size=self.rows
+                )
+                self.rows_written += full
+            rest = table.slice(full)
+            self.pending = [rest] if rest.num_rows else []
+            self.pending_rows = rest.num_rows
+        if final:
+            self._wait()
 
 
 class FencesParquetWriter:
@@ -385,9 +410,9 @@ class FencesParquetWriter:
             tmp_v = stack.enter_context(atomic_path(self.vertices_path))
             tmp_c = stack.enter_context(atomic_path(self.contours_path))
             self._vertices = _TableFile(tmp_v, arrow_schema("vertices"), self.row_group_rows, self.compression)
-            stack.callback(self._vertices.writer.close)
+            stack.callback(self._vertices.close)
             self._contours = _TableFile(tmp_c, arrow_schema("contours"), self.row_group_rows, self.compression)
-            stack.callback(self._contours.writer.close)
+            stack.callback(self._contours.close)
         except OSError as err:
             stack.close()
             msg = f"{self.vertices_path.parent}: cannot create Parquet output: {err}"
