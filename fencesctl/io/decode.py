@@ -261,9 +261,10 @@ def decode_multi_echo_range(msg: Any, *, topic: str = "", index: int = 0, log_ti
     n_amp = len(msg.amplitudes)
     if n_amp not in (0, r.size):
         raise DecodeError(f"{where}: field 'amplitudes' has {n_amp} entries for {r.size} ranges", "bad_amplitudes")
-    with np.errstate(invalid="ignore"):
-        bad = np.isnan(r) | (r < lo)
-    if bad.any():
+    # a reading holds a handful of echoes: plain floats check them faster than array operations
+    values = r.tolist()
+    if any(math.isnan(v) or v < lo for v in values):  # NaN or below the minimum (-inf included)
+        bad = np.isnan(r) | (np.nan_to_num(r, nan=np.inf) < lo)
         shown = r[bad][:5].tolist()
         more = f" and {int(bad.sum()) - 5} more" if bad.sum() > 5 else ""
         text = f"{where}: field 'ranges' holds {shown}{more}, NaN or below min_range {lo!r}"
@@ -274,7 +275,7 @@ def decode_multi_echo_range(msg: Any, *, topic: str = "", index: int = 0, log_ti
         field_of_view_rad=float(msg.field_of_view),
         min_range_m=lo,
         max_range_m=hi,
-        echoes_m=r[r <= hi],
+        echoes_m=np.array([v for v in values if v <= hi], dtype=np.float64),
         topic=topic,
         index=index,
     )
