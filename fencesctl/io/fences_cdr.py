@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from fencesctl.core.errors import OutputError
 from fencesctl.core.fences import Fences
 
-__all__ = ["fences_cdr"]
+__all__ = ["fences_cdr", "ros_time"]
 
 _NS = 1_000_000_000
 _HEADER = b"\x00\x01\x00\x00"  # CDR_LE encapsulation
@@ -71,13 +71,18 @@ class _Buffer:
             self.pos += n * size
 
 
-def _stamp(stamp_ns: int, source: str) -> tuple[int, int]:
+def ros_time(stamp_ns: int, what: str) -> tuple[int, int]:
+    """``(sec, nanosec)`` of a ``builtin_interfaces/Time`` for ``stamp_ns``.
+
+    Raises:
+        OutputError: naming ``what``, for a negative stamp or one beyond int32 seconds.
+    """
     if stamp_ns < 0:
-        msg = f"Fences (source {source!r}): stamp_ns {stamp_ns} is negative; MCAP log times are unsigned"
+        msg = f"{what}: stamp_ns {stamp_ns} is negative; MCAP log times are unsigned"
         raise OutputError(msg)
     sec, nanosec = divmod(int(stamp_ns), _NS)
     if sec >= 2**31:
-        msg = f"Fences (source {source!r}): stamp_ns {stamp_ns} does not fit a ROS builtin_interfaces/Time (int32 seconds)"
+        msg = f"{what}: stamp_ns {stamp_ns} does not fit a ROS builtin_interfaces/Time (int32 seconds)"
         raise OutputError(msg)
     return sec, nanosec
 
@@ -89,7 +94,7 @@ def fences_cdr(fences: Fences, set_id: int) -> bytes:
         OutputError: for a stamp that is negative or beyond the ROS time range (int32 seconds).
     """
     b = _Buffer()
-    b.raw(_TIME.pack(*_stamp(fences.stamp_ns, fences.source)))
+    b.raw(_TIME.pack(*ros_time(fences.stamp_ns, f"Fences (source {fences.source!r})")))
     b.string(fences.frame_id)
     b.string(fences.source)
     view = fences.viewpoint

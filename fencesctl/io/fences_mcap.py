@@ -46,7 +46,7 @@ from fencesctl.core.grid import GridSpec
 from fencesctl.core.readings import StampedPose
 from fencesctl.io import foxglove
 from fencesctl.io.atomic import atomic_path
-from fencesctl.io.fences_cdr import fences_cdr
+from fencesctl.io.fences_cdr import fences_cdr, ros_time
 from fencesctl.io.schemas import FENCES_MSGTYPE, typestore
 
 __all__ = [
@@ -122,13 +122,7 @@ def occupancy_values(
 
 
 def _ros_time(stamp_ns: int, what: str) -> Any:
-    if stamp_ns < 0:
-        msg = f"{what}: stamp_ns {stamp_ns} is negative; MCAP log times are unsigned"
-        raise OutputError(msg)
-    sec, nanosec = divmod(int(stamp_ns), _NS)
-    if sec >= 2**31:
-        msg = f"{what}: stamp_ns {stamp_ns} does not fit a ROS builtin_interfaces/Time (int32 seconds)"
-        raise OutputError(msg)
+    sec, nanosec = ros_time(stamp_ns, what)
     return typestore().types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
 
 
