@@ -405,7 +405,7 @@ class FencesMcapWriter:
             return
         channel = self._views.channel(TF_TOPIC, foxglove.FRAME_TRANSFORMS, foxglove.ENCODING)
         for pose in poses:
-            _ros_time(pose.stamp_ns, f"{self.foxglove_path}: pose of {pose.child_frame_id!r}")
+            ros_time(pose.stamp_ns, f"{self.foxglove_path}: pose of {pose.child_frame_id!r}")  # checked, not built
             self._views.add(channel, pose.stamp_ns, foxglove.frame_transforms([pose]))
 
 
