@@ -69,7 +69,7 @@ def batches(draw: st.DrawFn) -> tuple[FencesColumns, list[int]]:
 def test_many_equals_the_constructor(batch: tuple[FencesColumns, list[int]]) -> None:
     columns, bounds = batch
     n = len(bounds) - 1
-    meta = [
+    meta: list[dict[str, Any]] = [
         {"stamp_ns": 10 + s, "frame_id": f"f{s}", "source": f"s{s}", "viewpoint": None if s % 2 else (1, 2.5, 0)}
         for s in range(n)
     ]
