@@ -9,6 +9,8 @@ Ultrasonic: :class:`fencesctl.sensors.UltrasonicModel` on single readings with 0
 echoes, against a baseline that finds the field-of-view boundary by one scalar root search
 (``scipy.optimize.brentq``) per boundary angle; and ``convert_many`` on a batch of 252 readings
 of 12 sensors (rates in readings per second) against ``convert_counted`` one reading at a time.
+Sets: ``Fences.many`` splitting that batch's 252 sets off their pooled columns (validated once)
+against the validating constructor per set (rates in sets per second).
 
 Run: ``.venv/bin/python benchmarks/bench_sensors.py [--seconds 1.0]``.
 """
@@ -26,6 +28,7 @@ import numpy as np
 from scipy import optimize
 
 from fencesctl.core import ContourClass, ContourKind, Fences, Label, LaserScanReading, UltrasonicReading
+from fencesctl.core.fences import FencesColumns
 from fencesctl.sensors import LidarModel, LidarParams, UltrasonicModel
 
 
@@ -227,6 +230,36 @@ def main() -> None:
     a = rate(partial(us.convert_many, batch, source=names), args.seconds) * len(batch)
     b = rate(lambda: [us.convert_counted(r, source=r.frame_id) for r in batch], args.seconds) * len(batch)
     print(f"{'ultrasonic convert_many, 252 readings (vs one by one)':<44}{a:>12.0f}{b:>14.0f}{a / b:>8.1f}x")
+    # the sets of that batch split off pooled columns (validated once) against the constructor per set
+    sets = [c.fences for c in us.convert_many(batch, source=names)]
+
+    def pooled(name: str) -> Any:
+        return np.concatenate([getattr(f, name) for f in sets])
+
+    sizes = np.concatenate([np.diff(f.offsets) for f in sets])
+    columns = FencesColumns(
+        coords=pooled("coords"),
+        offsets=np.concatenate([[0], np.cumsum(sizes)]),
+        sigma_m=pooled("sigma_m"),
+        existence=pooled("existence"),
+        label=pooled("label"),
+        kind=pooled("kind"),
+        contour_class=pooled("contour_class"),
+        contour_id=pooled("contour_id"),
+        parent_id=pooled("parent_id"),
+    )
+    bounds = np.concatenate([[0], np.cumsum([f.n_contours for f in sets])])
+    stamps, frames, sources = [f.stamp_ns for f in sets], [f.frame_id for f in sets], [f.source for f in sets]
+    views = [f.viewpoint for f in sets]
+    a = rate(
+        partial(Fences.many, columns, bounds, stamps_ns=stamps, frame_ids=frames, sources=sources, viewpoints=views),
+        args.seconds,
+    ) * len(sets)
+    b = rate(
+        lambda: [columns.set_of(bounds, i, stamps[i], frames[i], sources[i], views[i]) for i in range(len(sets))],
+        args.seconds,
+    ) * len(sets)
+    print(f"{'Fences.many, 252 sets (vs Fences() per set)':<44}{a:>12.0f}{b:>14.0f}{a / b:>8.1f}x")
 
 
 if __name__ == "__main__":
