@@ -2,8 +2,9 @@
 
 Poses are read in a first streaming pass (they are small: three numbers per stamp), then the
 readings are streamed once, in batches of :data:`BATCH_READINGS`: each reading is converted by
-its topic's sensor model, and the batch is moved into the fixed frame with one pose
-interpolation per sensor frame (no fixed cost per reading for the poses). Readings without a pose are skipped
+its topic's sensor model, and the batch is moved into the fixed frame with one base pose
+interpolation for all sensors with a static mount and one vectorised move of all its sets (no
+fixed cost per reading or per sensor for the poses). Readings without a pose are skipped
 and counted by reason; when the log has no poses at all the sets stay in their sensor frames
 and the summary says so.
 """
@@ -33,7 +34,7 @@ from fencesctl.sensors.base import SensorModel
 from fencesctl.sensors.ultrasonic import UltrasonicModel
 
 BATCH_READINGS = 256
-"""Readings decoded, converted and placed together (one pose interpolation per sensor frame each)."""
+"""Readings decoded, converted and placed together (one pose interpolation per batch)."""
 
 
 @dataclass(frozen=True)
@@ -221,7 +222,7 @@ class SensorStage:
         """Sets in log order, ``size`` readings at a time, each with the base frame's pose at its stamp.
 
         Each batch is decoded, converted by the sensor models and then placed with one pose
-        interpolation per sensor frame (not one per reading); sets without a pose are skipped
+        interpolation for the batch (not one per reading or sensor); sets without a pose are skipped
         and counted. Memory stays flat: one batch of readings is held at a time.
         """
         topics = [p.topic for p in self.plans]
