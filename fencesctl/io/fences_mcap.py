@@ -46,6 +46,7 @@ from fencesctl.core.grid import GridSpec
 from fencesctl.core.readings import StampedPose
 from fencesctl.io import foxglove
 from fencesctl.io.atomic import atomic_path
+from fencesctl.io.fences_cdr import fences_cdr, ros_time
 from fencesctl.io.schemas import FENCES_MSGTYPE, typestore
 
 __all__ = [
@@ -121,13 +122,7 @@ def occupancy_values(
 
 
 def _ros_time(stamp_ns: int, what: str) -> Any:
-    if stamp_ns < 0:
-        msg = f"{what}: stamp_ns {stamp_ns} is negative; MCAP log times are unsigned"
-        raise OutputError(msg)
-    sec, nanosec = divmod(int(stamp_ns), _NS)
-    if sec >= 2**31:
-        msg = f"{what}: stamp_ns {stamp_ns} does not fit a ROS builtin_interfaces/Time (int32 seconds)"
-        raise OutputError(msg)
+    sec, nanosec = ros_time(stamp_ns, what)
     return typestore().types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
 
 
@@ -335,9 +330,9 @@ class FencesMcapWriter:
         main = self._require()
         topic = fences_topic(fences.source)
         number = self.sets_written if set_id is None else int(set_id)
-        data = typestore().serialize_cdr(_to_message(fences, number), FENCES_MSGTYPE)
+        data = fences_cdr(fences, number)  # equals typestore().serialize_cdr(_to_message(fences, number), ...)
         self.sets_written += 1
-        main.add(main.channel(topic, FENCES_MSGTYPE, "ros2msg"), fences.stamp_ns, bytes(data))
+        main.add(main.channel(topic, FENCES_MSGTYPE, "ros2msg"), fences.stamp_ns, data)
         if self._views is not None and view:
             channel = self._views.channel(scene_topic(fences.source), foxglove.SCENE_UPDATE, foxglove.ENCODING)
             self._views.add(channel, fences.stamp_ns, foxglove.scene_update(fences))
@@ -410,7 +405,7 @@ class FencesMcapWriter:
             return
         channel = self._views.channel(TF_TOPIC, foxglove.FRAME_TRANSFORMS, foxglove.ENCODING)
         for pose in poses:
-            _ros_time(pose.stamp_ns, f"{self.foxglove_path}: pose of {pose.child_frame_id!r}")
+            ros_time(pose.stamp_ns, f"{self.foxglove_path}: pose of {pose.child_frame_id!r}")  # checked, not built
             self._views.add(channel, pose.stamp_ns, foxglove.frame_transforms([pose]))
 
 

@@ -27,19 +27,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fencesctl.core.errors import ReadingError
-from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
+from fencesctl.core.fences import Label
 from fencesctl.core.readings import UltrasonicReading
-from fencesctl.sensors.base import Conversion
+from fencesctl.sensors.base import Conversion, Pool, free_and_obstacle_sets
 
 if TYPE_CHECKING:
     from fencesctl.sensors.ultrasonic import UltrasonicModel, _Geometry
 
 _OBSTACLE = int(Label.OBSTACLE)
 _FOV = int(Label.FIELD_OF_VIEW)
-_POLYGON = int(ContourKind.POLYGON)
-_POLYLINE = int(ContourKind.POLYLINE)
-_FREE = int(ContourClass.FREE_SPACE)
-_OBSTACLE_CLASS = int(ContourClass.OBSTACLE)
 
 
 def convert_readings(
@@ -172,52 +168,34 @@ def _convert_group(
     # -- arcs: every echo of the group in one pass
     arc_xy, arc_offsets, arc_sigma, arc_ex = model._arcs(echoes, g)
 
-    which_free = np.full(b, -1, dtype=np.int64)
+    # the free polygon of a reading without echo is the template, pooled after the others
+    which_free = np.full(b, with_echo.size, dtype=np.int64)
     which_free[with_echo] = np.arange(with_echo.size)
     which_beyond = np.full(b, -1, dtype=np.int64)
     which_beyond[with_beyond] = np.arange(with_beyond.size)
-    # the per-contour columns of a set with k arcs, the same for every reading with k echoes
-    most = int(n_echoes.max(initial=0))
-    kinds = [np.array([_POLYGON] + [_POLYLINE] * k, dtype=np.int8) for k in range(most + 1)]
-    classes = [np.array([_FREE] + [_OBSTACLE_CLASS] * k, dtype=np.int8) for k in range(most + 1)]
-    ids = [np.arange(1 + k, dtype=np.int64) for k in range(most + 1)]
-    parents = [np.full(1 + k, NO_PARENT, dtype=np.int64) for k in range(most + 1)]
-    out: list[Conversion] = []
     t_xy, t_sigma, t_label, t_ex = free_template
-    empty_beyond = model._beyond_polygon(np.zeros(0), g)
-    for i, rd in enumerate(readings):
+    free = Pool(
+        np.concatenate([xy, t_xy]),
+        np.concatenate([free_start, [int(free_start[-1]) + t_xy.shape[0]]]).astype(np.int64),
+        np.concatenate([sigma, t_sigma]),
+        np.concatenate([existence, t_ex]),
+        np.concatenate([label, t_label]).astype(np.int8),
+    )
+    sets = free_and_obstacle_sets(
+        free,
+        which_free,
+        Pool(arc_xy, arc_offsets, arc_sigma, arc_ex),
+        echo_start[:-1],
+        echo_start[1:],
+        stamps_ns=[rd.stamp_ns for rd in readings],
+        frame_ids=[rd.frame_id for rd in readings],
+        sources=sources,
+        extra=Pool(b_xy_all, beyond_start, b_sigma_all, b_ex_all, b_label_all),
+        extra_of_set=which_beyond,
+    )
+    out: list[Conversion] = []
+    for i, fences in enumerate(sets):
         k = int(n_echoes[i])
-        j = int(which_free[i])
-        if j < 0:
-            f_xy, f_sigma, f_label, f_ex = t_xy, t_sigma, t_label, t_ex
-        else:
-            a, z = int(free_start[j]), int(free_start[j + 1])
-            f_xy, f_sigma, f_label, f_ex = xy[a:z], sigma[a:z], label[a:z], existence[a:z]
-        e0, e9 = int(echo_start[i]), int(echo_start[i + 1])
-        v0, v1 = int(arc_offsets[e0]), int(arc_offsets[e9])
-        nf = f_xy.shape[0]
-        jb = int(which_beyond[i])
-        if jb < 0:
-            b_xy, b_sigma, b_label, b_ex = empty_beyond
-        else:
-            a, z = int(beyond_start[jb]), int(beyond_start[jb + 1])
-            b_xy, b_sigma, b_label, b_ex = b_xy_all[a:z], b_sigma_all[a:z], b_label_all[a:z], b_ex_all[a:z]
-        nb = 1 if b_xy.shape[0] else 0
-        fences = Fences(
-            coords=np.concatenate([f_xy, arc_xy[v0:v1], b_xy]),
-            offsets=np.concatenate([[0], nf + arc_offsets[e0 : e9 + 1] - v0, [nf + v1 - v0 + b_xy.shape[0]][:nb]]),
-            sigma_m=np.concatenate([f_sigma, arc_sigma[v0:v1], b_sigma]),
-            existence=np.concatenate([f_ex, arc_ex[v0:v1], b_ex]),
-            label=np.concatenate([f_label, np.full(v1 - v0, _OBSTACLE, dtype=np.int8), b_label]),
-            kind=kinds[k] if not nb else np.append(kinds[k], np.int8(_POLYGON)),
-            contour_class=classes[k] if not nb else np.append(classes[k], np.int8(_FREE)),
-            contour_id=ids[k] if not nb else np.arange(k + 2, dtype=np.int64),
-            parent_id=parents[k] if not nb else np.full(k + 2, NO_PARENT, dtype=np.int64),
-            stamp_ns=rd.stamp_ns,
-            frame_id=rd.frame_id,
-            source=sources[i],
-            viewpoint=(0.0, 0.0, 0.0),
-        )
         counts = {
             "echoes": k,
             "echoes_beyond_max_range": int(n_beyond[i]),
