@@ -262,3 +262,209 @@ def logit32(p: NDArray[np.float64], lo: float, hi: float) -> NDArray[np.float32]
     out = np.empty(p.size, dtype=np.float32)
     _jit("logit", _logit_loop)(np.ascontiguousarray(p, dtype=np.float64).reshape(-1), float(lo), float(hi), out)
     return out
+
+
+# -- a batch of sets, rasterised and fused in log order ---------------------------------------------
+
+_fan_compiled: Any = None
+_band_compiled: Any = None
+
+
+def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  # noqa: C901
+    row0: NDArray[np.int64],
+    col0: NDArray[np.int64],
+    cols: NDArray[np.int64],
+    piece_off: NDArray[np.int64],
+    seg_off: NDArray[np.int64],
+    flags: NDArray[np.int64],
+    plane_mask: NDArray[np.int64],
+    hold_off: NDArray[np.int64],
+    flat_off: NDArray[np.int64],
+    chain_lo: NDArray[np.int64],
+    chain_hi: NDArray[np.int64],
+    apex: NDArray[np.float64],
+    c_apex: NDArray[np.float64],
+    flat_all: NDArray[np.intp],
+    val_all: NDArray[np.float64],
+    chain: NDArray[np.float64],
+    chain_c: NDArray[np.float64],
+    chain_ang: NDArray[np.float64],
+    p0: NDArray[np.float64],
+    p1: NDArray[np.float64],
+    s0: NDArray[np.float64],
+    s1: NDArray[np.float64],
+    e0: NDArray[np.float64],
+    e1: NDArray[np.float64],
+    boxes: NDArray[np.int64],
+    prob: NDArray[np.float64],
+    bounds: NDArray[np.float32],
+    tile_keys: NDArray[np.int64],
+    tiles_lo: Any,
+    tiles_obs: Any,
+    touched: NDArray[np.bool_],
+    tile_cells: int,
+    n_planes: int,
+    cert: NDArray[np.float64],
+    band: NDArray[np.float64],
+    reach: NDArray[np.bool_],
+    listed: NDArray[np.bool_],
+    cells: NDArray[np.intp],
+    vals: NDArray[np.float64],
+    hold_buf: NDArray[np.float32],
+    n_cells: NDArray[np.int64],
+) -> None:
+    floor, cutoff, hit_p, miss_p, p_lo, p_hi = prob[0], prob[1], prob[2], prob[3], prob[4], prob[5]
+    l_lo = bounds[0]
+    l_hi = bounds[1]
+    zero = np.float32(0.0)
+    low = np.float32(0.3)
+    high = np.float32(0.65)
+    one = np.float32(1.0)
+    half = np.float32(0.5)
+    two = np.float32(2.0)
+    t_cells = tile_cells
+    cur_key = np.int64(-1)
+    slot = 0
+    cur_lo = tiles_lo[0]
+    cur_obs = tiles_obs[0]
+    for s in range(row0.shape[0]):
+        width = cols[s]
+        n_list = 0
+        # free space: each piece's filled cells, the larger certainty where pieces overlap
+        for q in range(piece_off[s], piece_off[s + 1]):
+            a = flat_off[q]
+            b = flat_off[q + 1]
+            if chain_lo[q] >= 0:
+                lo = chain_lo[q]
+                hi = chain_hi[q]
+                _fan_compiled(
+                    flat_all[a:b],
+                    width,
+                    apex[q, 0],
+                    apex[q, 1],
+                    chain[lo:hi],
+                    chain_c[lo:hi],
+                    chain_ang[lo:hi],
+                    c_apex[q],
+                    vals[: b - a],
+                )
+                for j in range(a, b):
+                    i = flat_all[j]
+                    v = vals[j - a]
+                    cert[i] = max(cert[i], v)
+                    if not listed[i]:
+                        listed[i] = True
+                        cells[n_list] = i
+                        n_list += 1
+            else:
+                for j in range(a, b):
+                    i = flat_all[j]
+                    cert[i] = max(cert[i], val_all[j])
+                    if not listed[i]:
+                        listed[i] = True
+                        cells[n_list] = i
+                        n_list += 1
+        # obstacle bands (the largest P(occ) of the segments reaching a cell)
+        g0 = seg_off[s]
+        g1 = seg_off[s + 1]
+        if g1 > g0:
+            _band_compiled(
+                p0[g0:g1],
+                p1[g0:g1],
+                s0[g0:g1],
+                s1[g0:g1],
+                e0[g0:g1],
+                e1[g0:g1],
+                boxes[0, g0:g1],
+                boxes[1, g0:g1],
+                boxes[2, g0:g1],
+                boxes[3, g0:g1],
+                floor,
+                cutoff,
+                width,
+                band,
+                reach,
+            )
+            for g in range(g0, g1):
+                for row in range(boxes[2, g], boxes[3, g] + 1):
+                    for col in range(boxes[0, g], boxes[1, g] + 1):
+                        i = row * width + col
+                        if reach[i] and not listed[i]:
+                            listed[i] = True
+                            cells[n_list] = i
+                            n_list += 1
+        clears = (flags[s] & 1) != 0
+        marks = (flags[s] & 2) != 0
+        hold = (flags[s] & 4) != 0
+        mask = plane_mask[s]
+        h0 = hold_off[s]
+        for j in range(n_list):
+            i = cells[j]
+            # occupied wins over free inside one reading (rasterise.rasterise_into)
+            bp = band[i]
+            p = 0.5 + (hit_p - 0.5) * (2.0 * (bp - 0.5)) if bp > 0.5 else 0.5 - (0.5 - miss_p) * cert[i]
+            x = np.float32(min(max(p, p_lo), p_hi))
+            if x < low or x > high:
+                inc = np.float32(np.log(x / (one - x)))
+            else:
+                sx = two * (x - half)
+                inc = np.float32(np.log1p(sx) - np.log1p(-sx))
+            if hold:
+                if inc > zero:
+                    hold_buf[h0 + i] = inc
+                inc = min(inc, zero)
+            if not clears:
+                inc = max(inc, zero)
+            if not marks:
+                inc = min(inc, zero)
+            r = row0[s] + i // width
+            c = col0[s] + i % width
+            tr = r // t_cells
+            tc = c // t_cells
+            key = (tr + _KEY_OFFSET) * _KEY_SPAN + (tc + _KEY_OFFSET)
+            if key != cur_key:
+                slot = np.searchsorted(tile_keys, key)
+                cur_key = key
+                cur_lo = tiles_lo[slot]
+                cur_obs = tiles_obs[slot]
+                touched[slot] = True
+            lr = r - tr * t_cells
+            lc = c - tc * t_cells
+            for plane in range(n_planes):
+                if (mask >> plane) & 1:
+                    y = cur_lo[plane, lr, lc] + inc
+                    cur_lo[plane, lr, lc] = min(max(y, l_lo), l_hi)
+            cur_obs[lr, lc] = True
+            cert[i] = 0.0
+            band[i] = 0.5
+            reach[i] = False
+            listed[i] = False
+        n_cells[s] = n_list
+
+
+_KEY_OFFSET = 1 << 30
+_KEY_SPAN = 1 << 31
+
+
+def tile_key(tile_row: int, tile_col: int) -> int:
+    """The sortable int64 key of a tile that :func:`fuse_sets` looks tiles up by."""
+    return (tile_row + _KEY_OFFSET) * _KEY_SPAN + (tile_col + _KEY_OFFSET)
+
+
+def fuse_sets(*args: Any) -> None:
+    """Rasterise and fuse a batch of sets in log order (the arguments of ``_fuse_loop``; see :mod:`fencesctl.fusion.batch`)."""
+    global _fan_compiled, _band_compiled  # noqa: PLW0603 - bound before the batch loop compiles, which calls them
+    if _fan_compiled is None or _band_compiled is None:
+        _fan_compiled = _jit("fan", _fan_loop)
+        _band_compiled = _jit("band", _band_loop)
+    _jit("fuse", _fuse_loop)(*args)
+
+
+def typed_list(arrays: list[NDArray[Any]]) -> Any:
+    """A numba typed list of ``arrays`` (all of one dtype and rank), for :func:`fuse_sets`."""
+    from numba.typed import List
+
+    out = List()
+    for a in arrays:
+        out.append(a)
+    return out

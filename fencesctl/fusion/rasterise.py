@@ -250,7 +250,7 @@ def _free_certainty(
         flat = np.flatnonzero(fill)
         if flat.size == 0:
             continue
-        fan = _fan_apex(fences, k, uv, spec) if len(rings) == 1 else None
+        fan = _fan_apex(fences, k) if len(rings) == 1 else None
         if fan is not None:
             sl = ring_slices[0]
             values = _fan_values(flat, spec, uv[sl], fences.existence[sl], fan)
@@ -287,7 +287,7 @@ _APEX_TOLERANCE_M = 1e-6
 """A polygon vertex this close to the set's viewpoint is the apex of a fan."""
 
 
-def _fan_apex(fences: Fences, k: int, uv: NDArray[np.float64], spec: GridSpec) -> int | None:
+def _fan_apex(fences: Fences, k: int) -> int | None:
     """Index (within contour ``k``) of the vertex at the set's viewpoint, or ``None``.
 
     A sensor's free polygon that starts at the sensor (a LiDAR sector, an ultrasonic lobe) is
@@ -317,6 +317,27 @@ def _fan_values(
     linear in range, and the radial reading of an ultrasonic lobe. Returns ``None`` when the
     far boundary is not angularly monotone (the caller falls back to scanline interpolation).
     """
+    fan = fan_chain(ring_uv, ring_c, apex)
+    if fan is None:
+        return None
+    apex_uv, chain, chain_c, ang, c_apex = fan
+    if kernels.available():
+        return kernels.fan_into(flat, spec.cols, apex_uv, chain, chain_c, ang, c_apex)
+    return _fan_cells_numpy(flat, spec.cols, apex_uv, chain, chain_c, ang, c_apex)
+
+
+FanChain = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float]
+"""``(apex_uv, chain, chain_c, ang, c_apex)`` of a fan (see :func:`fan_chain`)."""
+
+
+def fan_chain(ring_uv: NDArray[np.float64], ring_c: NDArray[np.float64], apex: int) -> FanChain | None:
+    """The far boundary of a fan seen from its apex, or ``None`` if it is not angularly monotone.
+
+    Returns:
+        ``(apex_uv, chain, chain_c, ang, c_apex)``: the apex, the ring without it in the order
+        of non-decreasing unwrapped angle ``ang`` seen from the apex, the chain's certainties
+        and the apex's certainty (the input of :func:`kernels.fan_into`).
+    """
     n = ring_uv.shape[0]
     order = (apex + 1 + np.arange(n - 1)) % n
     chain = ring_uv[order]
@@ -329,10 +350,7 @@ def _fan_values(
         return None
     if step.sum() < 0:
         chain, chain_c, ang = chain[::-1], chain_c[::-1], ang[::-1]
-    c_apex = float(ring_c[apex])
-    if kernels.available():
-        return kernels.fan_into(flat, spec.cols, apex_uv, chain, chain_c, ang, c_apex)
-    return _fan_cells_numpy(flat, spec.cols, apex_uv, chain, chain_c, ang, c_apex)
+    return apex_uv, chain, chain_c, ang, float(ring_c[apex])
 
 
 def _unwrap(angles: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -47,8 +47,9 @@ from __future__ import annotations
 
 import math
 from collections import Counter, deque
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,6 +58,7 @@ from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.memory import check_allocation
+from fencesctl.fusion.batch import BATCH_SETS, FuseOptions, fuse_many
 from fencesctl.fusion.explain_away import HeldEchoes, explained, split_patch
 from fencesctl.fusion.logodds import clamp_bounds, decay_factor, expit, update
 from fencesctl.fusion.params import FusionParams
@@ -139,6 +141,7 @@ class TiledGrid:
         self._held: deque[HeldEchoes] = deque()
         self.echoes_explained = 0
         """Readings whose obstacle evidence was fused explained away (see :mod:`fencesctl.fusion.explain_away`)."""
+        self._scratch: tuple[NDArray[Any], ...] | None = None
 
     # -- sizes -----------------------------------------------------------------------------
 
@@ -353,11 +356,53 @@ class TiledGrid:
     def _tile(self, key: tuple[int, int]) -> Tile:
         tile = self._tiles.get(key)
         if tile is None:
-            shape = (self.tile_cells, self.tile_cells)
-            last = np.zeros(shape, dtype=np.int64) if self.params.decay_half_life_s is not None else None
-            tile = Tile(np.zeros((len(self.layers), *shape), dtype=np.float32), np.zeros(shape, dtype=bool), last)
+            tile = self._new_tile()
             self._tiles[key] = tile
         return tile
+
+    def _new_tile(self) -> Tile:
+        shape = (self.tile_cells, self.tile_cells)
+        last = np.zeros(shape, dtype=np.int64) if self.params.decay_half_life_s is not None else None
+        return Tile(np.zeros((len(self.layers), *shape), dtype=np.float32), np.zeros(shape, dtype=bool), last)
+
+    # -- batches (fencesctl.fusion.batch) ----------------------------------------------------
+
+    def fuse_many(self, items: Iterable[tuple[Fences, FuseOptions]], batch_sets: int = BATCH_SETS) -> int:
+        """Fuse ``(set, options)`` pairs in log order in compiled batches: the grid of one :meth:`fuse` per set.
+
+        See :mod:`fencesctl.fusion.batch`. Returns the number of cells the sets updated.
+
+        Raises:
+            FencesValidationError: as :meth:`fuse`; the sets before the bad one are fused.
+        """
+        return fuse_many(self, items, batch_sets)
+
+    def _tile_for_batch(self, key: tuple[int, int]) -> Tile:
+        """The tile at ``key``, or a new one that :meth:`_keep_tiles` keeps if the batch touched it."""
+        tile = self._tiles.get(key)
+        return self._new_tile() if tile is None else tile
+
+    def _keep_tiles(self, keys: Sequence[tuple[int, int]], tiles: Sequence[Tile]) -> None:
+        for key, tile in zip(keys, tiles, strict=True):
+            self._tiles.setdefault(key, tile)
+
+    def _batch_scratch(self, cells: int) -> tuple[NDArray[Any], ...]:
+        """Per-window scratch of the batch kernel, at least ``cells`` long, kept between batches.
+
+        ``(certainty 0, band P 0.5, reached False, listed False, cell list, fan values)``: the
+        kernel restores the first four at every cell it touches, so they are reused as they are.
+        """
+        if self._scratch is None or self._scratch[0].size < cells:
+            n = max(cells, 1 << 16)
+            self._scratch = (
+                np.zeros(n),
+                np.full(n, 0.5),
+                np.zeros(n, dtype=bool),
+                np.zeros(n, dtype=bool),
+                np.zeros(n, dtype=np.intp),
+                np.zeros(n),
+            )
+        return self._scratch
 
     # -- reading ---------------------------------------------------------------------------
 

@@ -23,7 +23,7 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +37,7 @@ from fencesctl.core.errors import FencesError, FencesValidationError, NothingUsa
 from fencesctl.core.fences import NO_PARENT, ContourClass, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.extraction.extractor import extract_fences
+from fencesctl.fusion.batch import BATCH_SETS, FuseOptions, SetFuseError
 from fencesctl.fusion.logodds import expit
 from fencesctl.fusion.tiled_grid import TiledGrid
 from fencesctl.io.atomic import atomic_path, staged_folder
@@ -160,10 +161,14 @@ class FusionPlan:
 
     def fuse(self, grid: TiledGrid, fences: Fences) -> int:
         """Fuse one set with its source's visibility (unknown sources: every layer, marking and clearing)."""
-        v = self.sources.get(fences.source)
+        return grid.fuse(fences, **asdict(self.options(fences.source)))
+
+    def options(self, source: str) -> FuseOptions:
+        """What a set of ``source`` may change in the grid (unknown sources: every layer, marking and clearing)."""
+        v = self.sources.get(source)
         if v is None:
-            return grid.fuse(fences)
-        return grid.fuse(fences, sees=v.sees, clears=v.clears, marks=v.marks, explains_away=bool(v.explains_away))
+            return FuseOptions()
+        return FuseOptions(sees=v.sees, clears=v.clears, marks=v.marks, explains_away=bool(v.explains_away))
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary of the plan."""
@@ -174,6 +179,30 @@ class FusionPlan:
         if self.note:
             out["note"] = self.note
         return out
+
+
+class _Batches:
+    """Sets waiting to be fused in one compiled batch (:meth:`TiledGrid.fuse_many`), in log order."""
+
+    def __init__(self, grid: TiledGrid, plan: FusionPlan, where: str) -> None:
+        self.grid = grid
+        self.plan = plan
+        self.where = where
+        self.items: list[tuple[Fences, FuseOptions]] = []
+
+    def add(self, fences: Fences) -> None:
+        self.items.append((fences, self.plan.options(fences.source)))
+        if len(self.items) >= BATCH_SETS:
+            self.fuse()
+
+    def fuse(self) -> None:
+        """Fuse what waits (before the grid is read)."""
+        items, self.items = self.items, []
+        try:
+            self.grid.fuse_many(items)
+        except SetFuseError as err:
+            msg = f"{self.where} {err.source!r}: cannot fuse: {err}"
+            raise FencesError(msg) from err
 
 
 def _plan_from_stage(stage: SensorStage, config: PipelineConfig) -> FusionPlan:
@@ -322,18 +351,16 @@ def fuse(
     sources: dict[str, int] = {}
     skipped_fused = 0
     last_stamp = 0
+    batches = _Batches(grid, plan, f"{fences_path}: source")
     for fences in read_fences(fences_path):
         if fences.source == FUSED_SOURCE:
             skipped_fused += 1
             continue
-        try:
-            plan.fuse(grid, fences)
-        except FencesError as err:
-            msg = f"{fences_path}: source {fences.source!r}: cannot fuse: {err}"
-            raise FencesError(msg) from err
+        batches.add(fences)
         sources[fences.source] = sources.get(fences.source, 0) + 1
         last_stamp = max(last_stamp, fences.stamp_ns)
         progress(1)
+    batches.fuse()
     if grid.n_fused - skipped_fused <= 0 and not sources:
         msg = f"{fences_path}: no sensor Fences to fuse (only {skipped_fused} fused sets)"
         raise NothingUsableError(msg)
@@ -471,9 +498,12 @@ def run(
             # share a stamp): when a later reading arrives, or as the final set at the log's end
             due: int | None = None
             views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
+            batches = _Batches(grid, plan, f"{log_path}: topic")
             for fences in stage:
                 if due is not None and fences.stamp_ns > due:
                     t = time.perf_counter()
+                    batches.fuse()
+                    t = clock.add("fuse", t)
                     snapshot = _snapshot(grid)
                     if snapshot.observed.any():
                         _extract_and_write(snapshot, config, due, out, staging, picture=False)
@@ -488,11 +518,7 @@ def run(
                 sensor_bytes += fences_nbytes(fences)
                 n_sets += 1
                 non_empty += fences.n_vertices > 0
-                try:
-                    plan.fuse(grid, fences)
-                except FencesError as err:
-                    msg = f"{log_path}: topic {fences.source!r}: cannot fuse: {err}"
-                    raise FencesError(msg) from err
+                batches.add(fences)
                 t = clock.add("fuse", t)
                 if every_ns is not None:
                     next_extract = fences.stamp_ns + every_ns if next_extract is None else next_extract
@@ -503,6 +529,7 @@ def run(
             if non_empty == 0:
                 raise _nothing_converted(log_path, stage)
             t = time.perf_counter()
+            batches.fuse()
             grid.flush()
             t = clock.add("fuse", t)
             state = _snapshot(grid)

@@ -1,0 +1,404 @@
+"""Fuse a batch of sets in one compiled pass: the same grid as one :meth:`TiledGrid.fuse` per set.
+
+Per set, :meth:`~fencesctl.fusion.tiled_grid.TiledGrid.fuse` runs a dozen numpy steps over
+the set's window (fill, fan certainty, bands, probabilities, logit, one clamped add per tile)
+and pays each step's fixed cost: about 3 ms a LiDAR set for some 4,600 observed cells. Here
+a batch of sets is prepared with a few numpy calls over the concatenated columns of all its
+sets (windows, cell coordinates, obstacle segments and their boxes), each free polygon is
+filled by OpenCV as before (:func:`~fencesctl.core.contours.fill_rings`), and one compiled
+call (:func:`fencesctl.fusion.kernels.fuse_sets`) then takes every set in log order through
+fan certainty, bands, "occupied wins", the clipped logit and the clamped add into the tiles,
+touching only the cells the set observed.
+
+**Same grid.** The arithmetic per cell is that of the per-set path (the same compiled fan and
+band loops, the same logit, float32 add and clamp), applied set after set in log order with
+the clamp after every set, so the grid equals the per-set grid (the tests compare them bit for
+bit on hand-built, generated and sample-log sets). What stays per set, and why:
+
+* Repeated views (``_repeats_view``) and the frame and layer checks run per set before it is
+  batched, in log order, as in ``fuse``.
+* Free polygons that are not fans (holes, no viewpoint, a far boundary that is not angularly
+  monotone) keep the scanline interpolation of :func:`~fencesctl.fusion.rasterise.free_certainty`,
+  computed for their set in numpy; the batch takes the resulting certainties as they are.
+* Sensors that ``explains_away``: the free part is fused in the batch; the positive increments
+  are written to a buffer, and the held obstacle patch is cut from it by
+  :func:`~fencesctl.fusion.explain_away.split_patch`, as ``fuse`` does. A batch ends before any
+  set at whose stamp held evidence falls due, so :meth:`TiledGrid.flush` fuses it at the same
+  point of the log, on the same grid, as the per-set path.
+* With decay (``fusion.decay_half_life_s``) or without the compiled kernels
+  (``FENCESCTL_NO_KERNELS=1``) every set goes through ``fuse``, the reference.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Iterable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fencesctl.core.contours import fill_rings
+from fencesctl.core.contours import segments as contour_segments
+from fencesctl.core.errors import FencesValidationError
+from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
+from fencesctl.core.grid import GridSpec
+from fencesctl.core.memory import check_allocation
+from fencesctl.fusion import kernels
+from fencesctl.fusion.explain_away import HeldEchoes, split_patch
+from fencesctl.fusion.rasterise import (
+    _BYTES_PER_CELL,
+    _CHECKED_CELLS,
+    FanChain,
+    Patch,
+    _fan_apex,
+    _free_certainty,
+    fan_chain,
+)
+
+if TYPE_CHECKING:
+    from fencesctl.fusion.tiled_grid import Tile, TiledGrid
+
+BATCH_SETS = 256
+"""Sets rasterised and fused per compiled call (bounds the batch's transient memory)."""
+
+
+@dataclass(frozen=True)
+class FuseOptions:
+    """What one set may change in the grid: the keyword arguments of :meth:`TiledGrid.fuse`."""
+
+    sees: Collection[str] | None = None
+    clears: bool = True
+    marks: bool = True
+    explains_away: bool = False
+
+
+class SetFuseError(FencesValidationError):
+    """A set of a batch could not be fused; ``source`` names its source (the message says why)."""
+
+    def __init__(self, message: str, source: str) -> None:
+        super().__init__(message)
+        self.source = source
+
+
+@dataclass(frozen=True)
+class _Pending:
+    fences: Fences
+    planes: tuple[int, ...]
+    options: FuseOptions
+
+
+def fuse_many(grid: TiledGrid, items: Iterable[tuple[Fences, FuseOptions]], batch_sets: int = BATCH_SETS) -> int:
+    """Fuse ``(set, options)`` pairs in log order, as many :meth:`TiledGrid.fuse` calls would.
+
+    Returns:
+        Number of cells the sets updated (held echoes not included).
+
+    Raises:
+        SetFuseError: as :meth:`TiledGrid.fuse`, naming the bad set's source (the sets before it
+            are fused).
+    """
+    if grid.params.decay_half_life_s is not None or not kernels.available():
+        total_ref = 0
+        for f, o in items:
+            try:
+                total_ref += grid.fuse(f, **_kwargs(o))  # type: ignore[arg-type]
+            except FencesValidationError as err:
+                raise SetFuseError(str(err), f.source) from err
+        return total_ref
+    lag_ns = round(grid.params.explain_away_lag_s * 1e9)
+    total = 0
+    pending: list[_Pending] = []
+    first_hold_ns: int | None = None
+    try:
+        for fences, options in items:
+            try:
+                _check_frame(grid, fences)
+                planes = grid._planes(options.sees)
+            except FencesValidationError as err:
+                raise SetFuseError(str(err), fences.source) from err
+            # held evidence due at this stamp is fused before the set (TiledGrid.fuse): end the batch there
+            head = grid._held[0].due_ns if grid._held else first_hold_ns
+            if head is not None and head <= fences.stamp_ns:
+                total += _fuse_batch(grid, pending)
+                pending, first_hold_ns = [], None
+                grid.flush(until_ns=fences.stamp_ns)
+            if grid._repeats_view(fences):
+                grid.repeat_views[fences.source] += 1
+                continue
+            if fences.n_vertices == 0:
+                grid._count(fences.stamp_ns, 0)
+                continue
+            if options.explains_away and options.marks and first_hold_ns is None:
+                first_hold_ns = fences.stamp_ns + lag_ns
+            pending.append(_Pending(fences, planes, options))
+            if len(pending) >= batch_sets:
+                total += _fuse_batch(grid, pending)
+                pending = []
+    finally:
+        total += _fuse_batch(grid, pending)
+    return total
+
+
+def _kwargs(options: FuseOptions) -> dict[str, object]:
+    return {
+        "sees": options.sees,
+        "clears": options.clears,
+        "marks": options.marks,
+        "explains_away": options.explains_away,
+    }
+
+
+def _check_frame(grid: TiledGrid, fences: Fences) -> None:
+    if fences.frame_id and grid.frame_id and fences.frame_id != grid.frame_id:
+        msg = (
+            f"TiledGrid.fuse: set from source {fences.source!r} (stamp_ns {fences.stamp_ns}) is in frame "
+            f"{fences.frame_id!r}, the grid is in {grid.frame_id!r}; transform it with Fences.transformed first"
+        )
+        raise FencesValidationError(msg)
+    if not grid.frame_id:
+        grid.frame_id = fences.frame_id
+
+
+@dataclass
+class _Columns:
+    """The concatenated columns of a batch's sets and each set's lattice window."""
+
+    uv: NDArray[np.float64]
+    v_off: NDArray[np.int64]
+    row0: NDArray[np.int64]
+    col0: NDArray[np.int64]
+    rows: NDArray[np.int64]
+    cols: NDArray[np.int64]
+
+
+def _windows(sets: Sequence[Fences], res: float, floor_cells: float, cutoff: float) -> _Columns:
+    """Every set's :func:`~fencesctl.fusion.rasterise.lattice_window` and its vertices in that window's cell coordinates."""
+    counts = np.array([f.n_vertices for f in sets], dtype=np.int64)
+    v_off = np.concatenate([[0], np.cumsum(counts)])
+    coords = np.concatenate([f.coords for f in sets])
+    sigma = np.concatenate([f.sigma_m for f in sets])
+    obstacle = np.concatenate([f.contour_class[f.vertex_contour] == ContourClass.OBSTACLE for f in sets])
+    starts = v_off[:-1]
+    floored = np.where(obstacle, np.maximum(sigma, floor_cells * res), -np.inf)
+    widest = np.maximum.reduceat(floored, starts)
+    margin = np.where(np.isfinite(widest), cutoff * widest, 0.0) + res
+    lo = np.column_stack([np.minimum.reduceat(coords[:, 0], starts), np.minimum.reduceat(coords[:, 1], starts)])
+    hi = np.column_stack([np.maximum.reduceat(coords[:, 0], starts), np.maximum.reduceat(coords[:, 1], starts)])
+    first = np.floor((lo - margin[:, None]) / res).astype(np.int64)
+    last = np.floor((hi + margin[:, None]) / res).astype(np.int64)
+    col0, row0 = first[:, 0], first[:, 1]
+    origin = np.repeat(np.column_stack([col0 * res, row0 * res]), counts, axis=0)
+    uv = (coords - origin) / res - 0.5
+    return _Columns(uv, v_off, row0, col0, last[:, 1] - row0 + 1, last[:, 0] - col0 + 1)
+
+
+def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending]) -> int:
+    """Rasterise and fuse ``pending`` (sets with vertices, not repeated views) in one compiled call."""
+    if not pending:
+        return 0
+    params = grid.params
+    res = grid.resolution_m
+    sets = [p.fences for p in pending]
+    cols_ = _windows(sets, res, params.min_sigma_cells, params.band_cutoff_sigmas)
+    n_sets = len(sets)
+    for s in np.flatnonzero(cols_.rows * cols_.cols > _CHECKED_CELLS).tolist():
+        f = sets[s]
+        check_allocation(
+            float(cols_.rows[s]) * float(cols_.cols[s]),
+            _BYTES_PER_CELL,
+            f"the evidence patch of one set ({cols_.rows[s]} x {cols_.cols[s]} cells)",
+            f"set from {f.source!r} at stamp_ns {f.stamp_ns} spans too far for grid.resolution_m {res} m",
+        )
+
+    # obstacle segments of all sets, their cell boxes cut to each window (rasterise._band_probability)
+    k_counts = np.array([f.n_contours for f in sets], dtype=np.int64)
+    k_base = np.concatenate([[0], np.cumsum(k_counts)])
+    offsets = np.concatenate([sets[0].offsets[:1], *[f.offsets[1:] + cols_.v_off[s] for s, f in enumerate(sets)]])
+    kind = np.concatenate([f.kind for f in sets])
+    klass = np.concatenate([f.contour_class for f in sets])
+    seg_start, seg_end, seg_contour = contour_segments(offsets, kind == ContourKind.POLYGON)
+    keep = klass[seg_contour] == ContourClass.OBSTACLE
+    i0, i1 = seg_start[keep], seg_end[keep]
+    seg_set = np.searchsorted(k_base, seg_contour[keep], side="right") - 1
+    seg_off = np.searchsorted(seg_set, np.arange(n_sets + 1)).astype(np.int64)
+    sigma = np.concatenate([f.sigma_m for f in sets])
+    existence = np.concatenate([f.existence for f in sets])
+    floor = params.min_sigma_cells
+    p0, p1 = cols_.uv[i0], cols_.uv[i1]
+    s0 = np.maximum(sigma[i0] / res, floor)
+    s1 = np.maximum(sigma[i1] / res, floor)
+    reach = params.band_cutoff_sigmas * np.maximum(s0, s1)
+    boxes = np.stack(
+        [
+            np.maximum(np.ceil(np.minimum(p0[:, 0], p1[:, 0]) - reach), 0).astype(np.int64),
+            np.minimum(np.floor(np.maximum(p0[:, 0], p1[:, 0]) + reach), cols_.cols[seg_set] - 1).astype(np.int64),
+            np.maximum(np.ceil(np.minimum(p0[:, 1], p1[:, 1]) - reach), 0).astype(np.int64),
+            np.minimum(np.floor(np.maximum(p0[:, 1], p1[:, 1]) + reach), cols_.rows[seg_set] - 1).astype(np.int64),
+        ]
+    )
+
+    # free space: one piece per filled polygon, a fan or precomputed scanline certainties
+    flats: list[NDArray[np.intp]] = []
+    values: list[NDArray[np.float64]] = []
+    chains: list[NDArray[np.float64]] = []
+    chain_cs: list[NDArray[np.float64]] = []
+    angs: list[NDArray[np.float64]] = []
+    piece_set: list[int] = []
+    piece_chain: list[tuple[int, int]] = []
+    apexes: list[tuple[float, float, float]] = []
+    n_chain = 0
+    for s, f in enumerate(sets):
+        free_outer = (f.kind == ContourKind.POLYGON) & (f.contour_class == ContourClass.FREE_SPACE)
+        if not free_outer.any():
+            continue
+        shape = (int(cols_.rows[s]), int(cols_.cols[s]))
+        uv = cols_.uv[cols_.v_off[s] : cols_.v_off[s + 1]]
+        top = f.parent_id == NO_PARENT
+        outer = np.flatnonzero(free_outer & top).tolist()
+        fans = [] if not top.all() else [_fan_of(f, k, uv, shape, params.polygon_shift_bits) for k in outer]
+        if not fans or any(fan is None for fan in fans):  # holes or a polygon that is not a fan: scanline
+            spec = GridSpec(cols_.col0[s] * res, cols_.row0[s] * res, res, shape[0], shape[1], f.frame_id)
+            certainty, mask = _free_certainty(f, spec, params, uv)
+            flat = np.flatnonzero(mask)
+            if flat.size:
+                flats.append(flat)
+                values.append(certainty.reshape(-1)[flat])
+                piece_set.append(s)
+                piece_chain.append((-1, -1))
+                apexes.append((0.0, 0.0, 0.0))
+            continue
+        for flat, (apex_uv, chain, chain_c, ang, c_apex) in fans:  # type: ignore[misc]
+            flats.append(flat)
+            values.append(np.empty(0))
+            chains.append(chain)
+            chain_cs.append(chain_c)
+            angs.append(ang)
+            piece_set.append(s)
+            piece_chain.append((n_chain, n_chain + chain.shape[0]))
+            n_chain += chain.shape[0]
+            apexes.append((float(apex_uv[0]), float(apex_uv[1]), c_apex))
+    sizes = np.array([a.size for a in flats], dtype=np.int64)
+    flat_off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    flat_all = np.concatenate(flats).astype(np.intp) if flats else np.zeros(0, dtype=np.intp)
+    val_all = np.zeros(flat_all.size)
+    for q, v in enumerate(values):
+        if v.size:
+            val_all[flat_off[q] : flat_off[q + 1]] = v
+    piece_off = np.searchsorted(np.array(piece_set, dtype=np.int64), np.arange(n_sets + 1)).astype(np.int64)
+    chain_bounds = np.array(piece_chain, dtype=np.int64).reshape(-1, 2)
+    apex_arr = np.array(apexes, dtype=np.float64).reshape(-1, 3)
+
+    # per set: what it may change, and where its held echoes go
+    flags = np.array(
+        [
+            (1 if p.options.clears else 0)
+            | (2 if p.options.marks else 0)
+            | (4 if p.options.explains_away and p.options.marks else 0)
+            for p in pending
+        ],
+        dtype=np.int64,
+    )
+    plane_mask = np.array([sum(1 << i for i in p.planes) for p in pending], dtype=np.int64)
+    window_cells = cols_.rows * cols_.cols
+    hold_cells = np.where((flags & 4) != 0, window_cells, 0)
+    hold_off = np.concatenate([[0], np.cumsum(hold_cells)]).astype(np.int64)
+    hold_buf = np.zeros(int(hold_off[-1]), dtype=np.float32)
+
+    # the tiles the windows span: existing arrays in place, new ones allocated and kept if touched
+    keys_rc, tiles = _tiles_spanned(grid, cols_)
+    touched = np.zeros(len(keys_rc), dtype=bool)
+    biggest = int(window_cells.max())
+    scratch = grid._batch_scratch(biggest)
+    n_cells = np.zeros(n_sets, dtype=np.int64)
+    prob = np.array(
+        [floor, params.band_cutoff_sigmas, params.hit_p, params.miss_p, params.reading_min_p, params.reading_max_p]
+    )
+    bounds = np.array(grid._bounds, dtype=np.float32)
+    kernels.fuse_sets(
+        cols_.row0,
+        cols_.col0,
+        cols_.cols,
+        piece_off,
+        seg_off,
+        flags,
+        plane_mask,
+        hold_off,
+        flat_off,
+        np.ascontiguousarray(chain_bounds[:, 0]),
+        np.ascontiguousarray(chain_bounds[:, 1]),
+        np.ascontiguousarray(apex_arr[:, :2]),
+        np.ascontiguousarray(apex_arr[:, 2]),
+        flat_all,
+        val_all,
+        np.concatenate(chains) if chains else np.zeros((0, 2)),
+        np.concatenate(chain_cs) if chain_cs else np.zeros(0),
+        np.concatenate(angs) if angs else np.zeros(0),
+        np.ascontiguousarray(p0),
+        np.ascontiguousarray(p1),
+        s0,
+        s1,
+        existence[i0],
+        existence[i1],
+        np.ascontiguousarray(boxes),
+        prob,
+        bounds,
+        np.array([kernels.tile_key(tr, tc) for tr, tc in keys_rc], dtype=np.int64),
+        kernels.typed_list([t.logodds for t in tiles]),
+        kernels.typed_list([t.observed for t in tiles]),
+        touched,
+        grid.tile_cells,
+        len(grid.layers),
+        *scratch,
+        hold_buf,
+        n_cells,
+    )
+    grid._keep_tiles(
+        [k for k, hit in zip(keys_rc, touched.tolist(), strict=True) if hit],
+        [t for t, hit in zip(tiles, touched.tolist(), strict=True) if hit],
+    )
+    lag_ns = round(params.explain_away_lag_s * 1e9)
+    for s, p in enumerate(pending):
+        f = p.fences
+        grid._count(f.stamp_ns, int(n_cells[s]))
+        if flags[s] & 4:
+            shape = (int(cols_.rows[s]), int(cols_.cols[s]))
+            spec = GridSpec(cols_.col0[s] * res, cols_.row0[s] * res, res, shape[0], shape[1], f.frame_id)
+            buf = hold_buf[hold_off[s] : hold_off[s + 1]].reshape(shape)
+            _, obstacle = split_patch(Patch(spec, int(cols_.row0[s]), int(cols_.col0[s]), buf, buf > 0))
+            if obstacle is not None:
+                grid._held.append(HeldEchoes(f.stamp_ns + lag_ns, f.stamp_ns, obstacle, p.planes))
+    return int(n_cells.sum())
+
+
+def _fan_of(
+    f: Fences, k: int, uv: NDArray[np.float64], shape: tuple[int, int], shift: int
+) -> tuple[NDArray[np.intp], FanChain] | None:
+    """``(filled cells, fan chain)`` of free polygon ``k`` (no holes), or ``None`` if it is not a fan."""
+    apex = _fan_apex(f, k)
+    if apex is None:
+        return None
+    sl = f.contour_slice(k)
+    fan = fan_chain(uv[sl], f.existence[sl], apex)
+    if fan is None:
+        return None
+    ring = uv[sl]
+    fill = fill_rings(shape, ring, np.array([0, ring.shape[0]]), shift=shift)
+    return np.flatnonzero(fill), fan
+
+
+def _tiles_spanned(grid: TiledGrid, cols_: _Columns) -> tuple[list[tuple[int, int]], list[Tile]]:
+    """Sorted ``(tile_row, tile_col)`` and tiles of every tile a window of the batch spans (new ones not yet kept)."""
+    t = grid.tile_cells
+    r_lo = (cols_.row0 // t).tolist()
+    r_hi = ((cols_.row0 + cols_.rows - 1) // t).tolist()
+    c_lo = (cols_.col0 // t).tolist()
+    c_hi = ((cols_.col0 + cols_.cols - 1) // t).tolist()
+    spanned = {
+        (tr, tc)
+        for a, b, c, d in zip(r_lo, r_hi, c_lo, c_hi, strict=True)
+        for tr in range(a, b + 1)
+        for tc in range(c, d + 1)
+    }
+    ordered = sorted(spanned)
+    return ordered, [grid._tile_for_batch(key) for key in ordered]
