@@ -57,7 +57,7 @@ from fencesctl.fusion.rasterise import (
 )
 
 if TYPE_CHECKING:
-    from fencesctl.fusion.tiled_grid import Tile, TiledGrid
+    from fencesctl.fusion.tiled_grid import TiledGrid
 
 BATCH_SETS = 256
 """Sets rasterised and fused per compiled call (bounds the batch's transient memory)."""
@@ -106,10 +106,9 @@ def fuse_many(grid: TiledGrid, items: Iterable[tuple[Fences, FuseOptions]], batc
             except FencesValidationError as err:
                 raise SetFuseError(str(err), f.source) from err
         return total_ref
-    lag_ns = round(grid.params.explain_away_lag_s * 1e9)
     total = 0
     pending: list[_Pending] = []
-    first_hold_ns: int | None = None
+    last_ns: int | None = None  # the latest stamp of the batch (skipped sets too): held echoes due by then are fused
     try:
         for fences, options in items:
             try:
@@ -117,26 +116,23 @@ def fuse_many(grid: TiledGrid, items: Iterable[tuple[Fences, FuseOptions]], batc
                 planes = grid._planes(options.sees)
             except FencesValidationError as err:
                 raise SetFuseError(str(err), fences.source) from err
-            # held evidence due at this stamp is fused before the set (TiledGrid.fuse): end the batch there
-            head = grid._held[0].due_ns if grid._held else first_hold_ns
-            if head is not None and head <= fences.stamp_ns:
-                total += _fuse_batch(grid, pending)
-                pending, first_hold_ns = [], None
-                grid.flush(until_ns=fences.stamp_ns)
+            if last_ns is not None and fences.stamp_ns < last_ns:  # time went back: a batch keeps stamps in order
+                total += _fuse_batch(grid, pending, last_ns)
+                pending = []
+            last_ns = fences.stamp_ns
             if grid._repeats_view(fences):
                 grid.repeat_views[fences.source] += 1
                 continue
             if fences.n_vertices == 0:
                 grid._count(fences.stamp_ns, 0)
                 continue
-            if options.explains_away and options.marks and first_hold_ns is None:
-                first_hold_ns = fences.stamp_ns + lag_ns
             pending.append(_Pending(fences, planes, options))
             if len(pending) >= batch_sets:
-                total += _fuse_batch(grid, pending)
+                total += _fuse_batch(grid, pending, last_ns)
                 pending = []
     finally:
-        total += _fuse_batch(grid, pending)
+        if last_ns is not None:
+            total += _fuse_batch(grid, pending, last_ns)
     return total
 
 
@@ -193,9 +189,15 @@ def _windows(sets: Sequence[Fences], res: float, floor_cells: float, cutoff: flo
     return _Columns(uv, v_off, row0, col0, last[:, 1] - row0 + 1, last[:, 0] - col0 + 1)
 
 
-def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending]) -> int:
-    """Rasterise and fuse ``pending`` (sets with vertices, not repeated views) in one compiled call."""
+def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int) -> int:  # noqa: C901 - one flat preparation
+    """Rasterise and fuse ``pending`` (sets with vertices, not repeated views, stamps in order).
+
+    Held evidence due before a set is fused before it unless neither it nor any set until the
+    next such point touches the other's window (see :func:`_segments`); then what is due by
+    ``last_ns`` (the batch's latest stamp) is fused, so the grid is that of the per-set path.
+    """
     if not pending:
+        grid.flush(until_ns=last_ns)
         return 0
     params = grid.params
     res = grid.resolution_m
@@ -305,8 +307,9 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending]) -> int:
     hold_off = np.concatenate([[0], np.cumsum(hold_cells)]).astype(np.int64)
     hold_buf = np.zeros(int(hold_off[-1]), dtype=np.float32)
 
-    # the tiles the windows span: existing arrays in place, new ones allocated and kept if touched
-    keys_rc, tiles = _tiles_spanned(grid, cols_)
+    # the tiles the windows span, each in the grid's pool of arrays the kernel reaches
+    keys_rc = _tiles_spanned(grid, cols_)
+    slots = np.array([grid._pool_slot(key) for key in keys_rc], dtype=np.int64)
     touched = np.zeros(len(keys_rc), dtype=bool)
     biggest = int(window_cells.max())
     scratch = grid._batch_scratch(biggest)
@@ -315,7 +318,8 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending]) -> int:
         [floor, params.band_cutoff_sigmas, params.hit_p, params.miss_p, params.reading_min_p, params.reading_max_p]
     )
     bounds = np.array(grid._bounds, dtype=np.float32)
-    kernels.fuse_sets(
+    pool_lo, pool_obs = grid._pool_arrays()
+    args = (
         cols_.row0,
         cols_.col0,
         cols_.cols,
@@ -344,8 +348,9 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending]) -> int:
         prob,
         bounds,
         np.array([kernels.tile_key(tr, tc) for tr, tc in keys_rc], dtype=np.int64),
-        kernels.typed_list([t.logodds for t in tiles]),
-        kernels.typed_list([t.observed for t in tiles]),
+        slots,
+        pool_lo,
+        pool_obs,
         touched,
         grid.tile_cells,
         len(grid.layers),
@@ -353,22 +358,78 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending]) -> int:
         hold_buf,
         n_cells,
     )
-    grid._keep_tiles(
-        [k for k, hit in zip(keys_rc, touched.tolist(), strict=True) if hit],
-        [t for t, hit in zip(tiles, touched.tolist(), strict=True) if hit],
-    )
     lag_ns = round(params.explain_away_lag_s * 1e9)
-    for s, p in enumerate(pending):
-        f = p.fences
-        grid._count(f.stamp_ns, int(n_cells[s]))
-        if flags[s] & 4:
-            shape = (int(cols_.rows[s]), int(cols_.cols[s]))
-            spec = GridSpec(cols_.col0[s] * res, cols_.row0[s] * res, res, shape[0], shape[1], f.frame_id)
-            buf = hold_buf[hold_off[s] : hold_off[s + 1]].reshape(shape)
-            _, obstacle = split_patch(Patch(spec, int(cols_.row0[s]), int(cols_.col0[s]), buf, buf > 0))
-            if obstacle is not None:
-                grid._held.append(HeldEchoes(f.stamp_ns + lag_ns, f.stamp_ns, obstacle, p.planes))
+
+    def run(lo: int, hi: int) -> None:
+        """Fuse sets ``lo:hi`` of the batch and hold their echoes."""
+        if hi <= lo:
+            return
+        kernels.fuse_sets(lo, hi, *args)
+        grid._keep_tiles([k for k, hit in zip(keys_rc, touched.tolist(), strict=True) if hit])
+        for s in range(lo, hi):
+            f = pending[s].fences
+            grid._count(f.stamp_ns, int(n_cells[s]))
+            if flags[s] & 4:
+                shape = (int(cols_.rows[s]), int(cols_.cols[s]))
+                spec = GridSpec(cols_.col0[s] * res, cols_.row0[s] * res, res, shape[0], shape[1], f.frame_id)
+                buf = hold_buf[hold_off[s] : hold_off[s + 1]].reshape(shape)
+                _, obstacle = split_patch(Patch(spec, int(cols_.row0[s]), int(cols_.col0[s]), buf, buf > 0))
+                if obstacle is not None:
+                    held = HeldEchoes(f.stamp_ns + lag_ns, f.stamp_ns, obstacle, pending[s].planes)
+                    grid._held.append(held)
+
+    start = 0
+    for cut, until_ns in _segments(grid, pending, cols_, (flags & 4) != 0, lag_ns):
+        run(start, cut)
+        grid.flush(until_ns=until_ns)
+        start = cut
+    run(start, n_sets)
+    grid.flush(until_ns=last_ns)
     return int(n_cells.sum())
+
+
+def _segments(
+    grid: TiledGrid, pending: Sequence[_Pending], cols_: _Columns, holds: NDArray[np.bool_], lag_ns: int
+) -> list[tuple[int, int]]:
+    """``(set index, stamp)``: before these sets of the batch, fuse the held evidence due by the stamp.
+
+    :meth:`TiledGrid.fuse` fuses held evidence due at a set's stamp before the set. The batch
+    may fuse it later, after sets that come after it in the log, where neither touches a cell
+    the other reads or writes: each set's window is disjoint from the window of every held
+    patch due by its stamp (a held patch of this batch is inside its set's window), and the
+    update of a cell depends on that cell alone, so the grid is the same. Where a set's window
+    meets one, the batch is cut before the set and what is due is fused there. Stamps are in
+    order within a batch; if the due times are not (the log went back in time earlier), every
+    due point is a cut, as in the per-set path.
+    """
+    stamps = [p.fences.stamp_ns for p in pending]
+    held = list(grid._held)
+    ea = np.flatnonzero(holds)
+    n_real = len(held)
+    due = np.array([h.due_ns for h in held] + [stamps[j] + lag_ns for j in ea.tolist()], dtype=np.int64)
+    if due.size == 0:
+        return []
+    owner = np.concatenate([np.full(n_real, -1, dtype=np.int64), ea])  # batch set that holds it (-1: already held)
+    r0 = np.concatenate([np.array([h.patch.row0 for h in held], dtype=np.int64), cols_.row0[ea]])
+    c0 = np.concatenate([np.array([h.patch.col0 for h in held], dtype=np.int64), cols_.col0[ea]])
+    r1 = r0 + np.concatenate([np.array([h.patch.logodds.shape[0] for h in held], dtype=np.int64), cols_.rows[ea]]) - 1
+    c1 = c0 + np.concatenate([np.array([h.patch.logodds.shape[1] for h in held], dtype=np.int64), cols_.cols[ea]]) - 1
+    ordered = bool(np.all(due[1:] >= due[:-1]))
+    row_lo, col_lo = cols_.row0, cols_.col0
+    row_hi, col_hi = row_lo + cols_.rows - 1, col_lo + cols_.cols - 1
+    cuts: list[tuple[int, int]] = []
+    lo = hi = 0  # held patches [lo, hi) are due and not yet fused
+    if not ordered:  # the per-set order: held evidence due is fused before every set
+        return list(enumerate(stamps))
+    for k, t in enumerate(stamps):
+        while hi < due.size and due[hi] <= t and owner[hi] < k:
+            hi += 1
+        if hi > lo:
+            sl = slice(lo, hi)
+            if np.any((r0[sl] <= row_hi[k]) & (r1[sl] >= row_lo[k]) & (c0[sl] <= col_hi[k]) & (c1[sl] >= col_lo[k])):
+                cuts.append((k, t))
+                lo = hi
+    return cuts
 
 
 def _fan_of(
@@ -387,8 +448,8 @@ def _fan_of(
     return np.flatnonzero(fill), fan
 
 
-def _tiles_spanned(grid: TiledGrid, cols_: _Columns) -> tuple[list[tuple[int, int]], list[Tile]]:
-    """Sorted ``(tile_row, tile_col)`` and tiles of every tile a window of the batch spans (new ones not yet kept)."""
+def _tiles_spanned(grid: TiledGrid, cols_: _Columns) -> list[tuple[int, int]]:
+    """Sorted ``(tile_row, tile_col)`` of every tile a window of the batch spans."""
     t = grid.tile_cells
     r_lo = (cols_.row0 // t).tolist()
     r_hi = ((cols_.row0 + cols_.rows - 1) // t).tolist()
@@ -400,5 +461,4 @@ def _tiles_spanned(grid: TiledGrid, cols_: _Columns) -> tuple[list[tuple[int, in
         for tr in range(a, b + 1)
         for tc in range(c, d + 1)
     }
-    ordered = sorted(spanned)
-    return ordered, [grid._tile_for_batch(key) for key in ordered]
+    return sorted(spanned)

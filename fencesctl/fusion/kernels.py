@@ -271,6 +271,8 @@ _band_compiled: Any = None
 
 
 def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  # noqa: C901
+    s_lo: int,
+    s_hi: int,
     row0: NDArray[np.int64],
     col0: NDArray[np.int64],
     cols: NDArray[np.int64],
@@ -299,6 +301,7 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
     prob: NDArray[np.float64],
     bounds: NDArray[np.float32],
     tile_keys: NDArray[np.int64],
+    tile_slots: NDArray[np.int64],
     tiles_lo: Any,
     tiles_obs: Any,
     touched: NDArray[np.bool_],
@@ -324,10 +327,9 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
     two = np.float32(2.0)
     t_cells = tile_cells
     cur_key = np.int64(-1)
-    slot = 0
     cur_lo = tiles_lo[0]
     cur_obs = tiles_obs[0]
-    for s in range(row0.shape[0]):
+    for s in range(s_lo, s_hi):
         width = cols[s]
         n_list = 0
         # free space: each piece's filled cells, the larger certainty where pieces overlap
@@ -423,11 +425,11 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
             tc = c // t_cells
             key = (tr + _KEY_OFFSET) * _KEY_SPAN + (tc + _KEY_OFFSET)
             if key != cur_key:
-                slot = np.searchsorted(tile_keys, key)
+                at = np.searchsorted(tile_keys, key)
                 cur_key = key
-                cur_lo = tiles_lo[slot]
-                cur_obs = tiles_obs[slot]
-                touched[slot] = True
+                cur_lo = tiles_lo[tile_slots[at]]
+                cur_obs = tiles_obs[tile_slots[at]]
+                touched[at] = True
             lr = r - tr * t_cells
             lc = c - tc * t_cells
             for plane in range(n_planes):

@@ -58,6 +58,7 @@ from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.memory import check_allocation
+from fencesctl.fusion import kernels
 from fencesctl.fusion.batch import BATCH_SETS, FuseOptions, fuse_many
 from fencesctl.fusion.explain_away import HeldEchoes, explained, split_patch
 from fencesctl.fusion.logodds import clamp_bounds, decay_factor, expit, update
@@ -142,6 +143,9 @@ class TiledGrid:
         self.echoes_explained = 0
         """Readings whose obstacle evidence was fused explained away (see :mod:`fencesctl.fusion.explain_away`)."""
         self._scratch: tuple[NDArray[Any], ...] | None = None
+        self._pool: list[Tile] = []
+        self._pool_index: dict[tuple[int, int], int] = {}
+        self._pool_lists: tuple[Any, Any] | None = None
 
     # -- sizes -----------------------------------------------------------------------------
 
@@ -356,7 +360,8 @@ class TiledGrid:
     def _tile(self, key: tuple[int, int]) -> Tile:
         tile = self._tiles.get(key)
         if tile is None:
-            tile = self._new_tile()
+            slot = self._pool_index.get(key)  # a batch may have made it already, untouched
+            tile = self._new_tile() if slot is None else self._pool[slot]
             self._tiles[key] = tile
         return tile
 
@@ -373,18 +378,41 @@ class TiledGrid:
         See :mod:`fencesctl.fusion.batch`. Returns the number of cells the sets updated.
 
         Raises:
-            FencesValidationError: as :meth:`fuse`; the sets before the bad one are fused.
+            SetFuseError: as :meth:`fuse`, naming the bad set's source; the sets before it are fused.
         """
         return fuse_many(self, items, batch_sets)
 
-    def _tile_for_batch(self, key: tuple[int, int]) -> Tile:
-        """The tile at ``key``, or a new one that :meth:`_keep_tiles` keeps if the batch touched it."""
-        tile = self._tiles.get(key)
-        return self._new_tile() if tile is None else tile
+    def _pool_slot(self, key: tuple[int, int]) -> int:
+        """Index of the tile at ``key`` in the arrays the batch kernel reaches (:meth:`_pool_arrays`).
 
-    def _keep_tiles(self, keys: Sequence[tuple[int, int]], tiles: Sequence[Tile]) -> None:
-        for key, tile in zip(keys, tiles, strict=True):
-            self._tiles.setdefault(key, tile)
+        A tile a batch only spans is made here but kept in the grid (:meth:`_keep_tiles`) only
+        once a set observed one of its cells; until then its zero pages are never written, so
+        they cost address space, not memory.
+        """
+        slot = self._pool_index.get(key)
+        if slot is None:
+            tile = self._tiles.get(key) or self._new_tile()
+            slot = len(self._pool)
+            self._pool.append(tile)
+            self._pool_index[key] = slot
+            if self._pool_lists is not None:
+                self._pool_lists[0].append(tile.logodds)
+                self._pool_lists[1].append(tile.observed)
+        return slot
+
+    def _pool_arrays(self) -> tuple[Any, Any]:
+        """Numba typed lists of the pool's log-odds and observed arrays, grown with the pool."""
+        if self._pool_lists is None:
+            self._pool_lists = (
+                kernels.typed_list([t.logodds for t in self._pool]),
+                kernels.typed_list([t.observed for t in self._pool]),
+            )
+        return self._pool_lists
+
+    def _keep_tiles(self, keys: Sequence[tuple[int, int]]) -> None:
+        """Keep the pool's tiles at ``keys`` (a batch observed cells of them) in the grid."""
+        for key in keys:
+            self._tiles.setdefault(key, self._pool[self._pool_index[key]])
 
     def _batch_scratch(self, cells: int) -> tuple[NDArray[Any], ...]:
         """Per-window scratch of the batch kernel, at least ``cells`` long, kept between batches.
