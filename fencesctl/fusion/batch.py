@@ -322,6 +322,7 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int) -> i
     args = (
         cols_.row0,
         cols_.col0,
+        cols_.rows,
         cols_.cols,
         piece_off,
         seg_off,
@@ -355,6 +356,7 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int) -> i
         grid.tile_cells,
         len(grid.layers),
         *scratch,
+        np.zeros((4, int(max(cols_.rows.max(), cols_.cols.max()))), dtype=np.int64),
         hold_buf,
         n_cells,
     )

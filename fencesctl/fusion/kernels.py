@@ -275,6 +275,7 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
     s_hi: int,
     row0: NDArray[np.int64],
     col0: NDArray[np.int64],
+    rows: NDArray[np.int64],
     cols: NDArray[np.int64],
     piece_off: NDArray[np.int64],
     seg_off: NDArray[np.int64],
@@ -313,6 +314,7 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
     listed: NDArray[np.bool_],
     cells: NDArray[np.intp],
     vals: NDArray[np.float64],
+    lut: NDArray[np.int64],
     hold_buf: NDArray[np.float32],
     n_cells: NDArray[np.int64],
 ) -> None:
@@ -326,7 +328,6 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
     half = np.float32(0.5)
     two = np.float32(2.0)
     t_cells = tile_cells
-    cur_key = np.int64(-1)
     cur_lo = tiles_lo[0]
     cur_obs = tiles_obs[0]
     for s in range(s_lo, s_hi):
@@ -400,6 +401,19 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
         hold = (flags[s] & 4) != 0
         mask = plane_mask[s]
         h0 = hold_off[s]
+        inv_width = 1.0 / width
+        for rr in range(rows[s]):
+            r = row0[s] + rr
+            tr = r // t_cells
+            lut[0, rr] = tr
+            lut[1, rr] = r - tr * t_cells
+        for cc in range(width):
+            c = col0[s] + cc
+            tc = c // t_cells
+            lut[2, cc] = tc
+            lut[3, cc] = c - tc * t_cells
+        cur_tr = np.int64(-(1 << 40))
+        cur_tc = np.int64(-(1 << 40))
         for j in range(n_list):
             i = cells[j]
             # occupied wins over free inside one reading (rasterise.rasterise_into)
@@ -419,19 +433,25 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
                 inc = max(inc, zero)
             if not marks:
                 inc = min(inc, zero)
-            r = row0[s] + i // width
-            c = col0[s] + i % width
-            tr = r // t_cells
-            tc = c // t_cells
-            key = (tr + _KEY_OFFSET) * _KEY_SPAN + (tc + _KEY_OFFSET)
-            if key != cur_key:
-                at = np.searchsorted(tile_keys, key)
-                cur_key = key
+            # window row and column without an integer division per cell (the float quotient is
+            # off by at most one), then the tile and the cell in it from the per-row/column tables
+            rr = int(i * inv_width)
+            if rr * width > i:
+                rr -= 1
+            elif (rr + 1) * width <= i:
+                rr += 1
+            cc = i - rr * width
+            tr = lut[0, rr]
+            tc = lut[2, cc]
+            if tr != cur_tr or tc != cur_tc:
+                at = np.searchsorted(tile_keys, (tr + _KEY_OFFSET) * _KEY_SPAN + (tc + _KEY_OFFSET))
+                cur_tr = tr
+                cur_tc = tc
                 cur_lo = tiles_lo[tile_slots[at]]
                 cur_obs = tiles_obs[tile_slots[at]]
                 touched[at] = True
-            lr = r - tr * t_cells
-            lc = c - tc * t_cells
+            lr = lut[1, rr]
+            lc = lut[3, cc]
             for plane in range(n_planes):
                 if (mask >> plane) & 1:
                     y = cur_lo[plane, lr, lc] + inc
