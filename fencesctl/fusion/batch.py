@@ -109,6 +109,7 @@ def fuse_many(grid: TiledGrid, items: Iterable[tuple[Fences, FuseOptions]], batc
     total = 0
     pending: list[_Pending] = []
     last_ns: int | None = None  # the latest stamp of the batch (skipped sets too): held echoes due by then are fused
+    tail = False  # a set was skipped after the last pending one
     try:
         for fences, options in items:
             try:
@@ -117,9 +118,10 @@ def fuse_many(grid: TiledGrid, items: Iterable[tuple[Fences, FuseOptions]], batc
             except FencesValidationError as err:
                 raise SetFuseError(str(err), fences.source) from err
             if last_ns is not None and fences.stamp_ns < last_ns:  # time went back: a batch keeps stamps in order
-                total += _fuse_batch(grid, pending, last_ns)
+                total += _fuse_batch(grid, pending, last_ns, tail=tail)
                 pending = []
             last_ns = fences.stamp_ns
+            tail = True
             if grid._repeats_view(fences):
                 grid.repeat_views[fences.source] += 1
                 continue
@@ -127,12 +129,13 @@ def fuse_many(grid: TiledGrid, items: Iterable[tuple[Fences, FuseOptions]], batc
                 grid._count(fences.stamp_ns, 0)
                 continue
             pending.append(_Pending(fences, planes, options))
+            tail = False
             if len(pending) >= batch_sets:
-                total += _fuse_batch(grid, pending, last_ns)
+                total += _fuse_batch(grid, pending, last_ns, tail=tail)
                 pending = []
     finally:
         if last_ns is not None:
-            total += _fuse_batch(grid, pending, last_ns)
+            total += _fuse_batch(grid, pending, last_ns, tail=tail)
     return total
 
 
@@ -189,15 +192,17 @@ def _windows(sets: Sequence[Fences], res: float, floor_cells: float, cutoff: flo
     return _Columns(uv, v_off, row0, col0, last[:, 1] - row0 + 1, last[:, 0] - col0 + 1)
 
 
-def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int) -> int:  # noqa: C901 - one flat preparation
+def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, tail: bool) -> int:  # noqa: C901 - one flat preparation
     """Rasterise and fuse ``pending`` (sets with vertices, not repeated views, stamps in order).
 
     Held evidence due before a set is fused before it unless neither it nor any set until the
     next such point touches the other's window (see :func:`_segments`); then what is due by
     ``last_ns`` (the batch's latest stamp) is fused, so the grid is that of the per-set path.
+    ``tail``: sets were skipped after the last of ``pending`` (their stamps count for what is due).
     """
     if not pending:
-        grid.flush(until_ns=last_ns)
+        if tail:  # what the per-set path fuses before the skipped sets
+            grid.flush(until_ns=last_ns)
         return 0
     params = grid.params
     res = grid.resolution_m
@@ -362,10 +367,11 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int) -> i
     )
     lag_ns = round(params.explain_away_lag_s * 1e9)
 
-    def run(lo: int, hi: int) -> None:
-        """Fuse sets ``lo:hi`` of the batch and hold their echoes."""
+    def run(lo: int, hi: int) -> list[tuple[int, HeldEchoes]]:
+        """Fuse sets ``lo:hi`` of the batch; returns their held echoes ``(set, echoes)``, in order."""
+        out: list[tuple[int, HeldEchoes]] = []
         if hi <= lo:
-            return
+            return out
         kernels.fuse_sets(lo, hi, *args)
         grid._keep_tiles([k for k, hit in zip(keys_rc, touched.tolist(), strict=True) if hit])
         for s in range(lo, hi):
@@ -377,16 +383,22 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int) -> i
                 buf = hold_buf[hold_off[s] : hold_off[s + 1]].reshape(shape)
                 _, obstacle = split_patch(Patch(spec, int(cols_.row0[s]), int(cols_.col0[s]), buf, buf > 0))
                 if obstacle is not None:
-                    held = HeldEchoes(f.stamp_ns + lag_ns, f.stamp_ns, obstacle, pending[s].planes)
-                    grid._held.append(held)
+                    out.append((s, HeldEchoes(f.stamp_ns + lag_ns, f.stamp_ns, obstacle, pending[s].planes)))
+        return out
 
     start = 0
     for cut, until_ns in _segments(grid, pending, cols_, (flags & 4) != 0, lag_ns):
-        run(start, cut)
+        grid._held.extend(h for _, h in run(start, cut))
         grid.flush(until_ns=until_ns)
         start = cut
-    run(start, n_sets)
+    held = run(start, n_sets)
+    # the per-set path fuses held evidence before each set: the last set's own echo is not fused
+    # at its stamp (it may be due there with explain_away_lag_s 0) unless a later set came
+    own = held.pop()[1] if held and not tail and held[-1][0] == n_sets - 1 else None
+    grid._held.extend(h for _, h in held)
     grid.flush(until_ns=last_ns)
+    if own is not None:
+        grid._held.append(own)
     return int(n_cells.sum())
 
 
