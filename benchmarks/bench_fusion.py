@@ -12,7 +12,8 @@ Scenarios (all at 0.1 m cells, synthetic, built in this process):
 
 Contenders, fed the same scans:
 
-* (ours) ``TiledGrid.fuse`` of the Fences in the world frame;
+* (ours) ``TiledGrid.fuse`` of the Fences in the world frame, one set at a time, and
+  ``TiledGrid.fuse_many`` of the same sets in compiled batches (the same grid);
 * (a) OctoMap (``octomap-python``), ``insertPointCloud`` of the beam end points as a planar
   cloud, no-returns truncated with ``maxrange`` so they clear without marking a hit;
 * (b) per-beam integer Bresenham in Python into a dense numpy log-odds array.
@@ -37,6 +38,7 @@ from numpy.typing import NDArray
 
 from fencesctl.core import SE2, Fences, LaserScanReading
 from fencesctl.fusion import TiledGrid, logit
+from fencesctl.fusion.batch import FuseOptions
 
 RES = 0.1
 L_HIT = float(logit(0.7))
@@ -198,6 +200,12 @@ def throughput(
         grid.fuse(f)
     t_ours = (time.perf_counter() - start) / n_ours
     cells_ours = grid.cells_updated_total / n_ours
+    batched = TiledGrid(RES, 256, "map")
+    batched.fuse_many([(f, FuseOptions()) for f in sets[:1]])  # compile the batch kernel before timing
+    batched = TiledGrid(RES, 256, "map")
+    start = time.perf_counter()
+    batched.fuse_many([(f, FuseOptions()) for f in sets[:n_ours]])
+    t_many = (time.perf_counter() - start) / n_ours
 
     margin = range_max_m + 1.0
     cols = round((poses_x[-1] + 2 * margin) / RES)
@@ -224,6 +232,8 @@ def throughput(
         print(f"  {label:<34} {1 / t:11.1f} {cells / t / 1e6:9.2f} {cells:14.0f} {t_base / t:12.2f}")
 
     row("fencesctl TiledGrid.fuse", t_ours, cells_ours)
+    row("fencesctl TiledGrid.fuse_many", t_many, batched.cells_updated_total / n_ours)
+    print(f"  fuse_many / fuse time per reading: {t_many / t_ours:.2f}x (same grid)")
     if octomap is not None:
         tree = octomap.OcTree(RES)  # type: ignore[attr-defined]
         start = time.perf_counter()

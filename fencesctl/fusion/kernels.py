@@ -14,6 +14,16 @@ last bit).
 ``0.3 <= x <= 0.65``, through the same C library functions): it equals scipy on every float32 in
 ``[0.01, 0.99]`` (all 56 million of them, checked), and the tests compare the two.
 
+:func:`fuse_sets` (``_fuse_loop``) takes a whole batch of sets (:mod:`fencesctl.fusion.batch`)
+through the fan and band loops above, "occupied wins", the same logit and the clamped float32
+add into the tiles, set after set in log order, touching only the cells each set observed. Why
+compiled: per set, the numpy path ran a dozen steps over the set's window and one clamped add per
+tile, each with a fixed cost larger than the arithmetic of a 4,600-cell LiDAR set; what cannot be
+expressed as whole-array operations without a Python loop per set is the in-order clamped add
+(the clamp after every set makes the result depend on the order). The per-set path
+(:meth:`~fencesctl.fusion.tiled_grid.TiledGrid.fuse`) is its reference: the grids are equal bit
+for bit (``tests/fusion/test_batch.py``).
+
 numba is imported on first use. Without it (or with ``FENCESCTL_NO_KERNELS=1`` in the
 environment) :data:`available` is false and the rasteriser uses the numpy code.
 """
