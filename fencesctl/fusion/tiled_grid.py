@@ -29,7 +29,9 @@ the plain grid.
 time, as the Bayesian update defines it: clamping makes the result depend on the order, so
 summing a batch of readings per tile before one clamp would change the grid wherever a cell
 saturates (walls after two hits, floors after a few free readings). Speed comes from
-computing the patches faster (:mod:`fencesctl.fusion.rasterise`), not from reordering. The
+computing the patches faster, not from reordering: :meth:`TiledGrid.fuse_many`
+(:mod:`fencesctl.fusion.batch`) rasterises and adds a batch of sets in one compiled pass, set
+after set in log order, and gives the grid of one :meth:`TiledGrid.fuse` per set. The
 one deliberate exception: the obstacle evidence of a sensor that ``explains_away`` (wide-beam
 echoes) is held for ``fusion.explain_away_lag_s`` and fused after the readings of that time,
 scaled by what they saw (:mod:`fencesctl.fusion.explain_away`); :meth:`TiledGrid.flush` fuses
