@@ -203,6 +203,9 @@ class _Batches:
         except SetFuseError as err:
             msg = f"{self.where} {err.source!r}: cannot fuse: {err}"
             raise FencesError(msg) from err
+        except FencesError as err:  # e.g. a set too large for the memory budget (its message names the set)
+            msg = f"{self.where.rsplit(': ', 1)[0]}: cannot fuse: {err}"
+            raise FencesError(msg) from err
 
 
 def _plan_from_stage(stage: SensorStage, config: PipelineConfig) -> FusionPlan:
