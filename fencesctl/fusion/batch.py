@@ -49,11 +49,8 @@ from fencesctl.fusion.explain_away import HeldEchoes, split_patch
 from fencesctl.fusion.rasterise import (
     _BYTES_PER_CELL,
     _CHECKED_CELLS,
-    FanChain,
     Patch,
-    _fan_apex,
     _free_certainty,
-    fan_chain,
 )
 
 if TYPE_CHECKING:
@@ -245,26 +242,30 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
         ]
     )
 
-    # free space: one piece per filled polygon, a fan or precomputed scanline certainties
+    # free space: one piece per filled polygon, a fan or precomputed scanline certainties; the
+    # fans of every set without holes are set up in one compiled call
     flats: list[NDArray[np.intp]] = []
     values: list[NDArray[np.float64]] = []
-    chains: list[NDArray[np.float64]] = []
-    chain_cs: list[NDArray[np.float64]] = []
-    angs: list[NDArray[np.float64]] = []
     piece_set: list[int] = []
     piece_chain: list[tuple[int, int]] = []
     apexes: list[tuple[float, float, float]] = []
-    n_chain = 0
+    candidates: list[tuple[int, int]] = []  # (set, contour) of outer free polygons of sets without holes
+    outers: list[list[int]] = []
     for s, f in enumerate(sets):
-        free_outer = (f.kind == ContourKind.POLYGON) & (f.contour_class == ContourClass.FREE_SPACE)
-        if not free_outer.any():
+        free = (f.kind == ContourKind.POLYGON) & (f.contour_class == ContourClass.FREE_SPACE)
+        top = f.parent_id == NO_PARENT
+        outer = np.flatnonzero(free & top).tolist() if free.any() else []
+        outers.append(outer)
+        if outer and f.viewpoint is not None and top.all():
+            candidates.extend((s, k) for k in outer)
+    fans = _fan_setups(sets, cols_, candidates)
+    for s, f in enumerate(sets):
+        if not outers[s]:
             continue
         shape = (int(cols_.rows[s]), int(cols_.cols[s]))
         uv = cols_.uv[cols_.v_off[s] : cols_.v_off[s + 1]]
-        top = f.parent_id == NO_PARENT
-        outer = np.flatnonzero(free_outer & top).tolist()
-        fans = [] if not top.all() else [_fan_of(f, k, uv, shape, params.polygon_shift_bits) for k in outer]
-        if not fans or any(fan is None for fan in fans):  # holes or a polygon that is not a fan: scanline
+        mine = [fans.get((s, k)) for k in outers[s]]
+        if any(fan is None for fan in mine):  # holes, no viewpoint or not a fan: scanline, per set
             spec = GridSpec(cols_.col0[s] * res, cols_.row0[s] * res, res, shape[0], shape[1], f.frame_id)
             certainty, mask = _free_certainty(f, spec, params, uv)
             flat = np.flatnonzero(mask)
@@ -275,16 +276,15 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
                 piece_chain.append((-1, -1))
                 apexes.append((0.0, 0.0, 0.0))
             continue
-        for flat, (apex_uv, chain, chain_c, ang, c_apex) in fans:  # type: ignore[misc]
-            flats.append(flat)
+        for k, fan in zip(outers[s], mine, strict=True):
+            assert fan is not None
+            ring = uv[f.contour_slice(k)]
+            fill = fill_rings(shape, ring, np.array([0, ring.shape[0]]), shift=params.polygon_shift_bits)
+            flats.append(np.flatnonzero(fill))
             values.append(np.empty(0))
-            chains.append(chain)
-            chain_cs.append(chain_c)
-            angs.append(ang)
             piece_set.append(s)
-            piece_chain.append((n_chain, n_chain + chain.shape[0]))
-            n_chain += chain.shape[0]
-            apexes.append((float(apex_uv[0]), float(apex_uv[1]), c_apex))
+            piece_chain.append(fan[:2])
+            apexes.append(fan[2:])
     sizes = np.array([a.size for a in flats], dtype=np.int64)
     flat_off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
     flat_all = np.concatenate(flats).astype(np.intp) if flats else np.zeros(0, dtype=np.intp)
@@ -341,9 +341,9 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
         np.ascontiguousarray(apex_arr[:, 2]),
         flat_all,
         val_all,
-        np.concatenate(chains) if chains else np.zeros((0, 2)),
-        np.concatenate(chain_cs) if chain_cs else np.zeros(0),
-        np.concatenate(angs) if angs else np.zeros(0),
+        fans.chain,
+        fans.chain_c,
+        fans.ang,
         np.ascontiguousarray(p0),
         np.ascontiguousarray(p1),
         s0,
@@ -446,20 +446,41 @@ def _segments(
     return cuts
 
 
-def _fan_of(
-    f: Fences, k: int, uv: NDArray[np.float64], shape: tuple[int, int], shift: int
-) -> tuple[NDArray[np.intp], FanChain] | None:
-    """``(filled cells, fan chain)`` of free polygon ``k`` (no holes), or ``None`` if it is not a fan."""
-    apex = _fan_apex(f, k)
-    if apex is None:
-        return None
-    sl = f.contour_slice(k)
-    fan = fan_chain(uv[sl], f.existence[sl], apex)
-    if fan is None:
-        return None
-    ring = uv[sl]
-    fill = fill_rings(shape, ring, np.array([0, ring.shape[0]]), shift=shift)
-    return np.flatnonzero(fill), fan
+class _Fans(dict[tuple[int, int], tuple[int, int, float, float, float]]):
+    """``{(set, contour): (chain start, chain end, apex u, apex v, apex certainty)}`` of the batch's fans."""
+
+    chain: NDArray[np.float64]
+    chain_c: NDArray[np.float64]
+    ang: NDArray[np.float64]
+
+
+def _fan_setups(sets: Sequence[Fences], cols_: _Columns, candidates: Sequence[tuple[int, int]]) -> _Fans:
+    """The far boundary of every candidate polygon that is a fan, in one :func:`kernels.fan_chains` call."""
+    fans = _Fans()
+    if not candidates:
+        fans.chain, fans.chain_c, fans.ang = np.zeros((0, 2)), np.zeros(0), np.zeros(0)
+        return fans
+    starts = [int(cols_.v_off[s]) + int(sets[s].offsets[k]) for s, k in candidates]
+    stops = [int(cols_.v_off[s]) + int(sets[s].offsets[k + 1]) for s, k in candidates]
+    index = np.concatenate([np.arange(a, b) for a, b in zip(starts, stops, strict=True)])
+    coords = np.concatenate([sets[s].coords[sets[s].contour_slice(k)] for s, k in candidates])
+    existence = np.concatenate([sets[s].existence[sets[s].contour_slice(k)] for s, k in candidates])
+    ring_off = np.concatenate([[0], np.cumsum(np.subtract(stops, starts))]).astype(np.int64)
+    viewpoint = np.array([sets[s].viewpoint[:2] for s, _ in candidates], dtype=np.float64)  # type: ignore[index]
+    out_off, chain, chain_c, ang, apex_uv, c_apex, ok = kernels.fan_chains(
+        coords, cols_.uv[index], existence, ring_off, viewpoint
+    )
+    fans.chain, fans.chain_c, fans.ang = chain, chain_c, ang
+    for q, key in enumerate(candidates):
+        if ok[q]:
+            fans[key] = (
+                int(out_off[q]),
+                int(out_off[q + 1]),
+                float(apex_uv[q, 0]),
+                float(apex_uv[q, 1]),
+                float(c_apex[q]),
+            )
+    return fans
 
 
 def _tiles_spanned(grid: TiledGrid, cols_: _Columns) -> list[tuple[int, int]]:

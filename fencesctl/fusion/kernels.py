@@ -247,6 +247,147 @@ def fan_into(
     return out
 
 
+# -- fan set-up ------------------------------------------------------------------------------------
+
+
+def _fan_prep_loop(  # pragma: no cover - compiled; run by the tests through numba
+    coords: NDArray[np.float64],
+    uv: NDArray[np.float64],
+    existence: NDArray[np.float64],
+    ring_off: NDArray[np.int64],
+    viewpoint: NDArray[np.float64],
+    apex_in: NDArray[np.int64],
+    out_off: NDArray[np.int64],
+    chain: NDArray[np.float64],
+    chain_c: NDArray[np.float64],
+    ang: NDArray[np.float64],
+    apex_uv: NDArray[np.float64],
+    c_apex: NDArray[np.float64],
+    ok: NDArray[np.bool_],
+) -> None:
+    two_pi = 2.0 * np.pi
+    for q in range(ring_off.shape[0] - 1):
+        a = ring_off[q]
+        b = ring_off[q + 1]
+        n = b - a
+        ok[q] = False
+        if n < 3:  # a chain of one vertex has no edge (rasterise.fan_chain)
+            continue
+        apex = apex_in[q]
+        if apex < 0:  # the vertex at the viewpoint, as rasterise._fan_apex finds it
+            best_d = np.inf
+            for j in range(a, b):
+                d = math.hypot(coords[j, 0] - viewpoint[q, 0], coords[j, 1] - viewpoint[q, 1])
+                if d < best_d:
+                    best_d = d
+                    apex = j - a
+            if not best_d <= 1e-6:
+                continue
+        o = out_off[q]
+        m = n - 1
+        au = uv[a + apex, 0]
+        av = uv[a + apex, 1]
+        for k in range(m):
+            j = a + (apex + 1 + k) % n
+            chain[o + k, 0] = uv[j, 0]
+            chain[o + k, 1] = uv[j, 1]
+            chain_c[o + k] = existence[j]
+            ang[o + k] = math.atan2(uv[j, 1] - av, uv[j, 0] - au)
+        # rasterise._unwrap (np.unwrap), step for step
+        cum = 0.0
+        prev = ang[o]
+        for k in range(1, m):
+            raw = ang[o + k]
+            dd = raw - prev
+            ddmod = np.mod(dd + np.pi, two_pi) - np.pi
+            if ddmod == -np.pi and dd > 0:
+                ddmod = np.pi
+            corr = 0.0 if abs(dd) < np.pi else ddmod - dd
+            cum += corr
+            prev = raw
+            ang[o + k] = raw + cum
+        up = True
+        down = True
+        total = 0.0
+        for k in range(1, m):
+            step = ang[o + k] - ang[o + k - 1]
+            up = up and step >= -1e-9
+            down = down and step <= 1e-9
+            total += step
+        if not (up or down):
+            continue
+        if total < 0:
+            chain[o : o + m] = chain[o : o + m][::-1].copy()
+            chain_c[o : o + m] = chain_c[o : o + m][::-1].copy()
+            ang[o : o + m] = ang[o : o + m][::-1].copy()
+        apex_uv[q, 0] = au
+        apex_uv[q, 1] = av
+        c_apex[q] = existence[a + apex]
+        ok[q] = True
+
+
+FanChains = tuple[
+    NDArray[np.int64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.bool_],
+]
+"""``(out_off, chain, chain_c, ang, apex_uv, c_apex, ok)`` of :func:`fan_chains`."""
+
+
+def fan_chains(
+    coords: NDArray[np.float64],
+    uv: NDArray[np.float64],
+    existence: NDArray[np.float64],
+    ring_off: NDArray[np.int64],
+    viewpoint: NDArray[np.float64],
+    apex: NDArray[np.int64] | None = None,
+) -> FanChains:
+    """The far boundaries of many rings seen from their apex (``rasterise.fan_chain`` of each, compiled).
+
+    Args:
+        coords: ``(N, 2)`` ring vertices in metres (to find the apex at ``viewpoint``).
+        uv: the same vertices in cell coordinates.
+        existence: ``(N,)`` their certainties.
+        ring_off: ``(R + 1,)`` ring offsets.
+        viewpoint: ``(R, 2)`` each ring's viewpoint, metres.
+        apex: ``(R,)`` apex index within each ring, or ``None`` to find the vertex within 1e-6 m
+            of the viewpoint.
+
+    Returns:
+        ``(out_off, chain, chain_c, ang, apex_uv, c_apex, ok)``: ring ``q``'s chain is
+        ``out_off[q]:out_off[q + 1]`` of ``chain``, ``chain_c`` and ``ang`` (non-decreasing
+        unwrapped angles); ``ok[q]`` is false where the ring is not a fan.
+    """
+    sizes = np.diff(ring_off)
+    out_off = np.concatenate([[0], np.cumsum(np.maximum(sizes - 1, 0))]).astype(np.int64)
+    total = int(out_off[-1])
+    rings = ring_off.size - 1
+    out: FanChains = (
+        out_off,
+        np.zeros((total, 2)),
+        np.zeros(total),
+        np.zeros(total),
+        np.zeros((rings, 2)),
+        np.zeros(rings),
+        np.zeros(rings, dtype=bool),
+    )
+    apex_in = np.full(rings, -1, dtype=np.int64) if apex is None else np.asarray(apex, dtype=np.int64)
+    _jit("fanprep", _fan_prep_loop)(
+        np.ascontiguousarray(coords, dtype=np.float64),
+        np.ascontiguousarray(uv, dtype=np.float64),
+        np.ascontiguousarray(existence, dtype=np.float64),
+        np.asarray(ring_off, dtype=np.int64),
+        np.ascontiguousarray(viewpoint, dtype=np.float64).reshape(-1, 2),
+        apex_in,
+        *out,
+    )
+    return out
+
+
 # -- clipped float32 logit -------------------------------------------------------------------------
 
 

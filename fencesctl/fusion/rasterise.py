@@ -339,6 +339,11 @@ def fan_chain(ring_uv: NDArray[np.float64], ring_c: NDArray[np.float64], apex: i
         and the apex's certainty (the input of :func:`kernels.fan_into`).
     """
     n = ring_uv.shape[0]
+    if kernels.available():  # the compiled set-up, the one the batch path uses (same arithmetic)
+        _, chain, chain_c, ang, apex_uv, c_apex, ok = kernels.fan_chains(
+            ring_uv, ring_uv, ring_c, np.array([0, n]), np.zeros((1, 2)), np.array([apex])
+        )
+        return (apex_uv[0], chain, chain_c, ang, float(c_apex[0])) if ok[0] else None
     order = (apex + 1 + np.arange(n - 1)) % n
     chain = ring_uv[order]
     chain_c = ring_c[order]
