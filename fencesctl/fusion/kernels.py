@@ -14,6 +14,16 @@ last bit).
 ``0.3 <= x <= 0.65``, through the same C library functions): it equals scipy on every float32 in
 ``[0.01, 0.99]`` (all 56 million of them, checked), and the tests compare the two.
 
+:func:`fuse_sets` (``_fuse_loop``) takes a whole batch of sets (:mod:`fencesctl.fusion.batch`)
+through the fan and band loops above, "occupied wins", the same logit and the clamped float32
+add into the tiles, set after set in log order, touching only the cells each set observed. Why
+compiled: per set, the numpy path ran a dozen steps over the set's window and one clamped add per
+tile, each with a fixed cost larger than the arithmetic of a 4,600-cell LiDAR set; what cannot be
+expressed as whole-array operations without a Python loop per set is the in-order clamped add
+(the clamp after every set makes the result depend on the order). The per-set path
+(:meth:`~fencesctl.fusion.tiled_grid.TiledGrid.fuse`) is its reference: the grids are equal bit
+for bit (``tests/fusion/test_batch.py``).
+
 numba is imported on first use. Without it (or with ``FENCESCTL_NO_KERNELS=1`` in the
 environment) :data:`available` is false and the rasteriser uses the numpy code.
 """
@@ -237,6 +247,147 @@ def fan_into(
     return out
 
 
+# -- fan set-up ------------------------------------------------------------------------------------
+
+
+def _fan_prep_loop(  # pragma: no cover - compiled; run by the tests through numba
+    coords: NDArray[np.float64],
+    uv: NDArray[np.float64],
+    existence: NDArray[np.float64],
+    ring_off: NDArray[np.int64],
+    viewpoint: NDArray[np.float64],
+    apex_in: NDArray[np.int64],
+    out_off: NDArray[np.int64],
+    chain: NDArray[np.float64],
+    chain_c: NDArray[np.float64],
+    ang: NDArray[np.float64],
+    apex_uv: NDArray[np.float64],
+    c_apex: NDArray[np.float64],
+    ok: NDArray[np.bool_],
+) -> None:
+    two_pi = 2.0 * np.pi
+    for q in range(ring_off.shape[0] - 1):
+        a = ring_off[q]
+        b = ring_off[q + 1]
+        n = b - a
+        ok[q] = False
+        if n < 3:  # a chain of one vertex has no edge (rasterise.fan_chain)
+            continue
+        apex = apex_in[q]
+        if apex < 0:  # the vertex at the viewpoint, as rasterise._fan_apex finds it
+            best_d = np.inf
+            for j in range(a, b):
+                d = math.hypot(coords[j, 0] - viewpoint[q, 0], coords[j, 1] - viewpoint[q, 1])
+                if d < best_d:
+                    best_d = d
+                    apex = j - a
+            if not best_d <= 1e-6:
+                continue
+        o = out_off[q]
+        m = n - 1
+        au = uv[a + apex, 0]
+        av = uv[a + apex, 1]
+        for k in range(m):
+            j = a + (apex + 1 + k) % n
+            chain[o + k, 0] = uv[j, 0]
+            chain[o + k, 1] = uv[j, 1]
+            chain_c[o + k] = existence[j]
+            ang[o + k] = math.atan2(uv[j, 1] - av, uv[j, 0] - au)
+        # rasterise._unwrap (np.unwrap), step for step
+        cum = 0.0
+        prev = ang[o]
+        for k in range(1, m):
+            raw = ang[o + k]
+            dd = raw - prev
+            ddmod = np.mod(dd + np.pi, two_pi) - np.pi
+            if ddmod == -np.pi and dd > 0:
+                ddmod = np.pi
+            corr = 0.0 if abs(dd) < np.pi else ddmod - dd
+            cum += corr
+            prev = raw
+            ang[o + k] = raw + cum
+        up = True
+        down = True
+        total = 0.0
+        for k in range(1, m):
+            step = ang[o + k] - ang[o + k - 1]
+            up = up and step >= -1e-9
+            down = down and step <= 1e-9
+            total += step
+        if not (up or down):
+            continue
+        if total < 0:
+            chain[o : o + m] = chain[o : o + m][::-1].copy()
+            chain_c[o : o + m] = chain_c[o : o + m][::-1].copy()
+            ang[o : o + m] = ang[o : o + m][::-1].copy()
+        apex_uv[q, 0] = au
+        apex_uv[q, 1] = av
+        c_apex[q] = existence[a + apex]
+        ok[q] = True
+
+
+FanChains = tuple[
+    NDArray[np.int64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.bool_],
+]
+"""``(out_off, chain, chain_c, ang, apex_uv, c_apex, ok)`` of :func:`fan_chains`."""
+
+
+def fan_chains(
+    coords: NDArray[np.float64],
+    uv: NDArray[np.float64],
+    existence: NDArray[np.float64],
+    ring_off: NDArray[np.int64],
+    viewpoint: NDArray[np.float64],
+    apex: NDArray[np.int64] | None = None,
+) -> FanChains:
+    """The far boundaries of many rings seen from their apex (``rasterise.fan_chain`` of each, compiled).
+
+    Args:
+        coords: ``(N, 2)`` ring vertices in metres (to find the apex at ``viewpoint``).
+        uv: the same vertices in cell coordinates.
+        existence: ``(N,)`` their certainties.
+        ring_off: ``(R + 1,)`` ring offsets.
+        viewpoint: ``(R, 2)`` each ring's viewpoint, metres.
+        apex: ``(R,)`` apex index within each ring, or ``None`` to find the vertex within 1e-6 m
+            of the viewpoint.
+
+    Returns:
+        ``(out_off, chain, chain_c, ang, apex_uv, c_apex, ok)``: ring ``q``'s chain is
+        ``out_off[q]:out_off[q + 1]`` of ``chain``, ``chain_c`` and ``ang`` (non-decreasing
+        unwrapped angles); ``ok[q]`` is false where the ring is not a fan.
+    """
+    sizes = np.diff(ring_off)
+    out_off = np.concatenate([[0], np.cumsum(np.maximum(sizes - 1, 0))]).astype(np.int64)
+    total = int(out_off[-1])
+    rings = ring_off.size - 1
+    out: FanChains = (
+        out_off,
+        np.zeros((total, 2)),
+        np.zeros(total),
+        np.zeros(total),
+        np.zeros((rings, 2)),
+        np.zeros(rings),
+        np.zeros(rings, dtype=bool),
+    )
+    apex_in = np.full(rings, -1, dtype=np.int64) if apex is None else np.asarray(apex, dtype=np.int64)
+    _jit("fanprep", _fan_prep_loop)(
+        np.ascontiguousarray(coords, dtype=np.float64),
+        np.ascontiguousarray(uv, dtype=np.float64),
+        np.ascontiguousarray(existence, dtype=np.float64),
+        np.asarray(ring_off, dtype=np.int64),
+        np.ascontiguousarray(viewpoint, dtype=np.float64).reshape(-1, 2),
+        apex_in,
+        *out,
+    )
+    return out
+
+
 # -- clipped float32 logit -------------------------------------------------------------------------
 
 
@@ -261,4 +412,232 @@ def logit32(p: NDArray[np.float64], lo: float, hi: float) -> NDArray[np.float32]
     """``scipy.special.logit(np.clip(p, lo, hi).astype(np.float32))`` in one pass (see the module docstring)."""
     out = np.empty(p.size, dtype=np.float32)
     _jit("logit", _logit_loop)(np.ascontiguousarray(p, dtype=np.float64).reshape(-1), float(lo), float(hi), out)
+    return out
+
+
+# -- a batch of sets, rasterised and fused in log order ---------------------------------------------
+
+_fan_compiled: Any = None
+_band_compiled: Any = None
+
+
+def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  # noqa: C901
+    s_lo: int,
+    s_hi: int,
+    row0: NDArray[np.int64],
+    col0: NDArray[np.int64],
+    rows: NDArray[np.int64],
+    cols: NDArray[np.int64],
+    piece_off: NDArray[np.int64],
+    seg_off: NDArray[np.int64],
+    flags: NDArray[np.int64],
+    plane_mask: NDArray[np.int64],
+    hold_off: NDArray[np.int64],
+    flat_off: NDArray[np.int64],
+    chain_lo: NDArray[np.int64],
+    chain_hi: NDArray[np.int64],
+    apex: NDArray[np.float64],
+    c_apex: NDArray[np.float64],
+    flat_all: NDArray[np.intp],
+    val_all: NDArray[np.float64],
+    chain: NDArray[np.float64],
+    chain_c: NDArray[np.float64],
+    chain_ang: NDArray[np.float64],
+    p0: NDArray[np.float64],
+    p1: NDArray[np.float64],
+    s0: NDArray[np.float64],
+    s1: NDArray[np.float64],
+    e0: NDArray[np.float64],
+    e1: NDArray[np.float64],
+    boxes: NDArray[np.int64],
+    prob: NDArray[np.float64],
+    bounds: NDArray[np.float32],
+    tile_keys: NDArray[np.int64],
+    tile_slots: NDArray[np.int64],
+    tiles_lo: Any,
+    tiles_obs: Any,
+    touched: NDArray[np.bool_],
+    tile_cells: int,
+    n_planes: int,
+    cert: NDArray[np.float64],
+    band: NDArray[np.float64],
+    reach: NDArray[np.bool_],
+    listed: NDArray[np.bool_],
+    cells: NDArray[np.intp],
+    vals: NDArray[np.float64],
+    lut: NDArray[np.int64],
+    hold_buf: NDArray[np.float32],
+    n_cells: NDArray[np.int64],
+) -> None:
+    floor, cutoff, hit_p, miss_p, p_lo, p_hi = prob[0], prob[1], prob[2], prob[3], prob[4], prob[5]
+    l_lo = bounds[0]
+    l_hi = bounds[1]
+    zero = np.float32(0.0)
+    low = np.float32(0.3)
+    high = np.float32(0.65)
+    one = np.float32(1.0)
+    half = np.float32(0.5)
+    two = np.float32(2.0)
+    t_cells = tile_cells
+    cur_lo = tiles_lo[0]
+    cur_obs = tiles_obs[0]
+    for s in range(s_lo, s_hi):
+        width = cols[s]
+        n_list = 0
+        # free space: each piece's filled cells, the larger certainty where pieces overlap
+        for q in range(piece_off[s], piece_off[s + 1]):
+            a = flat_off[q]
+            b = flat_off[q + 1]
+            if chain_lo[q] >= 0:
+                lo = chain_lo[q]
+                hi = chain_hi[q]
+                _fan_compiled(
+                    flat_all[a:b],
+                    width,
+                    apex[q, 0],
+                    apex[q, 1],
+                    chain[lo:hi],
+                    chain_c[lo:hi],
+                    chain_ang[lo:hi],
+                    c_apex[q],
+                    vals[: b - a],
+                )
+                for j in range(a, b):
+                    i = flat_all[j]
+                    v = vals[j - a]
+                    cert[i] = max(cert[i], v)
+                    if not listed[i]:
+                        listed[i] = True
+                        cells[n_list] = i
+                        n_list += 1
+            else:
+                for j in range(a, b):
+                    i = flat_all[j]
+                    cert[i] = max(cert[i], val_all[j])
+                    if not listed[i]:
+                        listed[i] = True
+                        cells[n_list] = i
+                        n_list += 1
+        # obstacle bands (the largest P(occ) of the segments reaching a cell)
+        g0 = seg_off[s]
+        g1 = seg_off[s + 1]
+        if g1 > g0:
+            _band_compiled(
+                p0[g0:g1],
+                p1[g0:g1],
+                s0[g0:g1],
+                s1[g0:g1],
+                e0[g0:g1],
+                e1[g0:g1],
+                boxes[0, g0:g1],
+                boxes[1, g0:g1],
+                boxes[2, g0:g1],
+                boxes[3, g0:g1],
+                floor,
+                cutoff,
+                width,
+                band,
+                reach,
+            )
+            for g in range(g0, g1):
+                for row in range(boxes[2, g], boxes[3, g] + 1):
+                    for col in range(boxes[0, g], boxes[1, g] + 1):
+                        i = row * width + col
+                        if reach[i] and not listed[i]:
+                            listed[i] = True
+                            cells[n_list] = i
+                            n_list += 1
+        clears = (flags[s] & 1) != 0
+        marks = (flags[s] & 2) != 0
+        hold = (flags[s] & 4) != 0
+        mask = plane_mask[s]
+        h0 = hold_off[s]
+        inv_width = 1.0 / width
+        for rr in range(rows[s]):
+            r = row0[s] + rr
+            tr = r // t_cells
+            lut[0, rr] = tr
+            lut[1, rr] = r - tr * t_cells
+        for cc in range(width):
+            c = col0[s] + cc
+            tc = c // t_cells
+            lut[2, cc] = tc
+            lut[3, cc] = c - tc * t_cells
+        cur_tr = np.int64(-(1 << 40))
+        cur_tc = np.int64(-(1 << 40))
+        for j in range(n_list):
+            i = cells[j]
+            # occupied wins over free inside one reading (rasterise.rasterise_into)
+            bp = band[i]
+            p = 0.5 + (hit_p - 0.5) * (2.0 * (bp - 0.5)) if bp > 0.5 else 0.5 - (0.5 - miss_p) * cert[i]
+            x = np.float32(min(max(p, p_lo), p_hi))
+            if x < low or x > high:
+                inc = np.float32(np.log(x / (one - x)))
+            else:
+                sx = two * (x - half)
+                inc = np.float32(np.log1p(sx) - np.log1p(-sx))
+            if hold:
+                if inc > zero:
+                    hold_buf[h0 + i] = inc
+                inc = min(inc, zero)
+            if not clears:
+                inc = max(inc, zero)
+            if not marks:
+                inc = min(inc, zero)
+            # window row and column without an integer division per cell (the float quotient is
+            # off by at most one), then the tile and the cell in it from the per-row/column tables
+            rr = int(i * inv_width)
+            if rr * width > i:
+                rr -= 1
+            elif (rr + 1) * width <= i:
+                rr += 1
+            cc = i - rr * width
+            tr = lut[0, rr]
+            tc = lut[2, cc]
+            if tr != cur_tr or tc != cur_tc:
+                at = np.searchsorted(tile_keys, (tr + _KEY_OFFSET) * _KEY_SPAN + (tc + _KEY_OFFSET))
+                cur_tr = tr
+                cur_tc = tc
+                cur_lo = tiles_lo[tile_slots[at]]
+                cur_obs = tiles_obs[tile_slots[at]]
+                touched[at] = True
+            lr = lut[1, rr]
+            lc = lut[3, cc]
+            for plane in range(n_planes):
+                if (mask >> plane) & 1:
+                    y = cur_lo[plane, lr, lc] + inc
+                    cur_lo[plane, lr, lc] = min(max(y, l_lo), l_hi)
+            cur_obs[lr, lc] = True
+            cert[i] = 0.0
+            band[i] = 0.5
+            reach[i] = False
+            listed[i] = False
+        n_cells[s] = n_list
+
+
+_KEY_OFFSET = 1 << 30
+_KEY_SPAN = 1 << 31
+
+
+def tile_key(tile_row: int, tile_col: int) -> int:
+    """The sortable int64 key of a tile that :func:`fuse_sets` looks tiles up by."""
+    return (tile_row + _KEY_OFFSET) * _KEY_SPAN + (tile_col + _KEY_OFFSET)
+
+
+def fuse_sets(*args: Any) -> None:
+    """Rasterise and fuse a batch of sets in log order (the arguments of ``_fuse_loop``; see :mod:`fencesctl.fusion.batch`)."""
+    global _fan_compiled, _band_compiled  # noqa: PLW0603 - bound before the batch loop compiles, which calls them
+    if _fan_compiled is None or _band_compiled is None:
+        _fan_compiled = _jit("fan", _fan_loop)
+        _band_compiled = _jit("band", _band_loop)
+    _jit("fuse", _fuse_loop)(*args)
+
+
+def typed_list(arrays: list[NDArray[Any]]) -> Any:
+    """A numba typed list of ``arrays`` (all of one dtype and rank), for :func:`fuse_sets`."""
+    from numba.typed import List
+
+    out = List()
+    for a in arrays:
+        out.append(a)
     return out

@@ -29,7 +29,9 @@ the plain grid.
 time, as the Bayesian update defines it: clamping makes the result depend on the order, so
 summing a batch of readings per tile before one clamp would change the grid wherever a cell
 saturates (walls after two hits, floors after a few free readings). Speed comes from
-computing the patches faster (:mod:`fencesctl.fusion.rasterise`), not from reordering. The
+computing the patches faster, not from reordering: :meth:`TiledGrid.fuse_many`
+(:mod:`fencesctl.fusion.batch`) rasterises and adds a batch of sets in one compiled pass, set
+after set in log order, and gives the grid of one :meth:`TiledGrid.fuse` per set. The
 one deliberate exception: the obstacle evidence of a sensor that ``explains_away`` (wide-beam
 echoes) is held for ``fusion.explain_away_lag_s`` and fused after the readings of that time,
 scaled by what they saw (:mod:`fencesctl.fusion.explain_away`); :meth:`TiledGrid.flush` fuses
@@ -48,8 +50,9 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import Counter, deque
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,6 +61,8 @@ from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import ContourClass, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.memory import check_allocation
+from fencesctl.fusion import kernels
+from fencesctl.fusion.batch import BATCH_SETS, FuseOptions, fuse_many
 from fencesctl.fusion.explain_away import (
     Beyond,
     HeldEchoes,
@@ -151,6 +156,10 @@ class TiledGrid:
         """Readings whose obstacle evidence was fused explained away (see :mod:`fencesctl.fusion.explain_away`)."""
         self.beyond_cleared = 0
         """Readings whose free space beyond the first echo cleared some cells (same module)."""
+        self._scratch: tuple[NDArray[Any], ...] | None = None
+        self._pool: list[Tile] = []
+        self._pool_index: dict[tuple[int, int], int] = {}
+        self._pool_lists: tuple[Any, Any] | None = None
 
     # -- sizes -----------------------------------------------------------------------------
 
@@ -413,11 +422,77 @@ class TiledGrid:
     def _tile(self, key: tuple[int, int]) -> Tile:
         tile = self._tiles.get(key)
         if tile is None:
-            shape = (self.tile_cells, self.tile_cells)
-            last = np.zeros(shape, dtype=np.int64) if self.params.decay_half_life_s is not None else None
-            tile = Tile(np.zeros((len(self.layers), *shape), dtype=np.float32), np.zeros(shape, dtype=bool), last)
+            slot = self._pool_index.get(key)  # a batch may have made it already, untouched
+            tile = self._new_tile() if slot is None else self._pool[slot]
             self._tiles[key] = tile
         return tile
+
+    def _new_tile(self) -> Tile:
+        shape = (self.tile_cells, self.tile_cells)
+        last = np.zeros(shape, dtype=np.int64) if self.params.decay_half_life_s is not None else None
+        return Tile(np.zeros((len(self.layers), *shape), dtype=np.float32), np.zeros(shape, dtype=bool), last)
+
+    # -- batches (fencesctl.fusion.batch) ----------------------------------------------------
+
+    def fuse_many(self, items: Iterable[tuple[Fences, FuseOptions]], batch_sets: int = BATCH_SETS) -> int:
+        """Fuse ``(set, options)`` pairs in log order in compiled batches: the grid of one :meth:`fuse` per set.
+
+        See :mod:`fencesctl.fusion.batch`. Returns the number of cells the sets updated.
+
+        Raises:
+            SetFuseError: as :meth:`fuse`, naming the bad set's source; the sets before it are fused.
+        """
+        return fuse_many(self, items, batch_sets)
+
+    def _pool_slot(self, key: tuple[int, int]) -> int:
+        """Index of the tile at ``key`` in the arrays the batch kernel reaches (:meth:`_pool_arrays`).
+
+        A tile a batch only spans is made here but kept in the grid (:meth:`_keep_tiles`) only
+        once a set observed one of its cells; until then its zero pages are never written, so
+        they cost address space, not memory.
+        """
+        slot = self._pool_index.get(key)
+        if slot is None:
+            tile = self._tiles.get(key) or self._new_tile()
+            slot = len(self._pool)
+            self._pool.append(tile)
+            self._pool_index[key] = slot
+            if self._pool_lists is not None:
+                self._pool_lists[0].append(tile.logodds)
+                self._pool_lists[1].append(tile.observed)
+        return slot
+
+    def _pool_arrays(self) -> tuple[Any, Any]:
+        """Numba typed lists of the pool's log-odds and observed arrays, grown with the pool."""
+        if self._pool_lists is None:
+            self._pool_lists = (
+                kernels.typed_list([t.logodds for t in self._pool]),
+                kernels.typed_list([t.observed for t in self._pool]),
+            )
+        return self._pool_lists
+
+    def _keep_tiles(self, keys: Sequence[tuple[int, int]]) -> None:
+        """Keep the pool's tiles at ``keys`` (a batch observed cells of them) in the grid."""
+        for key in keys:
+            self._tiles.setdefault(key, self._pool[self._pool_index[key]])
+
+    def _batch_scratch(self, cells: int) -> tuple[NDArray[Any], ...]:
+        """Per-window scratch of the batch kernel, at least ``cells`` long, kept between batches.
+
+        ``(certainty 0, band P 0.5, reached False, listed False, cell list, fan values)``: the
+        kernel restores the first four at every cell it touches, so they are reused as they are.
+        """
+        if self._scratch is None or self._scratch[0].size < cells:
+            n = max(cells, 1 << 16)
+            self._scratch = (
+                np.zeros(n),
+                np.full(n, 0.5),
+                np.zeros(n, dtype=bool),
+                np.zeros(n, dtype=bool),
+                np.zeros(n, dtype=np.intp),
+                np.zeros(n),
+            )
+        return self._scratch
 
     # -- reading ---------------------------------------------------------------------------
 
