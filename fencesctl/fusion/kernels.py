@@ -391,26 +391,26 @@ def fan_chains(
 # -- clipped float32 logit -------------------------------------------------------------------------
 
 
+def _logit_one(p: float, lo: float, hi: float) -> np.float32:  # pragma: no cover - compiled; run by the tests
+    """The float32 logit (scipy's formula) of ``p`` clipped to ``[lo, hi]``: the one copy, called by both loops below."""
+    x = np.float32(min(max(p, lo), hi))
+    if x < np.float32(0.3) or x > np.float32(0.65):
+        return np.float32(np.log(x / (np.float32(1.0) - x)))
+    s = np.float32(2.0) * (x - np.float32(0.5))
+    return np.float32(np.log1p(s) - np.log1p(-s))
+
+
 def _logit_loop(  # pragma: no cover - compiled; run by the tests through numba
     p: NDArray[np.float64], lo: float, hi: float, out: NDArray[np.float32]
 ) -> None:
-    low = np.float32(0.3)
-    high = np.float32(0.65)
-    one = np.float32(1.0)
-    half = np.float32(0.5)
-    two = np.float32(2.0)
     for i in range(p.shape[0]):
-        x = np.float32(min(max(p[i], lo), hi))
-        if x < low or x > high:
-            out[i] = np.log(x / (one - x))
-        else:
-            s = two * (x - half)
-            out[i] = np.log1p(s) - np.log1p(-s)
+        out[i] = _logit_compiled(p[i], lo, hi)
 
 
 def logit32(p: NDArray[np.float64], lo: float, hi: float) -> NDArray[np.float32]:
     """``scipy.special.logit(np.clip(p, lo, hi).astype(np.float32))`` in one pass (see the module docstring)."""
     out = np.empty(p.size, dtype=np.float32)
+    _bind_helpers()
     _jit("logit", _logit_loop)(np.ascontiguousarray(p, dtype=np.float64).reshape(-1), float(lo), float(hi), out)
     return out
 
@@ -419,6 +419,16 @@ def logit32(p: NDArray[np.float64], lo: float, hi: float) -> NDArray[np.float32]
 
 _fan_compiled: Any = None
 _band_compiled: Any = None
+_logit_compiled: Any = None
+
+
+def _bind_helpers() -> None:
+    """Compile the loops the batch and logit loops call, and bind them where those loops look them up."""
+    global _fan_compiled, _band_compiled, _logit_compiled  # noqa: PLW0603 - bound before the callers compile
+    if _logit_compiled is None:
+        _fan_compiled = _jit("fan", _fan_loop)
+        _band_compiled = _jit("band", _band_loop)
+        _logit_compiled = _jit("logit_one", _logit_one)
 
 
 def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  # noqa: C901
@@ -473,11 +483,6 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
     l_lo = bounds[0]
     l_hi = bounds[1]
     zero = np.float32(0.0)
-    low = np.float32(0.3)
-    high = np.float32(0.65)
-    one = np.float32(1.0)
-    half = np.float32(0.5)
-    two = np.float32(2.0)
     t_cells = tile_cells
     cur_lo = tiles_lo[0]
     cur_obs = tiles_obs[0]
@@ -570,12 +575,7 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
             # occupied wins over free inside one reading (rasterise.rasterise_into)
             bp = band[i]
             p = 0.5 + (hit_p - 0.5) * (2.0 * (bp - 0.5)) if bp > 0.5 else 0.5 - (0.5 - miss_p) * cert[i]
-            x = np.float32(min(max(p, p_lo), p_hi))
-            if x < low or x > high:
-                inc = np.float32(np.log(x / (one - x)))
-            else:
-                sx = two * (x - half)
-                inc = np.float32(np.log1p(sx) - np.log1p(-sx))
+            inc = _logit_compiled(p, p_lo, p_hi)
             if hold:
                 if inc > zero:
                     hold_buf[h0 + i] = inc
@@ -626,10 +626,7 @@ def tile_key(tile_row: int, tile_col: int) -> int:
 
 def fuse_sets(*args: Any) -> None:
     """Rasterise and fuse a batch of sets in log order (the arguments of ``_fuse_loop``; see :mod:`fencesctl.fusion.batch`)."""
-    global _fan_compiled, _band_compiled  # noqa: PLW0603 - bound before the batch loop compiles, which calls them
-    if _fan_compiled is None or _band_compiled is None:
-        _fan_compiled = _jit("fan", _fan_loop)
-        _band_compiled = _jit("band", _band_loop)
+    _bind_helpers()
     _jit("fuse", _fuse_loop)(*args)
 
 
