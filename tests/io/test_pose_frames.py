@@ -33,4 +33,4 @@ def test_rows_equal_the_per_frame_lookup(log: str) -> None:
         rows = np.array([i for i, f in enumerate(frames) if f == frame])
         want = resolver.sensor_and_base_poses(frame, stamps[rows])
         for got_a, want_a in zip((poses[rows], base[rows], valid[rows], status[rows]), want, strict=True):
-            assert np.array_equal(got_a, want_a, equal_nan=got_a.dtype.kind == "f")
+            assert np.array_equal(got_a, np.asarray(want_a), equal_nan=got_a.dtype.kind == "f")
