@@ -96,7 +96,7 @@ class Beyond:
 
 @dataclass(frozen=True, eq=False)
 class HeldEchoes:
-    """Obstacle evidence of one reading waiting for its due time.
+    """Held evidence of one reading waiting for its due time: its echo arcs or its free space beyond the first echo.
 
     Args:
         due_ns: log time from which it is fused, integer nanoseconds.

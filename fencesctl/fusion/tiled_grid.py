@@ -32,9 +32,11 @@ saturates (walls after two hits, floors after a few free readings). Speed comes 
 computing the patches faster, not from reordering: :meth:`TiledGrid.fuse_many`
 (:mod:`fencesctl.fusion.batch`) rasterises and adds a batch of sets in one compiled pass, set
 after set in log order, and gives the grid of one :meth:`TiledGrid.fuse` per set. The
-one deliberate exception: the obstacle evidence of a sensor that ``explains_away`` (wide-beam
-echoes) is held for ``fusion.explain_away_lag_s`` and fused after the readings of that time,
-scaled by what they saw (:mod:`fencesctl.fusion.explain_away`); :meth:`TiledGrid.flush` fuses
+one deliberate exception: a sensor that ``explains_away`` (wide-beam echoes) has its obstacle
+evidence held for ``fusion.explain_away_lag_s`` and fused after the readings of that time,
+scaled by what they saw, and its free space beyond the first echo held for
+``fusion.beyond_echo_lag_s`` and fused where the map confirms its rays
+(:mod:`fencesctl.fusion.explain_away`); :meth:`TiledGrid.flush` fuses
 what is still held before the grid is read for the final map.
 
 **Repeated views.** Readings of one source from (almost) the same viewpoint repeat the same
@@ -279,7 +281,11 @@ class TiledGrid:
         return len(self._held) + len(self._held_beyond)
 
     def flush(self, until_ns: int | None = None) -> int:
-        """Fuse held obstacle evidence due at ``until_ns`` (``None``: all of it), in stamp order.
+        """Fuse held evidence due at ``until_ns`` (``None``: all of it), in due order.
+
+        Held evidence: the echo arcs of sensors that explain away, and their free space beyond
+        the first echo (:mod:`fencesctl.fusion.explain_away`); on equal due times the free space
+        goes first.
 
         Returns:
             Number of readings fused.
