@@ -179,7 +179,7 @@ def beyond_cleared(beyond: Beyond, belief_logodds: NDArray[np.float32], params: 
     before = np.asarray(rho < float(echoes[0]), dtype=bool)
     near_echo = (s[:, None] >= echoes[None, :] - res) & (s[:, None] <= echoes[None, :] + params.beyond_echo_shell_m)
     shell = np.asarray(near_echo.any(axis=1), dtype=bool)
-    free_lo = math.log(params.miss_p / (1.0 - params.miss_p))
+    free_lo = float(logit(params.miss_p))
     blocked = before | (valid & ((lo > 0.0) | (shell[None, :] & (lo > free_lo)))).any(axis=1)
     keep = cells[~blocked]
     if keep.size == 0:
