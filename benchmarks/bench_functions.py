@@ -45,12 +45,18 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import shapely
 
 from fencesctl.functions import DEFAULT_SIZES, FencesScene, ParkingParams
 from fencesctl.io.ground_truth import read_ground_truth
-from fencesctl.metrics.functions import INSIDE_SHARE, MIN_IOU, SpaceGapPairs, gap_room, space_gap_pairs
-from fencesctl.metrics.geometry import polygon_set_geometry
+from fencesctl.metrics.functions import (
+    INSIDE_SHARE,
+    MIN_IOU,
+    SpaceGapPairs,
+    gap_room,
+    gaps_large_enough,
+    seen_free_region,
+    space_gap_pairs,
+)
 from fencesctl.pipeline.functions_stage import PARKING_FILE, fused_sets, read_spaces
 
 FENCESCTL = Path(sys.executable).with_name("fencesctl")
@@ -134,12 +140,10 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
         truth = read_ground_truth(log)
         rooms = gap_room(fenced.safe, truth, sizes)
         # room the sensors could see free for every obstacle class (what fusion asks of a free
-        # cell): the truth's observable region, where low objects count only inside the
-        # ultrasonic lobes, minus the true objects; no finder can do better than this
-        seen = polygon_set_geometry(truth.observable)
-        if truth.observable_low is not None:
-            seen = shapely.intersection(seen, polygon_set_geometry(truth.observable_low))
-        seen_rooms = gap_room(shapely.difference(seen, polygon_set_geometry(truth.obstacles)), truth, sizes)
+        # cell): no finder can do better than this; a gap counts in the recall when it holds
+        # the kind's size (the metric's own rule, gaps_large_enough)
+        seen_rooms = gap_room(seen_free_region(truth), truth, sizes)
+        counted = gaps_large_enough(truth, sizes)
         polygons, kinds = read_spaces(out / PARKING_FILE)
         pairs = space_gap_pairs(polygons, kinds, truth)
         # is each end of the gap delimited in the map: a fused obstacle polyline within 1 m of
@@ -157,7 +161,13 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
         _, sensor_text = _run("metrics", "functions", sensor_out, "--truth", log, "--json")
         result["sensor_only"] = {**json.loads(sensor_text), "function_s": sensor_s}
         result["gaps"] = [
-            {**r.as_dict(), "ends_seen": int(k), "seen_room_m": o.room_length_m, **_verdict(i, pairs, polygons)}
+            {
+                **r.as_dict(),
+                "ends_seen": int(k),
+                "seen_room_m": o.room_length_m,
+                "counted": bool(counted[i]),
+                **_verdict(i, pairs, polygons),
+            }
             for i, (r, k, o) in enumerate(zip(rooms, ends_seen.tolist(), seen_rooms, strict=True))
         ]
     return result
@@ -197,6 +207,11 @@ def report(r: dict[str, Any]) -> None:
             f"precision {_fmt(precision)} (= 1: {_mark(ok_precision)})  "
             f"on objects {on} ({_mark(on == 0)})  {timing}"
         )
+        print(
+            f"{'':<11} {'':<9} over every gap at least the kind's length (rig-blind): gaps found "
+            f"{r['parking_found_long_enough_gaps']}/{r['parking_gaps_long_enough']}  "
+            f"parking_recall_all_long_enough {_fmt(r['parking_recall_all_long_enough'])}"
+        )
         if "local_parking_recall" in r:
             print(
                 f"{'':<11} {'':<9} placed without drift (local_*): gaps found "
@@ -223,7 +238,7 @@ def report(r: dict[str, Any]) -> None:
                 f"room {g['room_length_m']:5.2f} m (kind needs {need[g['kind']]:.1f}: "
                 f"{'map too short' if short else 'fits'}, far side {_fmt(g['room_far_side_m'])} m off the back line)  "
                 f"ends delimited in the map {g['ends_seen']}/2  room seen free for every class in truth "
-                f"{g['seen_room_m']:5.2f} m"
+                f"{g['seen_room_m']:5.2f} m ({'counted in the recall' if g['counted'] else 'not counted'})"
             )
             print(f"        {'FOUND' if g['found'] else 'not found'}: {g['why']}")
     else:

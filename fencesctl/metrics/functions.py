@@ -22,10 +22,21 @@ rectangle the IoU measures what is left: position across the row (a space pushed
 aisle, or half onto the kerb) and orientation (a turned space leaves its rectangle); the two
 conditions above catch a space that is too long (it overlaps the cars or leaves the gap).
 
-Precision = matched spaces / found spaces; recall = gaps with a match / gaps *large enough* (at
-least the kind's minimum length, and, where the truth knows it, at least half observed by the
-drive). ``spaces_on_obstacles`` counts found spaces that overlap a true object by more than
-``overlap_tolerance_m2``: the safety count.
+Precision = matched spaces / found spaces. Recall = gaps with a match / gaps *large enough*:
+gaps in which the region the rig could see free **for every obstacle class** holds a rectangle
+of the kind's size (:func:`seen_free_region`: the truth's ``observable`` region intersected with
+``observable_low``, where low objects such as kerbs could be seen, minus the true objects;
+measured by :func:`gap_room`'s own geometry, so that "large enough" and the room a bench reports
+agree). That is what "every true gap large enough is found" means for a function on Fences: a
+safe map is free only where every class was seen free (fusion's rule: a LiDAR plane over a kerb
+proves nothing about the kerb), so no function on any map of that drive can find a gap the rig
+never saw free for every class, and counting such gaps measures the rig, not the function.
+``parking_recall_all_long_enough`` keeps the older denominator beside it (gaps at least the
+kind's length and, where the truth knows it, at least half inside the observable region of
+*any* sensor, LiDAR or ultrasound): lower wherever a rig leaves gaps unseen for some class (the
+parking scene's bays, whose back wall lies beyond the side ultrasonic sensors' range), so that
+nobody reads the new recall as covering them. ``spaces_on_obstacles`` counts found spaces that
+overlap a true object by more than ``overlap_tolerance_m2``: the safety count.
 
 **Without drift** (:func:`placed_without_drift`, the ``local_*`` scores of a log with a true
 trajectory): each space moved by the odometry error at the time it was found, then scored the
@@ -71,7 +82,14 @@ OVERLAP_TOLERANCE_M2 = 0.01
 
 @dataclass(frozen=True)
 class ParkingMetrics:
-    """Precision / recall of found parking spaces (see the module docstring)."""
+    """Precision / recall of found parking spaces (see the module docstring).
+
+    ``parking_gaps_large_enough`` / ``parking_found_gaps`` / ``parking_recall``: over the gaps a
+    rectangle of the kind's size fits in where the rig could see free for every obstacle class;
+    ``parking_gaps_long_enough`` / ``parking_found_long_enough_gaps`` /
+    ``parking_recall_all_long_enough``: over every gap at least the kind's length and half
+    observed by any sensor (the older, rig-blind denominator).
+    """
 
     parking_spaces_found: int
     parking_gaps_true: int
@@ -82,6 +100,9 @@ class ParkingMetrics:
     parking_recall: float
     spaces_on_obstacles: int
     parking_mean_iou: float
+    parking_gaps_long_enough: int
+    parking_found_long_enough_gaps: int
+    parking_recall_all_long_enough: float
 
     def as_dict(self) -> dict[str, float | int]:
         """Plain data (JSON, Parquet)."""
@@ -261,7 +282,8 @@ def parking_metrics(
     gap_kinds = [k.value for k in gaps.kinds]
     min_len = np.array([sizes[k].along_m if k in sizes else np.inf for k in gap_kinds], dtype=np.float64)
     observed = np.nan_to_num(gaps.observed_fraction, nan=1.0) >= 0.5 if g else np.zeros(0, dtype=bool)
-    large = (gaps.length_m >= min_len) & observed if g else np.zeros(0, dtype=bool)
+    long_enough = (gaps.length_m >= min_len) & observed if g else np.zeros(0, dtype=bool)
+    large = gaps_large_enough(truth, sizes, aisle_m=aisle_m)
     on_object = space_overlap_m2(spaces, truth) > overlap_tolerance_m2
     pairs = space_gap_pairs(
         spaces, kinds, truth,
@@ -272,7 +294,7 @@ def parking_metrics(
     matched_space[pairs.space[pairs.matched]] = True
     found_gap[pairs.gap[pairs.matched]] = True
     ious = pairs.iou[pairs.matched]
-    n_large = int(large.sum())
+    n_large, n_long = int(large.sum()), int(long_enough.sum())
     return ParkingMetrics(
         parking_spaces_found=c,
         parking_gaps_true=g,
@@ -283,6 +305,9 @@ def parking_metrics(
         parking_recall=float((found_gap & large).sum() / n_large) if n_large else float("nan"),
         spaces_on_obstacles=int(on_object.sum()),
         parking_mean_iou=float(np.mean(ious)) if ious.size else float("nan"),
+        parking_gaps_long_enough=n_long,
+        parking_found_long_enough_gaps=int((found_gap & long_enough).sum()),
+        parking_recall_all_long_enough=float((found_gap & long_enough).sum() / n_long) if n_long else float("nan"),
     )
 
 
@@ -437,6 +462,42 @@ def gap_room(
 def _longest_run(mask: NDArray[np.bool_]) -> int:
     edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
     return int((edges[1::2] - edges[::2]).max(initial=0))
+
+
+def seen_free_region(truth: GroundTruth) -> shapely.Geometry:
+    """Where the rig could see free space for every obstacle class, in the truth's frame.
+
+    The truth's ``observable`` region (every sensor's exact field of view, cut at the first true
+    surface) intersected with ``observable_low`` (the part where low objects could be seen: the
+    ultrasonic lobes; absent in older logs, then low objects count as seen wherever
+    ``observable`` reaches), minus the true objects. A fused cell is free only where every
+    class was seen free, so no map of the drive is safely free outside this region.
+    """
+    seen = polygon_set_geometry(truth.observable)
+    if truth.observable_low is not None:
+        seen = shapely.intersection(seen, polygon_set_geometry(truth.observable_low))
+    if truth.obstacles.n_polygons:
+        seen = shapely.difference(seen, polygon_set_geometry(truth.obstacles))
+    return seen
+
+
+def gaps_large_enough(
+    truth: GroundTruth, sizes: Mapping[str, SpaceSize], *, aisle_m: float = AISLE_OPEN_M
+) -> NDArray[np.bool_]:
+    """``(G,)`` whether a rectangle of the gap's kind's size fits in it where the rig saw free for every class.
+
+    :func:`gap_room` on :func:`seen_free_region`: the longest kind-deep rectangle in the gap
+    (opened ``aisle_m`` towards the aisle, as a matching space may be) is at least the kind's
+    length. A kind not in ``sizes`` is never large enough.
+    """
+    gaps = truth.parking_gaps
+    if not len(gaps):
+        return np.zeros(0, dtype=bool)
+    rooms = iter(gap_room(seen_free_region(truth), truth, sizes, aisle_m=aisle_m))  # in gap order, sized kinds only
+    return np.array(
+        [kind.value in sizes and next(rooms).room_length_m >= sizes[kind.value].along_m - 1e-9 for kind in gaps.kinds],
+        dtype=bool,
+    )
 
 
 LOCAL_PREFIX = "local_"

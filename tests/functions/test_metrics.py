@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import shapely
@@ -14,9 +16,12 @@ from fencesctl.metrics.functions import (
     best_fitting_rectangles,
     corridor_metrics,
     gap_room,
+    gaps_large_enough,
     parking_metrics,
     placed_without_drift,
+    seen_free_region,
 )
+from fencesctl.metrics.geometry import polygon_set_geometry
 
 SIZES = {k.value: v for k, v in DEFAULT_SIZES.items()}
 
@@ -26,9 +31,15 @@ AISLE_Y = -1.7
 """The hand-built row: back line (kerb face) at y = -4, aisle line (cars' flanks) at y = -1.7: 2.3 m deep."""
 
 
-def truth(gap_lengths: list[float], *, kerb: bool = True) -> GroundTruth:
+def truth(
+    gap_lengths: list[float],
+    *,
+    kerb: bool = True,
+    observable: shapely.Geometry | None = None,
+    observable_low: shapely.Geometry | None = None,
+) -> GroundTruth:
     # gaps along y in [-4, -1.7] (back line at -4, aisle above), 5 m cars before each gap, a
-    # 0.15 m kerb behind the back line
+    # 0.15 m kerb behind the back line; the sensors saw the whole row (y -6 .. 3) unless told
     x = 0.0
     centres = []
     cars = []
@@ -50,8 +61,22 @@ def truth(gap_lengths: list[float], *, kerb: bool = True) -> GroundTruth:
     )
     s = np.arange(0.0, 10.0, 1.0)
     corridor = Corridor(s, s, np.zeros_like(s), np.zeros_like(s), np.full_like(s, 3.0), np.full_like(s, np.nan), 20.0)
-    empty = PolygonSet.from_rings([[[(0, 0), (1, 0), (1, 1)]]])
-    return GroundTruth("odom", PolygonSet.from_rings(cars), empty, parking_gaps=gaps, corridor=corridor)
+    seen = shapely.box(-6.0, -6.0, x + 1.0, 3.0) if observable is None else observable
+    return GroundTruth(
+        "odom",
+        PolygonSet.from_rings(cars),
+        _polygon_set(seen),
+        parking_gaps=gaps,
+        corridor=corridor,
+        observable_low=None if observable_low is None else _polygon_set(observable_low),
+    )
+
+
+def _polygon_set(geometry: shapely.Geometry) -> PolygonSet:
+    parts = shapely.get_parts(geometry)
+    return PolygonSet.from_rings(
+        [[np.asarray(p.exterior.coords)[:-1], *(np.asarray(r.coords)[:-1] for r in p.interiors)] for p in parts]
+    )
 
 
 def score(t: GroundTruth, spaces: list[shapely.Polygon], kind: str = "parallel") -> ParkingMetrics:
@@ -124,6 +149,49 @@ def test_a_space_on_a_car_or_the_kerb_or_of_another_kind_never_matches() -> None
     none = parking_metrics(np.zeros(0, dtype=object), [], t, SIZES)
     assert np.isnan(none.parking_precision)
     assert none.parking_recall == 0.0
+
+
+def test_recall_counts_the_gaps_seen_free_for_every_class_and_reports_the_long_enough_ones_beside() -> None:
+    # gaps x 0..7, 12..19 and 24..31; every sensor saw the whole row, but low objects (the kerb)
+    # only where the ultrasonic lobes reached: all of g0, 5.0 m of g1 (too short for 5.5 m),
+    # 5.6 m of g2 from 0.2 m behind its back line up
+    low = shapely.union_all(
+        [shapely.box(-6.0, -6.0, 7.5, 3.0), shapely.box(12.0, -6.0, 17.0, 3.0), shapely.box(24.0, -4.2, 29.6, 3.0)]
+    )
+    t = truth([7.0, 7.0, 7.0], observable_low=low)
+    np.testing.assert_array_equal(gaps_large_enough(t, SIZES), [True, False, True])
+    rooms = gap_room(seen_free_region(t), t, SIZES)
+    assert [r.room_length_m for r in rooms] == pytest.approx([7.0, 5.0, 5.6], abs=1e-9)
+    m = score(t, [shapely.box(0.75, -3.9, 6.25, -1.7), shapely.box(24.05, -3.9, 29.55, -1.7)])
+    assert (m.parking_gaps_large_enough, m.parking_found_gaps, m.parking_recall) == (2, 2, 1.0)
+    assert (m.parking_gaps_long_enough, m.parking_found_long_enough_gaps) == (3, 2)
+    assert m.parking_recall_all_long_enough == pytest.approx(2 / 3)
+    # g2 seen for low objects only from y = -3.2 up: a 2.2 m deep rectangle there would reach
+    # 0.7 m beyond the aisle line (y = -1.7), further than the 0.5 m a matching space may
+    shallow = shapely.union_all([shapely.box(-6.0, -6.0, 7.5, 3.0), shapely.box(24.0, -3.2, 31.0, 3.0)])
+    np.testing.assert_array_equal(gaps_large_enough(truth([7.0, 7.0, 7.0], observable_low=shallow), SIZES),
+                                  [True, False, False])  # fmt: skip
+    # without observable_low (older logs) the observable region alone says what was seen
+    only = truth([7.0, 7.0], observable=shapely.box(-6.0, -6.0, 17.0, 3.0))  # g1 x 12..19 seen up to x 17
+    np.testing.assert_array_equal(gaps_large_enough(only, SIZES), [True, False])
+    assert score(only, []).parking_gaps_long_enough == 2
+
+
+def test_a_true_object_inside_a_gap_splits_the_room_it_leaves() -> None:
+    # a 0.3 m post in the middle of a 10 m gap (x 0..10) and of a 12 m one (x 15..27): what is
+    # left beside it is 4.85 m (no 5.5 m space) and 5.85 m (room for one)
+    t = truth([10.0, 12.0])
+    posts = [
+        [[(4.85, -3.0), (5.15, -3.0), (5.15, -2.7), (4.85, -2.7)]],
+        [[(20.85, -3.0), (21.15, -3.0), (21.15, -2.7), (20.85, -2.7)]],
+    ]
+    rings = [[np.asarray(p.exterior.coords)[:-1]] for p in shapely.get_parts(polygon_set_geometry(t.obstacles))]
+    t = dataclasses.replace(t, obstacles=PolygonSet.from_rings([*rings, *posts]))
+    rooms = gap_room(seen_free_region(t), t, SIZES)
+    assert [r.room_length_m for r in rooms] == pytest.approx([4.8, 5.8], abs=0.1 + 1e-9)
+    np.testing.assert_array_equal(gaps_large_enough(t, SIZES), [False, True])
+    m = score(t, [])
+    assert (m.parking_gaps_large_enough, m.parking_gaps_long_enough) == (1, 2)
 
 
 def test_corridor_error_is_the_distance_to_the_true_boundary() -> None:
