@@ -47,17 +47,18 @@ from typing import Any
 import numpy as np
 
 from fencesctl.functions import DEFAULT_SIZES, FencesScene, ParkingParams
-from fencesctl.io.ground_truth import read_ground_truth
+from fencesctl.io.ground_truth import read_ground_truth, read_true_trajectory
 from fencesctl.metrics.functions import (
     INSIDE_SHARE,
     MIN_IOU,
     SpaceGapPairs,
     gap_room,
     gaps_large_enough,
+    placed_without_drift,
     seen_free_region,
     space_gap_pairs,
 )
-from fencesctl.pipeline.functions_stage import PARKING_FILE, fused_sets, read_spaces
+from fencesctl.pipeline.functions_stage import PARKING_FILE, fused_sets, load_trajectory, read_spaces
 
 FENCESCTL = Path(sys.executable).with_name("fencesctl")
 TARGET_RECALL = 0.9
@@ -139,6 +140,7 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
         # room where a matching space may lie: in the gap, up to 0.5 m beyond its aisle line
         truth = read_ground_truth(log)
         rooms = gap_room(fenced.safe, truth, sizes)
+        local_rooms = _local_rooms(fenced.safe, truth, sizes, log, fused.frame_id) if drift else None
         # room the sensors could see free for every obstacle class (what fusion asks of a free
         # cell): no finder can do better than this; a gap counts in the recall when it holds
         # the kind's size (the metric's own rule, gaps_large_enough)
@@ -166,11 +168,34 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
                 "ends_seen": int(k),
                 "seen_room_m": o.room_length_m,
                 "counted": bool(counted[i]),
+                **({} if local_rooms is None else {"local_room_m": local_rooms[i]}),
                 **_verdict(i, pairs, polygons),
             }
             for i, (r, k, o) in enumerate(zip(rooms, ends_seen.tolist(), seen_rooms, strict=True))
         ]
     return result
+
+
+def _local_rooms(safe: Any, truth: Any, sizes: Any, log: Path, frame_id: str) -> list[float]:
+    """Per gap: the room of the map's safe free space placed without drift where the vehicle passed the gap.
+
+    With drift the map and the truth disagree more the longer the drive ran; like the
+    ``local_*`` scores (:func:`placed_without_drift`), the map is moved by the odometry error
+    at the time the vehicle was nearest the gap's middle, so the room says what the map held
+    around the vehicle then.
+    """
+    true = read_true_trajectory(log)
+    est = load_trajectory(log, frame_id)
+    est_poses = (est.stamp_ns, np.column_stack([est.x_m, est.y_m, est.yaw_rad]))
+    true_poses = (true.stamp_ns, np.column_stack([true.x_m, true.y_m, true.yaw_rad]))
+    gaps = truth.parking_gaps
+    centres = np.column_stack([gaps.centre_x_m, gaps.centre_y_m])
+    nearest = np.argmin(np.hypot(true.x_m[None, :] - centres[:, :1], true.y_m[None, :] - centres[:, 1:]), axis=1)
+    out = []
+    for i, k in enumerate(nearest.tolist()):
+        moved = placed_without_drift(np.array([safe], dtype=object), true.stamp_ns[k : k + 1], est_poses, true_poses)
+        out.append(gap_room(moved[0], truth, sizes)[i].room_length_m)
+    return out
 
 
 def _verdict(gap: int, pairs: SpaceGapPairs, polygons: Any) -> dict[str, Any]:
@@ -239,6 +264,7 @@ def report(r: dict[str, Any]) -> None:
                 f"{'map too short' if short else 'fits'}, far side {_fmt(g['room_far_side_m'])} m off the back line)  "
                 f"ends delimited in the map {g['ends_seen']}/2  room seen free for every class in truth "
                 f"{g['seen_room_m']:5.2f} m ({'counted in the recall' if g['counted'] else 'not counted'})"
+                + (f"  map room placed without drift {g['local_room_m']:5.2f} m" if "local_room_m" in g else "")
             )
             print(f"        {'FOUND' if g['found'] else 'not found'}: {g['why']}")
     else:
