@@ -16,7 +16,11 @@ recall >= 0.9, precision 1.0, no space on a true object; corridor: median bounda
 0.3 m without drift, reported with drift) with ``ok`` / ``MISS``; per parking gap, the room the
 fused Fences leave in it (:func:`fencesctl.metrics.functions.gap_room` on the safe free space
 the finder searches: free share of the gap, the longest rectangle of the kind's depth it holds)
-so that a miss says whether the map or the finder is short; the ``local_*`` scores (each
+so that a miss says whether the map or the finder is short, beside the room the truth says
+the rig could see free for every obstacle class and whether the gap therefore counts in the
+recall (:func:`fencesctl.metrics.functions.gaps_large_enough`); with drift also the map's room
+placed without drift where the vehicle passed the gap; the rig-blind recall over every gap at
+least the kind's length (``parking_recall_all_long_enough``); the ``local_*`` scores (each
 space moved by the odometry error when it was found: what the function got right around the
 vehicle, apart from the drift); and the time of each function as a
 ratio to the ``run`` that made its Fences (measured here, same machine, same load).

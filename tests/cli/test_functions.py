@@ -112,6 +112,7 @@ def test_metrics_functions_scores_the_hand_built_gap(folder: tuple[Path, Path]) 
     data = json.loads(result.stdout)
     assert data["parking_gaps_large_enough"] == 1
     assert data["parking_recall"] == 1.0
+    assert (data["parking_gaps_long_enough"], data["parking_recall_all_long_enough"]) == (1, 1.0)
     assert data["spaces_on_obstacles"] == 0
     # the field-of-view edge on the left delimits no gap (no obstacle at its ends): nothing found there
     assert data["parking_precision"] == 1.0
