@@ -15,8 +15,10 @@ labelled ``field_of_view`` is drawn in the class colour blended halfway to white
 field-of-view ends of free space stand out from obstacle-bounded edges. Line thickness is
 :data:`FREE_SPACE_THICKNESS_M` for free space and ``2 * mean(sigma_m)`` clamped to
 ``[MIN_THICKNESS_M, MAX_THICKNESS_M]`` for obstacles (the 1-sigma band). The SDK's types take
-one ``Point3`` / ``Color`` object per vertex (measured: about 3x faster than the hand-built
-JSON they replace). Coordinates are rounded to multiples of :data:`VIEW_GRID_M` and alphas to
+one ``Point3`` / ``Color`` object per vertex; :func:`scene_update` builds none: the SDK encodes
+the entity and the fields all lines share, and the per-line and per-vertex fields are written
+from the columns (:mod:`fencesctl.io.scene_wire`), byte-identical to the SDK's encoding of the
+whole message (:func:`scene_update_sdk`, the reference). Coordinates are rounded to multiples of :data:`VIEW_GRID_M` and alphas to
 multiples of ``1 / ALPHA_STEPS``: dyadic steps leave the low mantissa bytes of the protobuf
 doubles zero, which zstd then removes (measured on street sensor sets: 2.6x fewer compressed
 bytes than exact doubles). The Fences channel keeps the exact values.
@@ -39,6 +41,7 @@ with warnings.catch_warnings():  # foxglove 0.30 warns on import about its depre
 from fencesctl.core.fences import ContourClass, ContourKind, Fences, Label
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.readings import StampedPose
+from fencesctl.io import scene_wire
 
 __all__ = [
     "ENCODING",
@@ -50,6 +53,7 @@ __all__ = [
     "frame_transforms",
     "grid_message",
     "scene_update",
+    "scene_update_sdk",
     "schema",
     "vertex_colors",
 ]
@@ -147,12 +151,99 @@ def _vertex_color_objects(code: NDArray[np.int64], alpha: NDArray[np.float64]) -
     return colors
 
 
-def scene_update(fences: Fences) -> bytes:
+def _entity(fences: Fences, lines: list[Any]) -> Any:
+    return fm.SceneEntity(
+        timestamp=_timestamp(fences.stamp_ns),
+        frame_id=fences.frame_id,
+        id=fences.source,
+        lifetime=fm.Duration(sec=0, nsec=0),
+        frame_locked=False,
+        metadata=[
+            fm.KeyValuePair(key="source", value=fences.source),
+            fm.KeyValuePair(key="contours", value=str(fences.n_contours)),
+            fm.KeyValuePair(key="vertices", value=str(fences.n_vertices)),
+        ],
+        lines=lines,
+    )
+
+
+@functools.cache
+def _line_heads() -> tuple[bytes, bytes]:
+    """A line's fields before ``thickness`` (type, pose; scale_invariant is false, so not written), by the SDK: strip, loop."""
+    strip, loop = fm.LinePrimitiveLineType.LineStrip, fm.LinePrimitiveLineType.LineLoop
+    return bytes(fm.LinePrimitive(type=strip, pose=_IDENTITY).encode()), bytes(
+        fm.LinePrimitive(type=loop, pose=_IDENTITY).encode()
+    )
+
+
+def scene_update(fences: Fences, *, compiled: bool | None = None) -> bytes:
     """A ``foxglove.SceneUpdate`` (protobuf) showing one Fences set (module docstring for the look).
+
+    The SDK encodes the entity and the fields every line shares; the fields of each line and
+    vertex are written from the columns (:mod:`fencesctl.io.scene_wire`), so no object is built
+    per vertex or per contour. The bytes equal the SDK's encoding of the whole message
+    (:func:`scene_update_sdk`).
 
     Args:
         fences: the set; its ``frame_id`` becomes the entity frame, ``stamp_ns`` its timestamp.
+        compiled: write the lines with the compiled loop (``None``: when numba is available) or
+            with numpy (the reference the tests compare it with).
     """
+    code, alpha = vertex_colors(fences)
+    alpha = np.round(alpha * ALPHA_STEPS) / ALPHA_STEPS
+    counts = np.diff(fences.offsets)
+    palette = np.asarray(PALETTE, dtype=np.float64)
+    line_rgba = np.empty((fences.n_contours, 4))
+    line_rgba[:, :3] = palette[2 * fences.contour_class.astype(np.int64)]
+    line_rgba[:, 3] = np.add.reduceat(alpha, fences.offsets[:-1]) / counts if fences.n_contours else 0.0
+    vertex_rgba = np.empty((fences.n_vertices, 4))
+    vertex_rgba[:, :3] = palette[code]
+    vertex_rgba[:, 3] = np.rint(alpha * ALPHA_STEPS).astype(np.int64) / ALPHA_STEPS  # as the colour table's
+    xy = np.round(fences.coords / VIEW_GRID_M) * VIEW_GRID_M
+    thickness = contour_thickness_m(fences)
+    is_loop = fences.kind == ContourKind.POLYGON
+    if compiled is None:
+        compiled = scene_wire.kernel_available()
+    if compiled:
+        lines = scene_wire.lines_compiled(fences.offsets, xy, thickness, line_rgba, vertex_rgba, is_loop, _line_heads())
+    else:
+        lines = _lines_numpy(fences.offsets, xy, thickness, line_rgba, vertex_rgba, is_loop)
+    entity = bytes(_entity(fences, []).encode())
+    tag = scene_wire.TAGS["SceneUpdate.entities"]
+    return bytes([tag]) + scene_wire.varint(len(entity) + len(lines)) + entity + lines
+
+
+def _lines_numpy(
+    offsets: NDArray[np.int64],
+    xy: NDArray[np.float64],
+    thickness: NDArray[np.float64],
+    line_rgba: NDArray[np.float64],
+    vertex_rgba: NDArray[np.float64],
+    is_loop: NDArray[np.bool_],
+) -> bytes:
+    """The lines of :func:`scene_update` field by field with numpy (the compiled loop's reference)."""
+    tags = scene_wire.TAGS
+    colour = [tags["Color.r"], tags["Color.g"], tags["Color.b"], tags["Color.a"]]
+    heads = _line_heads()
+    return scene_wire.line_fields(
+        offsets,
+        [heads[int(p)] for p in is_loop.tolist()],
+        [
+            (scene_wire.double_fields([(tags["LinePrimitive.thickness"], thickness)]), False),
+            (
+                scene_wire.double_fields(
+                    [(tags["Point3.x"], xy[:, 0]), (tags["Point3.y"], xy[:, 1])], tags["LinePrimitive.points"]
+                ),
+                True,
+            ),
+            (scene_wire.double_fields([*zip(colour, line_rgba.T, strict=True)], tags["LinePrimitive.color"]), False),
+            (scene_wire.double_fields([*zip(colour, vertex_rgba.T, strict=True)], tags["LinePrimitive.colors"]), True),
+        ],
+    )
+
+
+def scene_update_sdk(fences: Fences) -> bytes:
+    """:func:`scene_update` built the SDK's way, one ``Point3`` and ``Color`` object per vertex (the reference)."""
     code, alpha = vertex_colors(fences)
     alpha = np.round(alpha * ALPHA_STEPS) / ALPHA_STEPS
     thickness = contour_thickness_m(fences).tolist()
@@ -180,20 +271,7 @@ def scene_update(fences: Fences) -> bytes:
                 colors=colors[lo:hi],
             )
         )
-    entity = fm.SceneEntity(
-        timestamp=_timestamp(fences.stamp_ns),
-        frame_id=fences.frame_id,
-        id=fences.source,
-        lifetime=fm.Duration(sec=0, nsec=0),
-        frame_locked=False,
-        metadata=[
-            fm.KeyValuePair(key="source", value=fences.source),
-            fm.KeyValuePair(key="contours", value=str(fences.n_contours)),
-            fm.KeyValuePair(key="vertices", value=str(fences.n_vertices)),
-        ],
-        lines=lines,
-    )
-    return bytes(fm.SceneUpdate(entities=[entity]).encode())
+    return bytes(fm.SceneUpdate(entities=[_entity(fences, lines)]).encode())
 
 
 def frame_transforms(poses: Iterable[StampedPose]) -> bytes:
