@@ -23,6 +23,7 @@ import tempfile
 import threading
 from collections.abc import Iterator
 from pathlib import Path
+from types import FrameType
 
 from fencesctl.core.errors import OutputError
 
@@ -104,16 +105,36 @@ def _missing_parents(folder: Path) -> list[Path]:
 
 @contextlib.contextmanager
 def _signals_held() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM (delivered afterwards) while a handful of renames run."""
-    hold = {signal.SIGINT, signal.SIGTERM}
-    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+    """Defer SIGINT and SIGTERM (their handlers run afterwards) while a handful of renames run.
+
+    The handlers are swapped for ones that only note the signal, and the noted signal's own
+    handler is called when the block ends. Blocking the signals with ``pthread_sigmask`` is not
+    enough: it holds them only for the calling thread, so the kernel hands a signal sent to the
+    process to any other thread (pyarrow's thread pools, the Parquet writer thread), and Python
+    then runs the handler in the main thread anyway, in the middle of the renames.
+    """
+    held = (signal.SIGINT, signal.SIGTERM)
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, hold)
+    noted: list[tuple[int, FrameType | None]] = []
+
+    def note(signum: int, frame: FrameType | None) -> None:
+        noted.append((signum, frame))
+
+    previous = {sig: signal.signal(sig, note) for sig in held}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if noted:
+        signum, frame = noted[0]
+        handler = previous[signal.Signals(signum)]
+        if callable(handler):
+            handler(signum, frame)
+        elif handler == signal.SIG_DFL:
+            signal.raise_signal(signum)
 
 
 @contextlib.contextmanager
@@ -146,14 +167,17 @@ def staged_folder(outdir: Path | str, *, replace: bool = True) -> Iterator[Path]
     try:
         yield staging
         if not _commit(staging, outdir, replace=replace):
-            shutil.rmtree(staging, ignore_errors=True)
-            _remove_created(created)  # nothing written: leave no empty folder either
+            with _signals_held():
+                shutil.rmtree(staging, ignore_errors=True)
+                _remove_created(created)  # nothing written: leave no empty folder either
     except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        _remove_created(created)
+        with _signals_held():  # a second signal must not stop the clean-up half way
+            shutil.rmtree(staging, ignore_errors=True)
+            _remove_created(created)
         raise
     finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        with _signals_held():
+            shutil.rmtree(staging, ignore_errors=True)
 
 
 def _remove_created(created: list[Path]) -> None:

@@ -328,9 +328,24 @@ class _TableFile:
             job.result()
 
     def close(self) -> None:
-        """Finish the row group in flight (its error was or will be raised by a flush), then close the file."""
-        self._thread.shutdown(wait=True)
-        self.writer.close()
+        """Finish the row group in flight (its error was or will be raised by a flush), then close the file.
+
+        The writer thread is joined even when Ctrl-C or SIGTERM interrupts the wait (the
+        interruption is raised once the thread is done), so no row group is still being
+        written into the file when the caller removes it or its staging folder.
+        """
+        interrupted: BaseException | None = None
+        while True:
+            try:
+                self._thread.shutdown(wait=True)
+                break
+            except BaseException as err:  # KeyboardInterrupt / Terminated during the join: join again
+                interrupted = interrupted or err
+        try:
+            self.writer.close()
+        finally:
+            if interrupted is not None:
+                raise interrupted
 
     def append(self, table: pa.Table) -> None:
         self.pending.append(table)
