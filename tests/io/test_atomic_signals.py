@@ -79,7 +79,7 @@ def test_signal_to_another_thread_waits_for_the_renames(
         with atomic.staged_folder(outdir) as staging:
             for name in ("a", "b", "c"):
                 (staging / name).write_text(name)
-            monkeypatch.setattr(atomic.os, "replace", replace_then_signal)
+            monkeypatch.setattr(os, "replace", replace_then_signal)
 
     with pytest.raises(KeyboardInterrupt):
         stage_and_commit()
@@ -101,7 +101,7 @@ def test_signal_during_the_clean_up_does_not_stop_it(
                 pass
         real_rmtree(path, *args, **kwargs)
 
-    monkeypatch.setattr(atomic.shutil, "rmtree", rmtree_signalled)
+    monkeypatch.setattr(shutil, "rmtree", rmtree_signalled)
 
     def interrupted_run() -> None:
         with atomic.staged_folder(outdir) as staging:
