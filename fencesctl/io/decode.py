@@ -252,30 +252,40 @@ def decode_multi_echo_range(msg: Any, *, topic: str = "", index: int = 0, log_ti
         DecodeError: reason ``not_ultrasound``, ``invalid_range`` (any NaN / -inf / below
             min_range entry) or ``bad_amplitudes`` (neither empty nor one per range).
     """
-    where = _where(topic, index)
-    _check_ultrasound(msg, where)
+    # one reading per message and a handful of echoes: checks on plain floats, the error text
+    # (naming topic and message) only built for a message that fails them
+    lo, hi, fov = float(msg.min_range), float(msg.max_range), float(msg.field_of_view)
+    if (
+        int(msg.radiation_type) != ULTRASOUND
+        or not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo < hi)
+        or not (0.0 < fov <= MAX_FIELD_OF_VIEW_RAD + 1e-6)
+    ):
+        where = _where(topic, index)
+        _check_ultrasound(msg, where)
+        _check_limits(lo, hi, where, ("min_range", "max_range"))
+        _check_fov(fov, where)
     r = np.asarray(msg.ranges, dtype=np.float64).reshape(-1)
-    lo, hi = float(msg.min_range), float(msg.max_range)
-    _check_limits(lo, hi, where, ("min_range", "max_range"))
-    _check_fov(float(msg.field_of_view), where)
     n_amp = len(msg.amplitudes)
     if n_amp not in (0, r.size):
-        raise DecodeError(f"{where}: field 'amplitudes' has {n_amp} entries for {r.size} ranges", "bad_amplitudes")
-    # a reading holds a handful of echoes: plain floats check them faster than array operations
+        text = f"{_where(topic, index)}: field 'amplitudes' has {n_amp} entries for {r.size} ranges"
+        raise DecodeError(text, "bad_amplitudes")
     values = r.tolist()
     if any(math.isnan(v) or v < lo for v in values):  # NaN or below the minimum (-inf included)
         bad = np.isnan(r) | (np.nan_to_num(r, nan=np.inf) < lo)
         shown = r[bad][:5].tolist()
         more = f" and {int(bad.sum()) - 5} more" if bad.sum() > 5 else ""
-        text = f"{where}: field 'ranges' holds {shown}{more}, NaN or below min_range {lo!r}"
+        text = f"{_where(topic, index)}: field 'ranges' holds {shown}{more}, NaN or below min_range {lo!r}"
         raise DecodeError(text, "invalid_range")
+    header = msg.header
+    stamp = header.stamp
+    ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
     return UltrasonicReading(
-        stamp_ns=stamp_ns(msg.header, log_time_ns),
-        frame_id=frame_of(msg.header),
-        field_of_view_rad=float(msg.field_of_view),
+        stamp_ns=ns if ns != 0 else int(log_time_ns),
+        frame_id=str(header.frame_id).lstrip("/"),
+        field_of_view_rad=fov,
         min_range_m=lo,
         max_range_m=hi,
-        echoes_m=np.array([v for v in values if v <= hi], dtype=np.float64),
+        echoes_m=r[r <= hi] if values else r,
         topic=topic,
         index=index,
     )

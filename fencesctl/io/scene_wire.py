@@ -129,13 +129,19 @@ _compiled: dict[str, Callable[..., Any]] = {}
 
 def kernel_available() -> bool:
     """Whether :func:`lines_compiled` can run (numba imports, ``FENCESCTL_NO_KERNELS`` unset, little-endian host)."""
-    if os.environ.get("FENCESCTL_NO_KERNELS", "") not in ("", "0") or sys.byteorder != "little":
-        return False
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    disabled = os.environ.get("FENCESCTL_NO_KERNELS", "") not in ("", "0")
+    if disabled not in _available:
+        ok = not disabled and sys.byteorder == "little"
+        if ok:
+            try:
+                import numba  # noqa: F401
+            except ImportError:
+                ok = False
+        _available[disabled] = ok
+    return _available[disabled]
+
+
+_available: dict[bool, bool] = {}
 
 
 def _lines_loop(  # noqa: C901  # pragma: no cover - compiled; run by the tests through numba
