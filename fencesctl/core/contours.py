@@ -33,6 +33,7 @@ shapely's polygon model has no place for it (:func:`polygon_groups`).
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import cv2
@@ -416,13 +417,15 @@ def polygon_groups(
     return group, is_hole
 
 
-def _fixed_point(coords: NDArray[np.float64], shift: int) -> NDArray[np.int64]:
+def _fixed_point(
+    coords: NDArray[np.float64], shift: int, dtype: type[np.int32] | type[np.int64] = np.int64
+) -> NDArray[Any]:
     scaled = np.rint(np.asarray(coords, dtype=np.float64).reshape(-1, 2) * float(1 << shift))
     if np.any(np.abs(scaled) > _INT32_LIMIT):
         bad = np.asarray(coords).reshape(-1, 2)[np.abs(scaled).max(axis=1).argmax()].tolist()
         msg = f"fill: vertex at raster coordinates {bad} is beyond OpenCV's int32 range with shift={shift}"
         raise FencesValidationError(msg)
-    return scaled.astype(np.int64)
+    return scaled.astype(dtype)
 
 
 def fill_rings(
@@ -451,9 +454,9 @@ def fill_rings(
         ``shape`` uint8 raster, 255 inside.
     """
     image = np.zeros(shape, dtype=np.uint8)
-    fixed = _fixed_point(np.asarray(coords, dtype=np.float64), shift).astype(np.int32)
-    off = np.asarray(offsets, dtype=np.int64)
-    rings = [r.reshape(-1, 1, 2) for r in np.split(fixed, off[1:-1]) if r.shape[0] > 0]
+    fixed = _fixed_point(np.asarray(coords, dtype=np.float64), shift, np.int32)
+    cuts = [0, *np.asarray(offsets, dtype=np.int64)[1:-1].tolist(), fixed.shape[0]]  # as np.split cuts
+    rings = [fixed[a:b].reshape(-1, 1, 2) for a, b in itertools.pairwise(cuts) if b > a]
     if rings and image.size:
         cv2.fillPoly(image, rings, 255, lineType=line_type, shift=shift)
     return image
