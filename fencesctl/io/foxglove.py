@@ -64,6 +64,8 @@ GRID = "foxglove.Grid"
 ENCODING = "protobuf"
 """Schema encoding and message encoding of every Foxglove channel."""
 CLASS_RGB = {ContourClass.FREE_SPACE: (0.0, 1.0, 1.0), ContourClass.OBSTACLE: (1.0, 0.0, 0.0)}
+_FIELD_OF_VIEW, _OBSTACLE, _POLYGON = int(Label.FIELD_OF_VIEW), int(ContourClass.OBSTACLE), int(ContourKind.POLYGON)
+"""The codes as plain ints: an enum member looked up per set costs more than the comparison it feeds."""
 MIN_ALPHA = 0.15
 FREE_SPACE_THICKNESS_M = 0.03
 MIN_THICKNESS_M = 0.03
@@ -110,8 +112,8 @@ def vertex_colors(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.float64
         ``(N,)`` palette codes and ``(N,)`` alphas = existence clipped to ``[MIN_ALPHA, 1]``.
     """
     klass = fences.contour_class[fences.vertex_contour].astype(np.int64)
-    fov = (fences.label == Label.FIELD_OF_VIEW).astype(np.int64)
-    return 2 * klass + fov, np.clip(fences.existence, MIN_ALPHA, 1.0)
+    fov = (fences.label == _FIELD_OF_VIEW).astype(np.int64)
+    return 2 * klass + fov, np.minimum(np.maximum(fences.existence, MIN_ALPHA), 1.0)  # np.clip, without its wrapper
 
 
 def contour_thickness_m(fences: Fences) -> NDArray[np.float64]:
@@ -121,8 +123,8 @@ def contour_thickness_m(fences: Fences) -> NDArray[np.float64]:
         return np.zeros(0)
     counts = np.diff(fences.offsets)
     mean_sigma = np.add.reduceat(fences.sigma_m, fences.offsets[:-1]) / counts if fences.n_vertices else np.zeros(k)
-    obstacle = np.clip(2.0 * mean_sigma, MIN_THICKNESS_M, MAX_THICKNESS_M)
-    return np.where(fences.contour_class == ContourClass.OBSTACLE, obstacle, FREE_SPACE_THICKNESS_M)
+    obstacle = np.minimum(np.maximum(2.0 * mean_sigma, MIN_THICKNESS_M), MAX_THICKNESS_M)
+    return np.where(fences.contour_class == _OBSTACLE, obstacle, FREE_SPACE_THICKNESS_M)
 
 
 _IDENTITY = fm.Pose(position=fm.Vector3(x=0.0, y=0.0, z=0.0), orientation=fm.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
@@ -201,7 +203,7 @@ def scene_update(fences: Fences, *, compiled: bool | None = None) -> bytes:
     vertex_rgba[:, 3] = np.rint(alpha * ALPHA_STEPS).astype(np.int64) / ALPHA_STEPS  # as the colour table's
     xy = np.round(fences.coords / VIEW_GRID_M) * VIEW_GRID_M
     thickness = contour_thickness_m(fences)
-    is_loop = fences.kind == ContourKind.POLYGON
+    is_loop = fences.kind == _POLYGON
     if compiled is None:
         compiled = scene_wire.kernel_available()
     if compiled:
