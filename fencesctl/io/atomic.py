@@ -114,8 +114,8 @@ def _signals_held() -> Iterator[None]:
     then runs the handler in the main thread anyway, in the middle of the renames.
     """
     held = (signal.SIGINT, signal.SIGTERM)
-    if threading.current_thread() is not threading.main_thread():
-        yield
+    if threading.current_thread() is not threading.main_thread() or any(signal.getsignal(s) is None for s in held):
+        yield  # signal handlers can only be swapped in the main thread, and a C-level one not restored
         return
     noted: list[tuple[int, FrameType | None]] = []
 
