@@ -188,9 +188,14 @@ def scene_update(fences: Fences, *, compiled: bool | None = None) -> bytes:
 
     Args:
         fences: the set; its ``frame_id`` becomes the entity frame, ``stamp_ns`` its timestamp.
-        compiled: write the lines with the compiled loop (``None``: when numba is available) or
-            with numpy (the reference the tests compare it with).
+        compiled: write the lines with the compiled loop (``True``) or with numpy (``False``,
+            the reference the tests compare it with; slower than the SDK). ``None``: the
+            compiled loop when numba is available, else the SDK's own encoding.
     """
+    if compiled is None:
+        compiled = scene_wire.kernel_available()
+        if not compiled:
+            return scene_update_sdk(fences)
     code, alpha = vertex_colors(fences)
     alpha = np.round(alpha * ALPHA_STEPS) / ALPHA_STEPS
     counts = np.diff(fences.offsets)
@@ -204,8 +209,6 @@ def scene_update(fences: Fences, *, compiled: bool | None = None) -> bytes:
     xy = np.round(fences.coords / VIEW_GRID_M) * VIEW_GRID_M
     thickness = contour_thickness_m(fences)
     is_loop = fences.kind == _POLYGON
-    if compiled is None:
-        compiled = scene_wire.kernel_available()
     if compiled:
         lines = scene_wire.lines_compiled(fences.offsets, xy, thickness, line_rgba, vertex_rgba, is_loop, _line_heads())
     else:
