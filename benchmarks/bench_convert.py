@@ -6,6 +6,11 @@ Default log: sample_logs/street.mcap. For each log it runs, in this process, (a)
 pass that only reads and decodes every reading (fencesctl.io.decode.iter_readings) and (b) the
 full convert stage into a temporary folder, and prints readings/s and each step's share of
 the convert time, plus convert time as a multiple of the read-only baseline.
+
+``--writers N``: also time, on the first N sensor sets of each log, the Foxglove scene update
+(columns + compiled field writer) against the SDK's one object per vertex
+(``scene_update_sdk``, the baseline), and the Fences CDR builder against rosbags' serialiser,
+interleaved, best of 5, in this process; prints the ratios (the bytes are checked equal).
 """
 
 from __future__ import annotations
@@ -14,13 +19,19 @@ import argparse
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
+from fencesctl.core.fences import Fences
+from fencesctl.io import foxglove
 from fencesctl.io.decode import iter_readings
+from fencesctl.io.fences_cdr import fences_cdr
+from fencesctl.io.fences_mcap import _to_message
 from fencesctl.io.reader import open_log
+from fencesctl.io.schemas import FENCES_MSGTYPE, typestore
 from fencesctl.pipeline import stages
-from fencesctl.pipeline.config import parse_config
-from fencesctl.pipeline.sensor_stage import plan_topics
+from fencesctl.pipeline.config import PipelineConfig, parse_config
+from fencesctl.pipeline.sensor_stage import SensorStage, plan_topics
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -34,10 +45,41 @@ def read_only(log_path: Path, topics: list[str]) -> tuple[int, float]:
     return n, time.perf_counter() - start
 
 
+def _best(fn: Callable[[Fences], bytes], sets: list[Fences]) -> float:
+    start = time.perf_counter()
+    for fences in sets:
+        fn(fences)
+    return (time.perf_counter() - start) / max(1, len(sets))
+
+
+def writers(log_path: Path, n_sets: int, config: PipelineConfig) -> None:
+    """Per-set writer costs against their baselines, in this process (see the module docstring)."""
+    with open_log(log_path) as log:
+        sets = [f for _, f in zip(range(n_sets), SensorStage(log, config), strict=False)]
+    store = typestore()
+    pairs: dict[str, tuple[Callable[[Fences], bytes], Callable[[Fences], bytes]]] = {
+        "scene update": (foxglove.scene_update, foxglove.scene_update_sdk),
+        "Fences CDR": (
+            lambda f: fences_cdr(f, 0),
+            lambda f: bytes(store.serialize_cdr(_to_message(f, 0), FENCES_MSGTYPE)),
+        ),
+    }
+    for name, (fast, base) in pairs.items():
+        assert all(fast(f) == base(f) for f in sets), name
+        best = [float("inf"), float("inf")]
+        for _ in range(5):
+            best = [min(best[0], _best(fast, sets)), min(best[1], _best(base, sets))]
+        print(
+            f"  {name}: {best[0] * 1e6:.1f} us per set against {best[1] * 1e6:.1f} us for the baseline "
+            f"= {best[0] / best[1]:.2f}x ({len(sets)} sets, same bytes)"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("logs", nargs="*", type=Path, default=[ROOT / "sample_logs" / "street.mcap"])
     parser.add_argument("--no-foxglove", action="store_true", help="Write no Foxglove views.")
+    parser.add_argument("--writers", type=int, default=0, metavar="N", help="Also time the writers on N sets.")
     args = parser.parse_args()
     config = parse_config({"outputs": {"foxglove": not args.no_foxglove}})
     for log_path in args.logs:
@@ -54,6 +96,8 @@ def main() -> None:
         for step in ("read_decode", "poses", "models", "write"):
             value = secs.get(step, 0.0)
             print(f"    {step:12s} {value:7.2f} s  {100 * value / total:5.1f} %")
+        if args.writers:
+            writers(log_path, args.writers, config)
         sys.stdout.flush()
 
 
