@@ -161,6 +161,29 @@ def band_into(
 # -- fans ----------------------------------------------------------------------------------------
 
 
+def _pseudo_angle(dx: float, dy: float) -> float:  # pragma: no cover - compiled; run by the tests through numba
+    """A monotone stand-in for ``atan2(dy, dx)`` in ``[-2, 2]`` (``+-pi`` -> ``+-2``, ``0`` -> ``0``) without trigonometry.
+
+    ``dy / (|dx| + |dy|)`` folded by quadrant ("diamond angle"): the same order as ``atan2``
+    (one compare per quadrant and a division), within 0.05 of ``2 atan2 / pi``.
+    """
+    s = abs(dx) + abs(dy)
+    if s == 0.0:
+        return 0.0
+    q = 1.0 - dx / s
+    return q if dy >= 0.0 else -q
+
+
+_pseudo_compiled: Any = None
+
+
+def _bind_fan() -> None:
+    """Compile :func:`_pseudo_angle` and bind it where :func:`_fan_loop` looks it up (before that compiles)."""
+    global _pseudo_compiled  # noqa: PLW0603 - bound before the caller compiles
+    if _pseudo_compiled is None:
+        _pseudo_compiled = _jit("pseudo", _pseudo_angle)
+
+
 def _fan_loop(  # pragma: no cover - compiled; run by the tests through numba
     flat: NDArray[np.intp],
     cols: int,
@@ -173,30 +196,68 @@ def _fan_loop(  # pragma: no cover - compiled; run by the tests through numba
     out: NDArray[np.float64],
 ) -> None:
     m = ang.shape[0]
-    a0 = ang[0]
-    two_pi = 2.0 * np.pi
+    # the chain's angles as pseudo-angles (_pseudo_angle, period 4), unwrapped as ``ang`` is: the
+    # search of a cell's edge compares pseudo-angles, in the same order as the angles, so each
+    # cell needs no atan2 (ties on an edge's ray may pick the neighbouring edge, where the
+    # certainty is continuous)
+    pa = np.empty(m)
+    quarter = 2.0 / np.pi
+    for k in range(m):
+        q = _pseudo_compiled(chain[k, 0] - apex_u, chain[k, 1] - apex_v)
+        pa[k] = q + 4.0 * np.floor((ang[k] * quarter - q) / 4.0 + 0.5)
+    a0 = pa[0]
     last = 0  # the previous cell's index: neighbouring cells see nearly the same angle
+    row_start = 0
+    next_row = 0
+    rr = 0
     for i in range(flat.shape[0]):
-        rr = flat[i] // cols
-        cc = flat[i] - rr * cols
+        f = flat[i]
+        if f >= next_row or f < row_start:  # cells come row by row: one division per row
+            rr = f // cols
+            row_start = rr * cols
+            next_row = row_start + cols
+        cc = f - row_start
         dx = cc - apex_u
         dy = rr - apex_v
-        rho = math.hypot(dx, dy)
-        theta = math.atan2(dy, dx)
-        # python-style modulo, as numpy's np.mod
-        w = theta - a0 + np.pi
-        w = w - two_pi * math.floor(w / two_pi)
-        theta = a0 + w - np.pi
+        # into the chain's unwrapped range, as rasterise._fan_cells_numpy does with the angle
+        w = _pseudo_compiled(dx, dy) - a0 + 2.0
+        w = w - 4.0 * math.floor(w / 4.0)
+        theta = a0 + w - 2.0
         if theta < a0 - 1e-12:
-            theta += two_pi
-        # searchsorted(ang, theta, side="right") - 1 (the last index with ang <= theta, -1 if
-        # none; ang is non-decreasing), walked to from the previous cell's index instead of
-        # bisected: cells come row by row, so the walk is a step or two; then clipped to [0, m - 2]
+            theta += 4.0
+        # searchsorted(pa, theta, side="right") - 1 (the last index with pa <= theta, -1 if
+        # none), galloped to from the previous cell's index and bisected; clipped to [0, m - 2]
         j = last
-        while j + 1 < m and ang[j + 1] <= theta:
-            j += 1
-        while j >= 0 and ang[j] > theta:
-            j -= 1
+        if pa[j] <= theta:
+            step = 1
+            hi = j + 1
+            while hi < m and pa[hi] <= theta:
+                j = hi
+                step *= 2
+                hi = j + step
+            hi = min(hi, m)
+            while hi - j > 1:  # pa[j] <= theta < pa[hi] (or hi == m)
+                mid = (j + hi) // 2
+                if pa[mid] <= theta:
+                    j = mid
+                else:
+                    hi = mid
+        else:
+            step = 1
+            hi = j
+            lo = j - 1
+            while lo >= 0 and pa[lo] > theta:
+                hi = lo
+                step *= 2
+                lo = hi - step
+            lo = max(lo, -1)
+            while hi - lo > 1:  # pa[lo] <= theta < pa[hi] (or lo == -1)
+                mid = (lo + hi) // 2
+                if pa[mid] <= theta:
+                    lo = mid
+                else:
+                    hi = mid
+            j = lo
         last = max(j, 0)
         e = min(max(j, 0), m - 2)
         ax = chain[e, 0]
@@ -213,7 +274,7 @@ def _fan_loop(  # pragma: no cover - compiled; run by the tests through numba
         sp = min(max(sp, 0.0), 1.0)
         c_b = chain_c[e] + (chain_c[e + 1] - chain_c[e]) * sp
         frac = min(1.0 / t, 1.0) if ok and t > 1e-12 else 1.0
-        if not rho > 1e-12:
+        if not dx * dx + dy * dy > 1e-24:  # the apex's own cell
             frac = 0.0
         out[i] = c_apex + (c_b - c_apex) * frac
 
@@ -233,6 +294,7 @@ def fan_into(
     unwrapped, non-decreasing angles seen from the apex.
     """
     out = np.empty(flat.size, dtype=np.float64)
+    _bind_fan()
     _jit("fan", _fan_loop)(
         np.ascontiguousarray(flat, dtype=np.intp),
         int(cols),
@@ -426,6 +488,7 @@ def _bind_helpers() -> None:
     """Compile the loops the batch and logit loops call, and bind them where those loops look them up."""
     global _fan_compiled, _band_compiled, _logit_compiled  # noqa: PLW0603 - bound before the callers compile
     if _logit_compiled is None:
+        _bind_fan()
         _fan_compiled = _jit("fan", _fan_loop)
         _band_compiled = _jit("band", _band_loop)
         _logit_compiled = _jit("logit_one", _logit_one)
