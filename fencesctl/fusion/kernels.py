@@ -527,8 +527,8 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
     bounds: NDArray[np.float32],
     tile_keys: NDArray[np.int64],
     tile_slots: NDArray[np.int64],
-    tiles_lo: Any,
-    tiles_obs: Any,
+    tiles_lo: NDArray[np.float32],
+    tiles_obs: NDArray[np.bool_],
     touched: NDArray[np.bool_],
     tile_cells: int,
     n_planes: int,
@@ -691,13 +691,3 @@ def fuse_sets(*args: Any) -> None:
     """Rasterise and fuse a batch of sets in log order (the arguments of ``_fuse_loop``; see :mod:`fencesctl.fusion.batch`)."""
     _bind_helpers()
     _jit("fuse", _fuse_loop)(*args)
-
-
-def typed_list(arrays: list[NDArray[Any]]) -> Any:
-    """A numba typed list of ``arrays`` (all of one dtype and rank), for :func:`fuse_sets`."""
-    from numba.typed import List
-
-    out = List()
-    for a in arrays:
-        out.append(a)
-    return out

@@ -63,7 +63,6 @@ from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.fences import ContourClass, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.memory import check_allocation
-from fencesctl.fusion import kernels
 from fencesctl.fusion.batch import BATCH_SETS, FuseOptions, fuse_many
 from fencesctl.fusion.explain_away import (
     Beyond,
@@ -161,7 +160,8 @@ class TiledGrid:
         self._scratch: tuple[NDArray[Any], ...] | None = None
         self._pool: list[Tile] = []
         self._pool_index: dict[tuple[int, int], int] = {}
-        self._pool_lists: tuple[Any, Any] | None = None
+        self._pool_lo: NDArray[np.float32] | None = None
+        self._pool_obs: NDArray[np.bool_] | None = None
 
     # -- sizes -----------------------------------------------------------------------------
 
@@ -451,31 +451,54 @@ class TiledGrid:
         return fuse_many(self, items, batch_sets)
 
     def _pool_slot(self, key: tuple[int, int]) -> int:
-        """Index of the tile at ``key`` in the arrays the batch kernel reaches (:meth:`_pool_arrays`).
+        """Index of the tile at ``key`` in the stacked arrays the batch kernel reaches (:meth:`_pool_arrays`).
 
-        A tile a batch only spans is made here but kept in the grid (:meth:`_keep_tiles`) only
-        once a set observed one of its cells; until then its zero pages are never written, so
-        they cost address space, not memory.
+        The pool is one ``(capacity, layers, t, t)`` float32 array and one ``(capacity, t, t)``
+        bool array; a pool tile's :class:`Tile` holds views of its slot. Why stacked arrays and
+        not a list of per-tile arrays: numba's typed lists compiled their methods in every
+        process (about 1.5 s of start-up, not cached). A tile a batch only spans is made here
+        but kept in the grid (:meth:`_keep_tiles`) only once a set observed one of its cells;
+        until then its zero pages are never written, so they cost address space, not memory.
         """
         slot = self._pool_index.get(key)
         if slot is None:
-            tile = self._tiles.get(key) or self._new_tile()
             slot = len(self._pool)
+            lo, obs = self._pool_room(slot + 1)
+            old = self._tiles.get(key)  # made by the per-set path: its values move into the pool
+            if old is not None:
+                lo[slot] = old.logodds
+                obs[slot] = old.observed
+                old.logodds, old.observed = lo[slot], obs[slot]
+                tile = old
+            else:
+                tile = Tile(lo[slot], obs[slot], None)
             self._pool.append(tile)
             self._pool_index[key] = slot
-            if self._pool_lists is not None:
-                self._pool_lists[0].append(tile.logodds)
-                self._pool_lists[1].append(tile.observed)
         return slot
 
-    def _pool_arrays(self) -> tuple[Any, Any]:
-        """Numba typed lists of the pool's log-odds and observed arrays, grown with the pool."""
-        if self._pool_lists is None:
-            self._pool_lists = (
-                kernels.typed_list([t.logodds for t in self._pool]),
-                kernels.typed_list([t.observed for t in self._pool]),
-            )
-        return self._pool_lists
+    def _pool_room(self, slots: int) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
+        """The pool's arrays with room for ``slots`` tiles, grown by doubling.
+
+        On growth only the tiles kept in the grid are copied (the others are all zero, and
+        copying them would write their pages) and every pool tile's views move to the new arrays.
+        """
+        if self._pool_lo is None or self._pool_obs is None or self._pool_lo.shape[0] < slots:
+            capacity = max(16, slots, 0 if self._pool_lo is None else 2 * self._pool_lo.shape[0])
+            t = self.tile_cells
+            lo = np.zeros((capacity, len(self.layers), t, t), dtype=np.float32)
+            obs = np.zeros((capacity, t, t), dtype=bool)
+            for key, slot in self._pool_index.items():
+                tile = self._pool[slot]
+                if key in self._tiles:
+                    lo[slot] = tile.logodds
+                    obs[slot] = tile.observed
+                tile.logodds, tile.observed = lo[slot], obs[slot]
+            self._pool_lo, self._pool_obs = lo, obs
+        return self._pool_lo, self._pool_obs
+
+    def _pool_arrays(self) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
+        """The pool's stacked log-odds and observed arrays (see :meth:`_pool_slot`)."""
+        return self._pool_room(max(len(self._pool), 1))
 
     def _keep_tiles(self, keys: Sequence[tuple[int, int]]) -> None:
         """Keep the pool's tiles at ``keys`` (a batch observed cells of them) in the grid."""

@@ -307,3 +307,28 @@ def test_a_sonar_drive_that_clears_beyond_first_echoes_fuses_to_the_per_set_grid
         one, many = grids(items, params, ("low", "tall"), batch_sets)
         assert one.beyond_cleared > 5
         assert_same_grid(one, many)
+
+
+def test_the_tile_pool_grows_and_takes_in_tiles_the_per_set_path_made() -> None:
+    """Tiny tiles (hundreds of them, the pool doubles several times), some made first by ``fuse``: the same grid."""
+    params = FusionParams(explain_away_lag_s=0.3)
+    items = drive(80, S // 40)
+    one = TiledGrid(0.1, 4, params=params, layers=("low", "tall"))
+    for fences, options in items:
+        one.fuse(fences, **dataclasses.asdict(options))
+    one.flush()
+    many = TiledGrid(0.1, 4, params=params, layers=("low", "tall"))
+    for fences, options in items[:15]:  # tiles of the per-set path, moved into the pool later
+        many.fuse(fences, **dataclasses.asdict(options))
+    first = {key: many._tiles[key].logodds.copy() for key in many.tile_keys}
+    many.fuse_many(items[15:40], batch_sets=7)
+    many.fuse_many(items[40:], batch_sets=256)
+    many.flush()
+    assert many._pool_lo is not None
+    assert len(many._pool) > 16 * 4  # grown at least three times
+    assert set(first) <= set(many.tile_keys)
+    assert_same_grid(one, many)
+    pooled = [many._tiles[key] for key in many._pool_index if key in many._tiles]
+    assert len(pooled) > 16 * 2
+    for tile in pooled:  # every kept tile a batch spanned is a view of its slot in the grown pool
+        assert np.shares_memory(tile.logodds, many._pool_lo)
