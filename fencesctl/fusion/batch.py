@@ -56,6 +56,11 @@ from fencesctl.fusion.rasterise import (
 if TYPE_CHECKING:
     from fencesctl.fusion.tiled_grid import TiledGrid
 
+_POLYGON = int(ContourKind.POLYGON)
+_FREE = int(ContourClass.FREE_SPACE)
+_OBSTACLE = int(ContourClass.OBSTACLE)
+"""Plain ints of the enum members (an enum attribute costs a microsecond, and these run per set)."""
+
 BATCH_SETS = 256
 """Sets rasterised and fused per compiled call (bounds the batch's transient memory)."""
 
@@ -178,7 +183,10 @@ def _windows(sets: Sequence[Fences], res: float, floor_cells: float, cutoff: flo
     v_off = np.concatenate([[0], np.cumsum(counts)])
     coords = np.concatenate([f.coords for f in sets])
     sigma = np.concatenate([f.sigma_m for f in sets])
-    obstacle = np.concatenate([f.contour_class[f.vertex_contour] == ContourClass.OBSTACLE for f in sets])
+    klass = np.concatenate([f.contour_class for f in sets])
+    k_off = np.concatenate([[0], np.cumsum([f.n_contours for f in sets])])
+    vertex_contour = np.concatenate([f.vertex_contour + k_off[s] for s, f in enumerate(sets)])
+    obstacle = klass[vertex_contour] == _OBSTACLE
     starts = v_off[:-1]
     floored = np.where(obstacle, np.maximum(sigma, floor_cells * res), -np.inf)
     widest = np.maximum.reduceat(floored, starts)
@@ -225,8 +233,8 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
     offsets = np.concatenate([sets[0].offsets[:1], *[f.offsets[1:] + cols_.v_off[s] for s, f in enumerate(sets)]])
     kind = np.concatenate([f.kind for f in sets])
     klass = np.concatenate([f.contour_class for f in sets])
-    seg_start, seg_end, seg_contour = contour_segments(offsets, kind == ContourKind.POLYGON)
-    keep = klass[seg_contour] == ContourClass.OBSTACLE
+    seg_start, seg_end, seg_contour = contour_segments(offsets, kind == _POLYGON)
+    keep = klass[seg_contour] == _OBSTACLE
     i0, i1 = seg_start[keep], seg_end[keep]
     seg_set = np.searchsorted(k_base, seg_contour[keep], side="right") - 1
     seg_off = np.searchsorted(seg_set, np.arange(n_sets + 1)).astype(np.int64)
@@ -256,7 +264,7 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
     candidates: list[tuple[int, int]] = []  # (set, contour) of outer free polygons of sets without holes
     outers: list[list[int]] = []
     for s, f in enumerate(sets):
-        free = (f.kind == ContourKind.POLYGON) & (f.contour_class == ContourClass.FREE_SPACE)
+        free = (f.kind == _POLYGON) & (f.contour_class == _FREE)
         top = f.parent_id == NO_PARENT
         outer = np.flatnonzero(free & top).tolist() if free.any() else []
         outers.append(outer)

@@ -117,6 +117,12 @@ class HeldEchoes:
 _REACH_TOLERANCE_M = 1e-6
 
 
+_POLYGON = int(ContourKind.POLYGON)
+_FREE = int(ContourClass.FREE_SPACE)
+_OBSTACLE = int(ContourClass.OBSTACLE)
+"""Plain ints of the enum members: an enum attribute costs a microsecond, and this runs for every reading."""
+
+
 def beyond_contours(fences: Fences) -> NDArray[np.bool_]:
     """``(K,)`` mask of the free polygons reaching beyond the set's nearest echo.
 
@@ -124,20 +130,23 @@ def beyond_contours(fences: Fences) -> NDArray[np.bool_]:
     that reaches further is its free space of low existence up to its last echo
     (:mod:`fencesctl.sensors.ultrasonic`). Nothing without a viewpoint or an echo arc.
     """
-    out = np.zeros(fences.n_contours, dtype=bool)
-    free = (
-        (fences.kind == ContourKind.POLYGON)
-        & (fences.contour_class == ContourClass.FREE_SPACE)
-        & (fences.parent_id == NO_PARENT)
-    )
-    arcs = fences.contour_class == ContourClass.OBSTACLE
-    if fences.viewpoint is None or free.sum() < 2 or not arcs.any():
+    k = fences.n_contours
+    out = np.zeros(k, dtype=bool)
+    if fences.viewpoint is None or k < 3:  # two free polygons and an arc at least
+        return out
+    klass = fences.contour_class
+    free = (fences.kind == _POLYGON) & (klass == _FREE) & (fences.parent_id == NO_PARENT)
+    arcs = klass == _OBSTACLE
+    if np.count_nonzero(free) < 2 or not arcs.any():
         return out
     d = np.hypot(*(fences.coords - np.asarray(fences.viewpoint[:2])).T)
-    nearest = np.full(fences.n_contours, np.inf)
-    farthest = np.zeros(fences.n_contours)
-    np.minimum.at(nearest, fences.vertex_contour, d)
-    np.maximum.at(farthest, fences.vertex_contour, d)
+    # contours are contiguous runs of vertices: the nearest and farthest vertex of each by reduceat
+    starts = fences.offsets[:-1]
+    filled = starts < fences.offsets[1:]
+    nearest = np.full(k, np.inf)
+    farthest = np.zeros(k)
+    nearest[filled] = np.minimum.reduceat(d, starts[filled])
+    farthest[filled] = np.maximum.reduceat(d, starts[filled])
     first = float(nearest[arcs].min())
     out[free] = farthest[free] > first + _REACH_TOLERANCE_M
     return out
