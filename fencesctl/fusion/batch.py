@@ -35,6 +35,7 @@ from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -262,6 +263,7 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
     piece_chain: list[tuple[int, int]] = []
     apexes: list[tuple[float, float, float]] = []
     candidates: list[tuple[int, int]] = []  # (set, contour) of outer free polygons of sets without holes
+    to_fill: list[tuple[int, tuple[int, int], NDArray[np.float64]]] = []  # (piece, window shape, ring uv) of the fans
     outers: list[list[int]] = []
     for s, f in enumerate(sets):
         free = (f.kind == _POLYGON) & (f.contour_class == _FREE)
@@ -290,13 +292,16 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
             continue
         for k, fan in zip(outers[s], mine, strict=True):
             assert fan is not None
-            ring = uv[f.contour_slice(k)]
-            fill = fill_rings(shape, ring, np.array([0, ring.shape[0]]), shift=params.polygon_shift_bits)
-            flats.append(np.flatnonzero(fill))
+            to_fill.append((len(flats), shape, uv[f.contour_slice(k)]))
+            flats.append(np.zeros(0, dtype=np.intp))  # filled below, all fans of the batch at once
             values.append(np.empty(0))
             piece_set.append(s)
             piece_chain.append(fan[:2])
             apexes.append(fan[2:])
+    for (q, _, _), flat in zip(
+        to_fill, _fill_fans([(sh, r) for _, sh, r in to_fill], params.polygon_shift_bits), strict=True
+    ):
+        flats[q] = flat
     sizes = np.array([a.size for a in flats], dtype=np.int64)
     flat_off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
     flat_all = np.concatenate(flats).astype(np.intp) if flats else np.zeros(0, dtype=np.intp)
@@ -433,6 +438,92 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
     if own_beyond is not None:
         grid._held_beyond.append(own_beyond)
     return int(n_cells.sum())
+
+
+_FILL_GAP_ROWS = 2
+"""Empty rows between two windows on a shared fill canvas (no ring comes near its window's border)."""
+
+_CANVAS_CELLS = 1 << 25
+"""Largest shared fill canvas (32 MiB of uint8); more windows start another."""
+
+
+def _fill_fans(pieces: Sequence[tuple[tuple[int, int], NDArray[np.float64]]], shift: int) -> list[NDArray[np.intp]]:
+    """Each ``(window shape, ring)``'s filled cells (sorted flat indices in its window), as :func:`fill_rings` gives them.
+
+    Why: one ``fill_rings`` call per ring cost more in fixed-point conversion, array splitting
+    and ``flatnonzero`` than ``cv2.fillPoly`` itself (about 0.2 ms a set). Here the windows are
+    stacked in whole rows on shared canvases (windows of similar width together, at most
+    :data:`_CANVAS_CELLS` each), every ring moved down by its window's first canvas row in the
+    fixed-point integers ``fill_rings`` hands to OpenCV (a translation by whole pixels, which
+    the fill follows exactly), filled by one ``cv2.fillPoly`` call per canvas and read back with
+    one ``flatnonzero``. If a canvas shows a cell outside its ring's window, or a vertex is beyond
+    OpenCV's range, that canvas's rings are filled one by one by ``fill_rings`` instead.
+    """
+    out: list[NDArray[np.intp]] = [np.zeros(0, dtype=np.intp)] * len(pieces)
+    if not pieces:
+        return out
+    heights = np.array([sh[0] for sh, _ in pieces], dtype=np.int64)
+    widths = np.array([sh[1] for sh, _ in pieces], dtype=np.int64)
+    bucket = np.ceil(np.log2(np.maximum(widths, 1))).astype(np.int64)
+    scale = float(1 << shift)
+    row_limit = (int(_INT32_LIMIT_FILL) >> shift) - 1
+    for b in np.unique(bucket).tolist():
+        members = np.flatnonzero(bucket == b)
+        width = int(widths[members].max())
+        start = 0
+        while start < members.size:
+            # as many windows as fit on one canvas (at least one)
+            rows_needed = np.cumsum(heights[members[start:]] + _FILL_GAP_ROWS)
+            fits = int(np.searchsorted(rows_needed, min(_CANVAS_CELLS // max(width, 1), row_limit), side="right"))
+            group = members[start : start + max(fits, 1)]
+            start += group.size
+            _fill_canvas(pieces, group, heights, widths, width, scale, shift, out)
+    return out
+
+
+_INT32_LIMIT_FILL = 2**31 - 1
+
+
+def _fill_canvas(
+    pieces: Sequence[tuple[tuple[int, int], NDArray[np.float64]]],
+    group: NDArray[np.int64],
+    heights: NDArray[np.int64],
+    widths: NDArray[np.int64],
+    width: int,
+    scale: float,
+    shift: int,
+    out: list[NDArray[np.intp]],
+) -> None:
+    """Fill the rings of ``group`` on one canvas ``width`` wide (see :func:`_fill_fans`); results into ``out``."""
+    band = np.concatenate([[0], np.cumsum(heights[group] + _FILL_GAP_ROWS)]).astype(np.int64)
+    fixed = [np.rint(pieces[q][1] * scale) for q in group.tolist()]
+    if any(np.abs(f).max(initial=0.0) > _INT32_LIMIT_FILL for f in fixed) or int(band[-1]) << shift > _INT32_LIMIT_FILL:
+        for q in group.tolist():
+            out[q] = _fill_one(pieces[q], shift)
+        return
+    rings = []
+    for j, f in enumerate(fixed):
+        ring = f.astype(np.int64)
+        ring[:, 1] += int(band[j]) << shift
+        if ring.shape[0] > 0:
+            rings.append(ring.astype(np.int32).reshape(-1, 1, 2))
+    canvas = np.zeros((int(band[-1]), width), dtype=np.uint8)
+    if rings:
+        cv2.fillPoly(canvas, rings, 255, lineType=cv2.LINE_8, shift=shift)
+    cells = kernels.canvas_cells(canvas, band, heights[group], widths[group])
+    if cells is None:  # a fill left its window: fill these rings one by one
+        for q in group.tolist():
+            out[q] = _fill_one(pieces[q], shift)
+        return
+    flat, counts = cells
+    cuts = np.concatenate([[0], np.cumsum(counts)])
+    for j, q in enumerate(group.tolist()):
+        out[q] = flat[cuts[j] : cuts[j + 1]]
+
+
+def _fill_one(piece: tuple[tuple[int, int], NDArray[np.float64]], shift: int) -> NDArray[np.intp]:
+    shape, ring = piece
+    return np.flatnonzero(fill_rings(shape, ring, np.array([0, ring.shape[0]]), shift=shift)).astype(np.intp)
 
 
 def _patch_window(patch: Patch) -> tuple[int, int, int, int]:

@@ -691,3 +691,51 @@ def fuse_sets(*args: Any) -> None:
     """Rasterise and fuse a batch of sets in log order (the arguments of ``_fuse_loop``; see :mod:`fencesctl.fusion.batch`)."""
     _bind_helpers()
     _jit("fuse", _fuse_loop)(*args)
+
+
+# -- filled cells of windows stacked on a shared canvas ----------------------------------------------
+
+
+def _canvas_loop(  # pragma: no cover - compiled; run by the tests through numba
+    canvas: NDArray[np.uint8],
+    band: NDArray[np.int64],
+    heights: NDArray[np.int64],
+    widths: NDArray[np.int64],
+    flat: NDArray[np.intp],
+    counts: NDArray[np.int64],
+) -> bool:
+    n = 0
+    width = canvas.shape[1]
+    for j in range(heights.shape[0]):
+        h = heights[j]
+        w = widths[j]
+        start = n
+        for r in range(band[j], band[j + 1]):
+            local = r - band[j]
+            for c in range(width):
+                if canvas[r, c] != 0:
+                    if local >= h or c >= w:
+                        return False
+                    flat[n] = local * w + c
+                    n += 1
+        counts[j] = n - start
+    return True
+
+
+def canvas_cells(
+    canvas: NDArray[np.uint8], band: NDArray[np.int64], heights: NDArray[np.int64], widths: NDArray[np.int64]
+) -> tuple[NDArray[np.intp], NDArray[np.int64]] | None:
+    """The set cells of windows stacked on ``canvas`` (window ``j`` in rows ``band[j]:band[j] + heights[j]``, columns ``:widths[j]``).
+
+    Returns:
+        ``(flat, counts)``: each window's set cells as sorted flat indices in that window,
+        window after window, and how many each has; ``None`` if a set cell lies outside every
+        window (in the rows between them or beyond a window's width).
+
+    Why compiled: ``flatnonzero`` of the canvas and the mapping of every cell back to its window
+    cost several numpy passes over all filled cells; one pass over the canvas bytes does both.
+    """
+    flat = np.empty(int(np.count_nonzero(canvas)), dtype=np.intp)
+    counts = np.zeros(heights.size, dtype=np.int64)
+    ok = _jit("canvas", _canvas_loop)(canvas, band, heights, widths, flat, counts)
+    return (flat, counts) if ok else None

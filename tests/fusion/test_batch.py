@@ -13,9 +13,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from fencesctl.core.contours import fill_rings
 from fencesctl.core.fences import Contour, ContourClass, ContourKind, Fences, Label
 from fencesctl.fusion import kernels
-from fencesctl.fusion.batch import FuseOptions, SetFuseError
+from fencesctl.fusion.batch import FuseOptions, SetFuseError, _fill_fans
 from fencesctl.fusion.params import FusionParams
 from fencesctl.fusion.tiled_grid import TiledGrid
 from fencesctl.io.reader import open_log
@@ -332,3 +333,31 @@ def test_the_tile_pool_grows_and_takes_in_tiles_the_per_set_path_made() -> None:
     assert len(pooled) > 16 * 2
     for tile in pooled:  # every kept tile a batch spanned is a view of its slot in the grown pool
         assert np.shares_memory(tile.logodds, many._pool_lo)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    data=st.data(),
+    n=st.integers(1, 12),
+    shift=st.sampled_from([0, 4, 8]),
+)
+def test_rings_filled_on_shared_canvases_are_the_cells_fill_rings_gives(
+    data: st.DataObject, n: int, shift: int
+) -> None:
+    """Windows of many widths stacked on canvases: each ring's cells as its own ``fill_rings`` call (bit for bit).
+
+    Some rings reach past their window (the canvas then falls back to one fill per ring).
+    """
+    pieces = []
+    for _ in range(n):
+        rows = data.draw(st.integers(1, 40))
+        cols = data.draw(st.integers(1, 300))
+        k = data.draw(st.integers(1, 7))
+        reach = data.draw(st.sampled_from([0.0, 0.0, 0.0, 3.0]))
+        u = data.draw(st.lists(st.floats(-reach, cols - 1 + reach), min_size=k, max_size=k))
+        v = data.draw(st.lists(st.floats(-reach, rows - 1 + reach), min_size=k, max_size=k))
+        pieces.append(((rows, cols), np.column_stack([u, v])))
+    got = _fill_fans(pieces, shift)
+    for (shape, ring), flat in zip(pieces, got, strict=True):
+        want = np.flatnonzero(fill_rings(shape, ring, np.array([0, ring.shape[0]]), shift=shift))
+        np.testing.assert_array_equal(flat, want)
