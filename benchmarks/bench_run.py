@@ -1,6 +1,6 @@
 """Whole-process ``fencesctl run``: FR079 against OctoMap, and the simulated street's wall time and memory.
 
-Run: ``.venv/bin/python benchmarks/bench_run.py [--fr079 PATH] [--street-s 300] [--quick]``
+Run: ``.venv/bin/python benchmarks/bench_run.py [--fr079 PATH] [--street-s 300] [--street-log PATH] [--quick]``
 
 Each ``fencesctl`` command runs as a child process (the whole process: start-up, reading,
 every stage, every default output), timed by the wall clock; its peak resident memory is the
@@ -202,20 +202,24 @@ def hour_extrapolation(seconds: dict[str, float], duration_s: float) -> float:
     return sum(per_drive.values()) * 3600.0 / duration_s + fixed
 
 
-def bench_street(long_s: float, tmp: Path) -> None:
+def bench_street(long_s: float, tmp: Path, long_log: Path | None = None) -> None:
     print(f"\nSimulated street: 30 s and {long_s:g} s drives")
     results = {}
     for duration in (30.0, long_s):
         log = tmp / f"street_{duration:g}.mcap"
-        wall, rss = simulate(duration, log)
-        print(f"  simulate {duration:g} s: {wall:.1f} s wall, {rss:.0f} MB RSS")
+        if duration == long_s and long_log is not None:  # a drive simulated before (same seed): not again
+            log = long_log
+            print(f"  {duration:g} s drive: {log} (simulated before, not timed here)")
+        else:
+            wall, rss = simulate(duration, log)
+            print(f"  simulate {duration:g} s: {wall:.1f} s wall, {rss:.0f} MB RSS")
         results[duration] = run_log(log, tmp / f"street_{duration:g}")
         w, r, sec = results[duration]
         print(f"  run {duration:g} s (default config): {w:.1f} s wall, {r:.0f} MB RSS")
         print(f"    stages: {stage_line(sec)}")
     quiet = tmp / "no_sensor_fences.yaml"
     quiet.write_text("version: 1\noutputs:\n  sensor_fences: false\n")
-    w, r, sec = run_log(tmp / f"street_{long_s:g}.mcap", tmp / "street_quiet", quiet)
+    w, r, sec = run_log(long_log or tmp / f"street_{long_s:g}.mcap", tmp / "street_quiet", quiet)
     print(f"  run {long_s:g} s, outputs.sensor_fences false: {w:.1f} s wall, {r:.0f} MB RSS")
     print(f"    stages: {stage_line(sec)}")
     rss_ratio = results[long_s][1] / results[30.0][1]
@@ -232,13 +236,16 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="300 FR079 scans for the baselines, a 60 s street")
     ap.add_argument("--skip-fr079", action="store_true")
     ap.add_argument("--skip-street", action="store_true")
+    ap.add_argument(
+        "--street-log", type=Path, default=None, help="the long drive already simulated (--street-s its length, s)"
+    )
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench_run_") as name:
         tmp = Path(name)
         if not args.skip_fr079:
             bench_fr079(args.fr079, args.quick, tmp)
         if not args.skip_street:
-            bench_street(60.0 if args.quick else args.street_s, tmp)
+            bench_street(60.0 if args.quick else args.street_s, tmp, args.street_log)
 
 
 if __name__ == "__main__":
