@@ -46,7 +46,7 @@ from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.memory import check_allocation
 from fencesctl.fusion import kernels
-from fencesctl.fusion.explain_away import Beyond, HeldEchoes, split_patch
+from fencesctl.fusion.explain_away import Beyond, HeldEchoes
 from fencesctl.fusion.rasterise import (
     _BYTES_PER_CELL,
     _CHECKED_CELLS,
@@ -336,6 +336,8 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
     biggest = int(window_cells.max())
     scratch = grid._batch_scratch(biggest)
     n_cells = np.zeros(n_sets, dtype=np.int64)
+    # per set: (first row, last row, first column, last column) of its held cells in its window
+    hold_box = np.tile(np.array([np.iinfo(np.int64).max, -1, np.iinfo(np.int64).max, -1], dtype=np.int64), (n_sets, 1))
     prob = np.array(
         [floor, params.band_cutoff_sigmas, params.hit_p, params.miss_p, params.reading_min_p, params.reading_max_p]
     )
@@ -381,6 +383,7 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
         np.zeros((4, int(max(cols_.rows.max(), cols_.cols.max()))), dtype=np.int64),
         hold_buf,
         n_cells,
+        hold_box,
     )
     lag_ns = round(params.explain_away_lag_s * 1e9)
     beyond_lag_ns = round(params.beyond_echo_lag_s * 1e9)
@@ -404,13 +407,16 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
         for s in range(lo, hi):
             f = pending[s].fences
             grid._count(f.stamp_ns, int(n_cells[s]))
-            if flags[s] & 4:
-                shape = (int(cols_.rows[s]), int(cols_.cols[s]))
-                spec = GridSpec(cols_.col0[s] * res, cols_.row0[s] * res, res, shape[0], shape[1], f.frame_id)
-                buf = hold_buf[hold_off[s] : hold_off[s + 1]].reshape(shape)
-                _, obstacle = split_patch(Patch(spec, int(cols_.row0[s]), int(cols_.col0[s]), buf, buf > 0))
-                if obstacle is not None:
-                    out.append((s, HeldEchoes(f.stamp_ns + lag_ns, f.stamp_ns, obstacle, pending[s].planes)))
+            if flags[s] & 4 and hold_box[s, 1] >= 0:
+                # the obstacle part of explain_away.split_patch: the held (positive) increments,
+                # cropped to their bounding box (the kernel wrote only those into the buffer)
+                r0, r1, c0, c1 = (int(v) for v in hold_box[s])
+                buf = hold_buf[hold_off[s] : hold_off[s + 1]].reshape(int(cols_.rows[s]), int(cols_.cols[s]))
+                logodds = buf[r0 : r1 + 1, c0 : c1 + 1].copy()
+                row0, col0 = int(cols_.row0[s]) + r0, int(cols_.col0[s]) + c0
+                spec = GridSpec(col0 * res, row0 * res, res, r1 - r0 + 1, c1 - c0 + 1, f.frame_id)
+                obstacle = Patch(spec, row0, col0, logodds, logodds > 0)
+                out.append((s, HeldEchoes(f.stamp_ns + lag_ns, f.stamp_ns, obstacle, pending[s].planes)))
         return out
 
     beyond_new: list[tuple[int, HeldEchoes]] = []

@@ -541,6 +541,7 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
     lut: NDArray[np.int64],
     hold_buf: NDArray[np.float32],
     n_cells: NDArray[np.int64],
+    hold_box: NDArray[np.int64],
 ) -> None:
     floor, cutoff, hit_p, miss_p, p_lo, p_hi = prob[0], prob[1], prob[2], prob[3], prob[4], prob[5]
     l_lo = bounds[0]
@@ -639,14 +640,6 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
             bp = band[i]
             p = 0.5 + (hit_p - 0.5) * (2.0 * (bp - 0.5)) if bp > 0.5 else 0.5 - (0.5 - miss_p) * cert[i]
             inc = _logit_compiled(p, p_lo, p_hi)
-            if hold:
-                if inc > zero:
-                    hold_buf[h0 + i] = inc
-                inc = min(inc, zero)
-            if not clears:
-                inc = max(inc, zero)
-            if not marks:
-                inc = min(inc, zero)
             # window row and column without an integer division per cell (the float quotient is
             # off by at most one), then the tile and the cell in it from the per-row/column tables
             rr = int(i * inv_width)
@@ -655,6 +648,19 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
             elif (rr + 1) * width <= i:
                 rr += 1
             cc = i - rr * width
+            if hold:
+                if inc > zero:
+                    hold_buf[h0 + i] = inc
+                    # the bounding box of the held cells (explain_away.split_patch crops to it)
+                    hold_box[s, 0] = min(hold_box[s, 0], rr)
+                    hold_box[s, 1] = max(hold_box[s, 1], rr)
+                    hold_box[s, 2] = min(hold_box[s, 2], cc)
+                    hold_box[s, 3] = max(hold_box[s, 3], cc)
+                inc = min(inc, zero)
+            if not clears:
+                inc = max(inc, zero)
+            if not marks:
+                inc = min(inc, zero)
             tr = lut[0, rr]
             tc = lut[2, cc]
             if tr != cur_tr or tc != cur_tc:
