@@ -4,8 +4,9 @@ Per set, :meth:`~fencesctl.fusion.tiled_grid.TiledGrid.fuse` runs a dozen numpy 
 the set's window (fill, fan certainty, bands, probabilities, logit, one clamped add per tile)
 and pays each step's fixed cost: about 3 ms a LiDAR set for some 4,600 observed cells. Here
 a batch of sets is prepared with a few numpy calls over the concatenated columns of all its
-sets (windows, cell coordinates, obstacle segments and their boxes), each free polygon is
-filled by OpenCV as before (:func:`~fencesctl.core.contours.fill_rings`), and one compiled
+sets (windows, cell coordinates, obstacle segments and their boxes), the fans of all its sets
+are filled by OpenCV on shared canvases (:func:`_fill_fans`: exactly the cells
+:func:`~fencesctl.core.contours.fill_rings` gives, one ``cv2.fillPoly`` per canvas), and one compiled
 call (:func:`fencesctl.fusion.kernels.fuse_sets`) then takes every set in log order through
 fan certainty, bands, "occupied wins", the clipped logit and the clamped add into the tiles,
 touching only the cells the set observed.
@@ -21,8 +22,9 @@ bit on hand-built, generated and sample-log sets). What stays per set, and why:
   monotone) keep the scanline interpolation of :func:`~fencesctl.fusion.rasterise.free_certainty`,
   computed for their set in numpy; the batch takes the resulting certainties as they are.
 * Sensors that ``explains_away``: the free part is fused in the batch; the positive increments
-  are written to a buffer, and the held obstacle patch is cut from it by
-  :func:`~fencesctl.fusion.explain_away.split_patch`, as ``fuse`` does. A batch ends before any
+  are written to a buffer, and the held obstacle patch is cut from it as
+  :func:`~fencesctl.fusion.explain_away.split_patch` cuts it in ``fuse`` (cropped to the
+  bounding box of the held cells, which the kernel keeps while writing them). A batch ends before any
   set at whose stamp held evidence falls due, so :meth:`TiledGrid.flush` fuses it at the same
   point of the log, on the same grid, as the per-set path.
 * With decay (``fusion.decay_half_life_s``) or without the compiled kernels

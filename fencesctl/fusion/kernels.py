@@ -9,6 +9,16 @@ temporaries; one loop per cell does the same arithmetic once, in registers. The 
 compare these kernels against; they agree to float64 rounding (``exp`` may differ in the
 last bit).
 
+The fan loop finds each cell's boundary edge without trigonometry: the chain's angles become
+pseudo-angles (:func:`_pseudo_angle`, ``dy / (|dx| + |dy|)`` folded by quadrant, the same order
+as ``atan2``), unwrapped with the chain's own turn count, and each cell's pseudo-angle is
+galloped to from the previous cell's edge and bisected (cells come row by row, so it is usually
+the same edge or the next). The edge found is the reference's ``searchsorted`` edge except for
+a cell within rounding of an edge's ray, where the certainty is continuous; the certainty
+itself is the reference's arithmetic on that edge (on FR079 and the 300 s street the grids are
+equal to those of the ``atan2`` loop bit for bit). This cut the fan loop from about 110 to 50 ns
+of CPU per cell on FR079.
+
 :func:`logit32` is ``scipy.special.logit`` of float32 values, computed as scipy computes it
 (``log(x / (1 - x))`` in float32, ``log1p(s) - log1p(-s)`` with ``s = 2 (x - 0.5)`` for
 ``0.3 <= x <= 0.65``, through the same C library functions): it equals scipy on every float32 in
