@@ -451,8 +451,8 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
 _FILL_GAP_ROWS = 2
 """Empty rows between two windows on a shared fill canvas (no ring comes near its window's border)."""
 
-_CANVAS_CELLS = 1 << 25
-"""Largest shared fill canvas (32 MiB of uint8); more windows start another."""
+_CANVAS_CELLS = 1 << 23
+"""Largest shared fill canvas (8 MiB of uint8, beside a batch's other transient arrays); more windows start another."""
 
 
 def _fill_fans(pieces: Sequence[tuple[tuple[int, int], NDArray[np.float64]]], shift: int) -> list[NDArray[np.intp]]:
