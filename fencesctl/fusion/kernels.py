@@ -563,8 +563,31 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
     for s in range(s_lo, s_hi):
         width = cols[s]
         n_list = 0
-        # free space: each piece's filled cells, the larger certainty where pieces overlap
-        for q in range(piece_off[s], piece_off[s + 1]):
+        # a set whose free space is one fan (a LiDAR scan, an ultrasonic lobe): its cells are
+        # updated straight from the fan loop's values, without the certainty scratch and the
+        # cell list, unless a band reaches them (then they take the listed path below with the
+        # same certainty); any other set lists every cell with the larger certainty of its pieces
+        first = piece_off[s]
+        direct = piece_off[s + 1] - first == 1 and chain_lo[first] >= 0
+        n_direct = 0
+        d_a = 0
+        if direct:
+            d_a = flat_off[first]
+            n_direct = flat_off[first + 1] - d_a
+            lo = chain_lo[first]
+            hi = chain_hi[first]
+            _fan_compiled(
+                flat_all[d_a : d_a + n_direct],
+                width,
+                apex[first, 0],
+                apex[first, 1],
+                chain[lo:hi],
+                chain_c[lo:hi],
+                chain_ang[lo:hi],
+                c_apex[first],
+                vals[:n_direct],
+            )
+        for q in range(piece_off[s], piece_off[s + 1] if not direct else first):
             a = flat_off[q]
             b = flat_off[q + 1]
             if chain_lo[q] >= 0:
@@ -644,11 +667,21 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
             lut[3, cc] = c - tc * t_cells
         cur_tr = np.int64(-(1 << 40))
         cur_tc = np.int64(-(1 << 40))
-        for j in range(n_list):
-            i = cells[j]
-            # occupied wins over free inside one reading (rasterise.rasterise_into)
-            bp = band[i]
-            p = 0.5 + (hit_p - 0.5) * (2.0 * (bp - 0.5)) if bp > 0.5 else 0.5 - (0.5 - miss_p) * cert[i]
+        n_banded = 0  # cells of the direct fan that a band reached too
+        for j in range(n_direct + n_list):
+            if j < n_direct:
+                i = flat_all[d_a + j]
+                v = max(0.0, vals[j])  # the certainty scratch starts at 0: max(cert[i], v) of the listed path
+                if listed[i]:  # a band reached it: its entry in the cell list takes it, with this certainty
+                    cert[i] = v
+                    n_banded += 1
+                    continue
+                p = 0.5 - (0.5 - miss_p) * v  # no band: the free branch below
+            else:
+                i = cells[j - n_direct]
+                # occupied wins over free inside one reading (rasterise.rasterise_into)
+                bp = band[i]
+                p = 0.5 + (hit_p - 0.5) * (2.0 * (bp - 0.5)) if bp > 0.5 else 0.5 - (0.5 - miss_p) * cert[i]
             inc = _logit_compiled(p, p_lo, p_hi)
             # window row and column without an integer division per cell (the float quotient is
             # off by at most one), then the tile and the cell in it from the per-row/column tables
@@ -687,11 +720,12 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
                     y = cur_lo[plane, lr, lc] + inc
                     cur_lo[plane, lr, lc] = min(max(y, l_lo), l_hi)
             cur_obs[lr, lc] = True
-            cert[i] = 0.0
-            band[i] = 0.5
-            reach[i] = False
-            listed[i] = False
-        n_cells[s] = n_list
+            if j >= n_direct:  # the scratch back to its rest values (the direct cells never touched it)
+                cert[i] = 0.0
+                band[i] = 0.5
+                reach[i] = False
+                listed[i] = False
+        n_cells[s] = n_direct - n_banded + n_list
 
 
 _KEY_OFFSET = 1 << 30
