@@ -161,6 +161,7 @@ class TiledGrid:
         self._pool: list[Tile] = []
         self._pool_index: dict[tuple[int, int], int] = {}
         self._pool_lo: NDArray[np.float32] | None = None
+        self._planes_of: dict[tuple[str, ...] | None, tuple[int, ...]] = {}
         self._pool_obs: NDArray[np.bool_] | None = None
 
     # -- sizes -----------------------------------------------------------------------------
@@ -340,13 +341,20 @@ class TiledGrid:
         return out
 
     def _planes(self, sees: Collection[str] | None) -> tuple[int, ...]:
+        key = None if sees is None else tuple(sees)
+        known = self._planes_of.get(key)  # asked once per set: a few sensors' answers, kept
+        if known is not None:
+            return known
         if sees is None:
-            return tuple(range(len(self.layers)))
-        unknown = sorted(set(sees) - set(self.layers))
-        if unknown:
-            msg = f"TiledGrid.fuse: layers {unknown} are not among the grid's layers {list(self.layers)}"
-            raise FencesValidationError(msg)
-        return tuple(i for i, name in enumerate(self.layers) if name in sees)
+            planes = tuple(range(len(self.layers)))
+        else:
+            unknown = sorted(set(sees) - set(self.layers))
+            if unknown:
+                msg = f"TiledGrid.fuse: layers {unknown} are not among the grid's layers {list(self.layers)}"
+                raise FencesValidationError(msg)
+            planes = tuple(i for i, name in enumerate(self.layers) if name in sees)
+        self._planes_of[key] = planes
+        return planes
 
     def _repeats_view(self, fences: Fences) -> bool:
         """Whether ``fences`` repeats the last fused view of its source (and remember it if not)."""
