@@ -274,7 +274,7 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
         outers.append(outer)
         if outer and f.viewpoint is not None and top.all():
             candidates.extend((s, k) for k in outer)
-    fans = _fan_setups(sets, cols_, candidates)
+    fans = _fan_setups(sets, cols_, candidates, (offsets, k_base, existence))
     for s, f in enumerate(sets):
         if not outers[s]:
             continue
@@ -614,32 +614,40 @@ class _Fans(dict[tuple[int, int], tuple[int, int, float, float, float]]):
     ang: NDArray[np.float64]
 
 
-def _fan_setups(sets: Sequence[Fences], cols_: _Columns, candidates: Sequence[tuple[int, int]]) -> _Fans:
-    """The far boundary of every candidate polygon that is a fan, in one :func:`kernels.fan_chains` call."""
+def _fan_setups(
+    sets: Sequence[Fences],
+    cols_: _Columns,
+    candidates: Sequence[tuple[int, int]],
+    columns: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]],
+) -> _Fans:
+    """The far boundary of every candidate polygon that is a fan, in one :func:`kernels.fan_chains` call.
+
+    ``columns``: the batch's concatenated contour offsets (into its concatenated vertices), the
+    first contour of each set, and the concatenated existence; the candidates' rings are
+    gathered from them with whole-array indexing, not a slice per ring.
+    """
     fans = _Fans()
     if not candidates:
         fans.chain, fans.chain_c, fans.ang = np.zeros((0, 2)), np.zeros(0), np.zeros(0)
         return fans
-    starts = [int(cols_.v_off[s]) + int(sets[s].offsets[k]) for s, k in candidates]
-    stops = [int(cols_.v_off[s]) + int(sets[s].offsets[k + 1]) for s, k in candidates]
-    index = np.concatenate([np.arange(a, b) for a, b in zip(starts, stops, strict=True)])
-    coords = np.concatenate([sets[s].coords[sets[s].contour_slice(k)] for s, k in candidates])
-    existence = np.concatenate([sets[s].existence[sets[s].contour_slice(k)] for s, k in candidates])
-    ring_off = np.concatenate([[0], np.cumsum(np.subtract(stops, starts))]).astype(np.int64)
-    viewpoint = np.array([sets[s].viewpoint[:2] for s, _ in candidates], dtype=np.float64)  # type: ignore[index]
+    offsets, k_base, existence_all = columns
+    cand = np.asarray(candidates, dtype=np.int64).reshape(-1, 2)
+    contour = k_base[cand[:, 0]] + cand[:, 1]
+    starts, stops = offsets[contour], offsets[contour + 1]
+    sizes = stops - starts
+    ring_off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    index = np.arange(int(ring_off[-1]), dtype=np.int64) - np.repeat(ring_off[:-1] - starts, sizes)
+    coords = np.concatenate([f.coords for f in sets])[index]
+    views = np.array([f.viewpoint[:2] if f.viewpoint is not None else (np.nan, np.nan) for f in sets], dtype=np.float64)
     out_off, chain, chain_c, ang, apex_uv, c_apex, ok = kernels.fan_chains(
-        coords, cols_.uv[index], existence, ring_off, viewpoint
+        coords, cols_.uv[index], existence_all[index], ring_off, views.reshape(-1, 2)[cand[:, 0]]
     )
     fans.chain, fans.chain_c, fans.ang = chain, chain_c, ang
-    for q, key in enumerate(candidates):
-        if ok[q]:
-            fans[key] = (
-                int(out_off[q]),
-                int(out_off[q + 1]),
-                float(apex_uv[q, 0]),
-                float(apex_uv[q, 1]),
-                float(c_apex[q]),
-            )
+    good = np.flatnonzero(ok).tolist()
+    lo, hi = out_off[:-1].tolist(), out_off[1:].tolist()
+    au, av, ca = apex_uv[:, 0].tolist(), apex_uv[:, 1].tolist(), c_apex.tolist()
+    for q in good:
+        fans[candidates[q]] = (lo[q], hi[q], au[q], av[q], ca[q])
     return fans
 
 
