@@ -4,8 +4,9 @@ Per set, :meth:`~fencesctl.fusion.tiled_grid.TiledGrid.fuse` runs a dozen numpy 
 the set's window (fill, fan certainty, bands, probabilities, logit, one clamped add per tile)
 and pays each step's fixed cost: about 3 ms a LiDAR set for some 4,600 observed cells. Here
 a batch of sets is prepared with a few numpy calls over the concatenated columns of all its
-sets (windows, cell coordinates, obstacle segments and their boxes), each free polygon is
-filled by OpenCV as before (:func:`~fencesctl.core.contours.fill_rings`), and one compiled
+sets (windows, cell coordinates, obstacle segments and their boxes), the fans of all its sets
+are filled by OpenCV on shared canvases (:func:`_fill_fans`: exactly the cells
+:func:`~fencesctl.core.contours.fill_rings` gives, one ``cv2.fillPoly`` per canvas), and one compiled
 call (:func:`fencesctl.fusion.kernels.fuse_sets`) then takes every set in log order through
 fan certainty, bands, "occupied wins", the clipped logit and the clamped add into the tiles,
 touching only the cells the set observed.
@@ -21,8 +22,9 @@ bit on hand-built, generated and sample-log sets). What stays per set, and why:
   monotone) keep the scanline interpolation of :func:`~fencesctl.fusion.rasterise.free_certainty`,
   computed for their set in numpy; the batch takes the resulting certainties as they are.
 * Sensors that ``explains_away``: the free part is fused in the batch; the positive increments
-  are written to a buffer, and the held obstacle patch is cut from it by
-  :func:`~fencesctl.fusion.explain_away.split_patch`, as ``fuse`` does. A batch ends before any
+  are written to a buffer, and the held obstacle patch is cut from it as
+  :func:`~fencesctl.fusion.explain_away.split_patch` cuts it in ``fuse`` (cropped to the
+  bounding box of the held cells, which the kernel keeps while writing them). A batch ends before any
   set at whose stamp held evidence falls due, so :meth:`TiledGrid.flush` fuses it at the same
   point of the log, on the same grid, as the per-set path.
 * With decay (``fusion.decay_half_life_s``) or without the compiled kernels
@@ -35,6 +37,7 @@ from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -45,7 +48,7 @@ from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.memory import check_allocation
 from fencesctl.fusion import kernels
-from fencesctl.fusion.explain_away import Beyond, HeldEchoes, split_patch
+from fencesctl.fusion.explain_away import Beyond, HeldEchoes
 from fencesctl.fusion.rasterise import (
     _BYTES_PER_CELL,
     _CHECKED_CELLS,
@@ -55,6 +58,11 @@ from fencesctl.fusion.rasterise import (
 
 if TYPE_CHECKING:
     from fencesctl.fusion.tiled_grid import TiledGrid
+
+_POLYGON = int(ContourKind.POLYGON)
+_FREE = int(ContourClass.FREE_SPACE)
+_OBSTACLE = int(ContourClass.OBSTACLE)
+"""Plain ints of the enum members (an enum attribute costs a microsecond, and these run per set)."""
 
 BATCH_SETS = 256
 """Sets rasterised and fused per compiled call (bounds the batch's transient memory)."""
@@ -178,7 +186,10 @@ def _windows(sets: Sequence[Fences], res: float, floor_cells: float, cutoff: flo
     v_off = np.concatenate([[0], np.cumsum(counts)])
     coords = np.concatenate([f.coords for f in sets])
     sigma = np.concatenate([f.sigma_m for f in sets])
-    obstacle = np.concatenate([f.contour_class[f.vertex_contour] == ContourClass.OBSTACLE for f in sets])
+    klass = np.concatenate([f.contour_class for f in sets])
+    k_off = np.concatenate([[0], np.cumsum([f.n_contours for f in sets])])
+    vertex_contour = np.concatenate([f.vertex_contour + k_off[s] for s, f in enumerate(sets)])
+    obstacle = klass[vertex_contour] == _OBSTACLE
     starts = v_off[:-1]
     floored = np.where(obstacle, np.maximum(sigma, floor_cells * res), -np.inf)
     widest = np.maximum.reduceat(floored, starts)
@@ -225,8 +236,8 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
     offsets = np.concatenate([sets[0].offsets[:1], *[f.offsets[1:] + cols_.v_off[s] for s, f in enumerate(sets)]])
     kind = np.concatenate([f.kind for f in sets])
     klass = np.concatenate([f.contour_class for f in sets])
-    seg_start, seg_end, seg_contour = contour_segments(offsets, kind == ContourKind.POLYGON)
-    keep = klass[seg_contour] == ContourClass.OBSTACLE
+    seg_start, seg_end, seg_contour = contour_segments(offsets, kind == _POLYGON)
+    keep = klass[seg_contour] == _OBSTACLE
     i0, i1 = seg_start[keep], seg_end[keep]
     seg_set = np.searchsorted(k_base, seg_contour[keep], side="right") - 1
     seg_off = np.searchsorted(seg_set, np.arange(n_sets + 1)).astype(np.int64)
@@ -254,15 +265,16 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
     piece_chain: list[tuple[int, int]] = []
     apexes: list[tuple[float, float, float]] = []
     candidates: list[tuple[int, int]] = []  # (set, contour) of outer free polygons of sets without holes
+    to_fill: list[tuple[int, tuple[int, int], NDArray[np.float64]]] = []  # (piece, window shape, ring uv) of the fans
     outers: list[list[int]] = []
     for s, f in enumerate(sets):
-        free = (f.kind == ContourKind.POLYGON) & (f.contour_class == ContourClass.FREE_SPACE)
+        free = (f.kind == _POLYGON) & (f.contour_class == _FREE)
         top = f.parent_id == NO_PARENT
         outer = np.flatnonzero(free & top).tolist() if free.any() else []
         outers.append(outer)
         if outer and f.viewpoint is not None and top.all():
             candidates.extend((s, k) for k in outer)
-    fans = _fan_setups(sets, cols_, candidates)
+    fans = _fan_setups(sets, cols_, candidates, (offsets, k_base, existence))
     for s, f in enumerate(sets):
         if not outers[s]:
             continue
@@ -282,13 +294,16 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
             continue
         for k, fan in zip(outers[s], mine, strict=True):
             assert fan is not None
-            ring = uv[f.contour_slice(k)]
-            fill = fill_rings(shape, ring, np.array([0, ring.shape[0]]), shift=params.polygon_shift_bits)
-            flats.append(np.flatnonzero(fill))
+            to_fill.append((len(flats), shape, uv[f.contour_slice(k)]))
+            flats.append(np.zeros(0, dtype=np.intp))  # filled below, all fans of the batch at once
             values.append(np.empty(0))
             piece_set.append(s)
             piece_chain.append(fan[:2])
             apexes.append(fan[2:])
+    for (q, _, _), flat in zip(
+        to_fill, _fill_fans([(sh, r) for _, sh, r in to_fill], params.polygon_shift_bits), strict=True
+    ):
+        flats[q] = flat
     sizes = np.array([a.size for a in flats], dtype=np.int64)
     flat_off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
     flat_all = np.concatenate(flats).astype(np.intp) if flats else np.zeros(0, dtype=np.intp)
@@ -323,6 +338,8 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
     biggest = int(window_cells.max())
     scratch = grid._batch_scratch(biggest)
     n_cells = np.zeros(n_sets, dtype=np.int64)
+    # per set: (first row, last row, first column, last column) of its held cells in its window
+    hold_box = np.tile(np.array([np.iinfo(np.int64).max, -1, np.iinfo(np.int64).max, -1], dtype=np.int64), (n_sets, 1))
     prob = np.array(
         [floor, params.band_cutoff_sigmas, params.hit_p, params.miss_p, params.reading_min_p, params.reading_max_p]
     )
@@ -368,6 +385,7 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
         np.zeros((4, int(max(cols_.rows.max(), cols_.cols.max()))), dtype=np.int64),
         hold_buf,
         n_cells,
+        hold_box,
     )
     lag_ns = round(params.explain_away_lag_s * 1e9)
     beyond_lag_ns = round(params.beyond_echo_lag_s * 1e9)
@@ -391,13 +409,16 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
         for s in range(lo, hi):
             f = pending[s].fences
             grid._count(f.stamp_ns, int(n_cells[s]))
-            if flags[s] & 4:
-                shape = (int(cols_.rows[s]), int(cols_.cols[s]))
-                spec = GridSpec(cols_.col0[s] * res, cols_.row0[s] * res, res, shape[0], shape[1], f.frame_id)
-                buf = hold_buf[hold_off[s] : hold_off[s + 1]].reshape(shape)
-                _, obstacle = split_patch(Patch(spec, int(cols_.row0[s]), int(cols_.col0[s]), buf, buf > 0))
-                if obstacle is not None:
-                    out.append((s, HeldEchoes(f.stamp_ns + lag_ns, f.stamp_ns, obstacle, pending[s].planes)))
+            if flags[s] & 4 and hold_box[s, 1] >= 0:
+                # the obstacle part of explain_away.split_patch: the held (positive) increments,
+                # cropped to their bounding box (the kernel wrote only those into the buffer)
+                r0, r1, c0, c1 = (int(v) for v in hold_box[s])
+                buf = hold_buf[hold_off[s] : hold_off[s + 1]].reshape(int(cols_.rows[s]), int(cols_.cols[s]))
+                logodds = buf[r0 : r1 + 1, c0 : c1 + 1].copy()
+                row0, col0 = int(cols_.row0[s]) + r0, int(cols_.col0[s]) + c0
+                spec = GridSpec(col0 * res, row0 * res, res, r1 - r0 + 1, c1 - c0 + 1, f.frame_id)
+                obstacle = Patch(spec, row0, col0, logodds, logodds > 0)
+                out.append((s, HeldEchoes(f.stamp_ns + lag_ns, f.stamp_ns, obstacle, pending[s].planes)))
         return out
 
     beyond_new: list[tuple[int, HeldEchoes]] = []
@@ -425,6 +446,92 @@ def _fuse_batch(grid: TiledGrid, pending: Sequence[_Pending], last_ns: int, *, t
     if own_beyond is not None:
         grid._held_beyond.append(own_beyond)
     return int(n_cells.sum())
+
+
+_FILL_GAP_ROWS = 2
+"""Empty rows between two windows on a shared fill canvas (no ring comes near its window's border)."""
+
+_CANVAS_CELLS = 1 << 23
+"""Largest shared fill canvas (8 MiB of uint8, beside a batch's other transient arrays); more windows start another."""
+
+
+def _fill_fans(pieces: Sequence[tuple[tuple[int, int], NDArray[np.float64]]], shift: int) -> list[NDArray[np.intp]]:
+    """Each ``(window shape, ring)``'s filled cells (sorted flat indices in its window), as :func:`fill_rings` gives them.
+
+    Why: one ``fill_rings`` call per ring cost more in fixed-point conversion, array splitting
+    and ``flatnonzero`` than ``cv2.fillPoly`` itself (about 0.2 ms a set). Here the windows are
+    stacked in whole rows on shared canvases (windows of similar width together, at most
+    :data:`_CANVAS_CELLS` each), every ring moved down by its window's first canvas row in the
+    fixed-point integers ``fill_rings`` hands to OpenCV (a translation by whole pixels, which
+    the fill follows exactly), filled by one ``cv2.fillPoly`` call per canvas and read back with
+    one ``flatnonzero``. If a canvas shows a cell outside its ring's window, or a vertex is beyond
+    OpenCV's range, that canvas's rings are filled one by one by ``fill_rings`` instead.
+    """
+    out: list[NDArray[np.intp]] = [np.zeros(0, dtype=np.intp)] * len(pieces)
+    if not pieces:
+        return out
+    heights = np.array([sh[0] for sh, _ in pieces], dtype=np.int64)
+    widths = np.array([sh[1] for sh, _ in pieces], dtype=np.int64)
+    bucket = np.ceil(np.log2(np.maximum(widths, 1))).astype(np.int64)
+    scale = float(1 << shift)
+    row_limit = (int(_INT32_LIMIT_FILL) >> shift) - 1
+    for b in np.unique(bucket).tolist():
+        members = np.flatnonzero(bucket == b)
+        width = int(widths[members].max())
+        start = 0
+        while start < members.size:
+            # as many windows as fit on one canvas (at least one)
+            rows_needed = np.cumsum(heights[members[start:]] + _FILL_GAP_ROWS)
+            fits = int(np.searchsorted(rows_needed, min(_CANVAS_CELLS // max(width, 1), row_limit), side="right"))
+            group = members[start : start + max(fits, 1)]
+            start += group.size
+            _fill_canvas(pieces, group, heights, widths, width, scale, shift, out)
+    return out
+
+
+_INT32_LIMIT_FILL = 2**31 - 1
+
+
+def _fill_canvas(
+    pieces: Sequence[tuple[tuple[int, int], NDArray[np.float64]]],
+    group: NDArray[np.int64],
+    heights: NDArray[np.int64],
+    widths: NDArray[np.int64],
+    width: int,
+    scale: float,
+    shift: int,
+    out: list[NDArray[np.intp]],
+) -> None:
+    """Fill the rings of ``group`` on one canvas ``width`` wide (see :func:`_fill_fans`); results into ``out``."""
+    band = np.concatenate([[0], np.cumsum(heights[group] + _FILL_GAP_ROWS)]).astype(np.int64)
+    fixed = [np.rint(pieces[q][1] * scale) for q in group.tolist()]
+    if any(np.abs(f).max(initial=0.0) > _INT32_LIMIT_FILL for f in fixed) or int(band[-1]) << shift > _INT32_LIMIT_FILL:
+        for q in group.tolist():
+            out[q] = _fill_one(pieces[q], shift)
+        return
+    rings = []
+    for j, f in enumerate(fixed):
+        ring = f.astype(np.int64)
+        ring[:, 1] += int(band[j]) << shift
+        if ring.shape[0] > 0:
+            rings.append(ring.astype(np.int32).reshape(-1, 1, 2))
+    canvas = np.zeros((int(band[-1]), width), dtype=np.uint8)
+    if rings:
+        cv2.fillPoly(canvas, rings, 255, lineType=cv2.LINE_8, shift=shift)
+    cells = kernels.canvas_cells(canvas, band, heights[group], widths[group])
+    if cells is None:  # a fill left its window: fill these rings one by one
+        for q in group.tolist():
+            out[q] = _fill_one(pieces[q], shift)
+        return
+    flat, counts = cells
+    cuts = np.concatenate([[0], np.cumsum(counts)])
+    for j, q in enumerate(group.tolist()):
+        out[q] = flat[cuts[j] : cuts[j + 1]]
+
+
+def _fill_one(piece: tuple[tuple[int, int], NDArray[np.float64]], shift: int) -> NDArray[np.intp]:
+    shape, ring = piece
+    return np.flatnonzero(fill_rings(shape, ring, np.array([0, ring.shape[0]]), shift=shift)).astype(np.intp)
 
 
 def _patch_window(patch: Patch) -> tuple[int, int, int, int]:
@@ -507,32 +614,40 @@ class _Fans(dict[tuple[int, int], tuple[int, int, float, float, float]]):
     ang: NDArray[np.float64]
 
 
-def _fan_setups(sets: Sequence[Fences], cols_: _Columns, candidates: Sequence[tuple[int, int]]) -> _Fans:
-    """The far boundary of every candidate polygon that is a fan, in one :func:`kernels.fan_chains` call."""
+def _fan_setups(
+    sets: Sequence[Fences],
+    cols_: _Columns,
+    candidates: Sequence[tuple[int, int]],
+    columns: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]],
+) -> _Fans:
+    """The far boundary of every candidate polygon that is a fan, in one :func:`kernels.fan_chains` call.
+
+    ``columns``: the batch's concatenated contour offsets (into its concatenated vertices), the
+    first contour of each set, and the concatenated existence; the candidates' rings are
+    gathered from them with whole-array indexing, not a slice per ring.
+    """
     fans = _Fans()
     if not candidates:
         fans.chain, fans.chain_c, fans.ang = np.zeros((0, 2)), np.zeros(0), np.zeros(0)
         return fans
-    starts = [int(cols_.v_off[s]) + int(sets[s].offsets[k]) for s, k in candidates]
-    stops = [int(cols_.v_off[s]) + int(sets[s].offsets[k + 1]) for s, k in candidates]
-    index = np.concatenate([np.arange(a, b) for a, b in zip(starts, stops, strict=True)])
-    coords = np.concatenate([sets[s].coords[sets[s].contour_slice(k)] for s, k in candidates])
-    existence = np.concatenate([sets[s].existence[sets[s].contour_slice(k)] for s, k in candidates])
-    ring_off = np.concatenate([[0], np.cumsum(np.subtract(stops, starts))]).astype(np.int64)
-    viewpoint = np.array([sets[s].viewpoint[:2] for s, _ in candidates], dtype=np.float64)  # type: ignore[index]
+    offsets, k_base, existence_all = columns
+    cand = np.asarray(candidates, dtype=np.int64).reshape(-1, 2)
+    contour = k_base[cand[:, 0]] + cand[:, 1]
+    starts, stops = offsets[contour], offsets[contour + 1]
+    sizes = stops - starts
+    ring_off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    index = np.arange(int(ring_off[-1]), dtype=np.int64) - np.repeat(ring_off[:-1] - starts, sizes)
+    coords = np.concatenate([f.coords for f in sets])[index]
+    views = np.array([f.viewpoint[:2] if f.viewpoint is not None else (np.nan, np.nan) for f in sets], dtype=np.float64)
     out_off, chain, chain_c, ang, apex_uv, c_apex, ok = kernels.fan_chains(
-        coords, cols_.uv[index], existence, ring_off, viewpoint
+        coords, cols_.uv[index], existence_all[index], ring_off, views.reshape(-1, 2)[cand[:, 0]]
     )
     fans.chain, fans.chain_c, fans.ang = chain, chain_c, ang
-    for q, key in enumerate(candidates):
-        if ok[q]:
-            fans[key] = (
-                int(out_off[q]),
-                int(out_off[q + 1]),
-                float(apex_uv[q, 0]),
-                float(apex_uv[q, 1]),
-                float(c_apex[q]),
-            )
+    good = np.flatnonzero(ok).tolist()
+    lo, hi = out_off[:-1].tolist(), out_off[1:].tolist()
+    au, av, ca = apex_uv[:, 0].tolist(), apex_uv[:, 1].tolist(), c_apex.tolist()
+    for q in good:
+        fans[candidates[q]] = (lo[q], hi[q], au[q], av[q], ca[q])
     return fans
 
 

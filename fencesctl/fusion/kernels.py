@@ -9,6 +9,16 @@ temporaries; one loop per cell does the same arithmetic once, in registers. The 
 compare these kernels against; they agree to float64 rounding (``exp`` may differ in the
 last bit).
 
+The fan loop finds each cell's boundary edge without trigonometry: the chain's angles become
+pseudo-angles (:func:`_pseudo_angle`, ``dy / (|dx| + |dy|)`` folded by quadrant, the same order
+as ``atan2``), unwrapped with the chain's own turn count, and each cell's pseudo-angle is
+galloped to from the previous cell's edge and bisected (cells come row by row, so it is usually
+the same edge or the next). The edge found is the reference's ``searchsorted`` edge except for
+a cell within rounding of an edge's ray, where the certainty is continuous; the certainty
+itself is the reference's arithmetic on that edge (on FR079 and the 300 s street the grids are
+equal to those of the ``atan2`` loop bit for bit). This cut the fan loop from about 110 to 50 ns
+of CPU per cell on FR079.
+
 :func:`logit32` is ``scipy.special.logit`` of float32 values, computed as scipy computes it
 (``log(x / (1 - x))`` in float32, ``log1p(s) - log1p(-s)`` with ``s = 2 (x - 0.5)`` for
 ``0.3 <= x <= 0.65``, through the same C library functions): it equals scipy on every float32 in
@@ -161,6 +171,29 @@ def band_into(
 # -- fans ----------------------------------------------------------------------------------------
 
 
+def _pseudo_angle(dx: float, dy: float) -> float:  # pragma: no cover - compiled; run by the tests through numba
+    """A monotone stand-in for ``atan2(dy, dx)`` in ``[-2, 2]`` (``+-pi`` -> ``+-2``, ``0`` -> ``0``) without trigonometry.
+
+    ``dy / (|dx| + |dy|)`` folded by quadrant ("diamond angle"): the same order as ``atan2``
+    (one compare per quadrant and a division), within 0.05 of ``2 atan2 / pi``.
+    """
+    s = abs(dx) + abs(dy)
+    if s == 0.0:
+        return 0.0
+    q = 1.0 - dx / s
+    return q if dy >= 0.0 else -q
+
+
+_pseudo_compiled: Any = None
+
+
+def _bind_fan() -> None:
+    """Compile :func:`_pseudo_angle` and bind it where :func:`_fan_loop` looks it up (before that compiles)."""
+    global _pseudo_compiled  # noqa: PLW0603 - bound before the caller compiles
+    if _pseudo_compiled is None:
+        _pseudo_compiled = _jit("pseudo", _pseudo_angle)
+
+
 def _fan_loop(  # pragma: no cover - compiled; run by the tests through numba
     flat: NDArray[np.intp],
     cols: int,
@@ -173,30 +206,68 @@ def _fan_loop(  # pragma: no cover - compiled; run by the tests through numba
     out: NDArray[np.float64],
 ) -> None:
     m = ang.shape[0]
-    a0 = ang[0]
-    two_pi = 2.0 * np.pi
+    # the chain's angles as pseudo-angles (_pseudo_angle, period 4), unwrapped as ``ang`` is: the
+    # search of a cell's edge compares pseudo-angles, in the same order as the angles, so each
+    # cell needs no atan2 (ties on an edge's ray may pick the neighbouring edge, where the
+    # certainty is continuous)
+    pa = np.empty(m)
+    quarter = 2.0 / np.pi
+    for k in range(m):
+        q = _pseudo_compiled(chain[k, 0] - apex_u, chain[k, 1] - apex_v)
+        pa[k] = q + 4.0 * np.floor((ang[k] * quarter - q) / 4.0 + 0.5)
+    a0 = pa[0]
     last = 0  # the previous cell's index: neighbouring cells see nearly the same angle
+    row_start = 0
+    next_row = 0
+    rr = 0
     for i in range(flat.shape[0]):
-        rr = flat[i] // cols
-        cc = flat[i] - rr * cols
+        f = flat[i]
+        if f >= next_row or f < row_start:  # cells come row by row: one division per row
+            rr = f // cols
+            row_start = rr * cols
+            next_row = row_start + cols
+        cc = f - row_start
         dx = cc - apex_u
         dy = rr - apex_v
-        rho = math.hypot(dx, dy)
-        theta = math.atan2(dy, dx)
-        # python-style modulo, as numpy's np.mod
-        w = theta - a0 + np.pi
-        w = w - two_pi * math.floor(w / two_pi)
-        theta = a0 + w - np.pi
+        # into the chain's unwrapped range, as rasterise._fan_cells_numpy does with the angle
+        w = _pseudo_compiled(dx, dy) - a0 + 2.0
+        w = w - 4.0 * math.floor(w / 4.0)
+        theta = a0 + w - 2.0
         if theta < a0 - 1e-12:
-            theta += two_pi
-        # searchsorted(ang, theta, side="right") - 1 (the last index with ang <= theta, -1 if
-        # none; ang is non-decreasing), walked to from the previous cell's index instead of
-        # bisected: cells come row by row, so the walk is a step or two; then clipped to [0, m - 2]
+            theta += 4.0
+        # searchsorted(pa, theta, side="right") - 1 (the last index with pa <= theta, -1 if
+        # none), galloped to from the previous cell's index and bisected; clipped to [0, m - 2]
         j = last
-        while j + 1 < m and ang[j + 1] <= theta:
-            j += 1
-        while j >= 0 and ang[j] > theta:
-            j -= 1
+        if pa[j] <= theta:
+            step = 1
+            hi = j + 1
+            while hi < m and pa[hi] <= theta:
+                j = hi
+                step *= 2
+                hi = j + step
+            hi = min(hi, m)
+            while hi - j > 1:  # pa[j] <= theta < pa[hi] (or hi == m)
+                mid = (j + hi) // 2
+                if pa[mid] <= theta:
+                    j = mid
+                else:
+                    hi = mid
+        else:
+            step = 1
+            hi = j
+            lo = j - 1
+            while lo >= 0 and pa[lo] > theta:
+                hi = lo
+                step *= 2
+                lo = hi - step
+            lo = max(lo, -1)
+            while hi - lo > 1:  # pa[lo] <= theta < pa[hi] (or lo == -1)
+                mid = (lo + hi) // 2
+                if pa[mid] <= theta:
+                    lo = mid
+                else:
+                    hi = mid
+            j = lo
         last = max(j, 0)
         e = min(max(j, 0), m - 2)
         ax = chain[e, 0]
@@ -213,7 +284,7 @@ def _fan_loop(  # pragma: no cover - compiled; run by the tests through numba
         sp = min(max(sp, 0.0), 1.0)
         c_b = chain_c[e] + (chain_c[e + 1] - chain_c[e]) * sp
         frac = min(1.0 / t, 1.0) if ok and t > 1e-12 else 1.0
-        if not rho > 1e-12:
+        if not dx * dx + dy * dy > 1e-24:  # the apex's own cell
             frac = 0.0
         out[i] = c_apex + (c_b - c_apex) * frac
 
@@ -233,6 +304,7 @@ def fan_into(
     unwrapped, non-decreasing angles seen from the apex.
     """
     out = np.empty(flat.size, dtype=np.float64)
+    _bind_fan()
     _jit("fan", _fan_loop)(
         np.ascontiguousarray(flat, dtype=np.intp),
         int(cols),
@@ -426,6 +498,7 @@ def _bind_helpers() -> None:
     """Compile the loops the batch and logit loops call, and bind them where those loops look them up."""
     global _fan_compiled, _band_compiled, _logit_compiled  # noqa: PLW0603 - bound before the callers compile
     if _logit_compiled is None:
+        _bind_fan()
         _fan_compiled = _jit("fan", _fan_loop)
         _band_compiled = _jit("band", _band_loop)
         _logit_compiled = _jit("logit_one", _logit_one)
@@ -464,8 +537,8 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
     bounds: NDArray[np.float32],
     tile_keys: NDArray[np.int64],
     tile_slots: NDArray[np.int64],
-    tiles_lo: Any,
-    tiles_obs: Any,
+    tiles_lo: NDArray[np.float32],
+    tiles_obs: NDArray[np.bool_],
     touched: NDArray[np.bool_],
     tile_cells: int,
     n_planes: int,
@@ -478,6 +551,7 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
     lut: NDArray[np.int64],
     hold_buf: NDArray[np.float32],
     n_cells: NDArray[np.int64],
+    hold_box: NDArray[np.int64],
 ) -> None:
     floor, cutoff, hit_p, miss_p, p_lo, p_hi = prob[0], prob[1], prob[2], prob[3], prob[4], prob[5]
     l_lo = bounds[0]
@@ -489,8 +563,31 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
     for s in range(s_lo, s_hi):
         width = cols[s]
         n_list = 0
-        # free space: each piece's filled cells, the larger certainty where pieces overlap
-        for q in range(piece_off[s], piece_off[s + 1]):
+        # a set whose free space is one fan (a LiDAR scan, an ultrasonic lobe): its cells are
+        # updated straight from the fan loop's values, without the certainty scratch and the
+        # cell list, unless a band reaches them (then they take the listed path below with the
+        # same certainty); any other set lists every cell with the larger certainty of its pieces
+        first = piece_off[s]
+        direct = piece_off[s + 1] - first == 1 and chain_lo[first] >= 0
+        n_direct = 0
+        d_a = 0
+        if direct:
+            d_a = flat_off[first]
+            n_direct = flat_off[first + 1] - d_a
+            lo = chain_lo[first]
+            hi = chain_hi[first]
+            _fan_compiled(
+                flat_all[d_a : d_a + n_direct],
+                width,
+                apex[first, 0],
+                apex[first, 1],
+                chain[lo:hi],
+                chain_c[lo:hi],
+                chain_ang[lo:hi],
+                c_apex[first],
+                vals[:n_direct],
+            )
+        for q in range(piece_off[s], piece_off[s + 1] if not direct else first):
             a = flat_off[q]
             b = flat_off[q + 1]
             if chain_lo[q] >= 0:
@@ -570,20 +667,22 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
             lut[3, cc] = c - tc * t_cells
         cur_tr = np.int64(-(1 << 40))
         cur_tc = np.int64(-(1 << 40))
-        for j in range(n_list):
-            i = cells[j]
-            # occupied wins over free inside one reading (rasterise.rasterise_into)
-            bp = band[i]
-            p = 0.5 + (hit_p - 0.5) * (2.0 * (bp - 0.5)) if bp > 0.5 else 0.5 - (0.5 - miss_p) * cert[i]
+        n_banded = 0  # cells of the direct fan that a band reached too
+        for j in range(n_direct + n_list):
+            if j < n_direct:
+                i = flat_all[d_a + j]
+                v = max(0.0, vals[j])  # the certainty scratch starts at 0: max(cert[i], v) of the listed path
+                if listed[i]:  # a band reached it: its entry in the cell list takes it, with this certainty
+                    cert[i] = v
+                    n_banded += 1
+                    continue
+                p = 0.5 - (0.5 - miss_p) * v  # no band: the free branch below
+            else:
+                i = cells[j - n_direct]
+                # occupied wins over free inside one reading (rasterise.rasterise_into)
+                bp = band[i]
+                p = 0.5 + (hit_p - 0.5) * (2.0 * (bp - 0.5)) if bp > 0.5 else 0.5 - (0.5 - miss_p) * cert[i]
             inc = _logit_compiled(p, p_lo, p_hi)
-            if hold:
-                if inc > zero:
-                    hold_buf[h0 + i] = inc
-                inc = min(inc, zero)
-            if not clears:
-                inc = max(inc, zero)
-            if not marks:
-                inc = min(inc, zero)
             # window row and column without an integer division per cell (the float quotient is
             # off by at most one), then the tile and the cell in it from the per-row/column tables
             rr = int(i * inv_width)
@@ -592,6 +691,19 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
             elif (rr + 1) * width <= i:
                 rr += 1
             cc = i - rr * width
+            if hold:
+                if inc > zero:
+                    hold_buf[h0 + i] = inc
+                    # the bounding box of the held cells (explain_away.split_patch crops to it)
+                    hold_box[s, 0] = min(hold_box[s, 0], rr)
+                    hold_box[s, 1] = max(hold_box[s, 1], rr)
+                    hold_box[s, 2] = min(hold_box[s, 2], cc)
+                    hold_box[s, 3] = max(hold_box[s, 3], cc)
+                inc = min(inc, zero)
+            if not clears:
+                inc = max(inc, zero)
+            if not marks:
+                inc = min(inc, zero)
             tr = lut[0, rr]
             tc = lut[2, cc]
             if tr != cur_tr or tc != cur_tc:
@@ -608,11 +720,12 @@ def _fuse_loop(  # pragma: no cover - compiled; run by the tests through numba  
                     y = cur_lo[plane, lr, lc] + inc
                     cur_lo[plane, lr, lc] = min(max(y, l_lo), l_hi)
             cur_obs[lr, lc] = True
-            cert[i] = 0.0
-            band[i] = 0.5
-            reach[i] = False
-            listed[i] = False
-        n_cells[s] = n_list
+            if j >= n_direct:  # the scratch back to its rest values (the direct cells never touched it)
+                cert[i] = 0.0
+                band[i] = 0.5
+                reach[i] = False
+                listed[i] = False
+        n_cells[s] = n_direct - n_banded + n_list
 
 
 _KEY_OFFSET = 1 << 30
@@ -630,11 +743,49 @@ def fuse_sets(*args: Any) -> None:
     _jit("fuse", _fuse_loop)(*args)
 
 
-def typed_list(arrays: list[NDArray[Any]]) -> Any:
-    """A numba typed list of ``arrays`` (all of one dtype and rank), for :func:`fuse_sets`."""
-    from numba.typed import List
+# -- filled cells of windows stacked on a shared canvas ----------------------------------------------
 
-    out = List()
-    for a in arrays:
-        out.append(a)
-    return out
+
+def _canvas_loop(  # pragma: no cover - compiled; run by the tests through numba
+    canvas: NDArray[np.uint8],
+    band: NDArray[np.int64],
+    heights: NDArray[np.int64],
+    widths: NDArray[np.int64],
+    flat: NDArray[np.intp],
+    counts: NDArray[np.int64],
+) -> bool:
+    n = 0
+    width = canvas.shape[1]
+    for j in range(heights.shape[0]):
+        h = heights[j]
+        w = widths[j]
+        start = n
+        for r in range(band[j], band[j + 1]):
+            local = r - band[j]
+            for c in range(width):
+                if canvas[r, c] != 0:
+                    if local >= h or c >= w:
+                        return False
+                    flat[n] = local * w + c
+                    n += 1
+        counts[j] = n - start
+    return True
+
+
+def canvas_cells(
+    canvas: NDArray[np.uint8], band: NDArray[np.int64], heights: NDArray[np.int64], widths: NDArray[np.int64]
+) -> tuple[NDArray[np.intp], NDArray[np.int64]] | None:
+    """The set cells of windows stacked on ``canvas`` (window ``j`` in rows ``band[j]:band[j] + heights[j]``, columns ``:widths[j]``).
+
+    Returns:
+        ``(flat, counts)``: each window's set cells as sorted flat indices in that window,
+        window after window, and how many each has; ``None`` if a set cell lies outside every
+        window (in the rows between them or beyond a window's width).
+
+    Why compiled: ``flatnonzero`` of the canvas and the mapping of every cell back to its window
+    cost several numpy passes over all filled cells; one pass over the canvas bytes does both.
+    """
+    flat = np.empty(int(np.count_nonzero(canvas)), dtype=np.intp)
+    counts = np.zeros(heights.size, dtype=np.int64)
+    ok = _jit("canvas", _canvas_loop)(canvas, band, heights, widths, flat, counts)
+    return (flat, counts) if ok else None

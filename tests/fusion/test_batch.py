@@ -13,9 +13,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from fencesctl.core.contours import fill_rings
 from fencesctl.core.fences import Contour, ContourClass, ContourKind, Fences, Label
 from fencesctl.fusion import kernels
-from fencesctl.fusion.batch import FuseOptions, SetFuseError
+from fencesctl.fusion.batch import FuseOptions, SetFuseError, _fill_fans
 from fencesctl.fusion.params import FusionParams
 from fencesctl.fusion.tiled_grid import TiledGrid
 from fencesctl.io.reader import open_log
@@ -307,3 +308,56 @@ def test_a_sonar_drive_that_clears_beyond_first_echoes_fuses_to_the_per_set_grid
         one, many = grids(items, params, ("low", "tall"), batch_sets)
         assert one.beyond_cleared > 5
         assert_same_grid(one, many)
+
+
+def test_the_tile_pool_grows_and_takes_in_tiles_the_per_set_path_made() -> None:
+    """Tiny tiles (hundreds of them, the pool doubles several times), some made first by ``fuse``: the same grid."""
+    params = FusionParams(explain_away_lag_s=0.3)
+    items = drive(80, S // 40)
+    one = TiledGrid(0.1, 4, params=params, layers=("low", "tall"))
+    for fences, options in items:
+        one.fuse(fences, **dataclasses.asdict(options))
+    one.flush()
+    many = TiledGrid(0.1, 4, params=params, layers=("low", "tall"))
+    for fences, options in items[:15]:  # tiles of the per-set path, moved into the pool later
+        many.fuse(fences, **dataclasses.asdict(options))
+    first = {key: many._tiles[key].logodds.copy() for key in many.tile_keys}
+    many.fuse_many(items[15:40], batch_sets=7)
+    many.fuse_many(items[40:], batch_sets=256)
+    many.flush()
+    assert many._pool_lo is not None
+    assert len(many._pool) > 16 * 4  # grown at least three times
+    assert set(first) <= set(many.tile_keys)
+    assert_same_grid(one, many)
+    pooled = [many._tiles[key] for key in many._pool_index if key in many._tiles]
+    assert len(pooled) > 16 * 2
+    for tile in pooled:  # every kept tile a batch spanned is a view of its slot in the grown pool
+        assert np.shares_memory(tile.logodds, many._pool_lo)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    data=st.data(),
+    n=st.integers(1, 12),
+    shift=st.sampled_from([0, 4, 8]),
+)
+def test_rings_filled_on_shared_canvases_are_the_cells_fill_rings_gives(
+    data: st.DataObject, n: int, shift: int
+) -> None:
+    """Windows of many widths stacked on canvases: each ring's cells as its own ``fill_rings`` call (bit for bit).
+
+    Some rings reach past their window (the canvas then falls back to one fill per ring).
+    """
+    pieces = []
+    for _ in range(n):
+        rows = data.draw(st.integers(1, 40))
+        cols = data.draw(st.integers(1, 300))
+        k = data.draw(st.integers(1, 7))
+        reach = data.draw(st.sampled_from([0.0, 0.0, 0.0, 3.0]))
+        u = data.draw(st.lists(st.floats(-reach, cols - 1 + reach), min_size=k, max_size=k))
+        v = data.draw(st.lists(st.floats(-reach, rows - 1 + reach), min_size=k, max_size=k))
+        pieces.append(((rows, cols), np.column_stack([u, v])))
+    got = _fill_fans(pieces, shift)
+    for (shape, ring), flat in zip(pieces, got, strict=True):
+        want = np.flatnonzero(fill_rings(shape, ring, np.array([0, ring.shape[0]]), shift=shift))
+        np.testing.assert_array_equal(flat, want)
