@@ -30,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import re
 from collections.abc import Collection, Iterable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
@@ -183,7 +184,15 @@ def _viewpoint(msg: Any) -> tuple[float, float, float] | None:
 
 
 class _McapFile:
-    """One MCAP file being written: schemas and channels registered on first use."""
+    """One MCAP file being written: schemas and channels registered on first use.
+
+    Messages are handed to the mcap writer in batches of :data:`_BATCH_MESSAGES` on one writer
+    thread, in the order they were added, so that the chunks' zstd compression (which releases
+    the GIL) runs beside the caller's next sets: the file is the one direct ``add_message``
+    calls write, byte for byte. At most one batch is in flight; its error, if any, is raised
+    by the next hand-over or by :meth:`finish`. Schemas and channels are registered only once
+    the batch in flight is written (they are records of the same stream).
+    """
 
     def __init__(self, stream: IO[bytes], chunk_size: int, profile: str) -> None:
         self.writer = Writer(stream, chunk_size=chunk_size)
@@ -191,9 +200,13 @@ class _McapFile:
         self._schemas: dict[tuple[str, str], int] = {}
         self._channels: dict[str, int] = {}
         self.messages = 0
+        self._pending: list[tuple[int, int, bytes, int]] = []
+        self._thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fencesctl-mcap")
+        self._in_flight: Future[None] | None = None
 
     def channel(self, topic: str, schema: str, encoding: str) -> int:
         if topic not in self._channels:
+            self._drain()
             key = (schema, encoding)
             if key not in self._schemas:
                 if encoding == "ros2msg":
@@ -209,10 +222,56 @@ class _McapFile:
         return self._channels[topic]
 
     def add(self, channel_id: int, stamp_ns: int, data: bytes) -> None:
-        self.writer.add_message(
-            channel_id=channel_id, log_time=stamp_ns, publish_time=stamp_ns, data=data, sequence=self.messages
-        )
+        self._pending.append((channel_id, stamp_ns, data, self.messages))
         self.messages += 1
+        if len(self._pending) >= _BATCH_MESSAGES:
+            self._hand_over()
+
+    def _write(self, batch: list[tuple[int, int, bytes, int]]) -> None:
+        add = self.writer.add_message
+        for channel_id, stamp_ns, data, sequence in batch:
+            add(channel_id=channel_id, log_time=stamp_ns, publish_time=stamp_ns, data=data, sequence=sequence)
+
+    def _wait(self) -> None:
+        job, self._in_flight = self._in_flight, None
+        if job is not None:
+            job.result()
+
+    def _hand_over(self) -> None:
+        self._wait()
+        batch, self._pending = self._pending, []
+        self._in_flight = self._thread.submit(self._write, batch)
+
+    def _drain(self) -> None:
+        """Write every message added so far (the caller's thread waits)."""
+        self._wait()
+        batch, self._pending = self._pending, []
+        self._write(batch)
+
+    def finish(self) -> None:
+        """Write what is pending and the summary; the file is complete."""
+        self._drain()
+        self.writer.finish()  # type: ignore[no-untyped-call]
+
+    def close(self) -> None:
+        """Join the writer thread, even when Ctrl-C or SIGTERM interrupts the wait (raised once it is done).
+
+        Called on every exit, so that no batch is still being written into the stream when the
+        caller closes it and removes the temporary file.
+        """
+        interrupted: BaseException | None = None
+        while True:
+            try:
+                self._thread.shutdown(wait=True)
+                break
+            except BaseException as err:  # KeyboardInterrupt / Terminated during the join: join again
+                interrupted = interrupted or err
+        if interrupted is not None:
+            raise interrupted
+
+
+_BATCH_MESSAGES = 256
+"""Messages per hand-over to an MCAP file's writer thread."""
 
 
 def foxglove_views_path(path: Path | str) -> Path:
@@ -299,14 +358,32 @@ class FencesMcapWriter:
         self._main = self._views = None
         if stack is None:
             return
-        if exc_type is None:
-            try:
+        try:
+            if exc_type is None:
                 for file in files:
-                    file.writer.finish()  # type: ignore[no-untyped-call]
-            except BaseException as err:
+                    file.finish()
+        except BaseException as err:
+            try:
+                self._close_all(files)
+            finally:
                 stack.__exit__(type(err), err, err.__traceback__)
-                raise
-        stack.__exit__(exc_type, exc, tb)
+            raise
+        try:
+            self._close_all(files)
+        finally:
+            stack.__exit__(exc_type, exc, tb)
+
+    @staticmethod
+    def _close_all(files: list[_McapFile]) -> None:
+        """Join every file's writer thread before the streams close; an interruption is raised after all joined."""
+        interrupted: BaseException | None = None
+        for file in files:
+            try:
+                file.close()
+            except BaseException as err:
+                interrupted = interrupted or err
+        if interrupted is not None:
+            raise interrupted
 
     def _require(self) -> _McapFile:
         if self._main is None:
