@@ -22,6 +22,7 @@ import signal
 import tempfile
 import threading
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from types import FrameType
 
@@ -204,3 +205,20 @@ def _commit(staging: Path, outdir: Path, *, replace: bool) -> int:
         for item in staged:
             os.replace(item, outdir / item.name)
     return len(staged)
+
+
+def join_writer_thread(executor: ThreadPoolExecutor) -> BaseException | None:
+    """Shut ``executor`` down and wait for its work, even when Ctrl-C or SIGTERM interrupts the wait.
+
+    Returns the first interruption (the caller raises it once its file is closed), so that no
+    writer thread is still writing into a file when the caller closes it and removes it or
+    its staging folder.
+    """
+    interrupted: BaseException | None = None
+    while True:
+        try:
+            executor.shutdown(wait=True)
+        except BaseException as err:  # KeyboardInterrupt / Terminated during the join: join again
+            interrupted = interrupted or err
+        else:
+            return interrupted

@@ -46,7 +46,7 @@ from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.readings import StampedPose
 from fencesctl.io import foxglove
-from fencesctl.io.atomic import atomic_path
+from fencesctl.io.atomic import atomic_path, join_writer_thread
 from fencesctl.io.fences_cdr import fences_cdr, ros_time
 from fencesctl.io.schemas import FENCES_MSGTYPE, typestore
 
@@ -259,13 +259,7 @@ class _McapFile:
         Called on every exit, so that no batch is still being written into the stream when the
         caller closes it and removes the temporary file.
         """
-        interrupted: BaseException | None = None
-        while True:
-            try:
-                self._thread.shutdown(wait=True)
-                break
-            except BaseException as err:  # KeyboardInterrupt / Terminated during the join: join again
-                interrupted = interrupted or err
+        interrupted = join_writer_thread(self._thread)
         if interrupted is not None:
             raise interrupted
 

@@ -65,7 +65,7 @@ from numpy.typing import NDArray
 
 from fencesctl.core.errors import FencesValidationError, LogReadError, OutputError, SchemaError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
-from fencesctl.io.atomic import atomic_path
+from fencesctl.io.atomic import atomic_path, join_writer_thread
 from fencesctl.io.schemas import table_definition
 
 __all__ = [
@@ -334,13 +334,7 @@ class _TableFile:
         interruption is raised once the thread is done), so no row group is still being
         written into the file when the caller removes it or its staging folder.
         """
-        interrupted: BaseException | None = None
-        while True:
-            try:
-                self._thread.shutdown(wait=True)
-                break
-            except BaseException as err:  # KeyboardInterrupt / Terminated during the join: join again
-                interrupted = interrupted or err
+        interrupted = join_writer_thread(self._thread)
         try:
             self.writer.close()
         finally:
