@@ -119,7 +119,7 @@ def fuse_many(grid: TiledGrid, items: Iterable[tuple[Fences, FuseOptions]], batc
     try:
         for fences, options in items:
             try:
-                _check_frame(grid, fences)
+                grid._check_frame(fences)
                 planes = grid._planes(options.sees)
             except FencesValidationError as err:
                 raise SetFuseError(str(err), fences.source) from err
@@ -155,17 +155,6 @@ def _kwargs(options: FuseOptions) -> dict[str, object]:
         "marks": options.marks,
         "explains_away": options.explains_away,
     }
-
-
-def _check_frame(grid: TiledGrid, fences: Fences) -> None:
-    if fences.frame_id and grid.frame_id and fences.frame_id != grid.frame_id:
-        msg = (
-            f"TiledGrid.fuse: set from source {fences.source!r} (stamp_ns {fences.stamp_ns}) is in frame "
-            f"{fences.frame_id!r}, the grid is in {grid.frame_id!r}; transform it with Fences.transformed first"
-        )
-        raise FencesValidationError(msg)
-    if not grid.frame_id:
-        grid.frame_id = fences.frame_id
 
 
 @dataclass

@@ -189,6 +189,17 @@ class TiledGrid:
 
     # -- fusion ----------------------------------------------------------------------------
 
+    def _check_frame(self, fences: Fences) -> None:
+        """Refuse a set in another frame than the grid's; the first set with a frame sets the grid's."""
+        if fences.frame_id and self.frame_id and fences.frame_id != self.frame_id:
+            msg = (
+                f"TiledGrid.fuse: set from source {fences.source!r} (stamp_ns {fences.stamp_ns}) is in frame "
+                f"{fences.frame_id!r}, the grid is in {self.frame_id!r}; transform it with Fences.transformed first"
+            )
+            raise FencesValidationError(msg)
+        if not self.frame_id:
+            self.frame_id = fences.frame_id
+
     def fuse(
         self,
         fences: Fences,
@@ -215,14 +226,7 @@ class TiledGrid:
             FencesValidationError: if the set's frame differs from the grid's, or ``sees``
                 names an unknown layer.
         """
-        if fences.frame_id and self.frame_id and fences.frame_id != self.frame_id:
-            msg = (
-                f"TiledGrid.fuse: set from source {fences.source!r} (stamp_ns {fences.stamp_ns}) is in frame "
-                f"{fences.frame_id!r}, the grid is in {self.frame_id!r}; transform it with Fences.transformed first"
-            )
-            raise FencesValidationError(msg)
-        if not self.frame_id:
-            self.frame_id = fences.frame_id
+        self._check_frame(fences)
         planes = self._planes(sees)
         self.flush(until_ns=fences.stamp_ns)
         if self._repeats_view(fences):
