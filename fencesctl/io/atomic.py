@@ -222,3 +222,13 @@ def join_writer_thread(executor: ThreadPoolExecutor) -> BaseException | None:
             interrupted = interrupted or err
         else:
             return interrupted
+
+
+def unwind(stack: contextlib.ExitStack, err: BaseException) -> None:
+    """Exit what ``stack`` entered as having failed with ``err``, for a ``__enter__`` that fails half way.
+
+    ``stack.close()`` would exit them as if they had succeeded: an :func:`atomic_path` entered
+    before the failure would rename its temporary file (missing, or half-written) onto its
+    target. Each context sees ``err`` instead and removes what it wrote.
+    """
+    stack.__exit__(type(err), err, err.__traceback__)

@@ -22,6 +22,7 @@ from fencesctl.core.errors import LogReadError, OutputError
 from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.readings import StampedPose
+from fencesctl.io.atomic import unwind
 from fencesctl.io.fences_mcap import FUSED_SOURCE, FencesMcapWriter, foxglove_views_path, read_fences_mcap
 from fencesctl.io.fences_parquet import CONTOURS_FILE, VERTICES_FILE, FencesParquetWriter, read_fences_parquet
 
@@ -136,8 +137,8 @@ class FencesOutputs:
             for writer in (self.mcap, self.parquet):
                 if writer is not None:
                     stack.enter_context(writer)
-        except BaseException:
-            stack.close()
+        except BaseException as err:
+            unwind(stack, err)
             raise
         self._stack = stack
         return self

@@ -46,7 +46,7 @@ from fencesctl.core.fences import Fences
 from fencesctl.core.grid import GridSpec
 from fencesctl.core.readings import StampedPose
 from fencesctl.io import foxglove
-from fencesctl.io.atomic import atomic_path, join_writer_thread
+from fencesctl.io.atomic import atomic_path, join_writer_thread, unwind
 from fencesctl.io.fences_cdr import fences_cdr, ros_time
 from fencesctl.io.schemas import FENCES_MSGTYPE, typestore
 
@@ -337,8 +337,8 @@ class FencesMcapWriter:
             self._main = self._open(stack, self.path, ROS2_PROFILE)
             # the views hold no ROS 2 channel, so they declare no profile (the MCAP spec's "")
             self._views = self._open(stack, self.foxglove_path, VIEWS_PROFILE) if self.foxglove else None
-        except BaseException:
-            stack.close()
+        except BaseException as err:
+            unwind(stack, err)
             self._main = self._views = None
             raise
         self._stack = stack

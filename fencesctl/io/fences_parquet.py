@@ -65,7 +65,7 @@ from numpy.typing import NDArray
 
 from fencesctl.core.errors import FencesValidationError, LogReadError, OutputError, SchemaError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
-from fencesctl.io.atomic import atomic_path, join_writer_thread
+from fencesctl.io.atomic import atomic_path, join_writer_thread, unwind
 from fencesctl.io.schemas import table_definition
 
 __all__ = [
@@ -423,11 +423,11 @@ class FencesParquetWriter:
             self._contours = _TableFile(tmp_c, arrow_schema("contours"), self.row_group_rows, self.compression)
             stack.callback(self._contours.close)
         except OSError as err:
-            stack.close()
+            unwind(stack, err)
             msg = f"{self.vertices_path.parent}: cannot create Parquet output: {err}"
             raise OutputError(msg) from err
-        except BaseException:
-            stack.close()
+        except BaseException as err:
+            unwind(stack, err)
             raise
         self._stack = stack
         return self
