@@ -144,7 +144,7 @@ def kernel_available() -> bool:
 _available: dict[bool, bool] = {}
 
 
-def _lines_loop(  # noqa: C901  # pragma: no cover - compiled; run by the tests through numba
+def _lines_loop(  # pragma: no cover - compiled; run by the tests through numba
     offsets: NDArray[np.int64],
     xy: NDArray[np.float64],
     thickness: NDArray[np.float64],
@@ -199,42 +199,41 @@ def _lines_loop(  # noqa: C901  # pragma: no cover - compiled; run by the tests 
                 out[pos + 1 + b] = raw[b]
             pos += 9
         lo, hi = offsets[c], offsets[c + 1]
-        for i in range(lo, hi):
-            out[pos] = 0x2A  # LinePrimitive.points
-            start = pos + 2
-            pos = start
-            for j in range(2):  # Point3.x, Point3.y; z = 0 is left out
-                if xy[i, j] != 0.0:
-                    out[pos] = 0x09 + 8 * j
-                    scratch[0] = xy[i, j]
-                    for b in range(8):
-                        out[pos + 1 + b] = raw[b]
-                    pos += 9
-            out[start - 1] = pos - start
-        out[pos] = 0x32  # LinePrimitive.color
-        start = pos + 2
-        pos = start
-        for j in range(4):  # Color.r, g, b, a
-            if line_rgba[c, j] != 0.0:
-                out[pos] = 0x09 + 8 * j
-                scratch[0] = line_rgba[c, j]
-                for b in range(8):
-                    out[pos + 1 + b] = raw[b]
-                pos += 9
-        out[start - 1] = pos - start
-        for i in range(lo, hi):
-            out[pos] = 0x3A  # LinePrimitive.colors
-            start = pos + 2
-            pos = start
-            for j in range(4):
-                if vertex_rgba[i, j] != 0.0:
-                    out[pos] = 0x09 + 8 * j
-                    scratch[0] = vertex_rgba[i, j]
-                    for b in range(8):
-                        out[pos + 1 + b] = raw[b]
-                    pos += 9
-            out[start - 1] = pos - start
+        for i in range(lo, hi):  # LinePrimitive.points: Point3.x, Point3.y; z = 0 is left out
+            pos = _submessage_compiled(out, pos, 0x2A, xy[i], raw, scratch)
+        pos = _submessage_compiled(out, pos, 0x32, line_rgba[c], raw, scratch)  # LinePrimitive.color
+        for i in range(lo, hi):  # LinePrimitive.colors
+            pos = _submessage_compiled(out, pos, 0x3A, vertex_rgba[i], raw, scratch)
     return out
+
+
+def _submessage(  # pragma: no cover - compiled; run by the tests through numba
+    out: NDArray[np.uint8],
+    pos: int,
+    tag: int,
+    values: NDArray[np.float64],
+    raw: NDArray[np.uint8],
+    scratch: NDArray[np.float64],
+) -> int:
+    """Write field ``tag`` holding a message of doubles (fields 1, 2, ... of ``values``; zeros left out); return the end.
+
+    The message is shorter than 128 bytes (at most four doubles), so its length takes one byte.
+    """
+    out[pos] = tag
+    start = pos + 2
+    pos = start
+    for j in range(values.size):
+        if values[j] != 0.0:
+            out[pos] = 0x09 + 8 * j
+            scratch[0] = values[j]
+            for b in range(8):
+                out[pos + 1 + b] = raw[b]
+            pos += 9
+    out[start - 1] = pos - start
+    return pos
+
+
+_submessage_compiled: Any = None
 
 
 def lines_compiled(
@@ -264,6 +263,8 @@ def lines_compiled(
     if "lines" not in _compiled:
         import numba
 
+        global _submessage_compiled  # noqa: PLW0603 - bound before the loop that calls it compiles
+        _submessage_compiled = numba.njit(cache=True, nogil=True)(_submessage)
         _compiled["lines"] = numba.njit(cache=True, nogil=True)(_lines_loop)
     strip, loop = (np.frombuffer(h, dtype=np.uint8) for h in heads)
     out = _compiled["lines"](
