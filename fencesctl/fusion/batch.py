@@ -453,8 +453,10 @@ def _fill_fans(pieces: Sequence[tuple[tuple[int, int], NDArray[np.float64]]], sh
     :data:`_CANVAS_CELLS` each), every ring moved down by its window's first canvas row in the
     fixed-point integers ``fill_rings`` hands to OpenCV (a translation by whole pixels, which
     the fill follows exactly), filled by one ``cv2.fillPoly`` call per canvas and read back with
-    one ``flatnonzero``. If a canvas shows a cell outside its ring's window, or a vertex is beyond
-    OpenCV's range, that canvas's rings are filled one by one by ``fill_rings`` instead.
+    one ``flatnonzero``. A ring with a vertex outside its window's box of pixel centres is
+    filled on its own by ``fill_rings`` (on the canvas it could fill cells of the next window);
+    if a canvas still shows a cell outside every window, or its rows are beyond OpenCV's range,
+    that canvas's rings are filled one by one instead.
     """
     out: list[NDArray[np.intp]] = [np.zeros(0, dtype=np.intp)] * len(pieces)
     if not pieces:
@@ -492,9 +494,28 @@ def _fill_canvas(
     out: list[NDArray[np.intp]],
 ) -> None:
     """Fill the rings of ``group`` on one canvas ``width`` wide (see :func:`_fill_fans`); results into ``out``."""
+    fixed_all = [np.rint(pieces[q][1] * scale) for q in group.tolist()]
+    # A ring with a vertex outside its window's box of pixel centres may fill cells outside the
+    # window, which on the canvas can be inside the next window, where no check can see them:
+    # such rings are filled on their own. Inside the box, the fill stays inside the window.
+    inside = [
+        f.shape[0] == 0
+        or (
+            f.min() >= 0.0
+            and f[:, 0].max() <= (int(widths[q]) - 1) * scale
+            and f[:, 1].max() <= (int(heights[q]) - 1) * scale
+        )
+        for q, f in zip(group.tolist(), fixed_all, strict=True)
+    ]
+    for q, ok in zip(group.tolist(), inside, strict=True):
+        if not ok:
+            out[q] = _fill_one(pieces[q], shift)
+    group = group[np.asarray(inside, dtype=bool)]
+    fixed = [f for f, ok in zip(fixed_all, inside, strict=True) if ok]
+    if group.size == 0:
+        return
     band = np.concatenate([[0], np.cumsum(heights[group] + _FILL_GAP_ROWS)]).astype(np.int64)
-    fixed = [np.rint(pieces[q][1] * scale) for q in group.tolist()]
-    if any(np.abs(f).max(initial=0.0) > _INT32_LIMIT_FILL for f in fixed) or int(band[-1]) << shift > _INT32_LIMIT_FILL:
+    if int(band[-1]) << shift > _INT32_LIMIT_FILL or (width - 1) * scale > _INT32_LIMIT_FILL:
         for q in group.tolist():
             out[q] = _fill_one(pieces[q], shift)
         return

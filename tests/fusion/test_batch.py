@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from numpy.typing import NDArray
 
 from fencesctl.core.contours import fill_rings
 from fencesctl.core.fences import Contour, ContourClass, ContourKind, Fences, Label
@@ -38,7 +39,7 @@ def fan(
     x: float,
     y: float,
     heading: float,
-    ranges: Sequence[float],
+    ranges: Sequence[float] | NDArray[np.float64],
     *,
     span: float = 2.0,
     apex_c: float = 0.7,
@@ -346,7 +347,8 @@ def test_rings_filled_on_shared_canvases_are_the_cells_fill_rings_gives(
 ) -> None:
     """Windows of many widths stacked on canvases: each ring's cells as its own ``fill_rings`` call (bit for bit).
 
-    Some rings reach past their window (the canvas then falls back to one fill per ring).
+    Some rings reach past their window (those are filled on their own), some into the rows of the
+    next window on the canvas, where no check of the canvas could see them.
     """
     pieces = []
     for _ in range(n):
@@ -361,3 +363,19 @@ def test_rings_filled_on_shared_canvases_are_the_cells_fill_rings_gives(
     for (shape, ring), flat in zip(pieces, got, strict=True):
         want = np.flatnonzero(fill_rings(shape, ring, np.array([0, ring.shape[0]]), shift=shift))
         np.testing.assert_array_equal(flat, want)
+
+
+def test_a_ring_past_its_window_does_not_fill_the_next_window_on_the_canvas() -> None:
+    """A vertex two rows below its 29-row window lands, on the shared canvas, in the next window's first row.
+
+    Found by Hypothesis: the canvas check saw a cell inside a window and took it for that window's.
+    """
+    pieces = [
+        ((29, 2), np.array([[1.0, 31.0]])),  # outside its window, in the gap rows + 2 = next band's row 0
+        ((1, 2), np.array([[0.0, 0.0]])),
+    ]
+    got = _fill_fans(pieces, 0)
+    for (shape, ring), flat in zip(pieces, got, strict=True):
+        want = np.flatnonzero(fill_rings(shape, ring, np.array([0, ring.shape[0]]), shift=0))
+        np.testing.assert_array_equal(flat, want)
+    np.testing.assert_array_equal(got[1], [0])
