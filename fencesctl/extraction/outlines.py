@@ -31,12 +31,13 @@ def wide_components(band: NDArray[np.bool_], halfwidth_cells: float) -> NDArray[
     """Mask of the 8-connected components of ``band`` wider than ``2 * halfwidth_cells`` somewhere."""
     band8 = band.astype(np.uint8)
     dist = cv2.distanceTransform(band8, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    n, labels = cv2.connectedComponents(band8, connectivity=8)
+    n, labels_mat = cv2.connectedComponents(band8, connectivity=8)
+    labels = np.asarray(labels_mat, dtype=np.intp)
     widest = np.zeros(n, dtype=np.float64)
-    np.maximum.at(widest, np.asarray(labels, dtype=np.intp).ravel(), dist.ravel())
+    np.maximum.at(widest, labels.ravel(), dist.ravel())
     wide = widest > halfwidth_cells + 0.5
     wide[0] = False  # the background
-    return np.asarray(wide[labels], dtype=bool)
+    return np.asarray(wide[labels], dtype=np.bool_)
 
 
 def extract_outlines(

@@ -130,14 +130,15 @@ def thin(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
     # Zhang-Suen can eat a diagonal band two pixels thick down to a few pixels (a 4.4 m wall
     # became 3 pixels, found by Hypothesis); where a component's plain skeleton is under half
     # as long as the Lü-Wang one, take the latter. Elsewhere the plain one, whose ends sit better.
-    n_labels, labels = cv2.connectedComponents(np.ascontiguousarray(mask, dtype=np.uint8), connectivity=8)
+    n_labels, labels_mat = cv2.connectedComponents(np.ascontiguousarray(mask, dtype=np.uint8), connectivity=8)
+    labels = np.asarray(labels_mat, dtype=np.intp)
     if n_labels <= 1:
         return plain
     collapsed = 2 * np.bincount(labels[plain], minlength=n_labels) < np.bincount(labels[corrected], minlength=n_labels)
     collapsed[0] = False
     if not collapsed.any():
         return plain
-    return np.asarray(np.where(collapsed[labels], corrected, plain), dtype=bool)
+    return np.asarray(np.where(collapsed[labels], corrected, plain), dtype=np.bool_)
 
 
 def _prune_ends(img: NDArray[np.uint8], width: int, rounds: int) -> None:

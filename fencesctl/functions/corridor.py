@@ -100,7 +100,7 @@ class Corridor:
         left = np.column_stack([-np.sin(self.yaw_rad), np.cos(self.yaw_rad)])
         dist, bound = (self.left_m, self.left_bound) if side == "left" else (self.right_m, self.right_bound)
         sign = 1.0 if side == "left" else -1.0
-        pts = self.points + left * (sign * dist)[:, None]
+        pts = np.asarray(self.points + left * (sign * dist)[:, None], dtype=np.float64)
         pts[(bound == _OPEN) | ~np.isfinite(dist)] = np.nan
         return pts
 

@@ -297,7 +297,7 @@ class LidarModel:
             return np.zeros((0, 2))
         if b.full:
             phi = np.linspace(0.0, _FULL_TURN, 361)[:-1]
-            return b.max_range_m * np.column_stack([np.cos(phi), np.sin(phi)])
+            return np.asarray(b.max_range_m * np.column_stack([np.cos(phi), np.sin(phi)]), dtype=np.float64)
         first, last = float(b.angles_rad[0]), float(b.angles_rad[-1])
         count = max(2, math.ceil(abs(last - first) / math.radians(1.0)) + 1)
         phi = np.linspace(first, last, count)
