@@ -23,7 +23,7 @@ SAMPLES: list[tuple[str, str, SimulationConfig]] = [
     ("street.mcap", "mcap", SimulationConfig("street", seed=1, duration_s=30.0)),
     ("car_park.bag", "ros1", SimulationConfig("car_park", seed=2, duration_s=20.0)),
     ("indoor", "ros2", SimulationConfig("indoor", seed=3, duration_s=20.0)),
-    ("parking.mcap", "mcap", SimulationConfig("parking", seed=4, duration_s=64.0)),
+    ("parking.mcap", "mcap", SimulationConfig("parking", seed=4, duration_s=65.5)),
 ]
 
 

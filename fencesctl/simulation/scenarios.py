@@ -14,7 +14,8 @@
   6.0 m on the right, a row of perpendicular bays (one empty bay, one
   double gap, one dark car) on the other side, driven past at 2.5 m/s (9 km/h) about 1.2 m
   from the parked cars' flanks, so that the side ultrasonic sensors see them; the vehicle
-  drives east along the parallel row, turns and drives back west along the bays.
+  starts against the west wall, drives east past the whole parallel row, turns and drives back
+  west along the bays, and stops before the west wall (an open path of 163.4 m, 65.4 s).
 
 Scenarios with parked cars name their parking rows (:class:`~fencesctl.simulation.parking.ParkingRow`);
 the free gaps in them are part of the ground truth.
@@ -295,7 +296,10 @@ def parking(*, lidar_beams: int = 321) -> Scenario:
         for i in range(24)
         if i not in empty
     )
-    path = Path(SE2(0.0, 0.0, 0.0), (line(70.0), arc(3.0, HALF_TURN), line(70.0), arc(3.0, HALF_TURN)))
+    # a parking search passes the whole row: it starts against the west wall (rear bumper 0.5 m
+    # off it), so the side sensors pass the west end's gap too, and ends facing that wall (front
+    # 0.9 m off it) after the bays; no closing turn, which would not fit between the rows and the wall
+    path = Path(SE2(-8.5, 0.0, 0.0), (line(78.5), arc(3.0, HALF_TURN), line(75.5)))
     rows = (
         ParkingRow("parallel", ParkingKind.PARALLEL, (-10.0, -4.4), (80.0, -4.4), 2.3, "kerb_south"),
         # the bays' row runs wall to wall like the kerb-side row: the free ground against the
@@ -309,7 +313,7 @@ def parking(*, lidar_beams: int = 321) -> Scenario:
         path,
         2.5,
         vehicle_rig(lidar_beams=lidar_beams),
-        default_duration_s=64.0,
+        default_duration_s=65.5,
         parking_rows=rows,
     )
 

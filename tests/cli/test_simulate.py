@@ -116,16 +116,18 @@ def test_sensors_option_makes_single_kind_logs(tmp_path: Path) -> None:
 
 def test_parking_scene_truth_names_the_gaps_and_the_corridor(tmp_path: Path) -> None:
     out = tmp_path / "p.mcap"
-    code, stdout, stderr = simulate("parking", "-o", str(out), "--duration", "10", "--sensors", "ultrasonic", "--json")
+    code, stdout, stderr = simulate("parking", "-o", str(out), "--duration", "15", "--sensors", "ultrasonic", "--json")
     assert code == 0, stderr
     assert json.loads(stdout)["sensors"] == ["ultrasonic"]
     truth = read_ground_truth(out)
     gaps = truth.parking_gaps
     seven = [i for i, n in enumerate(gaps.names) if abs(gaps.length_m[i] - 7.0) < 1e-9]
     assert len(seven) == 1
-    # 10 s at 2.5 m/s: the vehicle passed the 7 m gap (x 18.25 .. 25.25) with its right side sensors
+    # 15 s at 2.5 m/s from the start 8.5 m west of the map's origin: the vehicle passed the 7 m gap
+    # (map x 18.25 .. 25.25, odom x 26.75 .. 33.75) with its right side sensors
+    np.testing.assert_allclose(gaps.centre_x_m[seven[0]], 30.25)
     assert gaps.observed_fraction[seven[0]] > 0.9
-    assert truth.corridor.s_m[-1] == pytest.approx(25.0)
+    assert truth.corridor.s_m[-1] == pytest.approx(37.5)
     np.testing.assert_allclose(np.nanmin(truth.corridor.right_m), 2.1)  # flanks of the parked cars
 
 

@@ -6,6 +6,7 @@ import shapely
 
 from fencesctl.core.errors import FencesValidationError
 from fencesctl.core.transforms import SE2
+from fencesctl.core.truth import ParkingKind
 from fencesctl.simulation.scenarios import SCENARIOS, scenario
 
 
@@ -13,7 +14,8 @@ from fencesctl.simulation.scenarios import SCENARIOS, scenario
 def test_vehicle_never_touches_an_obstacle(name: str) -> None:
     sc = scenario(name)
     world, drive = sc.in_odom()
-    assert drive.path.closed
+    # loops, but for the parking search, which passes its row from the west wall on and stops
+    assert drive.path.closed == (name != "parking")
     assert drive.path.start == SE2()
     t = np.arange(0.0, drive.path.length_m / drive.speed_m_s, 0.25)
     poses = drive.poses_at(t)
@@ -21,6 +23,22 @@ def test_vehicle_never_touches_an_obstacle(name: str) -> None:
     bodies = [shapely.transform(fp, SE2(*map(float, p)).apply) for p in poses]
     solid = world.union()
     assert not np.any(shapely.intersects(np.array(bodies, dtype=object), solid))
+
+
+def test_the_parking_search_passes_the_whole_kerb_side_row() -> None:
+    sc = scenario("parking")
+    world, drive = sc.in_odom()
+    gaps = sc.parking_gaps_in_odom(world)
+    parallel = gaps.select(np.array([k == ParkingKind.PARALLEL for k in gaps.kinds]))
+    ends = parallel.centre_x_m[:, None] + 0.5 * np.array([-1.0, 1.0]) * parallel.length_m[:, None]
+    # the right side sensors while the vehicle heads east along the row (its first leg)
+    mounts = [u.mount for u in sc.rig.ultrasonics if u.name in ("right_front", "right_rear")]
+    poses = drive.poses_at(np.arange(0.0, drive.path.segments[0].length_m + 1e-9, 0.1))
+    x = np.array([[(SE2(*map(float, p)) @ m).x_m for m in mounts] for p in poses[::50]])
+    west_wall = float(ends.min())  # the first gap runs from the west wall's face
+    assert west_wall == pytest.approx(-1.5)  # the wall's face 1.5 m behind the start (map x -10 vs -8.5)
+    assert x.min() - west_wall <= 2.0  # the rear side sensor starts 1.65 m from the wall
+    assert x.max() >= float(ends[:-1, 1].max())  # and passes every gap between cars
 
 
 @pytest.mark.parametrize("name", sorted(SCENARIOS))
