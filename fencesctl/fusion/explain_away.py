@@ -15,40 +15,27 @@ The rule used here, for a sensor configured with ``explains_away`` (default: ult
   it, as always);
 * its obstacle evidence is held for ``fusion.explain_away_lag_s`` of log time (6 s), so that
   the readings that pass the gap next have cleared it, and then fused with each cell's
-  strength ``s`` scaled by ``min(1, O_i / min(1, max_j O_j))``: ``O = P / (1 - P)`` the odds of
-  the fused occupancy probability of the cells the arc reaches, read from the layers the
-  sensor sees, just before the update (in log-odds: ``exp(min(0, L_i - min(0, max_j L_j)))``).
+  strength ``s`` scaled by ``min(1, P_i / min(0.5, max_j P_j))``: ``P`` the fused occupancy
+  probability of the cells the arc reaches, read from the layers the sensor sees, just
+  before the update.
 
-Why odds: the echo came from one reflector on the arc. The hypothesis "cell ``i`` is it, the
-arc's other cells are empty" has the prior ``P_i prod_{j != i} (1 - P_j)``, that is
-``O_i prod_j (1 - P_j)``: relative to a cell nobody has seen (``O = 1``) its chance is ``O_i``
-times the sensor's own weighting, which the arc's existence already carries. So an arc over
-unknown or occupied cells keeps its strength, and a first sighting of an obstacle is not
-weakened; the cells of an arc that cross free space seen by other readings get ``O_i`` of it
-(0.14 where the free space is saturated at ``clamp_min_p`` 0.12, 0.67 after one full free
-reading, ``P = 0.4``); and an arc lying wholly in free space puts its full strength on its
-least free cell, so an obstacle that free readings missed is not erased by them. Free space
-from a sensor that cannot see a class explains nothing away for that class: ``O_i`` is that of
-the largest of the sensor's layers, so a LiDAR's free space over a kerb does not weaken the
-ultrasonic echo from it.
+If the echo comes from one cell with a chance proportional to the cell's belief ``P_i`` times
+the sensor's own weighting (which the arc's existence already carries), the scale is that
+chance relative to a cell nobody has seen (``P = 0.5``). So an arc over unknown or occupied
+cells keeps its strength, and a first sighting of an obstacle is not weakened; the cells of an
+arc that cross free space seen by other readings get ``P_i / 0.5`` of it (0.24 where the free
+space is saturated at ``clamp_min_p`` 0.12); and an arc lying wholly in free space puts its
+full strength on its least free cell, so an obstacle that free readings missed is not erased
+by them. Free space from a sensor that cannot see a class explains nothing away for that
+class: ``P_i`` is the largest of the sensor's layers, so a LiDAR's free space over a kerb does
+not weaken the ultrasonic echo from it.
 
-The earlier rule scaled by the probability, ``P_i / 0.5`` (0.24 at saturated free space, 0.8
-after one free reading): the approximation of the odds near ``P = 0.5``, it let every arc of a
-car's corner seen obliquely put a quarter of its strength into the free pockets before the
-car's faces. Measured against it (``fencesctl run --pipeline street``, ``metrics truth`` on the
-drift-free sample drives: street seed 1, car park seed 2, parking seed 4, both rigs and
-ultrasonic only): false free space 0 on every drive, as before; completeness 0.9845 / 0.9033 /
-0.9800 / 0.6842 -> 0.9845 / 0.9034 / 0.9799 / 0.6839; free-space IoU up on all four (0.4068 ->
-0.4084 on the street); on the parking scene (ultrasonic only) the parallel gaps hold 0.1-0.5 m
-longer spaces (`metrics.functions.gap_room`).
-
-A stronger rule, ``P_i / max_j P_j`` (every cell relative to the most likely one, unknown cells
-included), carved the parking gaps 1-2 % further but took obstacle evidence from bumpers and car
-sides seen at grazing angles, whose arcs touch them at one point and otherwise cross free space:
-the car park's completeness fell from 0.901 to 0.893 and the parked cars' observed ends from
-0.64 to 0.47 of their outline in the ultrasonic-only drive (``benchmarks/bench_evidence.py``,
-the parking scene with its earlier 1.9 m lane). The odds rule leaves unknown and occupied cells
-whole, as the probability rule did.
+A stronger rule, ``P_i / max_j P_j`` (every cell relative to the most likely one), carved the
+parking gaps 1-2 % further but took obstacle evidence from bumpers and car sides seen at
+grazing angles, whose arcs touch them at one point and otherwise cross free space: the car
+park's completeness fell from 0.901 to 0.893 and the parked cars' observed ends from 0.64 to
+0.47 of their outline in the ultrasonic-only drive (``benchmarks/bench_evidence.py``, the parking
+scene with its earlier 1.9 m lane).
 
 **Free space beyond the first echo.** A lobe's free space ends at its first echo, so the ground
 between a parked car's bumper and the kerb behind a gap, whose lobes always hold the nearer
@@ -243,7 +230,7 @@ def split_patch(patch: Patch) -> tuple[Patch, Patch | None]:
 
 
 def explained(obstacle: Patch, belief_logodds: NDArray[np.float32], params: FusionParams) -> Patch:
-    """The obstacle patch with each cell's strength scaled by ``min(1, O_i / min(1, max_j O_j))`` (module doc).
+    """The obstacle patch with each cell's strength scaled by ``min(1, P_i / min(0.5, max_j P_j))`` (module doc).
 
     Args:
         obstacle: positive increments of one reading (from :func:`split_patch`).
@@ -254,9 +241,8 @@ def explained(obstacle: Patch, belief_logodds: NDArray[np.float32], params: Fusi
     cells = obstacle.observed
     if not cells.any():
         return obstacle
-    # odds O = P / (1 - P) = exp(log-odds): scale min(1, O_i / min(1, max_j O_j)), in log-odds
-    belief = belief_logodds[cells].astype(np.float64)
-    scale = np.exp(np.minimum(0.0, belief - min(0.0, float(belief.max()))))
+    belief = expit(belief_logodds[cells])
+    scale = np.minimum(1.0, belief / min(0.5, float(belief.max())))
     # invert P(occ) = 0.5 + (hit_p - 0.5) s: below reading_max_p the increment was not clipped
     p = expit(obstacle.logodds[cells])
     strength = (p - 0.5) / (params.hit_p - 0.5)

@@ -63,12 +63,12 @@ def test_arc_over_unknown_or_occupied_cells_keeps_its_strength() -> None:
         np.testing.assert_allclose(strengths_of(out), [0.8, 0.5, 0.16], rtol=1e-5)
 
 
-def test_cells_seen_free_get_their_odds() -> None:
+def test_cells_seen_free_get_their_belief_over_one_half() -> None:
     low = clamp_bounds(PARAMS)[0]  # saturated free: P = 0.12
     arc = arc_patch([0.8, 0.8, 0.8])
     out = explained(arc, np.array([[low, float(logit(0.3)), 3.0]], dtype=np.float32), PARAMS)
-    # by hand: 0.8 * (0.12 / 0.88), 0.8 * (0.3 / 0.7), 0.8 (odds relative to an unknown cell's 1)
-    np.testing.assert_allclose(strengths_of(out), [0.8 * 0.12 / 0.88, 0.8 * 3 / 7, 0.8], rtol=1e-4)
+    # by hand: 0.8 * 0.12 / 0.5, 0.8 * 0.3 / 0.5, 0.8
+    np.testing.assert_allclose(strengths_of(out), [0.192, 0.48, 0.8], rtol=1e-4)
 
 
 def test_an_arc_wholly_in_free_space_keeps_full_strength_on_its_least_free_cell() -> None:
@@ -76,9 +76,7 @@ def test_an_arc_wholly_in_free_space_keeps_full_strength_on_its_least_free_cell(
     out = explained(
         arc, np.array([[float(logit(0.12)), float(logit(0.3)), float(logit(0.2))]], dtype=np.float32), PARAMS
     )
-    # by hand: odds 0.12 / 0.88, 0.3 / 0.7 (the least free cell's, full strength), 0.2 / 0.8
-    most = 0.3 / 0.7
-    np.testing.assert_allclose(strengths_of(out), [0.9 * (0.12 / 0.88) / most, 0.9, 0.9 * 0.25 / most], rtol=1e-4)
+    np.testing.assert_allclose(strengths_of(out), [0.9 * 0.12 / 0.3, 0.9, 0.9 * 0.2 / 0.3], rtol=1e-4)
 
 
 @settings(max_examples=60, deadline=None)
@@ -156,8 +154,8 @@ def test_grid_holds_the_echo_then_fuses_it_explained_by_later_free_space() -> No
     assert logodds_at(grid, 0.55, 2.05) == pytest.approx(float(logit(0.82)), abs=1e-5)
     assert logodds_at(grid, 0.55, 2.05) == pytest.approx(logodds_at(plain, 0.55, 2.05), abs=1e-5)
     # x = 2.55: five free readings saturated it (P = 0.12) before the echo was fused; its
-    # strength is scaled by its odds 0.12 / 0.88, and the sixth free reading came after it
-    scaled = float(logit(0.5 + 0.4 * 0.8 * 0.12 / 0.88))
+    # strength is scaled by 0.12 / 0.5, and the sixth free reading came after it
+    scaled = float(logit(0.5 + 0.4 * 0.8 * 0.12 / 0.5))
     expected = max(lo, lo + scaled + float(logit(0.4)))
     assert logodds_at(grid, 2.55, 2.05) == pytest.approx(expected, abs=1e-4)
     # without explaining away the echo came first and the same six free readings leave more of it
