@@ -65,6 +65,7 @@ from numpy.typing import NDArray
 
 from fencesctl.core.errors import FencesValidationError, LogReadError, OutputError, SchemaError
 from fencesctl.core.fences import NO_PARENT, ContourClass, ContourKind, Fences, Label
+from fencesctl.io.arrow_columns import binary_array, numpy_array, string_array
 from fencesctl.io.atomic import atomic_path, join_writer_thread, unwind
 from fencesctl.io.schemas import table_definition
 
@@ -179,16 +180,16 @@ def _members(enum: _CodeEnum) -> list[tuple[int, str]]:
 
 
 def _codes_to_text(codes: NDArray[Any], enum: _CodeEnum) -> pa.Array:
-    names = pa.array([text for _, text in _members(enum)])
+    names = string_array([text for _, text in _members(enum)])
     position = {code: i for i, (code, _) in enumerate(_members(enum))}
     lookup = np.full(max(position) + 1, -1, dtype=np.int32)
     lookup[list(position)] = list(position.values())
-    return pc.take(names, pa.array(lookup[codes.astype(np.intp)]))
+    return pc.take(names, numpy_array(lookup[codes.astype(np.intp)]))
 
 
 def _text_to_codes(column: pa.ChunkedArray | pa.Array, enum: _CodeEnum, where: str) -> NDArray[np.int8]:
     members = _members(enum)
-    index = pc.index_in(column, value_set=pa.array([text for _, text in members]))
+    index = pc.index_in(column, value_set=string_array([text for _, text in members]))
     if index.null_count:
         bad = pc.filter(column, pc.is_null(index))[0].as_py()
         msg = f"{where}: unknown value {bad!r}; expected one of {[text for _, text in members]}"
@@ -283,13 +284,13 @@ def _bbox(coords: NDArray[np.float64], offsets: NDArray[np.int64]) -> pa.StructA
     starts = offsets[:-1]
     lo = np.minimum.reduceat(coords, starts, axis=0) if starts.size else np.zeros((0, 2))
     hi = np.maximum.reduceat(coords, starts, axis=0) if starts.size else np.zeros((0, 2))
-    arrays = [pa.array(lo[:, 0]), pa.array(lo[:, 1]), pa.array(hi[:, 0]), pa.array(hi[:, 1])]
+    arrays = [numpy_array(lo[:, 0]), numpy_array(lo[:, 1]), numpy_array(hi[:, 0]), numpy_array(hi[:, 1])]
     return pa.StructArray.from_arrays(arrays, fields=list(_ARROW_TYPES["bbox"]))
 
 
 def _repeat_text(values: list[str], counts: NDArray[np.int64]) -> pa.Array:
     """One string per set repeated ``counts`` times, as a dictionary take (no per-row Python)."""
-    return pc.take(pa.array(values, type=pa.string()), pa.array(np.repeat(np.arange(len(values)), counts)))
+    return pc.take(string_array(values), numpy_array(np.repeat(np.arange(len(values)), counts)))
 
 
 class _TableFile:
@@ -513,16 +514,16 @@ class FencesParquetWriter:
         vertex_contour = np.repeat(np.arange(counts.size), counts)
 
         columns_v = {
-            "set_id": pa.array(np.repeat(set_ids, n_v)),
-            "stamp_ns": pa.array(np.repeat(stamps, n_v)),
+            "set_id": numpy_array(np.repeat(set_ids, n_v)),
+            "stamp_ns": numpy_array(np.repeat(stamps, n_v)),
             "source": _repeat_text(sources, n_v),
             "frame_id": _repeat_text(frames, n_v),
-            "contour_id": pa.array(contour_id[vertex_contour]),
-            "vertex_index": pa.array((np.arange(offsets[-1]) - offsets[vertex_contour]).astype(np.int32)),
-            "x_m": pa.array(coords[:, 0]),
-            "y_m": pa.array(coords[:, 1]),
-            "sigma_m": pa.array(np.concatenate([s.sigma_m for s in sets])),
-            "existence": pa.array(np.concatenate([s.existence for s in sets])),
+            "contour_id": numpy_array(contour_id[vertex_contour]),
+            "vertex_index": numpy_array((np.arange(offsets[-1]) - offsets[vertex_contour]).astype(np.int32)),
+            "x_m": numpy_array(coords[:, 0]),
+            "y_m": numpy_array(coords[:, 1]),
+            "sigma_m": numpy_array(np.concatenate([s.sigma_m for s in sets])),
+            "existence": numpy_array(np.concatenate([s.existence for s in sets])),
             "label": _codes_to_text(np.concatenate([s.label for s in sets]), Label),
         }
         self._vertices.append(self._table(self._vertices.schema, columns_v))
@@ -539,29 +540,30 @@ class FencesParquetWriter:
         # (holes as interior rings) is the free area
         is_hole = (_depth(parent_index) % 2 == 1) & (parent_index >= 0)
         same_class = is_hole & (contour_class == contour_class[np.maximum(parent_index, 0)])
-        class_text = pc.if_else(pa.array(same_class), HOLE_CLASS, _codes_to_text(contour_class, ContourClass))
+        hole = string_array([HOLE_CLASS])[0]  # an Arrow scalar: a Python str would be converted by pa.scalar
+        class_text = pc.if_else(numpy_array(same_class), hole, _codes_to_text(contour_class, ContourClass))
         viewpoints = np.array(
             [s.viewpoint if s.viewpoint is not None else (np.nan,) * 3 for s in sets], dtype=np.float64
         )
         per_contour = np.repeat(viewpoints.reshape(-1, 3), n_c, axis=0)
         columns_c = {
-            "set_id": pa.array(np.repeat(set_ids, n_c)),
-            "stamp_ns": pa.array(np.repeat(stamps, n_c)),
+            "set_id": numpy_array(np.repeat(set_ids, n_c)),
+            "stamp_ns": numpy_array(np.repeat(stamps, n_c)),
             "source": _repeat_text(sources, n_c),
             "frame_id": _repeat_text(frames, n_c),
             **{
-                name: pa.array(per_contour[:, k], mask=np.isnan(per_contour[:, k]))
+                name: numpy_array(per_contour[:, k], mask=np.isnan(per_contour[:, k]))
                 for k, name in enumerate(VIEWPOINT_COLUMNS)
             },
-            "contour_id": pa.array(contour_id),
+            "contour_id": numpy_array(contour_id),
             "kind": _codes_to_text(kind, ContourKind),
             "class": class_text,
-            "parent_id": pa.array(parent_id, mask=parent_id == NO_PARENT),
-            "n_vertices": pa.array(counts.astype(np.int32)),
-            "length_m": pa.array(length_m),
-            "area_m2": pa.array(area_m2),
+            "parent_id": numpy_array(parent_id, mask=parent_id == NO_PARENT),
+            "n_vertices": numpy_array(counts.astype(np.int32)),
+            "length_m": numpy_array(length_m),
+            "area_m2": numpy_array(area_m2),
             "bbox": _bbox(coords, offsets),
-            "geometry": pa.array(wkb, type=pa.binary()),
+            "geometry": binary_array(wkb.tolist()),
         }
         self._contours.append(self._table(self._contours.schema, columns_c))
 
