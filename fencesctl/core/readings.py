@@ -26,6 +26,10 @@ class BeamStatus(IntEnum):
     INVALID = 2
 
 
+_FEW_ECHOES = 16
+"""Up to this many echoes, finiteness is checked on Python floats (faster than numpy's calls on a tiny array)."""
+
+
 def _where(topic: str, index: int) -> str:
     return f"topic {topic!r} message {index}" if topic else f"message {index}"
 
@@ -110,22 +114,31 @@ class UltrasonicReading:
     index: int = 0
 
     def __post_init__(self) -> None:
-        where = _where(self.topic, self.index)
-        e = np.sort(np.asarray(self.echoes_m, dtype=np.float64).reshape(-1))
-        if not np.all(np.isfinite(e)):
+        # one reading per message and a handful of echoes (36,000 readings on a 300 s street):
+        # checks on plain floats, the message text (naming topic and message) only on failure
+        e = self.echoes_m
+        if not (isinstance(e, np.ndarray) and e.ndim == 1 and e.dtype == np.float64):
+            e = np.asarray(e, dtype=np.float64).reshape(-1)
+        e = np.sort(e)  # a copy: the caller's array is neither reordered nor made read-only
+        finite = all(map(math.isfinite, e.tolist())) if e.size <= _FEW_ECHOES else bool(np.isfinite(e).all())
+        if not finite:
+            where = _where(self.topic, self.index)
             msg = f"{where}: field 'ranges' holds non-finite echoes {e[~np.isfinite(e)].tolist()}"
             raise ReadingError(msg)
         e.setflags(write=False)
         object.__setattr__(self, "echoes_m", e)
-        if not (math.isfinite(self.max_range_m) and self.max_range_m > 0):
-            msg = f"{where}: field 'max_range' is {self.max_range_m!r}, expected finite > 0"
+        hi, lo, fov = self.max_range_m, self.min_range_m, self.field_of_view_rad
+        if math.isfinite(hi) and hi > 0 and math.isfinite(lo) and 0 <= lo < hi and math.isfinite(fov) and fov >= 0:
+            return
+        where = _where(self.topic, self.index)
+        if not (math.isfinite(hi) and hi > 0):
+            msg = f"{where}: field 'max_range' is {hi!r}, expected finite > 0"
             raise ReadingError(msg)
-        if not (math.isfinite(self.min_range_m) and 0 <= self.min_range_m < self.max_range_m):
-            msg = f"{where}: field 'min_range' is {self.min_range_m!r}, expected 0 <= min_range < max_range"
+        if not (math.isfinite(lo) and 0 <= lo < hi):
+            msg = f"{where}: field 'min_range' is {lo!r}, expected 0 <= min_range < max_range"
             raise ReadingError(msg)
-        if not (math.isfinite(self.field_of_view_rad) and self.field_of_view_rad >= 0):
-            msg = f"{where}: field 'field_of_view' is {self.field_of_view_rad!r}, expected finite >= 0"
-            raise ReadingError(msg)
+        msg = f"{where}: field 'field_of_view' is {fov!r}, expected finite >= 0"
+        raise ReadingError(msg)
 
 
 @dataclass(frozen=True)
