@@ -520,18 +520,25 @@ class _McapSource(LogSource):
                 raise LogReadError(msg) from err
             candidates[enc].append(cid)
         for enc, parsed in typs.items():
-            default = self._default if enc == "cdr" else ros1_typestore()
+            if not candidates[enc]:
+                continue
             store = get_typestore(Stores.EMPTY)
             try:
                 store.register(parsed)
             except Exception as err:
                 msg = f"{self.path}: conflicting message definitions in the file: {_describe(err)}"
                 raise LogReadError(msg) from err
+            # the default store only for a type the file does not define: the ROS 1 store takes
+            # 0.14 s to build, and a ROS 2 log whose schemas define every type never needs it
+            default: Typestore | None = None
             for cid in candidates[enc]:
                 name = self._msgtype(self._channels[cid])
                 if name in store.fielddefs:
                     self._decoders[cid] = (store, name, enc == "ros1")
-                elif name in default.fielddefs:
+                    continue
+                if default is None:
+                    default = self._default if enc == "cdr" else ros1_typestore()
+                if name in default.fielddefs:
                     self._decoders[cid] = (default, name, enc == "ros1")
 
     @property

@@ -10,10 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.writer import IndexType, Writer
+from rosbags.typesys.store import Typestore
 
 from fencesctl.core.errors import LogReadError
+from fencesctl.io import reader
 from fencesctl.io.reader import detect_format, open_log
-from fencesctl.io.schemas import typestore
+from fencesctl.io.schemas import ros1_typestore, typestore
 from fencesctl.testing_logs import LASER_SCAN, RANGE, TF_MESSAGE, Entry, laser_scan, range_msg, tf_message, write_log
 
 FORMATS = [
@@ -209,3 +211,48 @@ def test_memory_stays_flat_for_a_ten_times_longer_log(tmp_path: Path, fmt: str, 
     assert (n1, n10) == (100, 1000)
     # the long log holds 16 MB of scans; reading it must not hold them
     assert peak10 < 2 * peak1 + 1_000_000, (peak1, peak10)
+
+
+def _mcap_one_scan(path: Path, *, encoding: str, schema_text: bytes) -> None:
+    """An MCAP file with one LaserScan on ``/scan`` in ``encoding`` (``cdr`` or ``ros1``)."""
+    ros1 = encoding == "ros1"
+    store = ros1_typestore() if ros1 else typestore()
+    message = laser_scan(T0, np.arange(5.0) + 1.0)
+    if ros1:
+        message = ros1_typestore().types[LASER_SCAN](**{**message.__dict__, "header": _ros1_header(message.header)})
+    data = bytes(store.serialize_ros1(message, LASER_SCAN) if ros1 else store.serialize_cdr(message, LASER_SCAN))
+    with path.open("wb") as f:
+        w = Writer(f)
+        w.start(profile="ros1" if ros1 else "ros2", library="test")
+        sid = w.register_schema(name=LASER_SCAN, encoding="ros1msg" if ros1 else "ros2msg", data=schema_text)
+        cid = w.register_channel(topic="/scan", message_encoding=encoding, schema_id=sid)
+        w.add_message(channel_id=cid, log_time=T0, publish_time=T0, data=data)
+        w.finish()  # type: ignore[no-untyped-call]
+
+
+def _ros1_header(header: object) -> object:
+    types = ros1_typestore().types
+    return types["std_msgs/msg/Header"](seq=0, stamp=header.stamp, frame_id=header.frame_id)  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize(
+    ("encoding", "own_schema", "ros1_store_built"),
+    [("cdr", True, False), ("cdr", False, False), ("ros1", False, True)],
+)
+def test_the_ros1_store_is_built_only_for_a_ros1_type_the_file_does_not_define(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, encoding: str, own_schema: bool, ros1_store_built: bool
+) -> None:
+    path = tmp_path / "scan.mcap"
+    text = typestore().generate_msgdef(LASER_SCAN, ros_version=2)[0].encode() if own_schema else b""
+    _mcap_one_scan(path, encoding=encoding, schema_text=text)
+    calls: list[int] = []
+
+    def counted() -> Typestore:
+        calls.append(1)
+        return ros1_typestore()
+
+    monkeypatch.setattr(reader, "ros1_typestore", counted)
+    with open_log(path) as log:
+        (message,) = list(log.messages(["/scan"]))
+    assert message.msg.ranges.tolist() == [1.0, 2.0, 3.0, 4.0, 5.0]  # decoded by the file's or a default store
+    assert bool(calls) == ros1_store_built
