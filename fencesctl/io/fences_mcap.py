@@ -192,6 +192,11 @@ class _McapFile:
     calls write, byte for byte. At most one batch is in flight; its error, if any, is raised
     by the next hand-over or by :meth:`finish`. Schemas and channels are registered only once
     the batch in flight is written (they are records of the same stream).
+
+    A message may be added as the :class:`Fences` set it shows: its ``foxglove.SceneUpdate`` is
+    encoded when its batch is handed over, with the batch's other sets in one
+    :func:`foxglove.scene_updates` call (the same bytes as one :func:`foxglove.scene_update`
+    per set, at the same place in the file).
     """
 
     def __init__(self, stream: IO[bytes], chunk_size: int, profile: str) -> None:
@@ -200,7 +205,7 @@ class _McapFile:
         self._schemas: dict[tuple[str, str], int] = {}
         self._channels: dict[str, int] = {}
         self.messages = 0
-        self._pending: list[tuple[int, int, bytes, int]] = []
+        self._pending: list[tuple[int, int, bytes | Fences, int]] = []
         self._thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fencesctl-mcap")
         self._in_flight: Future[None] | None = None
 
@@ -221,11 +226,17 @@ class _McapFile:
             )
         return self._channels[topic]
 
-    def add(self, channel_id: int, stamp_ns: int, data: bytes) -> None:
+    def add(self, channel_id: int, stamp_ns: int, data: bytes | Fences) -> None:
         self._pending.append((channel_id, stamp_ns, data, self.messages))
         self.messages += 1
         if len(self._pending) >= _BATCH_MESSAGES:
             self._hand_over()
+
+    @staticmethod
+    def _encoded(batch: list[tuple[int, int, bytes | Fences, int]]) -> list[tuple[int, int, bytes, int]]:
+        """``batch`` with each set's scene update encoded, all sets of the batch in one call."""
+        views = iter(foxglove.scene_updates([d for _, _, d, _ in batch if isinstance(d, Fences)]))
+        return [(c, t, next(views) if isinstance(d, Fences) else d, q) for c, t, d, q in batch]
 
     def _write(self, batch: list[tuple[int, int, bytes, int]]) -> None:
         add = self.writer.add_message
@@ -238,15 +249,17 @@ class _McapFile:
             job.result()
 
     def _hand_over(self) -> None:
-        self._wait()
         batch, self._pending = self._pending, []
-        self._in_flight = self._thread.submit(self._write, batch)
+        encoded = self._encoded(batch)  # on the caller's thread, while the previous batch is written
+        self._wait()
+        self._in_flight = self._thread.submit(self._write, encoded)
 
     def _drain(self) -> None:
         """Write every message added so far (the caller's thread waits)."""
-        self._wait()
         batch, self._pending = self._pending, []
-        self._write(batch)
+        encoded = self._encoded(batch)
+        self._wait()
+        self._write(encoded)
 
     def finish(self) -> None:
         """Write what is pending and the summary; the file is complete."""
@@ -406,7 +419,7 @@ class FencesMcapWriter:
         main.add(main.channel(topic, FENCES_MSGTYPE, "ros2msg"), fences.stamp_ns, data)
         if self._views is not None and view:
             channel = self._views.channel(scene_topic(fences.source), foxglove.SCENE_UPDATE, foxglove.ENCODING)
-            self._views.add(channel, fences.stamp_ns, foxglove.scene_update(fences))
+            self._views.add(channel, fences.stamp_ns, fences)  # encoded with its batch (see _McapFile)
 
     def write_grid(
         self,

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import functools
 import warnings
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -54,6 +54,7 @@ __all__ = [
     "grid_message",
     "scene_update",
     "scene_update_sdk",
+    "scene_updates",
     "schema",
     "vertex_colors",
 ]
@@ -103,6 +104,9 @@ def _palette() -> tuple[tuple[float, float, float], ...]:
 
 PALETTE = _palette()
 """RGB by code ``2 * contour_class + (label == field_of_view)``."""
+
+_PALETTE_RGB = np.asarray(PALETTE, dtype=np.float64)
+_PALETTE_RGB.setflags(write=False)
 
 
 def vertex_colors(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
@@ -216,6 +220,59 @@ def scene_update(fences: Fences, *, compiled: bool | None = None) -> bytes:
     entity = bytes(_entity(fences, []).encode())
     tag = scene_wire.TAGS["SceneUpdate.entities"]
     return bytes([tag]) + scene_wire.varint(len(entity) + len(lines)) + entity + lines
+
+
+def scene_updates(sets: Sequence[Fences]) -> list[bytes]:
+    """``[scene_update(f) for f in sets]``, the per-vertex and per-contour arithmetic done once for all sets.
+
+    The colours, rounded positions, mean alphas and thicknesses of every set are the same
+    elementwise and per-contour numpy steps as :func:`scene_update`'s, taken over the sets'
+    columns end to end (a per-contour ``reduceat`` sums the same vertices in the same order), so
+    each message is the same bytes; what stays per set is the entity (SDK) and the compiled line
+    writer. About 20 numpy calls of a few microseconds each are paid once per call instead of per
+    set. Without the compiled writer each set takes :func:`scene_update`.
+    """
+    if not sets:
+        return []
+    if not scene_wire.kernel_available():
+        return [scene_update(f) for f in sets]
+    n_v = np.array([f.n_vertices for f in sets], dtype=np.int64)
+    n_c = np.array([f.n_contours for f in sets], dtype=np.int64)
+    v_at = np.concatenate([[0], np.cumsum(n_v)]).tolist()
+    c_at = np.concatenate([[0], np.cumsum(n_c)]).tolist()
+    counts = np.concatenate([np.diff(f.offsets) for f in sets])
+    starts = np.concatenate([[0], np.cumsum(counts)])[:-1]
+    klass = np.concatenate([f.contour_class for f in sets]).astype(np.int64)
+    existence = np.concatenate([f.existence for f in sets])
+    code = 2 * klass[np.repeat(np.arange(counts.size), counts)] + (
+        np.concatenate([f.label for f in sets]) == _FIELD_OF_VIEW
+    ).astype(np.int64)
+    alpha = np.minimum(np.maximum(existence, MIN_ALPHA), 1.0)  # vertex_colors
+    alpha = np.round(alpha * ALPHA_STEPS) / ALPHA_STEPS
+    line_rgba = np.empty((counts.size, 4))
+    line_rgba[:, :3] = _PALETTE_RGB[2 * klass]
+    vertex_rgba = np.empty((alpha.size, 4))
+    vertex_rgba[:, :3] = _PALETTE_RGB[code]
+    vertex_rgba[:, 3] = np.rint(alpha * ALPHA_STEPS).astype(np.int64) / ALPHA_STEPS
+    xy = np.asarray(np.round(np.concatenate([f.coords for f in sets]) / VIEW_GRID_M) * VIEW_GRID_M, dtype=np.float64)
+    thickness = np.full(counts.size, FREE_SPACE_THICKNESS_M)
+    if counts.size:
+        line_rgba[:, 3] = np.add.reduceat(alpha, starts) / counts
+        mean_sigma = np.add.reduceat(np.concatenate([f.sigma_m for f in sets]), starts) / counts
+        obstacle = np.minimum(np.maximum(2.0 * mean_sigma, MIN_THICKNESS_M), MAX_THICKNESS_M)
+        thickness = np.where(klass == _OBSTACLE, obstacle, FREE_SPACE_THICKNESS_M)  # contour_thickness_m
+    is_loop = np.concatenate([f.kind for f in sets]) == _POLYGON
+    heads = _line_heads()
+    tag = bytes([scene_wire.TAGS["SceneUpdate.entities"]])
+    out: list[bytes] = []
+    for i, fences in enumerate(sets):
+        v0, v1, c0, c1 = v_at[i], v_at[i + 1], c_at[i], c_at[i + 1]
+        lines = scene_wire.lines_compiled(
+            fences.offsets, xy[v0:v1], thickness[c0:c1], line_rgba[c0:c1], vertex_rgba[v0:v1], is_loop[c0:c1], heads
+        )
+        entity = bytes(_entity(fences, []).encode())
+        out.append(tag + scene_wire.varint(len(entity) + len(lines)) + entity + lines)
+    return out
 
 
 def _lines_numpy(

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from mcap.writer import Writer
 
-from fencesctl.core import GridSpec, StampedPose
-from fencesctl.io import fences_mcap
+from fencesctl.core import Fences, GridSpec, StampedPose
+from fencesctl.io import fences_mcap, foxglove
 from fencesctl.io.fences_mcap import FencesMcapWriter, read_fences_mcap
 from fencesctl.testing import assert_fences_equal, sample_fences
 
@@ -51,7 +51,9 @@ def test_files_equal_direct_writes_whatever_the_batch(
         assert_fences_equal(got, want)
 
 
-def _direct_add(self: Any, channel_id: int, stamp_ns: int, data: bytes) -> None:
+def _direct_add(self: Any, channel_id: int, stamp_ns: int, data: bytes | Fences) -> None:
+    if isinstance(data, Fences):  # a set's view, encoded on its own: the reference of the batched encoding
+        data = foxglove.scene_update(data)
     self.writer.add_message(
         channel_id=channel_id, log_time=stamp_ns, publish_time=stamp_ns, data=data, sequence=self.messages
     )

@@ -11,6 +11,7 @@ import pytest
 from foxglove import messages as fm
 from google.protobuf import descriptor_pb2, descriptor_pool  # type: ignore[import-untyped]
 from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fencesctl.core import ContourClass, ContourKind, Fences, Label
 from fencesctl.io import foxglove, scene_wire
@@ -104,3 +105,19 @@ def test_sample_log_sets_equal_the_sdk(log: str) -> None:
     assert {ContourClass.FREE_SPACE, ContourClass.OBSTACLE} <= {int(c) for f in sets for c in f.contour_class}
     for fences in sets[::5]:
         _assert_sdk_bytes(fences)
+    assert foxglove.scene_updates(sets) == [foxglove.scene_update_sdk(f) for f in sets]
+
+
+@settings(max_examples=40, deadline=None)
+@given(sets=st.lists(fences_sets(max_contours=4, coord_limit_m=1e7), max_size=6))
+def test_scene_updates_of_many_sets_equal_one_update_per_set(sets: list[Fences]) -> None:
+    # empty sets among them; the per-contour sums of the pooled columns are the per-set sums
+    sets = [*sets, Fences.empty(stamp_ns=5, source="empty")]
+    assert foxglove.scene_updates(sets) == [foxglove.scene_update_sdk(f) for f in sets]
+    assert foxglove.scene_updates([]) == []
+
+
+def test_scene_updates_without_kernels_take_the_sdk(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(scene_wire, "kernel_available", lambda: False)
+    sets = [sample_fences(), sample_fences(stamp_ns=7, source="other")]
+    assert foxglove.scene_updates(sets) == [foxglove.scene_update_sdk(f) for f in sets]
