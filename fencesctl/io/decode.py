@@ -44,15 +44,17 @@ import math
 from collections import Counter
 from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from fencesctl.core.errors import PipelineConfigError, ReadingError
 from fencesctl.core.findings import Finding, Findings
 from fencesctl.core.readings import LaserScanReading, UltrasonicReading
-from fencesctl.io.reader import LogSource, Message
 from fencesctl.io.schemas import MULTI_ECHO_MSGTYPE
+
+if TYPE_CHECKING:  # annotations only: the pipeline config imports this module, and needs no log reader
+    from fencesctl.io.reader import LogSource, Message
 
 LASER_SCAN_MSGTYPE = "sensor_msgs/msg/LaserScan"
 RANGE_MSGTYPE = "sensor_msgs/msg/Range"

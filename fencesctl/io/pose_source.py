@@ -48,7 +48,7 @@ from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -58,7 +58,9 @@ from fencesctl.core.findings import Finding, Findings
 from fencesctl.core.poses import Poses, PoseStatus, PoseTrack, TransformTree, compose, find_loops, planar_yaw, se2_row
 from fencesctl.core.transforms import SE2
 from fencesctl.io.decode import ODOMETRY_MSGTYPE, POSE_STAMPED_MSGTYPE, role_of, stamp_ns
-from fencesctl.io.reader import LogSource
+
+if TYPE_CHECKING:  # annotations only: the pipeline config imports PoseConfig from here, and needs no log reader
+    from fencesctl.io.reader import LogSource
 
 PoseSourceName = Literal["auto", "tf", "odom", "pose"]
 _SOURCES = ("auto", "tf", "odom", "pose")
