@@ -10,7 +10,9 @@ the convert time, plus convert time as a multiple of the read-only baseline.
 ``--writers N``: also time, on the first N sensor sets of each log, the Foxglove scene update
 (columns + compiled field writer) against the SDK's one object per vertex
 (``scene_update_sdk``, the baseline), and the Fences CDR builder against rosbags' serialiser,
-interleaved, best of 5, in this process; prints the ratios (the bytes are checked equal).
+interleaved, best of 5, in this process; and the scene updates of 50 sets at a time
+(``scene_updates``, as the views writer encodes them) against one at a time; prints the ratios
+(the bytes are checked equal).
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ from fencesctl.pipeline.config import PipelineConfig, parse_config
 from fencesctl.pipeline.sensor_stage import SensorStage, plan_topics
 
 ROOT = Path(__file__).resolve().parent.parent
+_VIEW_BATCH = 50
+"""Sets per scene_updates call (the street's views file holds about 45 sets per 256-message hand-over)."""
 
 
 def read_only(log_path: Path, topics: list[str]) -> tuple[int, float]:
@@ -73,6 +77,20 @@ def writers(log_path: Path, n_sets: int, config: PipelineConfig) -> None:
             f"  {name}: {best[0] * 1e6:.1f} us per set against {best[1] * 1e6:.1f} us for the baseline "
             f"= {best[0] / best[1]:.2f}x ({len(sets)} sets, same bytes)"
         )
+    # the views writer's way: one scene_updates call for the sets of each hand-over batch
+    chunks = [sets[i : i + _VIEW_BATCH] for i in range(0, len(sets), _VIEW_BATCH)]
+    assert [b for chunk in chunks for b in foxglove.scene_updates(chunk)] == [foxglove.scene_update(f) for f in sets]
+    best = [float("inf"), float("inf")]
+    for _ in range(5):
+        start = time.perf_counter()
+        for chunk in chunks:
+            foxglove.scene_updates(chunk)
+        batched = (time.perf_counter() - start) / max(1, len(sets))
+        best = [min(best[0], batched), min(best[1], _best(foxglove.scene_update, sets))]
+    print(
+        f"  scene updates {_VIEW_BATCH} sets at a time: {best[0] * 1e6:.1f} us per set against {best[1] * 1e6:.1f} us "
+        f"one set at a time = {best[0] / best[1]:.2f}x (same bytes)"
+    )
 
 
 def main() -> None:
