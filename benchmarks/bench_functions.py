@@ -1,6 +1,7 @@
 """The functions on Fences against issue #15's targets, on simulated scenes.
 
     .venv/bin/python benchmarks/bench_functions.py [--work DIR] [--reuse] [--seed 4] [--only parking_us ...]
+        [--pipeline NAME|YAML] [--logs DIR]
 
 Simulates, with and without odometry drift (``fencesctl simulate --seed 4 [--no-drift]``):
 
@@ -8,7 +9,9 @@ Simulates, with and without odometry drift (``fencesctl simulate --seed 4 [--no-
   same drive with ultrasonic sensors only (``--sensors ultrasonic``);
 * ``street`` - the street scene, for the corridor;
 
-runs ``fencesctl run --pipeline street`` on each, then ``fencesctl functions parking`` (parking
+runs ``fencesctl run --pipeline street`` on each (``--pipeline``: another shipped pipeline or a
+YAML file, to measure a fusion setting; ``--logs DIR`` takes the logs an earlier ``--work`` simulated,
+so that the variant runs on the very same drives), then ``fencesctl functions parking`` (parking
 scenes; also ``--sensor-only``, in a hard-linked copy ``out_<tag>_sensor_only/``) or
 ``functions corridor`` (street) and ``fencesctl metrics functions --truth``, all as a user
 would, one subprocess each. Printed per scene: the scores against the targets (parking:
@@ -16,7 +19,10 @@ recall >= 0.9, precision 1.0, no space on a true object; corridor: median bounda
 0.3 m without drift, reported with drift) with ``ok`` / ``MISS``; per parking gap, the room the
 fused Fences leave in it (:func:`fencesctl.metrics.functions.gap_room` on the safe free space
 the finder searches: free share of the gap, the longest rectangle of the kind's depth it holds)
-so that a miss says whether the map or the finder is short, beside the room the truth says
+so that a miss says whether the map or the finder is short, and the same room of the free
+polygons alone with how far the finder grows the obstacle contours at each end of the gap
+(``sigma_factor`` x the contour's largest sigma + ``clearance_m``: where the free polygons hold
+more room than the safe free space, that growth is the limit), beside the room the truth says
 the rig could see free for every obstacle class and whether the gap therefore counts in the
 recall (:func:`fencesctl.metrics.functions.gaps_large_enough`); with drift also the map's room
 placed without drift where the vehicle passed the gap; the rig-blind recall over every gap at
@@ -49,6 +55,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import shapely
+from numpy.typing import NDArray
 
 from fencesctl.functions import DEFAULT_SIZES, FencesScene, ParkingParams
 from fencesctl.io.ground_truth import read_ground_truth, read_true_trajectory
@@ -104,10 +112,14 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
-def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> dict[str, Any]:
+def bench(
+    scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool, pipeline: str = "street", logs: Path | None = None
+) -> dict[str, Any]:
     tag = f"{scene.name}_{'drift' if drift else 'nodrift'}"
     log, out = work / f"{tag}.mcap", work / f"out_{tag}"
-    if not (reuse and log.exists()):
+    if logs is not None and (logs / log.name).is_file():  # the logs of another work folder, not simulated again
+        log = logs / log.name
+    elif not (reuse and log.exists()):
         sim: list[str | Path] = [
             "simulate",
             scene.scenario,
@@ -122,7 +134,7 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
         _run(*sim, *([] if drift else ["--no-drift"]))
     run_s, run_from = float("nan"), "measured"
     if not (reuse and (out / "summary.json").is_file()):
-        run_s, _ = _run("run", log, "-o", out, "--pipeline", "street", "--force")
+        run_s, _ = _run("run", log, "-o", out, "--pipeline", pipeline, "--force")
     else:  # reused: the time the run recorded itself (same machine, perhaps another load)
         run_s = float(json.loads((out / "summary.json").read_text())["seconds"]["total"])
         run_from = "summary.json"
@@ -144,6 +156,8 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
         # room where a matching space may lie: in the gap, up to 0.5 m beyond its aisle line
         truth = read_ground_truth(log)
         rooms = gap_room(fenced.safe, truth, sizes)
+        # the same on the free polygons alone: where it is longer, the obstacles' growth is the limit
+        free_rooms = gap_room(fenced.free, truth, sizes)
         local_rooms = _local_rooms(fenced.safe, truth, sizes, log, fused.frame_id) if drift else None
         # room the sensors could see free for every obstacle class (what fusion asks of a free
         # cell): no finder can do better than this; a gap counts in the recall when it holds
@@ -158,6 +172,7 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
         ends = np.stack([0.5 * (corners[:, 0] + corners[:, 3]), 0.5 * (corners[:, 1] + corners[:, 2])], axis=1)
         dist, _ = fenced.nearest_obstacle(ends.reshape(-1, 2))
         ends_seen = (dist.reshape(-1, 2) <= params.obstacle_reach_m).sum(axis=1)
+        growth = _end_growth(fenced, ends.reshape(-1, 2), params).reshape(-1, 2)
         # the paper's "sensors plugged straight into functions": the same search on the sensor
         # sets in 4 s windows, in a copy of the folder (hard links) so both results stay
         sensor_out = work / f"out_{tag}_sensor_only"
@@ -170,6 +185,8 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
             {
                 **r.as_dict(),
                 "ends_seen": int(k),
+                "free_room_m": free_rooms[i].room_length_m,
+                "end_growth_m": [float(v) for v in growth[i]],
                 "seen_room_m": o.room_length_m,
                 "counted": bool(counted[i]),
                 **({} if local_rooms is None else {"local_room_m": local_rooms[i]}),
@@ -178,6 +195,23 @@ def bench(scene: Scene, drift: bool, work: Path, *, seed: int, reuse: bool) -> d
             for i, (r, k, o) in enumerate(zip(rooms, ends_seen.tolist(), seen_rooms, strict=True))
         ]
     return result
+
+
+def _end_growth(fenced: FencesScene, points_m: NDArray[np.float64], params: ParkingParams) -> NDArray[np.float64]:
+    """Per point: how far the finder grows the obstacle contours within its obstacle reach (NaN: none).
+
+    The finder grows a whole contour by ``sigma_factor`` times the contour's *largest* sigma plus
+    ``clearance_m`` (:class:`~fencesctl.functions.FencesScene`), so one wide spot of a car's
+    outline (its corner) sets the margin along the whole face.
+    """
+    growth = params.sigma_factor * fenced.obstacle_sigma_m + params.clearance_m
+    out = np.full(points_m.shape[0], np.nan)
+    if growth.size == 0:
+        return out
+    near = shapely.dwithin(fenced.obstacle_lines[:, None], shapely.points(points_m)[None, :], params.obstacle_reach_m)
+    held = near.any(axis=0)
+    out[held] = np.max(np.where(near, growth[:, None], -np.inf), axis=0)[held]
+    return out
 
 
 def _local_rooms(safe: Any, truth: Any, sizes: Any, log: Path, frame_id: str) -> list[float]:
@@ -266,7 +300,9 @@ def report(r: dict[str, Any]) -> None:
                 f"    {g['name']:<16} {g['kind']:<13} true {g['length_m']:5.2f} m  free share {g['free_share']:.2f}  "
                 f"room {g['room_length_m']:5.2f} m (kind needs {need[g['kind']]:.1f}: "
                 f"{'map too short' if short else 'fits'}, far side {_fmt(g['room_far_side_m'])} m off the back line)  "
-                f"ends delimited in the map {g['ends_seen']}/2  room seen free for every class in truth "
+                f"ends delimited in the map {g['ends_seen']}/2  free polygons alone {g['free_room_m']:5.2f} m, "
+                f"obstacles grown by {_fmt(g['end_growth_m'][0])} / {_fmt(g['end_growth_m'][1])} m at the ends  "
+                f"room seen free for every class in truth "
                 f"{g['seen_room_m']:5.2f} m ({'counted in the recall' if g['counted'] else 'not counted'})"
                 + (f"  map room placed without drift {g['local_room_m']:5.2f} m" if "local_room_m" in g else "")
             )
@@ -287,6 +323,12 @@ def main() -> None:
     parser.add_argument("--reuse", action="store_true", help="keep logs / outputs already in --work")
     parser.add_argument("--seed", type=int, default=4)
     parser.add_argument("--only", nargs="*", default=[s.name for s in SCENES], choices=[s.name for s in SCENES])
+    parser.add_argument(
+        "--pipeline", default="street", help="pipeline of the runs: a shipped name or a YAML file (default: street)"
+    )
+    parser.add_argument(
+        "--logs", type=Path, default=None, help="take the simulated logs from this folder (another --work) when there"
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench_functions_") as tmp:
         work = args.work or Path(tmp)
@@ -295,7 +337,9 @@ def main() -> None:
             if scene.name not in args.only:
                 continue
             for drift in (False, True):
-                report(bench(scene, drift, work, seed=args.seed, reuse=args.reuse))
+                report(
+                    bench(scene, drift, work, seed=args.seed, reuse=args.reuse, pipeline=args.pipeline, logs=args.logs)
+                )
                 sys.stdout.flush()
 
 
