@@ -137,9 +137,13 @@ class RunConfig:
 
     Attributes:
         extract_every_s: also extract every so many seconds of log time (``null``: only at the end).
+        parallel: read, model and write the sensor sets in a second process while this one
+            fuses (on two or more cores; one core, or no ``fork``, runs everything in one
+            process); the outputs are the same byte for byte either way.
     """
 
     extract_every_s: float | None = None
+    parallel: bool = True
 
     def __post_init__(self) -> None:
         if self.extract_every_s is not None and not (math.isfinite(self.extract_every_s) and self.extract_every_s > 0):

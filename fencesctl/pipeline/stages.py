@@ -20,12 +20,11 @@ its sensor sets observe no grid cell, ``extract`` when its grid has no observed 
 from __future__ import annotations
 
 import json
-import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,6 +35,7 @@ from fencesctl.core.config import to_mapping
 from fencesctl.core.errors import FencesError, FencesValidationError, NothingUsableError
 from fencesctl.core.fences import NO_PARENT, ContourClass, Fences
 from fencesctl.core.grid import GridSpec
+from fencesctl.core.readings import StampedPose
 from fencesctl.extraction.extractor import extract_fences
 from fencesctl.fusion.batch import BATCH_SETS, FuseOptions, SetFuseError
 from fencesctl.fusion.logodds import expit
@@ -54,9 +54,11 @@ from fencesctl.io.grid_files import read_grid, write_grid
 from fencesctl.io.png import write_png
 from fencesctl.io.reader import open_log
 from fencesctl.metrics import fences_nbytes, grid_nbytes
+from fencesctl.pipeline import producer
 from fencesctl.pipeline.coarsen_stage import coarsen_set
 from fencesctl.pipeline.config import PipelineConfig, VisibilityConfig
-from fencesctl.pipeline.sensor_stage import SensorStage, StageClock
+from fencesctl.pipeline.run_sink import PeriodicExtraction, SensorWriter, fences_outputs
+from fencesctl.pipeline.sensor_stage import SensorStage, StageClock, TopicPlan
 from fencesctl.render.grid import render_grid
 
 Progress = Callable[[int], None]
@@ -106,14 +108,17 @@ def _noop(_: int) -> None:
     return None
 
 
-def _nothing_converted(log_path: Path, stage: SensorStage) -> NothingUsableError:
-    """The one line for a log none of whose readings became a non-empty sensor Fences set."""
-    if not stage.plans:
+def _nothing_converted(log_path: Path, plans: Sequence[TopicPlan], stage_summary: dict[str, Any]) -> NothingUsableError:
+    """The one line for a log none of whose readings became a non-empty sensor Fences set.
+
+    ``plans`` and ``stage_summary`` are the sensor stage's (:class:`SensorStage`).
+    """
+    if not plans:
         return NothingUsableError(
             f"{log_path}: no LiDAR or ultrasonic topic to convert (see 'fencesctl info {log_path}')"
         )
     parts = []
-    for topic, t in stage.summary()["topics"].items():
+    for topic, t in stage_summary["topics"].items():
         skipped = ", ".join(f"{reason} {n}" for reason, n in t["skipped"].items())
         empty = t["converted"]
         invalid = t["model_counts"].get("invalid_beams", 0)
@@ -130,16 +135,7 @@ def _require_observed(state: FusedState, what: str) -> None:
 
 
 def _outputs(outdir: Path, config: PipelineConfig, *, sensor_tables: bool = True) -> FencesOutputs:
-    o = config.outputs
-    tables = None if sensor_tables or not o.mcap else {FUSED_SOURCE}  # sensor sets stay in fences.mcap
-    return FencesOutputs(
-        outdir,
-        mcap=o.mcap,
-        parquet=o.parquet,
-        foxglove=o.foxglove and o.mcap,
-        sensor_geometry=o.sensor_geometry,
-        table_sources=tables,
-    )
+    return fences_outputs(outdir, config, sensor_tables=sensor_tables)
 
 
 @dataclass(frozen=True)
@@ -266,30 +262,6 @@ def _write_summary(outdir: Path, summary: dict[str, Any]) -> None:
         tmp.write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
 
 
-class ViewThrottle:
-    """Decides which sensor sets get a Foxglove view: at most one per source per period of log time."""
-
-    def __init__(self, period_s: float) -> None:
-        self.period_ns = round(period_s * 1e9)
-        self._last: dict[str, int] = {}
-
-    def __call__(self, fences: Fences) -> bool:
-        """Whether ``fences`` gets a view (and, if so, remember its stamp)."""
-        last = self._last.get(fences.source)
-        if last is not None and 0 <= fences.stamp_ns - last < self.period_ns:
-            return False
-        self._last[fences.source] = fences.stamp_ns
-        return True
-
-
-def _write_vehicle_pose(stage: SensorStage, stamp_ns: int, out: FencesOutputs, config: PipelineConfig) -> None:
-    """The vehicle's pose as a Foxglove frame transform, so viewers can follow the drive."""
-    if config.outputs.foxglove and config.outputs.mcap:
-        pose = stage.vehicle_pose(stamp_ns)
-        if pose is not None:
-            out.write_poses([pose])
-
-
 def convert(
     log_path: Path,
     outdir: Path,
@@ -316,18 +288,17 @@ def convert(
         stage = SensorStage(log, config)
         total(stage.expected_readings)
         with _outputs(staging, config) as out:
-            views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
-            for fences in stage:
+            writer = SensorWriter(out, config, every_set=True)
+            for fences, base in _stage_sets(stage):
                 t = time.perf_counter()
-                out.write(fences, view=views(fences))
-                _write_vehicle_pose(stage, fences.stamp_ns, out, config)
+                writer.write(fences, base)
                 clock.add("write", t)
                 n_sets += 1
                 non_empty += fences.n_vertices > 0
                 nbytes += fences_nbytes(fences)
                 progress(1)
             if non_empty == 0:
-                raise _nothing_converted(log_path, stage)
+                raise _nothing_converted(log_path, stage.plans, stage.summary())
             t = time.perf_counter()
         clock.add("write", t)  # closing flushes and renames
         written = [str(outdir / p.name) for p in out.paths]
@@ -402,18 +373,18 @@ def _grid_summary(grid: TiledGrid, state: FusedState) -> dict[str, Any]:
     }
 
 
-def _extract_and_write(
-    state: FusedState, config: PipelineConfig, stamp_ns: int, out: FencesOutputs, outdir: Path, *, picture: bool
-) -> tuple[Fences, int]:
+def _extract(state: FusedState, config: PipelineConfig, stamp_ns: int) -> tuple[Fences, int]:
+    """The fused set of ``state`` (coarsened with ``outputs.coarsen``) and its fine set's message bytes."""
     fused = extract_fences(state.probability, state.spec, config.extraction, observed=state.observed, stamp_ns=stamp_ns)
     fine_bytes = cdr_nbytes(fused)
     if config.outputs.coarsen.enabled:  # outputs.coarsen: the coarse set replaces the fine one
         fused = coarsen_set(fused, config.outputs.coarsen).fences
-    out.write(fused)
-    if picture and config.outputs.png:
-        image = render_grid(state.probability, state.spec, fused, observed=state.observed)
-        write_png(outdir / FENCES_PNG, image)
     return fused, fine_bytes
+
+
+def _fences_picture(state: FusedState, fused: Fences, config: PipelineConfig, outdir: Path) -> None:
+    if config.outputs.png:
+        write_png(outdir / FENCES_PNG, render_grid(state.probability, state.spec, fused, observed=state.observed))
 
 
 def _fused_summary(fused: Fences) -> dict[str, Any]:
@@ -450,7 +421,9 @@ def extract(grid_path: Path, outdir: Path, config: PipelineConfig, *, replace: b
     stamp = int(meta.get("stamp_ns", 0)) if isinstance(meta.get("stamp_ns", 0), int) else 0
     with staged_folder(outdir, replace=replace) as staging, _outputs(staging, config) as out:
         try:
-            fused, fine_bytes = _extract_and_write(state, config, stamp, out, staging, picture=True)
+            fused, fine_bytes = _extract(state, config, stamp)
+            out.write(fused)
+            _fences_picture(state, fused, config, staging)
         except FencesValidationError as err:
             msg = f"{path}: {err}"
             raise FencesValidationError(msg) from err
@@ -477,19 +450,91 @@ def run(
 ) -> dict[str, Any]:
     """Convert -> fuse -> extract in one streaming pass; writes everything and ``summary.json``.
 
-    ``recover``: read a truncated MCAP file up to the cut (see :func:`open_log`).
+    ``recover``: read a truncated MCAP file up to the cut (see :func:`open_log`). With
+    ``run.parallel`` on a machine with two or more cores the sensor side runs in a second
+    process (:mod:`fencesctl.pipeline.producer`); the files are the same byte for byte.
 
     Raises:
         NothingUsableError: no reading gave a set with a vertex, or no grid cell was observed
             (nothing is written).
     """
+    if config.run.parallel and producer.available():
+        return _run_parallel(log_path, outdir, config, progress, total, recover=recover, replace=replace)
+    return _run_sequential(log_path, outdir, config, progress, total, recover=recover, replace=replace)
+
+
+@dataclass
+class _Counts:
+    """What the run loop counts of the sensor sets it fuses."""
+
+    sets: int = 0
+    non_empty: int = 0
+    sensor_bytes: int = 0
+    extractions: int = 0
+
+
+class _FusedSink(Protocol):
+    def __call__(self, fused: Fences | None) -> None: ...
+
+
+def _fuse_stream(
+    sets: Iterable[tuple[Fences, StampedPose | None]],
+    grid: TiledGrid,
+    batches: _Batches,
+    config: PipelineConfig,
+    clock: StageClock,
+    progress: Progress,
+    write_sensor: Callable[[Fences, StampedPose | None], None] | None,
+    write_fused: _FusedSink,
+) -> _Counts:
+    """Fuse every set in log order, extracting the periodic sets as they fall due (``write_*``: where they go)."""
+    counts = _Counts()
+    periodic = PeriodicExtraction(config.run.extract_every_s)
+    for fences, base in sets:
+        due = periodic.before(fences.stamp_ns)
+        if due is not None:
+            t = time.perf_counter()
+            batches.fuse()
+            t = clock.add("fuse", t)
+            snapshot = _snapshot(grid)
+            fused = None
+            if snapshot.observed.any():
+                fused = _extract(snapshot, config, due)[0]
+                counts.extractions += 1
+            write_fused(fused)
+            clock.add("extract", t)
+        t = time.perf_counter()
+        if write_sensor is not None:
+            write_sensor(fences, base)
+            t = clock.add("write", t)
+        counts.sensor_bytes += fences_nbytes(fences)
+        counts.sets += 1
+        counts.non_empty += fences.n_vertices > 0
+        batches.add(fences)
+        clock.add("fuse", t)
+        periodic.after(fences.stamp_ns)
+        progress(1)
+    return counts
+
+
+def _stage_sets(stage: SensorStage) -> Iterator[tuple[Fences, StampedPose | None]]:
+    for batch in stage.batches():
+        yield from batch
+
+
+def _run_sequential(
+    log_path: Path,
+    outdir: Path,
+    config: PipelineConfig,
+    progress: Progress,
+    total: Total,
+    *,
+    recover: bool,
+    replace: bool,
+) -> dict[str, Any]:
+    """:func:`run` in this process alone: read, model, fuse, extract and write one after the other."""
     start = time.perf_counter()
     clock = StageClock()
-    every_ns = None if config.run.extract_every_s is None else round(config.run.extract_every_s * 1e9)
-    sensor_bytes = 0
-    n_sets = 0
-    extractions = 0
-    non_empty = 0
     with open_log(log_path, recover=recover) as log, staged_folder(outdir, replace=replace) as staging:
         duration_ns = log.duration_ns
         stage = SensorStage(log, config)
@@ -497,52 +542,29 @@ def run(
         plan = _plan_from_stage(stage, config)
         grid = _grid_for(log_path, config, stage.frame_id or "", plan.layers)
         with _outputs(staging, config, sensor_tables=config.outputs.sensor_tables) as out:
-            next_extract: int | None = None
-            # a periodic set is extracted once every reading of its stamp is fused (several sensors
-            # share a stamp): when a later reading arrives, or as the final set at the log's end
-            due: int | None = None
-            views = ViewThrottle(config.outputs.foxglove_sensor_period_s)
+            writer = SensorWriter(out, config)
+
+            def write_fused(fused: Fences | None) -> None:
+                if fused is not None:
+                    out.write(fused)
+
             batches = _Batches(grid, plan, f"{log_path}: topic")
-            for fences in stage:
-                if due is not None and fences.stamp_ns > due:
-                    t = time.perf_counter()
-                    batches.fuse()
-                    t = clock.add("fuse", t)
-                    snapshot = _snapshot(grid)
-                    if snapshot.observed.any():
-                        _extract_and_write(snapshot, config, due, out, staging, picture=False)
-                        extractions += 1
-                    due = None
-                    clock.add("extract", t)
-                t = time.perf_counter()
-                if config.outputs.sensor_fences:
-                    out.write(fences, view=views(fences))
-                    _write_vehicle_pose(stage, fences.stamp_ns, out, config)
-                    t = clock.add("write", t)
-                sensor_bytes += fences_nbytes(fences)
-                n_sets += 1
-                non_empty += fences.n_vertices > 0
-                batches.add(fences)
-                t = clock.add("fuse", t)
-                if every_ns is not None:
-                    next_extract = fences.stamp_ns + every_ns if next_extract is None else next_extract
-                    if fences.stamp_ns >= next_extract:
-                        due = fences.stamp_ns
-                        next_extract += every_ns * max(1, math.ceil((fences.stamp_ns - next_extract + 1) / every_ns))
-                progress(1)
-            if non_empty == 0:
-                raise _nothing_converted(log_path, stage)
+            counts = _fuse_stream(_stage_sets(stage), grid, batches, config, clock, progress, writer.write, write_fused)
+            if counts.non_empty == 0:
+                raise _nothing_converted(log_path, stage.plans, stage.summary())
             t = time.perf_counter()
             batches.fuse()
             grid.flush()
             t = clock.add("fuse", t)
             state = _snapshot(grid)
-            _require_observed(state, f"{log_path}: {n_sets} sensor sets")
+            _require_observed(state, f"{log_path}: {counts.sets} sensor sets")
             last = stage.last_stamp_ns or 0
             # a periodic set still due is at the last stamp (due <= last, and nothing came later):
             # the final set is that set, written once
-            fused, fine_bytes = _extract_and_write(state, config, last, out, staging, picture=True)
-            extractions += 1
+            fused, fine_bytes = _extract(state, config, last)
+            out.write(fused)
+            _fences_picture(state, fused, config, staging)
+            counts.extractions += 1
             t = clock.add("extract", t)
             if config.outputs.mcap:
                 out.write_grid(state.probability, state.spec, stamp_ns=last, observed=state.observed)
@@ -552,16 +574,84 @@ def run(
         meta = {"fencesctl": __version__, "log": str(log_path), "stamp_ns": last, "fusion": to_mapping(config.fusion)}
         _write_grid_outputs(staging, state, config, last, meta)
         clock.add("write", t)
-        summary = _run_summary(
-            stage, grid, state, plan, fused, fine_bytes, config, duration_ns, n_sets, sensor_bytes, extractions
-        )
+        summary = _run_summary(stage.summary(), grid, state, plan, fused, fine_bytes, config, duration_ns, counts)
         summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
         _write_summary(staging, summary)
     return summary
 
 
+def _run_parallel(
+    log_path: Path,
+    outdir: Path,
+    config: PipelineConfig,
+    progress: Progress,
+    total: Total,
+    *,
+    recover: bool,
+    replace: bool,
+) -> dict[str, Any]:
+    """:func:`run` on two cores: the sensor side and its files in a producer process, fusion here.
+
+    Seconds per stage are each process's own: ``read_decode``, ``poses``, ``models`` and most of
+    ``write`` (the Fences files) are the producer's and overlap ``fuse`` and ``extract``, so
+    they add up to more than ``total``.
+    """
+    start = time.perf_counter()
+    clock = StageClock()
+    with producer.Producer(log_path, config, recover=recover) as remote:
+        started = remote.started()
+        total(started.expected_readings)
+        plan = FusionPlan.for_sources(config, {p.source: (p.topic, p.model) for p in started.plans})
+        with staged_folder(outdir, replace=replace) as staging:
+            grid = _grid_for(log_path, config, started.frame_id or "", plan.layers)
+            remote.open(staging)
+            batches = _Batches(grid, plan, f"{log_path}: topic")
+            sets = ((fences, None) for fences in remote.sets())
+            counts = _fuse_stream(sets, grid, batches, config, clock, progress, None, remote.fused)
+            ended = remote.ended
+            if ended is None:  # the stream ended without the producer's summary
+                msg = f"{log_path}: the producer process ended its sets without a summary"
+                raise FencesError(msg)
+            if counts.non_empty == 0:
+                raise _nothing_converted(log_path, started.plans, ended.summary)
+            t = time.perf_counter()
+            batches.fuse()
+            grid.flush()
+            t = clock.add("fuse", t)
+            state = _snapshot(grid)
+            _require_observed(state, f"{log_path}: {counts.sets} sensor sets")
+            last = ended.last_stamp_ns or 0
+            fused, fine_bytes = _extract(state, config, last)
+            probability = state.probability
+            remote.final(fused, probability, state.spec, state.observed, last)
+            _fences_picture(state, fused, config, staging)
+            counts.extractions += 1
+            t = clock.add("extract", t)
+            meta = {
+                "fencesctl": __version__,
+                "log": str(log_path),
+                "stamp_ns": last,
+                "fusion": to_mapping(config.fusion),
+            }
+            _write_grid_outputs(staging, state, config, last, meta)
+            clock.add("write", t)
+            closed = remote.closed()
+            for name, seconds in closed.seconds.items():
+                clock.seconds[name] = clock.seconds.get(name, 0.0) + seconds
+            summary = _run_summary(
+                ended.summary, grid, state, plan, fused, fine_bytes, config, started.duration_ns, counts
+            )
+            summary["seconds"] = {
+                **summary["seconds"],
+                **clock.as_dict(),
+                "total": round(time.perf_counter() - start, 4),
+            }
+            _write_summary(staging, summary)
+    return summary
+
+
 def _run_summary(
-    stage: SensorStage,
+    stage_summary: dict[str, Any],
     grid: TiledGrid,
     state: FusedState,
     plan: FusionPlan,
@@ -569,19 +659,17 @@ def _run_summary(
     fine_bytes: int,
     config: PipelineConfig,
     duration_ns: int,
-    n_sets: int,
-    sensor_bytes: int,
-    extractions: int,
+    counts: _Counts,
 ) -> dict[str, Any]:
-    summary = stage.summary()
+    summary = dict(stage_summary)
     grid_info = _grid_summary(grid, state)
     summary.update(
         {
             "fencesctl": __version__,
             "duration_s": round(duration_ns / 1e9, 6),
-            "sets_converted": n_sets,
-            "sensor_fences_bytes": sensor_bytes,
-            "extractions": extractions,
+            "sets_converted": counts.sets,
+            "sensor_fences_bytes": counts.sensor_bytes,
+            "extractions": counts.extractions,
             "extraction_method": config.extraction.method,
             "fusion": plan.as_dict(),
             "repeat_views_skipped": dict(sorted(grid.repeat_views.items())),

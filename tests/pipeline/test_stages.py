@@ -200,7 +200,7 @@ def test_cached_mounts_give_the_same_poses(room: Path) -> None:
 
 def test_view_throttle_per_source() -> None:
     from fencesctl.core import Fences
-    from fencesctl.pipeline.stages import ViewThrottle
+    from fencesctl.pipeline.run_sink import ViewThrottle
 
     throttle = ViewThrottle(0.2)
     stamps = [0, 100_000_000, 200_000_000, 250_000_000, 400_000_000, 150_000_000]

@@ -1,0 +1,100 @@
+"""The two-process run (sensor side in a producer process) writes the files of the one-process run."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from fencesctl.core.errors import FencesError, LogReadError, NothingUsableError
+from fencesctl.io.reader import MCAP_MAGIC
+from fencesctl.pipeline import producer, stages
+from fencesctl.pipeline.config import PIPELINES_DIR, PipelineConfig, load_config
+from fencesctl.pipeline.run_sink import PeriodicExtraction
+
+SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
+
+
+def _run(log: Path, out: Path, config: PipelineConfig, *, parallel: bool, monkeypatch: pytest.MonkeyPatch) -> Any:
+    # the two-process path is taken wherever fork exists, also on a one-core CI machine
+    monkeypatch.setattr(producer, "available", lambda: parallel)
+    return stages.run(log, out, replace(config, run=replace(config.run, parallel=parallel)))
+
+
+def _without_timings(summary: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in summary.items() if k != "seconds"}
+
+
+@pytest.mark.parametrize(
+    ("log", "pipeline"),
+    [
+        ("street.mcap", "street"),  # LiDAR + ultrasonic, a periodic fused set every 5 s, held echo arcs
+        ("car_park.bag", None),  # ROS 1 bag, default pipeline: the fused set at the end only
+    ],
+)
+def test_parallel_run_writes_the_files_of_the_sequential_run(
+    log: str, pipeline: str | None, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    config = load_config(PIPELINES_DIR / f"{pipeline}.yaml") if pipeline else PipelineConfig()
+    one = _run(SAMPLES / log, tmp_path / "one", config, parallel=False, monkeypatch=monkeypatch)
+    two = _run(SAMPLES / log, tmp_path / "two", config, parallel=True, monkeypatch=monkeypatch)
+    names = sorted(p.name for p in (tmp_path / "one").iterdir())
+    assert names == sorted(p.name for p in (tmp_path / "two").iterdir())
+    assert "fences.mcap" in names
+    assert "vertices.parquet" in names
+    for name in names:
+        a, b = (tmp_path / side / name for side in ("one", "two"))
+        if name == "summary.json":
+            assert _without_timings(json.loads(a.read_text())) == _without_timings(json.loads(b.read_text()))
+        else:
+            assert a.read_bytes() == b.read_bytes(), name
+    with np.load(tmp_path / "one" / "grid.npz") as ga, np.load(tmp_path / "two" / "grid.npz") as gb:
+        assert sorted(ga.files) == sorted(gb.files)
+        for key in ga.files:
+            assert np.array_equal(ga[key], gb[key]), key
+    assert _without_timings(one) == _without_timings(two)
+    if pipeline == "street":
+        assert one["extractions"] > 1  # periodic sets were written between the sensor sets
+
+
+def test_producer_errors_are_raised_with_their_own_type_and_message(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    bad = tmp_path / "corrupt.mcap"
+    bad.write_bytes(MCAP_MAGIC + b"\x01not really an mcap record" * 40)
+    errors = []
+    for parallel in (False, True):
+        out = tmp_path / f"out_{parallel}"
+        with pytest.raises(FencesError) as info:
+            _run(bad, out, PipelineConfig(), parallel=parallel, monkeypatch=monkeypatch)
+        errors.append((type(info.value), str(info.value)))
+        assert not out.exists() or not any(out.iterdir())
+    assert errors[0] == errors[1]
+    assert errors[0][0] is LogReadError
+
+
+def test_nothing_usable_is_the_same_outcome_in_both_paths(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    config = PipelineConfig()
+    config = replace(config, sensors=replace(config.sensors, auto=False))  # no topic is converted
+    messages = []
+    for parallel in (False, True):
+        with pytest.raises(NothingUsableError) as info:
+            _run(SAMPLES / "street.mcap", tmp_path / f"o{parallel}", config, parallel=parallel, monkeypatch=monkeypatch)
+        messages.append(str(info.value))
+    assert messages[0] == messages[1]
+    assert "no LiDAR or ultrasonic topic" in messages[0]
+
+
+def test_periodic_extraction_waits_for_every_set_of_its_stamp() -> None:
+    periodic = PeriodicExtraction(1.0)
+    decisions = []
+    for stamp in (0, 500_000_000, 1_000_000_000, 1_000_000_000, 1_200_000_000, 3_500_000_000, 3_600_000_000):
+        decisions.append(periodic.before(stamp))
+        periodic.after(stamp)
+    # due at 1.0 s (first stamp >= 0 + 1 s), extracted when 1.2 s arrives; next due at 3.5 s (>= 2 s)
+    assert decisions == [None, None, None, None, 1_000_000_000, None, 3_500_000_000]
+    assert all(PeriodicExtraction(None).before(s) is None for s in (0, 10**12))
