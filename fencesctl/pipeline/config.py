@@ -139,11 +139,13 @@ class RunConfig:
         extract_every_s: also extract every so many seconds of log time (``null``: only at the end).
         parallel: read, model and write the sensor sets in a second process while this one
             fuses (on two or more cores; one core, or no ``fork``, runs everything in one
-            process); the outputs are the same byte for byte either way.
+            process); the outputs are the same byte for byte either way. Off by default: on
+            the shared 2-core machine it was measured slower (the other core was busy; the
+            second process costs CPU of its own), see the README.
     """
 
     extract_every_s: float | None = None
-    parallel: bool = True
+    parallel: bool = False
 
     def __post_init__(self) -> None:
         if self.extract_every_s is not None and not (math.isfinite(self.extract_every_s) and self.extract_every_s > 0):

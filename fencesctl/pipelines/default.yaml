@@ -21,7 +21,7 @@ extraction:
   p_occupied: 0.7
 run:
   extract_every_s: null
-  parallel: true      # sensor side (read, models, sensor outputs) in a second process on 2+ cores; same files
+  parallel: false     # true: sensor side (read, models, sensor outputs) in a second process on 2+ cores; same files
 outputs:
   sensor_fences: true
   mcap: true
