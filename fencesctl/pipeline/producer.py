@@ -121,12 +121,65 @@ def _portable(err: BaseException) -> BaseException:
     return err
 
 
-def _freeze(fences: Fences) -> Fences:
-    """Make the arrays of a set that crossed the pipe read-only again, as :class:`Fences` keeps them."""
-    for value in vars(fences).values():
-        if isinstance(value, np.ndarray):
-            value.setflags(write=False)
-    return fences
+_VERTEX_COLUMNS = ("coords", "sigma_m", "existence", "label", "_vertex_contour")
+_CONTOUR_COLUMNS = ("kind", "contour_class", "contour_id", "parent_id")
+
+
+@dataclass(frozen=True)
+class PackedSets:
+    """A batch of sensor sets as pooled columns: one pickled array per field, not one object per set.
+
+    Pickling each :class:`Fences` took 47 us and unpickling 29 us a set (street sets); the
+    pooled columns cross the pipe as a dozen arrays, and :meth:`unpack` gives back sets equal
+    field for field (views into the pooled arrays, read-only like every set's), without
+    validating them again: they were validated where they were made.
+    """
+
+    vertices: list[int]
+    contours: list[int]
+    columns: dict[str, NDArray[Any]]
+    offsets: NDArray[np.int64]
+    scalars: list[tuple[int, str, str, tuple[float, float, float] | None]]
+
+    @classmethod
+    def pack(cls, sets: list[Fences]) -> PackedSets:
+        """Pool the columns of ``sets``."""
+        if not sets:
+            return cls([], [], {}, np.zeros(0, dtype=np.int64), [])
+        columns = {
+            name: np.concatenate([getattr(f, name) for f in sets]) for name in (*_VERTEX_COLUMNS, *_CONTOUR_COLUMNS)
+        }
+        return cls(
+            [f.coords.shape[0] for f in sets],
+            [f.offsets.size - 1 for f in sets],
+            columns,
+            np.concatenate([f.offsets for f in sets]),
+            [(f.stamp_ns, f.frame_id, f.source, f.viewpoint) for f in sets],
+        )
+
+    def unpack(self) -> list[Fences]:
+        """The sets, in order."""
+        for array in (*self.columns.values(), self.offsets):
+            array.setflags(write=False)
+        vertex_at = np.concatenate(([0], np.cumsum(self.vertices))).tolist()
+        contour_at = np.concatenate(([0], np.cumsum(self.contours))).tolist()
+        out: list[Fences] = []
+        put = object.__setattr__
+        columns = self.columns
+        for i, (stamp_ns, frame_id, source, viewpoint) in enumerate(self.scalars):
+            f = object.__new__(Fences)
+            v0, v1, c0, c1 = vertex_at[i], vertex_at[i + 1], contour_at[i], contour_at[i + 1]
+            for name in _VERTEX_COLUMNS:
+                put(f, name, columns[name][v0:v1])
+            for name in _CONTOUR_COLUMNS:
+                put(f, name, columns[name][c0:c1])
+            put(f, "offsets", self.offsets[c0 + i : c1 + i + 1])
+            put(f, "stamp_ns", stamp_ns)
+            put(f, "frame_id", frame_id)
+            put(f, "source", source)
+            put(f, "viewpoint", viewpoint)
+            out.append(f)
+        return out
 
 
 class _ProducerSide:
@@ -170,7 +223,7 @@ class _ProducerSide:
                 periodic = PeriodicExtraction(config.run.extract_every_s)
                 pending: deque[Any] = deque()
                 for batch in stage.batches():
-                    self.events.put(("sets", [f for f, _ in batch]))
+                    self.events.put(("sets", PackedSets.pack([f for f, _ in batch])))
                     t = time.perf_counter()
                     for fences, base in batch:
                         if periodic.before(fences.stamp_ns) is not None:
@@ -301,8 +354,7 @@ class Producer:
                     raise FencesError(msg) from None
                 continue
             if kind == "sets":
-                for fences in value:
-                    yield _freeze(fences)
+                yield from value.unpack()
             elif kind == "end":
                 self.ended = value
                 return

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import pickle
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -11,10 +12,12 @@ import numpy as np
 import pytest
 
 from fencesctl.core.errors import FencesError, LogReadError, NothingUsableError
-from fencesctl.io.reader import MCAP_MAGIC
+from fencesctl.core.fences import Fences
+from fencesctl.io.reader import MCAP_MAGIC, open_log
 from fencesctl.pipeline import producer, stages
 from fencesctl.pipeline.config import PIPELINES_DIR, PipelineConfig, load_config
 from fencesctl.pipeline.run_sink import PeriodicExtraction
+from fencesctl.pipeline.sensor_stage import SensorStage
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 
@@ -87,6 +90,30 @@ def test_nothing_usable_is_the_same_outcome_in_both_paths(tmp_path: Path, monkey
         messages.append(str(info.value))
     assert messages[0] == messages[1]
     assert "no LiDAR or ultrasonic topic" in messages[0]
+
+
+def test_packed_sets_give_back_every_field_of_every_set() -> None:
+    with open_log(SAMPLES / "street.mcap") as log:
+        stage = SensorStage(log, load_config(PIPELINES_DIR / "street.yaml"))
+        sets = [f for f, _ in next(stage.batches(64))]
+    f64, i8, i64 = np.zeros(0), np.zeros(0, dtype=np.int8), np.zeros(0, dtype=np.int64)
+    empty = Fences(np.zeros((0, 2)), np.zeros(1, dtype=np.int64), f64, f64, i8, i8, i8, i64, i64, 7, "odom", "empty")
+    sets = [sets[0], empty, *sets[1:]]
+    assert {f.source for f in sets} > {"empty"}
+    wire = pickle.loads(pickle.dumps(producer.PackedSets.pack(sets), protocol=5))
+    back = wire.unpack()
+    assert len(back) == len(sets)
+    for a, b in zip(sets, back, strict=True):
+        assert vars(a).keys() == vars(b).keys()
+        for name, value in vars(a).items():
+            other = vars(b)[name]
+            if isinstance(value, np.ndarray):
+                assert value.dtype == other.dtype, name
+                assert np.array_equal(value, other), name
+                assert not other.flags.writeable, name
+            else:
+                assert value == other, name
+    assert producer.PackedSets.pack([]).unpack() == []
 
 
 def test_periodic_extraction_waits_for_every_set_of_its_stamp() -> None:
