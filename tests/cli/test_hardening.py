@@ -149,14 +149,19 @@ def long_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return small_log(tmp_path_factory.mktemp("long") / "long.mcap", n_scans=3000)
 
 
+@pytest.mark.parametrize("parallel", [False, True])  # True: the sensor side in a producer process
 @pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_signal_during_run_exits_with_its_code_and_leaves_nothing(
-    long_log: Path, tmp_path: Path, sig: int, code: int
+    long_log: Path, tmp_path: Path, sig: int, code: int, parallel: bool
 ) -> None:
     log = long_log
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     cmd = [sys.executable, "-c", "from fencesctl.cli.app import main; main()", "run", str(log), "-o", str(out), "-q"]
+    if parallel:
+        pipeline = tmp_path / "parallel.yaml"
+        pipeline.write_text("version: 1\nrun:\n  parallel: true\n", encoding="utf-8")
+        cmd += ["--pipeline", str(pipeline)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
