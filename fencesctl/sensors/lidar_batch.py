@@ -85,6 +85,42 @@ def _dropouts_2d(
     return dropout, clear
 
 
+def _line_vertices(
+    hit_range_m: NDArray[np.float64],
+    hit_beam: NDArray[np.intp],
+    angles_rad: NDArray[np.float64],
+    hit_sigma_m: NDArray[np.float64],
+    v_hit: NDArray[np.int64],
+    single: NDArray[np.bool_],
+    copies: NDArray[np.int64],
+    half_rad: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """x, y and sigma of the polyline vertices: vertex ``v`` of hit ``v_hit[v]``.
+
+    The per-scan rule (``lidar._obstacle_polylines``) puts a vertex at
+    ``(r / cos(side)) * (cos, sin)(angle + side)``, ``side = 0`` except on the two vertices of a
+    single hit (``-half``, ``+half``). With ``side = 0`` that is ``r * cos(angle)``,
+    ``r * sin(angle + 0.0)`` exactly (``r / 1.0 == r``; ``angle + 0.0`` only turns ``-0.0``
+    into ``0.0``, which ``cos`` does not see), so the trigonometry runs once per beam angle
+    and per single-hit vertex instead of once per polyline vertex, with the same bits.
+    """
+    phi0 = angles_rad + 0.0
+    cos_a = np.cos(phi0)
+    sin_a = np.sin(phi0)
+    lx = (hit_range_m * cos_a[hit_beam])[v_hit]
+    ly = (hit_range_m * sin_a[hit_beam])[v_hit]
+    ls = hit_sigma_m[v_hit]
+    at = np.flatnonzero(np.repeat(single, copies))  # the two vertices of each single hit, in order
+    if at.size:
+        side = np.where(np.arange(at.size) % 2 == 0, -half_rad, half_rad)
+        hits = v_hit[at]
+        phi = angles_rad[hit_beam[hits]] + side
+        along = hit_range_m[hits] / np.cos(side)
+        lx[at] = along * np.cos(phi)
+        ly[at] = along * np.sin(phi)
+    return lx, ly, ls
+
+
 def _convert_group(model: LidarModel, readings: list[LaserScanReading], source: str) -> list[Conversion | None]:
     """Scans of one beam geometry; ``None`` for a scan the batched path does not cover."""
     p = model.params
@@ -162,7 +198,7 @@ def _convert_group(model: LidarModel, readings: list[LaserScanReading], source: 
     # -- obstacles: clusters of consecutive hits ------------------------------------------------
     hb, hj = np.nonzero(hit)
     m = hb.size
-    hr = r[hb, hj]
+    hr = r[hit]  # row-major, as np.nonzero(hit) orders hb, hj
     lam = math.radians(p.breakpoint_lambda_deg)
     breaks = adaptive_breakpoints(hr, angles[hj], lambda_rad=lam, sigma_r_m=p.range_sigma_m)
     if m >= 2:
@@ -177,15 +213,9 @@ def _convert_group(model: LidarModel, readings: list[LaserScanReading], source: 
     copies = np.where(single, 2, 1)
     v_hit = np.repeat(np.arange(m), copies)
     v_ex = np.repeat(p.obstacle_certainty * factor, copies)
-    half = max(p.beam_divergence_rad, abs(inc)) / 2.0
-    first_copy = np.repeat(np.cumsum(copies) - copies, copies)
-    side = np.where(np.repeat(single, copies), np.where(np.arange(v_hit.size) == first_copy, -half, half), 0.0)
-    phi = angles[hj[v_hit]] + side
-    vr = hr[v_hit]
-    along = vr / np.cos(side)
-    lx = along * np.cos(phi)
-    ly = along * np.sin(phi)
-    ls = model.sigma_m(vr)
+    lx, ly, ls = _line_vertices(
+        hr, hj, angles, beam_sigma[hit], v_hit, single, copies, max(p.beam_divergence_rad, abs(inc)) / 2.0
+    )
     line_offsets = np.concatenate([[0], np.cumsum(np.where(sizes == 1, 2, sizes))]).astype(np.int64)
     cluster_scan = hb[offsets[:-1]] if m else np.zeros(0, dtype=np.int64)
     first_cluster = np.searchsorted(cluster_scan, np.arange(len(readings) + 1))

@@ -15,7 +15,7 @@ from fencesctl.core import Fences, LaserScanReading
 from fencesctl.io.decode import iter_readings
 from fencesctl.io.reader import open_log
 from fencesctl.sensors import LidarModel, LidarParams
-from fencesctl.sensors.lidar_batch import _convert_group
+from fencesctl.sensors.lidar_batch import _convert_group, _line_vertices
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 INF, NAN = math.inf, math.nan
@@ -92,3 +92,42 @@ def test_mixed_geometries_keep_their_order() -> None:
     ]
     check(LidarModel(), readings)
     check(LidarModel(LidarParams(max_error_m=0.05)), readings)
+
+
+def reference_line_vertices(
+    hr: np.ndarray, hj: np.ndarray, angles: np.ndarray, hs: np.ndarray, v_hit: np.ndarray, single: np.ndarray,
+    copies: np.ndarray, half: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The per-vertex rule as ``lidar._obstacle_polylines`` writes it: trigonometry on every vertex."""
+    first_copy = np.repeat(np.cumsum(copies) - copies, copies)
+    side = np.where(np.repeat(single, copies), np.where(np.arange(v_hit.size) == first_copy, -half, half), 0.0)
+    phi = angles[hj[v_hit]] + side
+    along = hr[v_hit] / np.cos(side)
+    return along * np.cos(phi), along * np.sin(phi), hs[v_hit]
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    n=st.integers(1, 40),
+    data=st.data(),
+    start=st.sampled_from([-0.0, 0.0, -1.3, -math.pi]),
+    half=st.floats(1e-4, 0.05),
+)
+def test_line_vertices_equal_the_per_vertex_rule_bit_for_bit(
+    n: int, data: st.DataObject, start: float, half: float
+) -> None:
+    angles = start + math.radians(0.5) * np.arange(n)
+    angles[0] = start  # -0.0 + 0.0 would be +0.0
+    hj = np.array(sorted(data.draw(st.sets(st.integers(0, n - 1), min_size=1))), dtype=np.intp)
+    hr = np.asarray(data.draw(st.lists(st.floats(0.1, 80.0), min_size=hj.size, max_size=hj.size)))
+    hs = np.asarray(data.draw(st.lists(st.floats(0.0, 1.0), min_size=hj.size, max_size=hj.size)))
+    cuts = sorted(data.draw(st.sets(st.integers(1, max(hj.size - 1, 1)), max_size=hj.size)))
+    offsets = np.unique(np.concatenate([[0], [c for c in cuts if c < hj.size], [hj.size]])).astype(np.int64)
+    sizes = np.diff(offsets)
+    single = np.repeat(sizes == 1, sizes)
+    copies = np.where(single, 2, 1)
+    v_hit = np.repeat(np.arange(hj.size), copies)
+    got = _line_vertices(hr, hj, angles, hs, v_hit, single, copies, half)
+    want = reference_line_vertices(hr, hj, angles, hs, v_hit, single, copies, half)
+    for g, w in zip(got, want, strict=True):
+        assert g.tobytes() == w.tobytes()  # same bits, signs of zero included
