@@ -204,6 +204,10 @@ def _first_null_rad(radiator: PistonRadiator) -> float:
     return math.asin(_J11 / radiator.ka) if radiator.ka > _J11 else math.pi / 2
 
 
+_MEMO_SIZE = 64
+"""Geometries (and free-polygon templates) an :class:`UltrasonicModel` keeps; the memo starts over when full."""
+
+
 @dataclass(frozen=True)
 class _Geometry:
     """Per-reading quantities of the sound field (levels normalised by ``2 rho0 c v0``)."""
@@ -232,6 +236,11 @@ class UltrasonicModel:
             radius_m=p.radius_m, frequency_hz=p.frequency_hz, speed_of_sound_m_s=p.speed_of_sound_m_s
         )
         self._null_rad = _first_null_rad(self.radiator)
+        # memos: a geometry depends on a reading only through its maximum range (a handful per log)
+        self._geometries: dict[float, _Geometry] = {}
+        self._templates: dict[
+            _Geometry, tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int8], NDArray[np.float64]]
+        ] = {}
 
     # -- the sound field --------------------------------------------------------------------
 
@@ -266,6 +275,32 @@ class UltrasonicModel:
         return np.asarray(self.normalised(self.axis_level(range_m), geometry) * gamma**2, dtype=np.float64)
 
     def _geometry(self, reading: UltrasonicReading) -> _Geometry:
+        """The sound field's geometry at ``reading``'s maximum range, computed once per maximum range."""
+        p = self.params
+        max_range = p.max_range_m if p.max_range_m is not None else reading.max_range_m
+        g = self._geometries.get(max_range)
+        if g is None:
+            g = self._new_geometry(reading)  # raises for a maximum range it rejects, which is never memoised
+            if len(self._geometries) >= _MEMO_SIZE:
+                self._geometries.clear()
+            self._geometries[max_range] = g
+        return g
+
+    def _free_template(
+        self, g: _Geometry
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int8], NDArray[np.float64]]:
+        """``_free_polygon`` without echo (the same for every such reading of ``g``), read-only, built once per geometry."""
+        t = self._templates.get(g)
+        if t is None:
+            t = self._free_polygon(np.zeros(0), g)
+            for a in t:
+                a.setflags(write=False)
+            if len(self._templates) >= _MEMO_SIZE:
+                self._templates.clear()
+            self._templates[g] = t
+        return t
+
+    def _new_geometry(self, reading: UltrasonicReading) -> _Geometry:
         p = self.params
         where = f"topic {reading.topic!r} message {reading.index}" if reading.topic else f"message {reading.index}"
         max_range = p.max_range_m if p.max_range_m is not None else reading.max_range_m

@@ -151,7 +151,7 @@ def _convert_group(
     echo_start = np.concatenate([[0], np.cumsum(n_echoes)])
 
     # -- free polygons: a template without echo, one ragged pass for the readings with one
-    free_template = model._free_polygon(np.zeros(0), g)
+    free_template = model._free_template(g)
     with_echo = np.flatnonzero(n_echoes > 0)
     xy, sigma, label, existence, free_start = _cut_polygons(model, g, echoes[echo_start[with_echo]])
     # free space of low existence up to the last echo, for the readings with two or more

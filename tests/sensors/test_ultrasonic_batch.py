@@ -117,3 +117,43 @@ def test_one_source_name_per_reading() -> None:
         assert_same(conversion.fences, model.convert(r, source=name))
     with pytest.raises(ValueError, match="2 source names for 3 readings"):
         model.convert_many(readings, source=names[:2])
+
+
+def test_geometries_are_memoised_per_maximum_range_and_equal_a_fresh_model() -> None:
+    model = UltrasonicModel()
+    first = model._geometry(reading(1.0, max_range=5.0))
+    assert model._geometry(reading(2.0, max_range=5.0, index=8)) is first  # one computation per maximum range
+    for max_range in (5.0, 3.5, 5.0, 4.0):
+        assert model._geometry(reading(max_range=max_range)) == UltrasonicModel()._geometry(
+            reading(max_range=max_range)
+        )
+    assert sorted(model._geometries) == [3.5, 4.0, 5.0]
+
+
+def test_a_rejected_maximum_range_is_not_memoised_and_names_each_reading() -> None:
+    model = UltrasonicModel(UltrasonicParams(reference_range_m=3.0))
+    for index in (4, 9):
+        with pytest.raises(ReadingError, match=rf"topic '/us' message {index}: field 'max_range'"):
+            model._geometry(reading(1.0, max_range=2.5, index=index))
+    assert 2.5 not in model._geometries
+
+
+def test_the_memo_starts_over_when_full() -> None:
+    model = UltrasonicModel()
+    for i in range(70):
+        model._geometry(reading(max_range=3.0 + 0.01 * i))
+        model._free_template(model._geometry(reading(max_range=3.0 + 0.01 * i)))
+    assert 0 < len(model._geometries) <= 64
+    assert 0 < len(model._templates) <= 64
+
+
+def test_the_free_template_is_the_echo_free_polygon_read_only() -> None:
+    model = UltrasonicModel()
+    g = model._geometry(reading(max_range=5.0))
+    template = model._free_template(g)
+    assert model._free_template(g) is template
+    pairs: list[tuple[np.ndarray, np.ndarray]] = list(zip(template, model._free_polygon(np.zeros(0), g), strict=True))
+    for got, want in pairs:
+        assert got.tobytes() == want.tobytes()
+        assert got.dtype == want.dtype
+        assert not got.flags.writeable
