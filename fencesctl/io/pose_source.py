@@ -187,17 +187,29 @@ class _Checker:
         self.findings = findings
         self.rejected: Counter[str] = Counter()
 
-    def planar(self, position: Any, q: Any, topic: str, index: int, what: str) -> tuple[float, float, float] | None:
+    def planar(
+        self, position: Any, q: Any, topic: str, index: int, what: str, *what_args: str
+    ) -> tuple[float, float, float] | None:
+        """``(x, y, yaw)`` of a sample, or ``None`` (counted, a finding) if it is unusable.
+
+        ``what`` names the sample in a finding; with ``what_args`` it is a ``str.format``
+        pattern filled only when there is a finding (a log has tens of thousands of samples).
+        """
         x, y = float(position.x), float(position.y)
-        qv = (float(q.x), float(q.y), float(q.z), float(q.w))
-        if not all(math.isfinite(v) for v in (x, y, *qv)):
+        qx, qy, qz, qw = float(q.x), float(q.y), float(q.z), float(q.w)
+        # a sum is finite only if every term is (the exact test runs only when it is not)
+        if not math.isfinite(x + y + qx + qy + qz + qw) and not all(math.isfinite(v) for v in (x, y, qx, qy, qz, qw)):
+            qv = (qx, qy, qz, qw)
+            what = what.format(*what_args) if what_args else what
             detail = f"{what}: position ({x}, {y}) or orientation {qv} is not finite; the sample is skipped"
             self.findings.add("invalid_pose", topic, 1, index, detail)
             self.rejected[topic] += 1
             return None
-        yaw = planar_yaw(*qv)
+        yaw = planar_yaw(qx, qy, qz, qw)
         if yaw is None:
+            qv = (qx, qy, qz, qw)
             norm = math.sqrt(sum(v * v for v in qv))
+            what = what.format(*what_args) if what_args else what
             detail = f"{what}: quaternion (x, y, z, w) = {qv} has norm {norm:.6g}, not 1; the sample is skipped"
             self.findings.add("bad_quaternion", topic, 1, index, detail)
             self.rejected[topic] += 1
@@ -232,31 +244,47 @@ def read_pose_data(log: LogSource, config: PoseConfig | None = None) -> PoseData
     first_seen: dict[tuple[str, str, bool], tuple[int, str, int]] = {}  # edge -> (order, topic, message index)
     findings = Findings()
     check = _Checker(findings)
+    stripped: dict[Any, str] = {}  # frame name as in the log -> without a leading "/"
+    # per message and transform only what the result needs: a set-up object (a _Samples, a
+    # finding's text) is built when first needed, not per sample (tens of thousands per log)
     for m in log.messages(sorted(tf_topics | set(ptypes))):
         msg = m.msg
         if m.topic in tf_topics:
             is_static = m.topic in static_topics
             for tr in msg.transforms:
-                parent, child = _frame(tr.header.frame_id), _frame(tr.child_frame_id)
+                parent = stripped.get(tr.header.frame_id)
+                if parent is None:
+                    parent = stripped[tr.header.frame_id] = _frame(tr.header.frame_id)
+                child = stripped.get(tr.child_frame_id)
+                if child is None:
+                    child = stripped[tr.child_frame_id] = _frame(tr.child_frame_id)
                 t = tr.transform
-                what = f"{'static ' if is_static else ''}transform {parent} -> {child}"
-                planar = check.planar(t.translation, t.rotation, m.topic, m.index, what)
+                planar = check.planar(
+                    t.translation, t.rotation, m.topic, m.index, "{}transform {} -> {}",
+                    "static " if is_static else "", parent, child,
+                )  # fmt: skip
                 if planar is None:
                     continue
-                first_seen.setdefault((parent, child, is_static), (len(first_seen), m.topic, m.index))
+                edge = (parent, child, is_static)
+                if edge not in first_seen:
+                    first_seen[edge] = (len(first_seen), m.topic, m.index)
                 if is_static:
                     static[child] = (parent, SE2(*planar))
                     static_count[parent, child] += 1
                 else:
-                    dynamic.setdefault((parent, child), _Samples(m.topic)).add(
-                        stamp_ns(tr.header, m.log_time_ns), *planar, m.index
-                    )
+                    edge_samples = dynamic.get((parent, child))
+                    if edge_samples is None:
+                        edge_samples = dynamic[parent, child] = _Samples(m.topic)
+                    edge_samples.add(stamp_ns(tr.header, m.log_time_ns), *planar, m.index)
             continue
         pose = msg.pose.pose if m.msgtype.endswith("Odometry") else msg.pose
-        child = _frame(msg.child_frame_id) if m.msgtype.endswith("Odometry") else ""
-        frames.setdefault(m.topic, (_frame(msg.header.frame_id), child))
+        if m.topic not in frames:
+            child = _frame(msg.child_frame_id) if m.msgtype.endswith("Odometry") else ""
+            frames[m.topic] = (_frame(msg.header.frame_id), child)
         planar = check.planar(pose.position, pose.orientation, m.topic, m.index, m.msgtype.rsplit("/", 1)[-1])
-        topic_samples = samples.setdefault(m.topic, _Samples(m.topic))
+        topic_samples = samples.get(m.topic)
+        if topic_samples is None:
+            topic_samples = samples[m.topic] = _Samples(m.topic)
         if planar is not None:
             topic_samples.add(stamp_ns(msg.header, m.log_time_ns), *planar, m.index)
     # one parent per child: a dynamic edge beats a static one, the most sampled dynamic edge wins

@@ -195,3 +195,31 @@ def test_header_helper_is_the_one_the_logs_use() -> None:
     # guards the helpers above: odom_with keeps the header that odometry() builds
     msg = odom_with(T0 + 5, quaternion(0, 0, 0, 1))
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (header(T0 + 5, "odom").stamp.sec, 5)
+
+
+def test_findings_name_the_sample_and_huge_finite_samples_are_kept(tmp_path: Path) -> None:
+    # the finite check sums the six numbers first; 1e308 + 1e308 overflows although both are finite
+    big = 1e308
+    nan = float("nan")
+    out: list[Entry] = [
+        ("/tf_static", TF_MESSAGE, T0, tf_with(T0, "/base_link", "laser", quaternion(0, 0, 3, 4))),
+        ("/tf", TF_MESSAGE, T0, tf_with(T0, "odom", "base_link", quaternion(0, 0, 0, 1), big)),
+        ("/tf", TF_MESSAGE, T0 + S, tf_with(T0 + S, "odom", "base_link", quaternion(nan, 0, 0, 1), 1.0)),
+        ("/odom", ODOMETRY, T0, odom_with(T0, quaternion(0, 0, 0, 1), big)),
+        ("/odom", ODOMETRY, T0 + S, odom_with(T0 + S, quaternion(0, 0, 3, 4), 1.0)),
+    ]
+    out[3][3].pose.pose.position.y = big
+    data, _ = read(write_log(tmp_path / "what.mcap", "mcap", out))
+    assert data.tree.dynamic["base_link"][1].x_m.tolist() == [big]
+    assert data.tracks["/odom"][2].x_m.tolist() == [big]
+    assert data.tracks["/odom"][2].y_m.tolist() == [big]
+    details = {(f.kind, f.topic): f.detail for f in data.findings}
+    assert details[("bad_quaternion", "/tf_static")] == (
+        "static transform base_link -> laser: quaternion (x, y, z, w) = (0.0, 0.0, 3.0, 4.0) has norm 5, not 1; "
+        "the sample is skipped"
+    )
+    assert details[("invalid_pose", "/tf")] == (
+        "transform odom -> base_link: position (1.0, 0.0) or orientation (nan, 0.0, 0.0, 1.0) is not finite; "
+        "the sample is skipped"
+    )
+    assert details[("bad_quaternion", "/odom")].startswith("Odometry: quaternion (x, y, z, w) = (0.0, 0.0, 3.0, 4.0)")
