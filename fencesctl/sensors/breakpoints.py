@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["adaptive_breakpoints", "breakpoint_distance_m", "cluster_offsets"]
+__all__ = ["adaptive_breakpoints", "adaptive_breakpoints_of_beams", "breakpoint_distance_m", "cluster_offsets"]
 
 
 def breakpoint_distance_m(
@@ -36,9 +36,22 @@ def breakpoint_distance_m(
     """
     r = np.asarray(previous_range_m, dtype=np.float64)
     dphi = np.abs(np.asarray(angle_step_rad, dtype=np.float64))
+    return _distance_m(r, dphi, np.sin(dphi), np.sin(lambda_rad - dphi), lambda_rad=lambda_rad, sigma_r_m=sigma_r_m)
+
+
+def _distance_m(
+    r: NDArray[np.float64],
+    dphi: NDArray[np.float64],
+    sin_dphi: NDArray[np.float64],
+    sin_room: NDArray[np.float64],
+    *,
+    lambda_rad: float,
+    sigma_r_m: float,
+) -> NDArray[np.float64]:
+    """``D_max`` from ``sin(dphi)`` and ``sin(lambda - dphi)`` (``sin_room``, used where ``dphi < lambda``)."""
     ok = dphi < lambda_rad
-    denom = np.where(ok, np.sin(lambda_rad - dphi), 1.0)
-    d = r * np.sin(dphi) / denom + 3.0 * sigma_r_m
+    denom = np.where(ok, sin_room, 1.0)
+    d = r * sin_dphi / denom + 3.0 * sigma_r_m
     return np.asarray(np.where(ok, d, -np.inf), dtype=np.float64)
 
 
@@ -61,10 +74,65 @@ def adaptive_breakpoints(
     if r.size < 2:
         return np.zeros(0, dtype=bool)
     dphi = np.abs(np.diff(phi))
+    return _breaks(r, dphi, np.cos(dphi), np.sin(dphi), np.sin(lambda_rad - dphi), lambda_rad, sigma_r_m)
+
+
+def _breaks(
+    r: NDArray[np.float64],
+    dphi: NDArray[np.float64],
+    cos_dphi: NDArray[np.float64],
+    sin_dphi: NDArray[np.float64],
+    sin_room: NDArray[np.float64],
+    lambda_rad: float,
+    sigma_r_m: float,
+) -> NDArray[np.bool_]:
     # law of cosines: distance between consecutive points
-    dist = np.sqrt(np.maximum(r[:-1] ** 2 + r[1:] ** 2 - 2.0 * r[:-1] * r[1:] * np.cos(dphi), 0.0))
-    dmax = breakpoint_distance_m(r[:-1], dphi, lambda_rad=lambda_rad, sigma_r_m=sigma_r_m)
+    dist = np.sqrt(np.maximum(r[:-1] ** 2 + r[1:] ** 2 - 2.0 * r[:-1] * r[1:] * cos_dphi, 0.0))
+    dmax = _distance_m(r[:-1], dphi, sin_dphi, sin_room, lambda_rad=lambda_rad, sigma_r_m=sigma_r_m)
     return np.asarray(dist > dmax, dtype=bool)
+
+
+def adaptive_breakpoints_of_beams(
+    ranges_m: ArrayLike, beam: ArrayLike, beam_angles_rad: ArrayLike, *, lambda_rad: float, sigma_r_m: float
+) -> NDArray[np.bool_]:
+    """:func:`adaptive_breakpoints` of points on the beams of a scan, with the same bits.
+
+    Point ``i`` lies on beam ``beam[i]`` (``beam_angles_rad[beam[i]]``); the points of several
+    scans of one beam geometry may follow each other (their pairs are computed like any other).
+    The angle step of a pair of neighbouring beams (``beam[i + 1] = beam[i] + 1``, nearly every
+    pair of a scan's hits) is the same subtraction for every scan, so its cosine and sines are
+    computed once per beam, not once per pair; other pairs are computed as they come.
+
+    Args:
+        ranges_m: ``(m,)`` ranges of the points, metres.
+        beam: ``(m,)`` beam index of each point.
+        beam_angles_rad: ``(n,)`` angle of each beam, radians.
+        lambda_rad: incidence-angle parameter ``lambda``, radians.
+        sigma_r_m: range noise standard deviation, metres.
+
+    Returns:
+        ``(m - 1,)`` booleans, as :func:`adaptive_breakpoints` of ``ranges_m, beam_angles_rad[beam]``.
+    """
+    r = np.asarray(ranges_m, dtype=np.float64).reshape(-1)
+    j = np.asarray(beam, dtype=np.intp).reshape(-1)
+    angles = np.asarray(beam_angles_rad, dtype=np.float64).reshape(-1)
+    if r.size < 2:
+        return np.zeros(0, dtype=bool)
+    dphi = np.abs(np.diff(angles[j]))
+    step = np.abs(np.diff(angles))  # (n - 1,): dphi of a pair of neighbouring beams, the same operands
+    if step.size == 0:  # one beam: no pair of neighbours
+        step = np.zeros(1)
+    # every pair first as if it were a pair of neighbours, then the few others computed as they come
+    at = np.minimum(j[:-1], step.size - 1)
+    cos_dphi = np.take(np.cos(step), at)
+    sin_dphi = np.take(np.sin(step), at)
+    sin_room = np.take(np.sin(lambda_rad - step), at)
+    other = np.flatnonzero((j[1:] - j[:-1]) != 1)
+    rest = dphi[other]
+    cos_dphi[other] = np.cos(rest)
+    sin_dphi[other] = np.sin(rest)
+    sin_room[other] = np.sin(lambda_rad - rest)
+    return _breaks(r, dphi, cos_dphi, sin_dphi, sin_room, lambda_rad, sigma_r_m)
 
 
 def cluster_offsets(breaks: ArrayLike, n: int) -> NDArray[np.int64]:

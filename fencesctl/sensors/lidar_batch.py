@@ -27,7 +27,7 @@ from fencesctl.core.contours import ring_areas
 from fencesctl.core.fences import Label
 from fencesctl.core.readings import BeamStatus, LaserScanReading
 from fencesctl.sensors.base import Conversion, Pool, free_and_obstacle_sets
-from fencesctl.sensors.breakpoints import adaptive_breakpoints, breakpoint_distance_m, cluster_offsets
+from fencesctl.sensors.breakpoints import adaptive_breakpoints_of_beams, breakpoint_distance_m, cluster_offsets
 
 if TYPE_CHECKING:
     from fencesctl.sensors.lidar import LidarModel
@@ -200,7 +200,7 @@ def _convert_group(model: LidarModel, readings: list[LaserScanReading], source: 
     m = hb.size
     hr = r[hit]  # row-major, as np.nonzero(hit) orders hb, hj
     lam = math.radians(p.breakpoint_lambda_deg)
-    breaks = adaptive_breakpoints(hr, angles[hj], lambda_rad=lam, sigma_r_m=p.range_sigma_m)
+    breaks = adaptive_breakpoints_of_beams(hr, hj, angles, lambda_rad=lam, sigma_r_m=p.range_sigma_m)
     if m >= 2:
         cum_nr = np.cumsum(no_return.reshape(-1))
         flat_h = hb * n + hj

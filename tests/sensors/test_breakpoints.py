@@ -6,10 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fencesctl.sensors import adaptive_breakpoints, breakpoint_distance_m, cluster_offsets
+from fencesctl.sensors.breakpoints import adaptive_breakpoints_of_beams
 
 LAM = math.radians(10.0)
 
@@ -66,3 +67,24 @@ def test_cluster_offsets() -> None:
     assert cluster_offsets([False, True, False, True], 5).tolist() == [0, 2, 4, 5]
     assert cluster_offsets([], 1).tolist() == [0, 1]
     assert cluster_offsets([], 0).tolist() == [0]
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    data=st.data(),
+    n=st.integers(1, 60),
+    start=st.sampled_from([-0.0, -1.3, -math.pi, 0.7]),
+    inc_deg=st.sampled_from([0.25, 0.5, 1.0, 4.0, 12.0]),
+    scans=st.integers(1, 4),
+)
+def test_breakpoints_of_beams_equal_adaptive_breakpoints_bit_for_bit(
+    data: st.DataObject, n: int, start: float, inc_deg: float, scans: int
+) -> None:
+    angles = start + math.radians(inc_deg) * np.arange(n)
+    # several scans' hits one after the other, with gaps (missing beams) inside each
+    beam = np.concatenate([sorted(data.draw(st.sets(st.integers(0, n - 1), min_size=1))) for _ in range(scans)])
+    ranges = np.asarray(data.draw(st.lists(st.floats(0.05, 60.0), min_size=beam.size, max_size=beam.size)))
+    for lam_deg in (10.0, 3.0):
+        got = adaptive_breakpoints_of_beams(ranges, beam, angles, lambda_rad=math.radians(lam_deg), sigma_r_m=0.03)
+        want = adaptive_breakpoints(ranges, angles[beam], lambda_rad=math.radians(lam_deg), sigma_r_m=0.03)
+        assert got.tolist() == want.tolist()
