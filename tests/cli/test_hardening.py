@@ -145,8 +145,13 @@ def test_force_replaces_an_earlier_output_and_only_force(tmp_path: Path) -> None
 
 @pytest.fixture(scope="module")
 def long_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A log that takes ``run`` some seconds, so that a signal arrives while it writes."""
-    return small_log(tmp_path_factory.mktemp("long") / "long.mcap", n_scans=3000)
+    """A log that takes ``run`` about ten seconds, so that a signal arrives while it writes.
+
+    3,000 scans (2 s of work) were too few once the run got faster: on a loaded machine the run
+    could end between seeing its staged output and the signal (exit 0). The run is interrupted
+    early, so a longer log costs only its making (about a second).
+    """
+    return small_log(tmp_path_factory.mktemp("long") / "long.mcap", n_scans=12000)
 
 
 @pytest.mark.parametrize("parallel", [False, True])  # True: the sensor side in a producer process
