@@ -68,18 +68,27 @@ def child(args: list[str]) -> tuple[float, float]:
 
 
 def run_log(log: Path, out: Path, pipeline: Path | None = None) -> tuple[float, float, dict[str, float]]:
+    """Wall, peak RSS and seconds per stage of one ``run``; ``seconds["processes"]`` says how many ran."""
     args = [fencesctl_exe(), "run", str(log), "-o", str(out), "--force", "--quiet"]
     if pipeline is not None:
         args += ["--pipeline", str(pipeline)]
     wall, rss = child(args)
-    seconds = json.loads((out / "summary.json").read_text())["seconds"]
-    return wall, rss, {k: float(v) for k, v in seconds.items()}
+    summary = json.loads((out / "summary.json").read_text())
+    seconds = {k: float(v) for k, v in summary["seconds"].items()}
+    seconds["processes"] = float(summary.get("processes", 1))
+    return wall, rss, seconds
+
+
+def processes(seconds: dict[str, float]) -> str:
+    n = int(seconds.get("processes", 1))
+    return "one process" if n == 1 else f"{n} processes (run.parallel auto: a core was idle), stages overlap"
 
 
 def stage_line(seconds: dict[str, float]) -> str:
-    total = seconds.get("total", sum(seconds.values()))
-    parts = [f"{k} {v:.1f} s ({100 * v / total:.0f} %)" for k, v in sorted(seconds.items(), key=lambda kv: -kv[1])]
-    return ", ".join(p for p in parts if not p.startswith("total"))
+    stages = {k: v for k, v in seconds.items() if k != "processes"}
+    total = stages.get("total", sum(stages.values()))
+    parts = [f"{k} {v:.1f} s ({100 * v / total:.0f} %)" for k, v in sorted(stages.items(), key=lambda kv: -kv[1])]
+    return ", ".join(p for p in parts if not p.startswith("total")) + f"; {processes(seconds)}"
 
 
 # -- FR079 baselines ---------------------------------------------------------------------------
@@ -197,8 +206,15 @@ def simulate(duration_s: float, out: Path) -> tuple[float, float]:
 
 
 def hour_extrapolation(seconds: dict[str, float], duration_s: float) -> float:
-    per_drive = {k: v for k, v in seconds.items() if k not in ("total", "extract")}
+    """Seconds for an hour: the per-drive stages scaled, the final extraction once.
+
+    With two processes the stages overlap, so their sum would over-count: the run's own total
+    (less the extraction) is scaled instead.
+    """
     fixed = seconds.get("extract", 0.0)
+    if seconds.get("processes", 1) > 1:
+        return (seconds["total"] - fixed) * 3600.0 / duration_s + fixed
+    per_drive = {k: v for k, v in seconds.items() if k not in ("total", "extract", "processes")}
     return sum(per_drive.values()) * 3600.0 / duration_s + fixed
 
 

@@ -128,6 +128,9 @@ def _coerce(value: Any, hint: Any, path: str) -> Any:  # noqa: C901 - one branch
                 return _coerce(value, arg, path)
             except PipelineConfigError as err:
                 errors.append(str(err).split(": ", 1)[-1])
+        got = f", got {value!r}"
+        if all(e.endswith(got) for e in errors):  # one "got", after every alternative
+            _fail(path, " or ".join(e.removesuffix(got) for e in errors) + got)
         _fail(path, " or ".join(errors))
     if origin is typing.Literal:
         if value not in args:

@@ -15,7 +15,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 
@@ -138,14 +138,16 @@ class RunConfig:
     Attributes:
         extract_every_s: also extract every so many seconds of log time (``null``: only at the end).
         parallel: read, model and write the sensor sets in a second process while this one
-            fuses (on two or more cores; one core, or no ``fork``, runs everything in one
-            process); the outputs are the same byte for byte either way. Off by default: on
-            the shared 2-core machine it was measured slower (the other core was busy; the
-            second process costs CPU of its own), see the README.
+            fuses (on two or more cores with ``fork``; otherwise everything runs in one
+            process); the outputs are the same byte for byte either way. ``auto`` (the
+            default): a second process only when a core is idle as the run starts (the
+            one-minute load average below the usable cores less one half), since with the
+            other core busy the second process was measured slower (it costs CPU of its
+            own); ``true`` / ``false`` force it. See the README.
     """
 
     extract_every_s: float | None = None
-    parallel: bool = False
+    parallel: bool | Literal["auto"] = "auto"
 
     def __post_init__(self) -> None:
         if self.extract_every_s is not None and not (math.isfinite(self.extract_every_s) and self.extract_every_s > 0):

@@ -55,6 +55,32 @@ _POLL_S = 0.5
 """How often a waiting main process checks that the producer is still alive, seconds."""
 
 
+def wanted(setting: bool | str) -> bool:
+    """Whether ``run`` starts a producer for ``run.parallel`` = ``setting`` (``true``, ``false``, ``auto``).
+
+    ``auto`` asks for one only where it was measured to help: a core idle as the run starts,
+    that is the one-minute load average below the usable cores less one half (on 2 cores,
+    below 1.5). With the other core busy, the producer's own CPU (numba and the sets' transfer)
+    made the run slower, not faster (README, "Two processes").
+    """
+    if setting is False or not available():
+        return False
+    if setting is True:
+        return True
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):  # no load average on this system: do not guess
+        return False
+    return load < _usable_cores() - 0.5
+
+
+def _usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def available() -> bool:
     """Whether a producer process can help: two or more cores for this process and ``fork``.
 
@@ -64,11 +90,7 @@ def available() -> bool:
     """
     if multiprocessing.current_process().daemon:
         return False
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        cores = os.cpu_count() or 1
-    return cores >= 2 and "fork" in multiprocessing.get_all_start_methods()
+    return _usable_cores() >= 2 and "fork" in multiprocessing.get_all_start_methods()
 
 
 @dataclass(frozen=True)

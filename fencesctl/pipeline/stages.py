@@ -450,15 +450,16 @@ def run(
 ) -> dict[str, Any]:
     """Convert -> fuse -> extract in one streaming pass; writes everything and ``summary.json``.
 
-    ``recover``: read a truncated MCAP file up to the cut (see :func:`open_log`). With
-    ``run.parallel`` on a machine with two or more cores the sensor side runs in a second
-    process (:mod:`fencesctl.pipeline.producer`); the files are the same byte for byte.
+    ``recover``: read a truncated MCAP file up to the cut (see :func:`open_log`). Where
+    ``run.parallel`` asks for it (:func:`~fencesctl.pipeline.producer.wanted`) on a machine with
+    two or more cores, the sensor side runs in a second process
+    (:mod:`fencesctl.pipeline.producer`); the files are the same byte for byte.
 
     Raises:
         NothingUsableError: no reading gave a set with a vertex, or no grid cell was observed
             (nothing is written).
     """
-    if config.run.parallel and producer.available():
+    if producer.wanted(config.run.parallel):
         return _run_parallel(log_path, outdir, config, progress, total, recover=recover, replace=replace)
     return _run_sequential(log_path, outdir, config, progress, total, recover=recover, replace=replace)
 
@@ -576,6 +577,7 @@ def _run_sequential(
         clock.add("write", t)
         summary = _run_summary(stage.summary(), grid, state, plan, fused, fine_bytes, config, duration_ns, counts)
         summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
+        summary["processes"] = 1
         _write_summary(staging, summary)
     return summary
 
@@ -646,6 +648,7 @@ def _run_parallel(
                 **clock.as_dict(),
                 "total": round(time.perf_counter() - start, 4),
             }
+            summary["processes"] = 2  # the stages' seconds overlap (README, "Two processes")
             _write_summary(staging, summary)
     return summary
 

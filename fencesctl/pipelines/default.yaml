@@ -21,7 +21,7 @@ extraction:
   p_occupied: 0.7
 run:
   extract_every_s: null
-  parallel: false     # true: sensor side (read, models, sensor outputs) in a second process on 2+ cores; same files
+  parallel: auto      # auto: sensor side (read, models, sensor outputs) in a second process when a core is idle; true/false force; same files
 outputs:
   sensor_fences: true
   mcap: true

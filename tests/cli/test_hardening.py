@@ -163,10 +163,9 @@ def test_signal_during_run_exits_with_its_code_and_leaves_nothing(
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     cmd = [sys.executable, "-c", "from fencesctl.cli.app import main; main()", "run", str(log), "-o", str(out), "-q"]
-    if parallel:
-        pipeline = tmp_path / "parallel.yaml"
-        pipeline.write_text("version: 1\nrun:\n  parallel: true\n", encoding="utf-8")
-        cmd += ["--pipeline", str(pipeline)]
+    pipeline = tmp_path / "parallel.yaml"  # forced either way: the default (auto) follows the machine's load
+    pipeline.write_text(f"version: 1\nrun:\n  parallel: {str(parallel).lower()}\n", encoding="utf-8")
+    cmd += ["--pipeline", str(pipeline)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import pickle
 from dataclasses import replace
 from pathlib import Path
@@ -10,12 +11,13 @@ from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 
-from fencesctl.core.errors import FencesError, LogReadError, NothingUsableError
+from fencesctl.core.errors import FencesError, LogReadError, NothingUsableError, PipelineConfigError
 from fencesctl.core.fences import Fences
 from fencesctl.io.reader import MCAP_MAGIC, open_log
 from fencesctl.pipeline import producer, stages
-from fencesctl.pipeline.config import PIPELINES_DIR, PipelineConfig, load_config
+from fencesctl.pipeline.config import PIPELINES_DIR, PipelineConfig, load_config, parse_config
 from fencesctl.pipeline.run_sink import PeriodicExtraction
 from fencesctl.pipeline.sensor_stage import SensorStage
 
@@ -29,7 +31,8 @@ def _run(log: Path, out: Path, config: PipelineConfig, *, parallel: bool, monkey
 
 
 def _without_timings(summary: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in summary.items() if k != "seconds"}
+    """What the run made, without how it ran (its seconds and its processes)."""
+    return {k: v for k, v in summary.items() if k not in ("seconds", "processes")}
 
 
 @pytest.mark.parametrize(
@@ -60,6 +63,7 @@ def test_parallel_run_writes_the_files_of_the_sequential_run(
         for key in ga.files:
             assert np.array_equal(ga[key], gb[key]), key
     assert _without_timings(one) == _without_timings(two)
+    assert (one["processes"], two["processes"]) == (1, 2)
     if pipeline == "street":
         assert one["extractions"] > 1  # periodic sets were written between the sensor sets
 
@@ -125,3 +129,50 @@ def test_periodic_extraction_waits_for_every_set_of_its_stamp() -> None:
     # due at 1.0 s (first stamp >= 0 + 1 s), extracted when 1.2 s arrives; next due at 3.5 s (>= 2 s)
     assert decisions == [None, None, None, None, 1_000_000_000, None, 3_500_000_000]
     assert all(PeriodicExtraction(None).before(s) is None for s in (0, 10**12))
+
+
+@pytest.mark.parametrize(
+    ("setting", "cores", "load", "expected"),
+    [
+        (True, 2, 3.9, True),  # forced, however busy
+        (False, 8, 0.0, False),
+        ("auto", 2, 0.4, True),  # a core idle
+        ("auto", 2, 1.49, True),
+        ("auto", 2, 1.5, False),  # 2 cores less one half: the other core is busy
+        ("auto", 2, 3.2, False),
+        ("auto", 4, 3.0, True),
+        ("auto", 1, 0.0, False),  # one core: never
+        (True, 1, 0.0, False),
+    ],
+)
+def test_auto_starts_a_producer_only_with_a_core_idle(
+    monkeypatch: pytest.MonkeyPatch, setting: bool | str, cores: int, load: float, expected: bool
+) -> None:
+    monkeypatch.setattr(os, "sched_getaffinity", lambda _pid: set(range(cores)), raising=False)
+    monkeypatch.setattr(os, "getloadavg", lambda: (load, load, load))
+    assert producer.wanted(setting) is expected
+
+
+def test_auto_without_a_load_average_runs_in_one_process(monkeypatch: pytest.MonkeyPatch) -> None:
+    def no_load() -> tuple[float, float, float]:
+        raise OSError("no load average")
+
+    monkeypatch.setattr(os, "sched_getaffinity", lambda _pid: {0, 1}, raising=False)
+    monkeypatch.setattr(os, "getloadavg", no_load)
+    assert producer.wanted("auto") is False
+    assert producer.wanted(True) is True
+
+
+@pytest.mark.parametrize(("text", "value"), [("auto", "auto"), ("true", True), ("false", False)])
+def test_run_parallel_reads_auto_true_false(text: str, value: bool | str) -> None:
+    config = parse_config({"version": 1, "run": {"parallel": yaml.safe_load(text)}})
+    assert config.run.parallel == value
+    assert PipelineConfig().run.parallel == "auto"
+
+
+def test_run_parallel_rejects_other_words() -> None:
+    with pytest.raises(
+        PipelineConfigError,
+        match=r"run\.parallel: expected true or false or expected one of \['auto'\], got 'sometimes'$",
+    ):
+        parse_config({"version": 1, "run": {"parallel": "sometimes"}})
