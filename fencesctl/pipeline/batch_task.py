@@ -28,7 +28,7 @@ import os
 import shutil
 import time
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -143,6 +143,18 @@ class _Metrics:
 def _one_line(err: BaseException) -> str:
     lines = str(err).strip().splitlines()
     return lines[0] if lines else type(err).__name__
+
+
+def one_process_unless_asked(config: PipelineConfig) -> PipelineConfig:
+    """``config`` with ``run.parallel: auto`` made ``false``: a batch task runs each log in one process.
+
+    The batch's own workers use the cores; and a worker that has run earlier logs has started
+    the thread pools of OpenCV and Arrow, after which forking a producer is not safe. An
+    explicit ``true`` is kept.
+    """
+    if config.run.parallel == "auto":
+        return replace(config, run=replace(config.run, parallel=False))
+    return config
 
 
 def _compute_metrics(task: LogTask, config: PipelineConfig, folder: Path, names: list[str], acc: _Metrics) -> None:
@@ -285,7 +297,7 @@ def run_log_task(task: LogTask) -> LogResult:
         with contextlib.suppress(FencesError):
             row["format"] = detect_format(task.log)  # the magic bytes, so that failed rows say it too
         config = task.config
-        summary = stages.run(task.log, task.staging, config)
+        summary = stages.run(task.log, task.staging, one_process_unless_asked(config))
         row["format"] = summary.get("format")
         row["duration_s"] = summary.get("duration_s")
         row.update(_counts(summary))

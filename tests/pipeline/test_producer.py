@@ -176,3 +176,13 @@ def test_run_parallel_rejects_other_words() -> None:
         match=r"run\.parallel: expected true or false or expected one of \['auto'\], got 'sometimes'$",
     ):
         parse_config({"version": 1, "run": {"parallel": "sometimes"}})
+
+
+def test_a_batch_task_runs_auto_in_one_process_and_keeps_an_explicit_setting() -> None:
+    from fencesctl.pipeline.batch_task import one_process_unless_asked
+
+    base = PipelineConfig()
+    assert one_process_unless_asked(base).run.parallel is False
+    for forced in (True, False):
+        config = replace(base, run=replace(base.run, parallel=forced))
+        assert one_process_unless_asked(config).run.parallel is forced
