@@ -47,8 +47,14 @@ STATUS_SKIPPED = "skipped"
 
 
 def config_hash(config: PipelineConfig) -> str:
-    """SHA-256 (hex) of the effective configuration, every default filled in, as canonical JSON."""
-    text = json.dumps(config.to_dict(), sort_keys=True, separators=(",", ":"), default=str)
+    """SHA-256 (hex) of the effective configuration, every default filled in, as canonical JSON.
+
+    ``run.parallel`` is left out: it says how a run uses the cores, not what it writes (the
+    files are the same byte for byte), so turning it does not make a batch run its logs again.
+    """
+    data = config.to_dict()
+    data["run"] = {k: v for k, v in data["run"].items() if k != "parallel"}
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 

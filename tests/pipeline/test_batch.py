@@ -244,6 +244,13 @@ def test_resume_skips_complete_folders_and_reruns_a_changed_log(
     assert "free_iou_vs_grid" in json.loads(stamp_path.read_text())["metric_values"]
 
 
+def test_run_parallel_does_not_change_the_config_hash() -> None:
+    """How a run uses the cores is not what it writes: the hash is the same; the run section's other keys count."""
+    hashes = {config_hash(parse_config({**LIGHT, "run": {"parallel": p}})) for p in (True, False, "auto")}
+    assert hashes == {config_hash(light_config())}
+    assert config_hash(parse_config({**LIGHT, "run": {"extract_every_s": 5.0}})) not in hashes
+
+
 def test_another_config_is_not_resumed(first: tuple[batch.BatchPlan, BatchReport], logs: Path, tmp_path: Path) -> None:
     plan, _ = first
     out = copy_outroot(plan, tmp_path / "out")
