@@ -5,7 +5,10 @@ becomes one line ``fencesctl <command>: error: ...`` on stderr and exit code 1, 
 global ``--debug`` flag asked for the traceback. SIGTERM (what CI runners and ``timeout``
 send) is turned into :class:`Terminated`, a ``KeyboardInterrupt``, so that it unwinds through
 the same clean-up as Ctrl-C: every temporary and staged output is removed, and the command
-exits with 143 (SIGINT: 130) after one line.
+exits with 143 (SIGINT: 130) after one line. An interrupt that arrives while C code runs a
+Python callback (numba compiling its kernels calls back through ctypes) is swallowed there by
+Python, which would only print it and go on; :func:`handle_errors` keeps it instead and
+:func:`raise_swallowed_interrupt` (called at every progress step) raises it again.
 
 Exit codes (the README's table): 0 success, 1 bad input / bad config / refused output path,
 2 bad command line (Click), 3 a ``--fail-if`` threshold violated, 4 nothing usable in a valid
@@ -66,16 +69,41 @@ def _raise_terminated(signum: int, frame: FrameType | None) -> None:
     raise Terminated
 
 
+_swallowed: list[type[KeyboardInterrupt]] = []
+"""Interrupts that a callback from C swallowed (see the module docstring), newest last."""
+
+
+def raise_swallowed_interrupt() -> None:
+    """Raise the interrupt a callback from C swallowed since the last call, if one did."""
+    if _swallowed:
+        kind = _swallowed[-1]
+        _swallowed.clear()
+        raise kind
+
+
 @contextlib.contextmanager
 def _sigterm_raises() -> Iterator[None]:
-    """While the block runs, SIGTERM raises :class:`Terminated` (main thread only)."""
+    """While the block runs, SIGTERM raises :class:`Terminated` and swallowed interrupts are kept (main thread only)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    previous_hook = sys.unraisablehook
+
+    def keep_interrupts(unraisable: Any) -> None:
+        kind = unraisable.exc_type
+        if isinstance(kind, type) and issubclass(kind, KeyboardInterrupt):
+            _swallowed.append(kind)  # not printed: raised again at the next progress step
+            return
+        previous_hook(unraisable)
+
+    _swallowed.clear()
+    sys.unraisablehook = keep_interrupts
     try:
         yield
     finally:
+        sys.unraisablehook = previous_hook
+        _swallowed.clear()
         signal.signal(signal.SIGTERM, previous)
 
 

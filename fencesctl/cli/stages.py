@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 from rich.progress import Progress
 from rich.table import Table
 
-from fencesctl.cli.common import progress, stderr, stdout
+from fencesctl.cli.common import progress, raise_swallowed_interrupt, stderr, stdout
 from fencesctl.cli.findings import print_warnings
 
 if TYPE_CHECKING:
@@ -34,7 +34,8 @@ class Bar:
         self._task = bar.add_task(description, total=total)
 
     def advance(self, n: int) -> None:
-        """``n`` more items done."""
+        """``n`` more items done (and the place where an interrupt a C callback swallowed is raised)."""
+        raise_swallowed_interrupt()
         self._bar.advance(self._task, n)
 
     def set_total(self, total: int) -> None:
