@@ -553,12 +553,7 @@ def _run_sequential(
             counts = _fuse_stream(_stage_sets(stage), grid, batches, config, clock, progress, writer.write, write_fused)
             if counts.non_empty == 0:
                 raise _nothing_converted(log_path, stage.plans, stage.summary())
-            t = time.perf_counter()
-            batches.fuse()
-            grid.flush()
-            t = clock.add("fuse", t)
-            state = _snapshot(grid)
-            _require_observed(state, f"{log_path}: {counts.sets} sensor sets")
+            state, t = _fuse_the_rest(grid, batches, clock, f"{log_path}: {counts.sets} sensor sets")
             last = stage.last_stamp_ns or 0
             # a periodic set still due is at the last stamp (due <= last, and nothing came later):
             # the final set is that set, written once
@@ -572,14 +567,37 @@ def _run_sequential(
             t = time.perf_counter()
         clock.add("write", t)
         t = time.perf_counter()
-        meta = {"fencesctl": __version__, "log": str(log_path), "stamp_ns": last, "fusion": to_mapping(config.fusion)}
-        _write_grid_outputs(staging, state, config, last, meta)
+        _write_grid_outputs(staging, state, config, last, _grid_meta(log_path, last, config))
         clock.add("write", t)
         summary = _run_summary(stage.summary(), grid, state, plan, fused, fine_bytes, config, duration_ns, counts)
-        summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
-        summary["processes"] = 1
+        _finish_summary(summary, clock, start, processes=1)
         _write_summary(staging, summary)
     return summary
+
+
+def _fuse_the_rest(grid: TiledGrid, batches: _Batches, clock: StageClock, what: str) -> tuple[FusedState, float]:
+    """Fuse what is batched and held, then the grid's state; ``what`` names the sets if nothing was observed.
+
+    Returns the state and the time the fusion ended (where the extraction's seconds start).
+    """
+    t = time.perf_counter()
+    batches.fuse()
+    grid.flush()
+    t = clock.add("fuse", t)
+    state = _snapshot(grid)
+    _require_observed(state, what)
+    return state, t
+
+
+def _grid_meta(log_path: Path, stamp_ns: int, config: PipelineConfig) -> dict[str, Any]:
+    """What ``grid.npz`` records of the run that made it."""
+    return {"fencesctl": __version__, "log": str(log_path), "stamp_ns": stamp_ns, "fusion": to_mapping(config.fusion)}
+
+
+def _finish_summary(summary: dict[str, Any], clock: StageClock, start: float, *, processes: int) -> None:
+    """Seconds per stage and in all, and how many processes ran (with 2, the stages' seconds overlap)."""
+    summary["seconds"] = {**summary["seconds"], **clock.as_dict(), "total": round(time.perf_counter() - start, 4)}
+    summary["processes"] = processes
 
 
 def _run_parallel(
@@ -616,26 +634,14 @@ def _run_parallel(
                 raise FencesError(msg)
             if counts.non_empty == 0:
                 raise _nothing_converted(log_path, started.plans, ended.summary)
-            t = time.perf_counter()
-            batches.fuse()
-            grid.flush()
-            t = clock.add("fuse", t)
-            state = _snapshot(grid)
-            _require_observed(state, f"{log_path}: {counts.sets} sensor sets")
+            state, t = _fuse_the_rest(grid, batches, clock, f"{log_path}: {counts.sets} sensor sets")
             last = ended.last_stamp_ns or 0
             fused, fine_bytes = _extract(state, config, last)
-            probability = state.probability
-            remote.final(fused, probability, state.spec, state.observed, last)
+            remote.final(fused, state.probability, state.spec, state.observed, last)
             _fences_picture(state, fused, config, staging)
             counts.extractions += 1
             t = clock.add("extract", t)
-            meta = {
-                "fencesctl": __version__,
-                "log": str(log_path),
-                "stamp_ns": last,
-                "fusion": to_mapping(config.fusion),
-            }
-            _write_grid_outputs(staging, state, config, last, meta)
+            _write_grid_outputs(staging, state, config, last, _grid_meta(log_path, last, config))
             clock.add("write", t)
             closed = remote.closed()
             for name, seconds in closed.seconds.items():
@@ -643,12 +649,7 @@ def _run_parallel(
             summary = _run_summary(
                 ended.summary, grid, state, plan, fused, fine_bytes, config, started.duration_ns, counts
             )
-            summary["seconds"] = {
-                **summary["seconds"],
-                **clock.as_dict(),
-                "total": round(time.perf_counter() - start, 4),
-            }
-            summary["processes"] = 2  # the stages' seconds overlap (README, "Two processes")
+            _finish_summary(summary, clock, start, processes=2)
             _write_summary(staging, summary)
     return summary
 
