@@ -29,6 +29,7 @@ from __future__ import annotations
 import functools
 import warnings
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -115,9 +116,23 @@ def vertex_colors(fences: Fences) -> tuple[NDArray[np.int64], NDArray[np.float64
     Returns:
         ``(N,)`` palette codes and ``(N,)`` alphas = existence clipped to ``[MIN_ALPHA, 1]``.
     """
-    klass = fences.contour_class[fences.vertex_contour].astype(np.int64)
-    fov = (fences.label == _FIELD_OF_VIEW).astype(np.int64)
-    return 2 * klass + fov, np.minimum(np.maximum(fences.existence, MIN_ALPHA), 1.0)  # np.clip, without its wrapper
+    return _codes(fences.contour_class[fences.vertex_contour], fences.label), _alpha(fences.existence)
+
+
+def _codes(vertex_class: NDArray[np.int8], label: NDArray[np.int8]) -> NDArray[np.int64]:
+    """:data:`PALETTE` code per vertex from its contour's class and its label."""
+    return np.asarray(2 * vertex_class.astype(np.int64) + (label == _FIELD_OF_VIEW).astype(np.int64), dtype=np.int64)
+
+
+def _alpha(existence: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Existence clipped to ``[MIN_ALPHA, 1]`` (``np.clip`` without its wrapper)."""
+    return np.minimum(np.maximum(existence, MIN_ALPHA), 1.0)
+
+
+def _thickness(contour_class: NDArray[np.int8], mean_sigma: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Line thickness per contour from its class and its vertices' mean sigma, metres."""
+    obstacle = np.minimum(np.maximum(2.0 * mean_sigma, MIN_THICKNESS_M), MAX_THICKNESS_M)
+    return np.where(contour_class == _OBSTACLE, obstacle, FREE_SPACE_THICKNESS_M)
 
 
 def contour_thickness_m(fences: Fences) -> NDArray[np.float64]:
@@ -127,8 +142,7 @@ def contour_thickness_m(fences: Fences) -> NDArray[np.float64]:
         return np.zeros(0)
     counts = np.diff(fences.offsets)
     mean_sigma = np.add.reduceat(fences.sigma_m, fences.offsets[:-1]) / counts if fences.n_vertices else np.zeros(k)
-    obstacle = np.minimum(np.maximum(2.0 * mean_sigma, MIN_THICKNESS_M), MAX_THICKNESS_M)
-    return np.where(fences.contour_class == _OBSTACLE, obstacle, FREE_SPACE_THICKNESS_M)
+    return _thickness(fences.contour_class, mean_sigma)
 
 
 _IDENTITY = fm.Pose(position=fm.Vector3(x=0.0, y=0.0, z=0.0), orientation=fm.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
@@ -200,79 +214,87 @@ def scene_update(fences: Fences, *, compiled: bool | None = None) -> bytes:
         compiled = scene_wire.kernel_available()
         if not compiled:
             return scene_update_sdk(fences)
-    code, alpha = vertex_colors(fences)
-    alpha = np.round(alpha * ALPHA_STEPS) / ALPHA_STEPS
-    counts = np.diff(fences.offsets)
-    palette = np.asarray(PALETTE, dtype=np.float64)
-    line_rgba = np.empty((fences.n_contours, 4))
-    line_rgba[:, :3] = palette[2 * fences.contour_class.astype(np.int64)]
-    line_rgba[:, 3] = np.add.reduceat(alpha, fences.offsets[:-1]) / counts if fences.n_contours else 0.0
-    vertex_rgba = np.empty((fences.n_vertices, 4))
-    vertex_rgba[:, :3] = palette[code]
-    vertex_rgba[:, 3] = np.rint(alpha * ALPHA_STEPS).astype(np.int64) / ALPHA_STEPS  # as the colour table's
-    xy = np.round(fences.coords / VIEW_GRID_M) * VIEW_GRID_M
-    thickness = contour_thickness_m(fences)
-    is_loop = fences.kind == _POLYGON
     if compiled:
-        lines = scene_wire.lines_compiled(fences.offsets, xy, thickness, line_rgba, vertex_rgba, is_loop, _line_heads())
-    else:
-        lines = _lines_numpy(fences.offsets, xy, thickness, line_rgba, vertex_rgba, is_loop)
-    entity = bytes(_entity(fences, []).encode())
-    tag = scene_wire.TAGS["SceneUpdate.entities"]
-    return bytes([tag]) + scene_wire.varint(len(entity) + len(lines)) + entity + lines
+        return scene_updates([fences])[0]
+    c = _LineColumns.of([fences])
+    lines = _lines_numpy(fences.offsets, c.xy, c.thickness, c.line_rgba, c.vertex_rgba, c.is_loop)
+    return _scene_message(fences, lines)
 
 
 def scene_updates(sets: Sequence[Fences]) -> list[bytes]:
     """``[scene_update(f) for f in sets]``, the per-vertex and per-contour arithmetic done once for all sets.
 
-    The colours, rounded positions, mean alphas and thicknesses of every set are the same
-    elementwise and per-contour numpy steps as :func:`scene_update`'s, taken over the sets'
-    columns end to end (a per-contour ``reduceat`` sums the same vertices in the same order), so
-    each message is the same bytes; what stays per set is the entity (SDK) and the compiled line
-    writer. About 20 numpy calls of a few microseconds each are paid once per call instead of per
-    set. Without the compiled writer each set takes :func:`scene_update`.
+    The colours, rounded positions, mean alphas and thicknesses of all the sets are computed
+    over their columns end to end (:class:`_LineColumns`; a per-contour ``reduceat`` sums the
+    same vertices in the same order), so each message is the same bytes as one set's alone;
+    what stays per set is the entity (SDK) and the compiled line writer. Without the compiled
+    writer each set takes :func:`scene_update` (the SDK's encoding).
     """
     if not sets:
         return []
     if not scene_wire.kernel_available():
         return [scene_update(f) for f in sets]
-    n_v = np.array([f.n_vertices for f in sets], dtype=np.int64)
-    n_c = np.array([f.n_contours for f in sets], dtype=np.int64)
-    v_at = np.concatenate([[0], np.cumsum(n_v)]).tolist()
-    c_at = np.concatenate([[0], np.cumsum(n_c)]).tolist()
-    counts = np.concatenate([np.diff(f.offsets) for f in sets])
-    starts = np.concatenate([[0], np.cumsum(counts)])[:-1]
-    klass = np.concatenate([f.contour_class for f in sets]).astype(np.int64)
-    existence = np.concatenate([f.existence for f in sets])
-    code = 2 * klass[np.repeat(np.arange(counts.size), counts)] + (
-        np.concatenate([f.label for f in sets]) == _FIELD_OF_VIEW
-    ).astype(np.int64)
-    alpha = np.minimum(np.maximum(existence, MIN_ALPHA), 1.0)  # vertex_colors
-    alpha = np.round(alpha * ALPHA_STEPS) / ALPHA_STEPS
-    line_rgba = np.empty((counts.size, 4))
-    line_rgba[:, :3] = _PALETTE_RGB[2 * klass]
-    vertex_rgba = np.empty((alpha.size, 4))
-    vertex_rgba[:, :3] = _PALETTE_RGB[code]
-    vertex_rgba[:, 3] = np.rint(alpha * ALPHA_STEPS).astype(np.int64) / ALPHA_STEPS
-    xy = np.asarray(np.round(np.concatenate([f.coords for f in sets]) / VIEW_GRID_M) * VIEW_GRID_M, dtype=np.float64)
-    thickness = np.full(counts.size, FREE_SPACE_THICKNESS_M)
-    if counts.size:
-        line_rgba[:, 3] = np.add.reduceat(alpha, starts) / counts
-        mean_sigma = np.add.reduceat(np.concatenate([f.sigma_m for f in sets]), starts) / counts
-        obstacle = np.minimum(np.maximum(2.0 * mean_sigma, MIN_THICKNESS_M), MAX_THICKNESS_M)
-        thickness = np.where(klass == _OBSTACLE, obstacle, FREE_SPACE_THICKNESS_M)  # contour_thickness_m
-    is_loop = np.concatenate([f.kind for f in sets]) == _POLYGON
+    c = _LineColumns.of(sets)
     heads = _line_heads()
-    tag = bytes([scene_wire.TAGS["SceneUpdate.entities"]])
     out: list[bytes] = []
     for i, fences in enumerate(sets):
-        v0, v1, c0, c1 = v_at[i], v_at[i + 1], c_at[i], c_at[i + 1]
+        v, k = slice(c.v_at[i], c.v_at[i + 1]), slice(c.c_at[i], c.c_at[i + 1])
         lines = scene_wire.lines_compiled(
-            fences.offsets, xy[v0:v1], thickness[c0:c1], line_rgba[c0:c1], vertex_rgba[v0:v1], is_loop[c0:c1], heads
+            fences.offsets, c.xy[v], c.thickness[k], c.line_rgba[k], c.vertex_rgba[v], c.is_loop[k], heads
         )
-        entity = bytes(_entity(fences, []).encode())
-        out.append(tag + scene_wire.varint(len(entity) + len(lines)) + entity + lines)
+        out.append(_scene_message(fences, lines))
     return out
+
+
+def _scene_message(fences: Fences, lines: bytes) -> bytes:
+    """The ``SceneUpdate`` of ``fences`` with its written ``lines``: the SDK's entity, the lines inside it."""
+    entity = bytes(_entity(fences, []).encode())
+    tag = scene_wire.TAGS["SceneUpdate.entities"]
+    return bytes([tag]) + scene_wire.varint(len(entity) + len(lines)) + entity + lines
+
+
+@dataclass(frozen=True)
+class _LineColumns:
+    """What the line writers take, for several sets end to end (``v_at`` / ``c_at``: each set's first vertex / contour)."""
+
+    v_at: list[int]
+    c_at: list[int]
+    xy: NDArray[np.float64]
+    thickness: NDArray[np.float64]
+    line_rgba: NDArray[np.float64]
+    vertex_rgba: NDArray[np.float64]
+    is_loop: NDArray[np.bool_]
+
+    @classmethod
+    def of(cls, sets: Sequence[Fences]) -> _LineColumns:
+        counts = np.concatenate([np.diff(f.offsets) for f in sets])
+        starts = np.concatenate([[0], np.cumsum(counts)])[:-1]
+        klass = np.concatenate([f.contour_class for f in sets])
+        vertex_class = klass[np.repeat(np.arange(counts.size), counts)]
+        alpha = _alpha(np.concatenate([f.existence for f in sets]))
+        alpha = np.round(alpha * ALPHA_STEPS) / ALPHA_STEPS
+        line_rgba = np.empty((counts.size, 4))
+        line_rgba[:, :3] = _PALETTE_RGB[2 * klass.astype(np.int64)]
+        vertex_rgba = np.empty((alpha.size, 4))
+        vertex_rgba[:, :3] = _PALETTE_RGB[_codes(vertex_class, np.concatenate([f.label for f in sets]))]
+        vertex_rgba[:, 3] = np.rint(alpha * ALPHA_STEPS).astype(np.int64) / ALPHA_STEPS  # as the colour table's
+        xy = np.round(np.concatenate([f.coords for f in sets]) / VIEW_GRID_M) * VIEW_GRID_M
+        thickness = np.full(counts.size, FREE_SPACE_THICKNESS_M)
+        if counts.size:
+            line_rgba[:, 3] = np.add.reduceat(alpha, starts) / counts
+            mean_sigma = np.add.reduceat(np.concatenate([f.sigma_m for f in sets]), starts) / counts
+            thickness = _thickness(klass, mean_sigma)
+        n_v = np.array([f.n_vertices for f in sets], dtype=np.int64)
+        n_c = np.array([f.n_contours for f in sets], dtype=np.int64)
+        return cls(
+            v_at=np.concatenate([[0], np.cumsum(n_v)]).tolist(),
+            c_at=np.concatenate([[0], np.cumsum(n_c)]).tolist(),
+            xy=np.asarray(xy, dtype=np.float64),
+            thickness=thickness,
+            line_rgba=line_rgba,
+            vertex_rgba=vertex_rgba,
+            is_loop=np.concatenate([f.kind for f in sets]) == _POLYGON,
+        )
 
 
 def _lines_numpy(
